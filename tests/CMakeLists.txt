@@ -1,0 +1,64 @@
+# Tests. Every tests/test_*.cpp is compiled into ONE executable, fbsdf_tests
+# (Catch2 v2, main in tests/main.cpp); every TEST_CASE becomes one ctest test.
+
+find_package(Catch2 REQUIRED)   # Debian: /usr/lib/cmake/Catch2, target Catch2::Catch2
+include(Catch)                  # catch_discover_tests (Catch2Config adds its dir to the module path)
+
+get_filename_component(_fbsdf_default_shared_data "${fourierbsdf_SOURCE_DIR}/../shared/data" ABSOLUTE)
+set(FBSDF_SHARED_DATA_DIR "${_fbsdf_default_shared_data}" CACHE PATH
+    "Folder with the shared reference tables (*.bsdf, *.ref.txt); tests skip if it is absent")
+
+file(GLOB FBSDF_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+list(SORT FBSDF_TEST_SOURCES)
+
+add_executable(fbsdf_tests ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${FBSDF_TEST_SOURCES})
+target_link_libraries(fbsdf_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings Catch2::Catch2)
+target_compile_features(fbsdf_tests PRIVATE cxx_std_17)
+target_compile_definitions(fbsdf_tests PRIVATE
+    FBSDF_SHARED_DATA_DIR="${FBSDF_SHARED_DATA_DIR}"
+    FBSDF_SOURCE_DIR="${fourierbsdf_SOURCE_DIR}"
+    FBSDF_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output"
+    FBSDF_EXPECTED_VERSION_MAJOR=${PROJECT_VERSION_MAJOR}
+    FBSDF_EXPECTED_VERSION_MINOR=${PROJECT_VERSION_MINOR}
+    FBSDF_EXPECTED_VERSION_PATCH=${PROJECT_VERSION_PATCH}
+    FBSDF_EXPECTED_VERSION_STRING="${PROJECT_VERSION}")
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/output)
+
+catch_discover_tests(fbsdf_tests
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    PROPERTIES LABELS "unit"
+    DISCOVERY_TIMEOUT 60)
+
+# ---------------------------------------------------------------------------
+# Packaging tests: a tiny consumer project (tests/consumer/) built against
+#   install_consumer       - `cmake --install` of this build + find_package(fourierbsdf CONFIG)
+#   subdirectory_consumer  - add_subdirectory(<repo root>) with the default (OFF) sub-options
+# Both are driven by tests/consumer/run_consumer_test.cmake so that one ctest test runs
+# every step (install, configure, build, run) and fails if any step fails.
+set(_fbsdf_consumer_common
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DFBSDF_ROOT=${fourierbsdf_SOURCE_DIR}
+    -DFBSDF_BINARY_DIR=${fourierbsdf_BINARY_DIR}
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM}
+    -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -DCONFIG=$<CONFIG>)
+
+add_test(NAME install_consumer
+    COMMAND ${CMAKE_COMMAND}
+        -DMODE=package
+        -DINSTALL_PREFIX=${CMAKE_BINARY_DIR}/install_test
+        -DCONSUMER_BINARY_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_package
+        ${_fbsdf_consumer_common}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+
+add_test(NAME subdirectory_consumer
+    COMMAND ${CMAKE_COMMAND}
+        -DMODE=subdirectory
+        -DCONSUMER_BINARY_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_subdirectory
+        ${_fbsdf_consumer_common}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+
+set_tests_properties(install_consumer subdirectory_consumer PROPERTIES
+    LABELS "packaging"
+    TIMEOUT 600)
