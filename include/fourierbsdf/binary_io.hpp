@@ -1,0 +1,127 @@
+#pragma once
+
+// Little-endian reading and writing of whole files, with every read checked
+// against the file's length (the readers report which field ran short).
+
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "error.hpp"
+
+namespace fbsdf {
+namespace detail {
+
+inline bool host_is_little_endian() noexcept {
+    const uint32_t one = 1;
+    unsigned char b;
+    std::memcpy(&b, &one, 1);
+    return b == 1;
+}
+
+inline void byteswap4(void *data, size_t count) noexcept {
+    unsigned char *p = static_cast<unsigned char *>(data);
+    for (size_t k = 0; k < count; ++k, p += 4) {
+        std::swap(p[0], p[3]);
+        std::swap(p[1], p[2]);
+    }
+}
+
+// a * b, or false on uint64 overflow.
+inline bool mul_u64(uint64_t a, uint64_t b, uint64_t &out) noexcept {
+    if (a != 0 && b > UINT64_MAX / a)
+        return false;
+    out = a * b;
+    return true;
+}
+
+// Sequential reader over a file opened in binary mode.
+class FileReader {
+public:
+    explicit FileReader(const std::string &path) : path_(path), in_(path, std::ios::binary) {
+        if (!in_)
+            throw Error(path + ": cannot open file");
+        in_.seekg(0, std::ios::end);
+        size_ = uint64_t(in_.tellg());
+        in_.seekg(0, std::ios::beg);
+    }
+    uint64_t size() const noexcept { return size_; }
+    uint64_t position() const noexcept { return pos_; }
+    const std::string &path() const noexcept { return path_; }
+
+    void read_bytes(void *dst, uint64_t bytes, const std::string &field) {
+        if (bytes > size_ - pos_)
+            throw Error(path_ + ": " + field + ": file ends at byte " + std::to_string(size_) +
+                        ", " + std::to_string(bytes) + " bytes expected at " +
+                        std::to_string(pos_));
+        if (bytes > 0 && !in_.read(static_cast<char *>(dst), std::streamsize(bytes)))
+            throw Error(path_ + ": " + field + ": read error");
+        pos_ += bytes;
+    }
+    // count 4-byte little-endian words (uint32 or float)
+    template <typename W>
+    void read_words(W *dst, uint64_t count, const std::string &field) {
+        static_assert(sizeof(W) == 4, "4-byte words");
+        read_bytes(dst, count * 4, field);
+        if (!host_is_little_endian())
+            byteswap4(dst, size_t(count));
+    }
+    void skip(uint64_t bytes, const std::string &field) {
+        if (bytes > size_ - pos_)
+            throw Error(path_ + ": " + field + ": file ends before the section's " +
+                        std::to_string(bytes) + " bytes");
+        pos_ += bytes;
+        in_.seekg(std::streamoff(pos_), std::ios::beg);
+    }
+
+private:
+    std::string path_;
+    std::ifstream in_;
+    uint64_t size_ = 0, pos_ = 0;
+};
+
+// Little-endian writer into a byte buffer.
+class ByteWriter {
+public:
+    std::vector<unsigned char> bytes;
+
+    void u8(uint8_t v) { bytes.push_back(v); }
+    void u16(uint16_t v) {
+        bytes.push_back(uint8_t(v));
+        bytes.push_back(uint8_t(v >> 8));
+    }
+    void u32(uint32_t v) {
+        for (int k = 0; k < 4; ++k)
+            bytes.push_back(uint8_t(v >> (8 * k)));
+    }
+    void u64(uint64_t v) {
+        for (int k = 0; k < 8; ++k)
+            bytes.push_back(uint8_t(v >> (8 * k)));
+    }
+    void f32(float f) {
+        uint32_t v;
+        std::memcpy(&v, &f, 4);
+        u32(v);
+    }
+    void raw(const void *data, size_t n) {
+        const unsigned char *p = static_cast<const unsigned char *>(data);
+        bytes.insert(bytes.end(), p, p + n);
+    }
+    void pad_to(size_t alignment) {
+        while (bytes.size() % alignment)
+            bytes.push_back(0);
+    }
+    void save(const std::string &path) const {
+        std::ofstream out(path, std::ios::binary | std::ios::trunc);
+        if (!out)
+            throw Error(path + ": cannot open for writing");
+        out.write(reinterpret_cast<const char *>(bytes.data()), std::streamsize(bytes.size()));
+        if (!out)
+            throw Error(path + ": write error");
+    }
+};
+
+}  // namespace detail
+}  // namespace fbsdf

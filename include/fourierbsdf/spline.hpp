@@ -1,0 +1,152 @@
+#pragma once
+
+// Catmull-Rom splines on non-uniform nodes (DESIGN.md section 2), their
+// integral (the CDF tables) and the inversion of that integral within one
+// segment (DESIGN.md section 3, zenith step).
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace fbsdf {
+
+// Weights of the four node values f[offset .. offset+3] whose blend is the
+// spline at x. Weights of nodes outside [0, n) are zero and must be skipped by
+// the caller. Returns false when x is NaN or outside [nodes[0], nodes[n-1]].
+//
+// The segment is [nodes[k], nodes[k+1]] with k the last node <= x, kept within
+// 0 .. n-2, so with the doubled mu = 0 node of SCATFUN files x = 0 lands on the
+// second zero with t = 0 and never on the zero-width segment. End derivatives
+// are the finite differences of pbrt-v3 / layerlab, one-sided at the ends.
+template <typename T>
+inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w[4]) noexcept {
+    if (!(n >= 2) || !(x >= T(nodes[0]) && x <= T(nodes[n - 1])))
+        return false;
+    // upper_bound: first node > x; the segment starts one before it.
+    int lo = 0, hi = n;
+    while (lo < hi) {
+        int mid = (lo + hi) >> 1;
+        if (T(nodes[mid]) <= x)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    int k = std::min(std::max(lo - 1, 0), n - 2);
+    T x0 = T(nodes[k]), x1 = T(nodes[k + 1]), width = x1 - x0;
+    T t = width > T(0) ? (x - x0) / width : T(0);
+    T t2 = t * t, t3 = t2 * t;
+    T h00 = T(2) * t3 - T(3) * t2 + T(1), h01 = T(-2) * t3 + T(3) * t2;
+    T h10 = t3 - T(2) * t2 + t, h11 = t3 - t2;
+    offset = k - 1;
+    w[0] = T(0);
+    w[1] = h00;
+    w[2] = h01;
+    w[3] = T(0);
+    if (k > 0) {
+        // d0 = (f1 - f_prev) (x1 - x0) / (x1 - x_prev)
+        T s0 = width / (x1 - T(nodes[k - 1]));
+        w[0] -= h10 * s0;
+        w[2] += h10 * s0;
+    } else {
+        w[1] -= h10;
+        w[2] += h10;
+    }
+    if (k + 2 < n) {
+        // d1 = (f_next - f0) (x1 - x0) / (x_next - x0)
+        T s1 = width / (T(nodes[k + 2]) - x0);
+        w[1] -= h11 * s1;
+        w[3] += h11 * s1;
+    } else {
+        w[1] -= h11;
+        w[2] += h11;
+    }
+    return true;
+}
+
+// End derivatives of segment k of the spline through values f (scaled to the
+// segment, as in catmull_rom_weights). f is indexed by node.
+template <typename T, typename F>
+inline void catmull_rom_derivatives(const float *nodes, int n, int k, const F &f, T f0, T f1,
+                                    T &d0, T &d1) noexcept {
+    T width = T(nodes[k + 1]) - T(nodes[k]);
+    d0 = k > 0 ? width * (f1 - f(k - 1)) / (T(nodes[k + 1]) - T(nodes[k - 1])) : f1 - f0;
+    d1 = k + 2 < n ? width * (f(k + 2) - f0) / (T(nodes[k + 2]) - T(nodes[k])) : f1 - f0;
+}
+
+// Integral of the Hermite cubic over one segment of the given width:
+// int_0^1 (h00 f0 + h01 f1 + h10 d0 + h11 d1) dt = (f0 + f1)/2 + (d0 - d1)/12.
+template <typename T>
+inline T hermite_segment_integral(T f0, T f1, T d0, T d1, T width) noexcept {
+    return ((f0 + f1) * T(0.5) + (d0 - d1) * T(1.0 / 12.0)) * width;
+}
+
+// Cumulative integral of the spline through values[0..n) on nodes:
+// cdf[0] = 0, cdf[k+1] = cdf[k] + integral over segment k. Zero-width
+// segments add nothing.
+template <typename T, typename V>
+inline void integrate_catmull_rom(const float *nodes, int n, const V *values, T *cdf) noexcept {
+    cdf[0] = T(0);
+    auto f = [&](int k) { return T(values[k]); };
+    for (int k = 0; k + 1 < n; ++k) {
+        T f0 = T(values[k]), f1 = T(values[k + 1]), d0, d1;
+        T width = T(nodes[k + 1]) - T(nodes[k]);
+        if (width > T(0)) {
+            catmull_rom_derivatives<T>(nodes, n, k, f, f0, f1, d0, d1);
+            cdf[k + 1] = cdf[k] + hermite_segment_integral(f0, f1, d0, d1, width);
+        } else {
+            cdf[k + 1] = cdf[k];
+        }
+    }
+}
+
+// Hermite cubic on t in [0, 1] and its integral from 0 to t (Horner form).
+template <typename T>
+inline void hermite_eval_integral(T f0, T f1, T d0, T d1, T t, T &value, T &integral) noexcept {
+    value = f0 + t * (d0 + t * (T(-2) * d0 - d1 + T(3) * (f1 - f0) + t * (d0 + d1 + T(2) * (f0 - f1))));
+    integral = t * (f0 + t * (T(0.5) * d0 + t * (T(1.0 / 3.0) * (T(-2) * d0 - d1) + f1 - f0 +
+                                                 t * (T(0.25) * (d0 + d1) + T(0.5) * (f0 - f1)))));
+}
+
+// Solve int_0^t spline = y for t in [0, 1] by Newton's method with a
+// bisection fallback. The caller guarantees int_0^0 = 0 <= y <= int_0^1 (by
+// the choice of segment), so a root lies in the bracket even where the cubic
+// dips below zero; the bracket only shrinks, the tolerance is relative to the
+// segment's integral, and the iteration count is capped.
+// Returns t; `density` receives the cubic's value there.
+template <typename T>
+inline T invert_hermite_integral(T f0, T f1, T d0, T d1, T y, T &density,
+                                 int max_iterations = 64) noexcept {
+    T total, dummy;
+    hermite_eval_integral(f0, f1, d0, d1, T(1), dummy, total);
+    const T tol = (sizeof(T) == 4 ? T(2e-6) : T(1e-12)) * std::max(std::abs(total), std::abs(y));
+    T a = 0, b = 1;
+    // Initial guess: invert the linear interpolant of f0, f1.
+    T t;
+    T yt = total > T(0) ? y / total : T(0.5);
+    if (f0 != f1 && f0 >= T(0) && f1 >= T(0)) {
+        T disc = f0 * f0 + T(2) * (f1 - f0) * y;
+        t = disc >= T(0) ? (f0 - std::sqrt(disc)) / (f0 - f1) : yt;
+    } else {
+        t = yt;
+    }
+    T value = 0, integral = 0;
+    for (int it = 0;; ++it) {
+        if (!(t > a && t < b))
+            t = T(0.5) * (a + b);
+        hermite_eval_integral(f0, f1, d0, d1, t, value, integral);
+        T r = integral - y;
+        if (std::abs(r) <= tol || b - a <= std::numeric_limits<T>::epsilon() ||
+            it + 1 >= max_iterations)
+            break;
+        if (r < T(0))
+            a = t;
+        else
+            b = t;
+        t = value != T(0) ? t - r / value : T(0.5) * (a + b);
+    }
+    density = value;
+    return t;
+}
+
+}  // namespace fbsdf

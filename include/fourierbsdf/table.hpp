@@ -1,0 +1,213 @@
+#pragma once
+
+// The coefficient table: nodes, per-pair orders and offsets, channels, eta,
+// and the marginal / CDF tables that sampling needs (DESIGN.md sections 1,
+// 3, 4). Immutable after construction; every const member is thread-safe.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "error.hpp"
+#include "spline.hpp"
+
+namespace fbsdf {
+
+// Limits of what the queries' stack buffers hold (see bsdf.hpp): orders in
+// phi_d up to kMaxOrderD, in phi_s up to kMaxOrderS (|s| <= K).
+constexpr int kMaxOrderD = 4096;
+constexpr int kMaxOrderS = 255;
+
+// A table as plain arrays, in the table convention of docs/api.md:
+//   F(mu_i, phi_i, mu_o, phi_o) = sum_{s=-K..K} sum_{d=0..md-1} A[s,d] cos(s phi_s + d phi_d)
+struct TableData {
+    struct Pair {
+        uint32_t offset = 0;  // index into coeffs of channel 0, row s = -K, column 0
+        uint32_t ms = 0;      // rows: 2K + 1 (odd), or 0 for an empty pair
+        uint32_t md = 0;      // columns d = 0 .. md-1, or 0 for an empty pair
+    };
+    std::vector<float> nodes;    // ascending in [-1, 1]; only 0 may appear twice
+    int channels = 1;            // 1 (Y) or 3 (Y, R, B)
+    float eta = 1.0f;            // interior (z < 0) over exterior (z > 0) index
+    float alpha[2] = {0.0f, 0.0f};  // informative roughness (SCATFUN header)
+    std::vector<Pair> pairs;     // n * n, index i * n + o
+    std::vector<float> coeffs;   // per pair: [channel][s + K][d]
+    std::string metadata;
+};
+
+class Table {
+public:
+    Table() = default;
+
+    // Validates `data` and builds the sampling tables. `name` is used in
+    // error messages (a file name, or "<memory>").
+    static Table from_data(TableData data, const std::string &name = "<memory>");
+
+    // Reads a SCATFUN v1 / v2 file (and .fbsdf), detected by its magic.
+    static Table load(const std::string &path);
+
+    const TableData &data() const noexcept { return d_; }
+    const std::string &name() const noexcept { return name_; }
+    int node_count() const noexcept { return n_; }
+    const float *nodes() const noexcept { return d_.nodes.data(); }
+    int channels() const noexcept { return d_.channels; }
+    float eta() const noexcept { return d_.eta; }
+    bool anisotropic() const noexcept { return max_k_ > 0; }
+    int max_order_s() const noexcept { return max_k_; }  // K: |s| <= K
+    int max_order_d() const noexcept { return max_md_; }  // columns d < max_order_d
+    size_t coeff_count() const noexcept { return d_.coeffs.size(); }
+    const std::string &metadata() const noexcept { return d_.metadata; }
+
+    const TableData::Pair &pair(int i, int o) const noexcept { return d_.pairs[size_t(i) * n_ + o]; }
+    const float *coeffs(const TableData::Pair &p) const noexcept { return d_.coeffs.data() + p.offset; }
+
+    // Marginal cosine series in 2 phi_i (DESIGN.md section 3, step 1):
+    // g(mu_o) / 2 pi = sum_j M_j cos(2 j phi_i), M_j = A[-j, j]; and the
+    // cumulative integral along mu_o of its spline, per incident node.
+    int marginal_orders() const noexcept { return max_k_ + 1; }
+    const float *marginal(int i, int o) const noexcept {
+        return marg_.data() + (size_t(i) * n_ + o) * (max_k_ + 1);
+    }
+    const double *cdf(int i, int o) const noexcept {
+        return cdf_.data() + (size_t(i) * n_ + o) * (max_k_ + 1);
+    }
+    // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
+    template <typename T>
+    const T *reciprocals() const noexcept;
+
+    // Bytes held in memory by this table.
+    size_t memory_bytes() const noexcept {
+        return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
+               d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
+               cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
+               d_.metadata.size();
+    }
+
+private:
+    void build_sampling_tables();
+
+    TableData d_;
+    std::string name_;
+    int n_ = 0, max_k_ = 0, max_md_ = 0;
+    std::vector<float> marg_;
+    std::vector<double> cdf_;
+    std::vector<double> recip_;
+    std::vector<float> recip_f_;
+};
+
+template <>
+inline const double *Table::reciprocals<double>() const noexcept {
+    return recip_.data();
+}
+template <>
+inline const float *Table::reciprocals<float>() const noexcept {
+    return recip_f_.data();
+}
+
+inline Table Table::from_data(TableData data, const std::string &name) {
+    auto fail = [&](const std::string &field, const std::string &msg) -> Error {
+        return Error(name + ": " + field + ": " + msg);
+    };
+    const size_t n = data.nodes.size();
+    if (n < 2 || n > 65536)
+        throw fail("nodes", "expected 2 .. 65536 nodes, got " + std::to_string(n));
+    int zeros_doubled = 0;
+    for (size_t k = 0; k < n; ++k) {
+        float x = data.nodes[k];
+        if (!std::isfinite(x) || x < -1.0f || x > 1.0f)
+            throw fail("nodes[" + std::to_string(k) + "]",
+                       "expected a finite value in [-1, 1], got " + std::to_string(x));
+        if (k > 0) {
+            float p = data.nodes[k - 1];
+            if (x < p || (x == p && (x != 0.0f || ++zeros_doubled > 1)))
+                throw fail("nodes[" + std::to_string(k) + "]",
+                           "expected ascending nodes (only 0 may appear twice)");
+        }
+    }
+    if (data.channels != 1 && data.channels != 3)
+        throw fail("channels", "expected 1 or 3, got " + std::to_string(data.channels));
+    if (!(std::isfinite(data.eta) && data.eta > 0.0f))
+        throw fail("eta", "expected a finite positive value");
+    if (data.pairs.size() != n * n)
+        throw fail("pairs", "expected " + std::to_string(n * n) + " entries (nodes^2), got " +
+                                std::to_string(data.pairs.size()));
+    const uint64_t ncoeffs = data.coeffs.size();
+    for (size_t k = 0; k < data.pairs.size(); ++k) {
+        const auto &p = data.pairs[k];
+        auto where = [&] {
+            return "pair (" + std::to_string(k / n) + ", " + std::to_string(k % n) + ")";
+        };
+        if ((p.ms == 0) != (p.md == 0))
+            throw fail(where(), "ms and md must both be zero or both positive");
+        if (p.ms == 0)
+            continue;
+        if (p.ms % 2 != 1 || p.ms > uint32_t(2 * kMaxOrderS + 1))
+            throw fail(where(), "ms = " + std::to_string(p.ms) + ": expected an odd count <= " +
+                                    std::to_string(2 * kMaxOrderS + 1));
+        if (p.md > uint32_t(kMaxOrderD))
+            throw fail(where(), "md = " + std::to_string(p.md) + ": expected at most " +
+                                    std::to_string(kMaxOrderD));
+        uint64_t end = uint64_t(p.offset) + uint64_t(data.channels) * p.ms * p.md;
+        if (end > ncoeffs)
+            throw fail(where(), "coefficients [" + std::to_string(p.offset) + ", " +
+                                    std::to_string(end) + ") run past the " +
+                                    std::to_string(ncoeffs) + " stored");
+    }
+    for (size_t k = 0; k < data.coeffs.size(); ++k)
+        if (!std::isfinite(data.coeffs[k]))
+            throw fail("coeffs[" + std::to_string(k) + "]", "not a finite number");
+    if (!(std::isfinite(data.alpha[0]) && std::isfinite(data.alpha[1])))
+        throw fail("alpha", "not a finite number");
+
+    Table t;
+    t.d_ = std::move(data);
+    t.name_ = name;
+    t.n_ = int(n);
+    for (const auto &p : t.d_.pairs) {
+        t.max_k_ = std::max(t.max_k_, int(p.ms / 2));
+        t.max_md_ = std::max(t.max_md_, int(p.md));
+    }
+    t.build_sampling_tables();
+    return t;
+}
+
+inline void Table::build_sampling_tables() {
+    const int nm = max_k_ + 1;
+    marg_.assign(size_t(n_) * n_ * nm, 0.0f);
+    cdf_.assign(size_t(n_) * n_ * nm, 0.0);
+    for (int i = 0; i < n_; ++i)
+        for (int o = 0; o < n_; ++o) {
+            const auto &p = pair(i, o);
+            int K = int(p.ms / 2), md = int(p.md);
+            float *m = marg_.data() + (size_t(i) * n_ + o) * nm;
+            // Integrating over phi_d keeps the terms with s + d = 0: A[-j, j].
+            for (int j = 0; j <= K && j < md; ++j)
+                m[j] = coeffs(p)[(K - j) * md + j];
+        }
+    std::vector<double> values(n_), cum(n_);
+    for (int i = 0; i < n_; ++i)
+        for (int j = 0; j < nm; ++j) {
+            for (int o = 0; o < n_; ++o)
+                values[o] = marginal(i, o)[j];
+            integrate_catmull_rom(nodes(), n_, values.data(), cum.data());
+            for (int o = 0; o < n_; ++o)
+                cdf_[(size_t(i) * n_ + o) * nm + j] = cum[o];
+        }
+    int nq = max_k_ + max_md_;
+    recip_.assign(size_t((nq + 7) / 8 * 8 + 8), 0.0);
+    for (int q = 1; q < nq; ++q)
+        recip_[q] = 1.0 / q;
+    recip_f_.assign(recip_.begin(), recip_.end());
+}
+
+// Defined in scatfun.hpp (included below) so that including this header is
+// enough to call Table::load.
+Table read_scatfun(const std::string &path);
+bool is_scatfun_file(const std::string &path);
+
+}  // namespace fbsdf
+
+#include "load.hpp"
