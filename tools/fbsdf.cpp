@@ -1,0 +1,307 @@
+// The fbsdf command-line tool: inspect a table, evaluate it and sample it from
+// scripts. The line formats of `eval` and `sample` are an interface (issue 2):
+// extend them only compatibly.
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fourierbsdf/fourierbsdf.hpp>
+
+#include "commands.hpp"
+
+namespace {
+
+struct Vec {
+    double x = 0, y = 0, z = 0;
+};
+
+int usage(std::FILE *out) {
+    std::fprintf(out,
+                 "usage: fbsdf COMMAND [options]\n"
+                 "\n"
+                 "  info FILE [--json]            describe a table (SCATFUN v1/v2 or .fbsdf)\n"
+                 "  eval FILE [--radiance-scale]  read 'wix wiy wiz wox woy woz' lines from stdin,\n"
+                 "                                print the C values (R G B if C = 3) and the pdf\n"
+                 "  sample FILE                   read 'wix wiy wiz u1 u2' lines from stdin,\n"
+                 "                                print 'wox woy woz pdf w_1 .. w_C'\n"
+                 "  make MODEL [options] -o OUT   project an analytic BSDF (fbsdf make --help)\n"
+                 "  convert IN OUT [options]      truncate / convert a table (fbsdf convert --help)\n"
+                 "  version                       print the library version\n"
+                 "\n"
+                 "Directions: local frame, z = normal, both pointing away from the surface.\n"
+                 "Values are f * |cos theta_o| as stored in the table.\n");
+    return out == stdout ? 0 : 2;
+}
+
+int fail(const std::string &msg) {
+    std::fprintf(stderr, "fbsdf: %s\n", msg.c_str());
+    return 1;
+}
+
+// The file's own description, read from its first bytes.
+struct FileKind {
+    std::string format = "unknown";
+    int version = 0;
+    unsigned long long bytes = 0;
+};
+
+FileKind file_kind(const std::string &path) {
+    FileKind k;
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
+    if (!in)
+        return k;
+    k.bytes = static_cast<unsigned long long>(in.tellg());
+    in.seekg(0);
+    char head[8] = {};
+    in.read(head, 8);
+    if (in.gcount() == 8 && std::memcmp(head, "SCATFUN", 7) == 0) {
+        k.format = "SCATFUN";
+        k.version = static_cast<unsigned char>(head[7]);
+    } else if (in.gcount() >= 5 && std::memcmp(head, "FBSDF", 5) == 0) {
+        k.format = "fbsdf";
+        k.version = static_cast<unsigned char>(head[7]);
+    }
+    return k;
+}
+
+std::string json_escape(const std::string &s) {
+    std::string r;
+    for (char c : s) {
+        unsigned char u = static_cast<unsigned char>(c);
+        if (c == '"' || c == '\\') {
+            r += '\\';
+            r += c;
+        } else if (u < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04x", u);
+            r += buf;
+        } else {
+            r += c;
+        }
+    }
+    return r;
+}
+
+// Number of (mu_i, mu_o) pairs that hold at least one coefficient.
+size_t nonempty_pairs(const fbsdf::Table &t) {
+    size_t count = 0;
+    for (const auto &p : t.data().pairs)
+        count += p.ms > 0 && p.md > 0;
+    return count;
+}
+
+int cmd_info(int argc, char **argv) {
+    std::string path;
+    bool json = false;
+    for (int a = 1; a < argc; ++a) {
+        std::string arg = argv[a];
+        if (arg == "--json")
+            json = true;
+        else if (path.empty() && (arg.empty() || arg[0] != '-'))
+            path = arg;
+        else
+            return fail("info: unexpected argument '" + arg + "'");
+    }
+    if (path.empty())
+        return fail("info: expected a FILE");
+    fbsdf::Table t = fbsdf::Table::load(path);
+    FileKind k = file_kind(path);
+    const auto &d = t.data();
+    const char *kind = t.anisotropic() ? "anisotropic" : "isotropic";
+    if (json) {
+        std::printf("{\n");
+        std::printf("  \"file\": \"%s\",\n", json_escape(path).c_str());
+        std::printf("  \"format\": \"%s\",\n", k.format.c_str());
+        std::printf("  \"version\": %d,\n", k.version);
+        std::printf("  \"kind\": \"%s\",\n", kind);
+        std::printf("  \"nodes\": %d,\n", t.node_count());
+        std::printf("  \"max_order_s\": %d,\n", t.max_order_s());
+        std::printf("  \"max_order_d\": %d,\n", t.max_order_d());
+        std::printf("  \"channels\": %d,\n", t.channels());
+        std::printf("  \"eta\": %.9g,\n", double(t.eta()));
+        std::printf("  \"alpha\": [%.9g, %.9g],\n", double(d.alpha[0]), double(d.alpha[1]));
+        std::printf("  \"pairs\": %zu,\n", d.pairs.size());
+        std::printf("  \"nonempty_pairs\": %zu,\n", nonempty_pairs(t));
+        std::printf("  \"coefficients\": %zu,\n", t.coeff_count());
+        std::printf("  \"bytes\": %llu,\n", k.bytes);
+        std::printf("  \"memory_bytes\": %zu,\n", t.memory_bytes());
+        std::printf("  \"metadata\": \"%s\"\n", json_escape(t.metadata()).c_str());
+        std::printf("}\n");
+    } else {
+        std::printf("file          %s\n", path.c_str());
+        std::printf("format        %s version %d\n", k.format.c_str(), k.version);
+        std::printf("kind          %s\n", kind);
+        std::printf("nodes         %d\n", t.node_count());
+        std::printf("max orders    %d in phi_s (|s| <= K), %d in phi_d\n", t.max_order_s(),
+                    t.max_order_d());
+        std::printf("channels      %d%s\n", t.channels(), t.channels() == 3 ? " (Y, R, B)" : " (Y)");
+        std::printf("eta           %.9g\n", double(t.eta()));
+        std::printf("alpha         %.9g %.9g\n", double(d.alpha[0]), double(d.alpha[1]));
+        std::printf("pairs         %zu (%zu non-empty)\n", d.pairs.size(), nonempty_pairs(t));
+        std::printf("coefficients  %zu\n", t.coeff_count());
+        std::printf("bytes         %llu (file), %zu (in memory)\n", k.bytes, t.memory_bytes());
+        if (!t.metadata().empty())
+            std::printf("metadata      %s\n", t.metadata().c_str());
+    }
+    return 0;
+}
+
+// Parses exactly `n` numbers from a line; false on too few, too many or junk.
+bool parse_numbers(const std::string &line, int n, double *out) {
+    const char *p = line.c_str();
+    for (int k = 0; k < n; ++k) {
+        char *end = nullptr;
+        errno = 0;
+        out[k] = std::strtod(p, &end);
+        if (end == p)
+            return false;
+        p = end;
+    }
+    while (*p == ' ' || *p == '\t' || *p == '\r')
+        ++p;
+    return *p == '\0';
+}
+
+bool skip_line(const std::string &line) {
+    size_t first = line.find_first_not_of(" \t\r");
+    return first == std::string::npos || line[first] == '#';
+}
+
+// Loads FILE (argv[1]) and parses the flags of eval / sample.
+struct QueryArgs {
+    std::string path;
+    bool radiance_scale = false;
+};
+
+bool parse_query_args(const char *cmd, int argc, char **argv, bool allow_scale, QueryArgs &q,
+                      int &status) {
+    for (int a = 1; a < argc; ++a) {
+        std::string arg = argv[a];
+        if (allow_scale && arg == "--radiance-scale")
+            q.radiance_scale = true;
+        else if (q.path.empty() && (arg.empty() || arg[0] != '-'))
+            q.path = arg;
+        else {
+            status = fail(std::string(cmd) + ": unexpected argument '" + arg + "'");
+            return false;
+        }
+    }
+    if (q.path.empty()) {
+        status = fail(std::string(cmd) + ": expected a FILE");
+        return false;
+    }
+    return true;
+}
+
+int cmd_eval(int argc, char **argv) {
+    QueryArgs q;
+    int status = 0;
+    if (!parse_query_args("eval", argc, argv, true, q, status))
+        return status;
+    fbsdf::Table t = fbsdf::Table::load(q.path);
+    fbsdf::BSDF<double> bsdf(t);
+    const int C = t.channels();
+    std::string line;
+    long lineno = 0;
+    while (std::getline(std::cin, line)) {
+        ++lineno;
+        if (skip_line(line))
+            continue;
+        double v[6];
+        if (!parse_numbers(line, 6, v))
+            return fail("eval: stdin line " + std::to_string(lineno) +
+                        ": expected 6 numbers 'wix wiy wiz wox woy woz'");
+        Vec wi{v[0], v[1], v[2]}, wo{v[3], v[4], v[5]};
+        fbsdf::EvalPdf<double> ep = bsdf.eval_pdf(wi, wo);
+        double scale = q.radiance_scale ? bsdf.radiance_scale(wi, wo) : 1.0;
+        for (int c = 0; c < C; ++c)
+            std::printf("%.9g ", ep.value[c] * scale);
+        std::printf("%.9g\n", ep.pdf);
+    }
+    return 0;
+}
+
+int cmd_sample(int argc, char **argv) {
+    QueryArgs q;
+    int status = 0;
+    if (!parse_query_args("sample", argc, argv, false, q, status))
+        return status;
+    fbsdf::Table t = fbsdf::Table::load(q.path);
+    fbsdf::BSDF<double> bsdf(t);
+    const int C = t.channels();
+    std::string line;
+    long lineno = 0;
+    while (std::getline(std::cin, line)) {
+        ++lineno;
+        if (skip_line(line))
+            continue;
+        double v[5];
+        if (!parse_numbers(line, 5, v))
+            return fail("sample: stdin line " + std::to_string(lineno) +
+                        ": expected 5 numbers 'wix wiy wiz u1 u2'");
+        Vec wi{v[0], v[1], v[2]};
+        fbsdf::BSDFSample<double, Vec> s = bsdf.sample(wi, v[3], v[4]);
+        if (!s.valid) {
+            std::printf("0 0 0 0");
+            for (int c = 0; c < C; ++c)
+                std::printf(" 0");
+            std::printf("\n");
+            continue;
+        }
+        std::printf("%.9g %.9g %.9g %.9g", s.wo.x, s.wo.y, s.wo.z, s.pdf);
+        for (int c = 0; c < C; ++c)
+            std::printf(" %.9g", s.weight[c]);
+        std::printf("\n");
+    }
+    return 0;
+}
+
+#if !defined(FBSDF_TOOL_HAS_MAKE) || !defined(FBSDF_TOOL_HAS_CONVERT)
+int missing(const char *cmd) { return fail(std::string(cmd) + ": not built into this fbsdf"); }
+#endif
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    if (argc < 2)
+        return usage(stderr);
+    std::string cmd = argv[1];
+    try {
+        if (cmd == "info")
+            return cmd_info(argc - 1, argv + 1);
+        if (cmd == "eval")
+            return cmd_eval(argc - 1, argv + 1);
+        if (cmd == "sample")
+            return cmd_sample(argc - 1, argv + 1);
+        if (cmd == "make")
+#ifdef FBSDF_TOOL_HAS_MAKE
+            return fbsdf_make_main(argc - 1, argv + 1);
+#else
+            return missing("make");
+#endif
+        if (cmd == "convert")
+#ifdef FBSDF_TOOL_HAS_CONVERT
+            return fbsdf_convert_main(argc - 1, argv + 1);
+#else
+            return missing("convert");
+#endif
+        if (cmd == "version" || cmd == "--version") {
+            std::printf("fbsdf %s\n", FBSDF_VERSION_STRING);
+            return 0;
+        }
+        if (cmd == "help" || cmd == "--help" || cmd == "-h")
+            return usage(stdout);
+    } catch (const std::exception &e) {
+        return fail(e.what());
+    }
+    std::fprintf(stderr, "fbsdf: unknown command '%s'\n\n", cmd.c_str());
+    return usage(stderr);
+}
