@@ -19,6 +19,7 @@
 // The file's own CDF table is not used: table.hpp recomputes it in double
 // from the coefficients, which is what the CDF is defined to be.
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -32,6 +33,59 @@ namespace fbsdf {
 namespace detail {
 constexpr char kScatfunMagic[7] = {'S', 'C', 'A', 'T', 'F', 'U', 'N'};
 constexpr uint32_t kScatfunFlagBSDF = 1, kScatfunFlagExtrapolated = 2;
+
+// Calls each(pair) once per distinct non-empty coefficient range, in offset
+// order, and throws overlap(p, q) (pair indices) when two ranges overlap
+// without being identical: such a file gives one coefficient two meanings.
+// Files keep their pairs in offset order, so the index sort is a fallback.
+template <class Overlap, class Each>
+inline void check_pair_ranges(const std::vector<TableData::Pair> &pairs, uint32_t channels,
+                              const Overlap &overlap, const Each &each) {
+    auto end_of = [&](const TableData::Pair &q) {
+        return uint64_t(q.offset) + uint64_t(channels) * q.ms * q.md;
+    };
+    const size_t none = SIZE_MAX;
+    size_t prev = none, widest = none;
+    uint64_t max_end = 0;
+    auto visit = [&](size_t p) {
+        const TableData::Pair &q = pairs[p];
+        if (prev != none && q.offset == pairs[prev].offset) {
+            const TableData::Pair &r = pairs[prev];
+            if (q.ms != r.ms || q.md != r.md)
+                throw overlap(p, prev);
+            return;  // the same range again
+        }
+        if (prev != none && q.offset < max_end)
+            throw overlap(p, widest);
+        each(q);
+        prev = p;
+        if (end_of(q) > max_end) {
+            max_end = end_of(q);
+            widest = p;
+        }
+    };
+    bool sorted = true;
+    uint32_t last = 0;
+    for (const TableData::Pair &q : pairs)
+        if (q.ms) {
+            sorted = sorted && q.offset >= last;
+            last = q.offset;
+        }
+    if (sorted) {
+        for (size_t p = 0; p < pairs.size(); ++p)
+            if (pairs[p].ms)
+                visit(p);
+        return;
+    }
+    std::vector<uint32_t> order;
+    for (size_t p = 0; p < pairs.size(); ++p)
+        if (pairs[p].ms)
+            order.push_back(uint32_t(p));
+    std::stable_sort(order.begin(), order.end(),
+                     [&](uint32_t a, uint32_t b) { return pairs[a].offset < pairs[b].offset; });
+    for (uint32_t p : order)
+        visit(p);
+}
 }  // namespace detail
 
 inline bool is_scatfun_file(const std::string &path) {
@@ -126,42 +180,52 @@ inline Table read_scatfun(const std::string &path) {
                                 std::to_string(zeros) + " zeros");
     in.skip(4ull * n_params + 4ull * n_param_values, "parameters");
     in.skip(4 * cdf_words, "CDF table");
-    std::vector<uint32_t> offsets(static_cast<size_t>(offset_words));
-    in.read_words(offsets.data(), offset_words, "offset table");
+    // The offset table is read straight into the pairs (a v1 entry of two
+    // words is widened in place, last entry first) so that loading holds no
+    // second copy of it: the peak allocation stays near the file's size.
+    static_assert(sizeof(TableData::Pair) == 12, "Pair is three uint32 words");
+    d.pairs.resize(size_t(nn));
+    unsigned char *raw = reinterpret_cast<unsigned char *>(d.pairs.data());
+    in.read_bytes(raw, 4 * offset_words, "offset table");
+    if (!detail::host_is_little_endian())
+        detail::byteswap4(raw, size_t(offset_words));
     d.coeffs.resize(n_coeffs);
     in.read_words(d.coeffs.data(), n_coeffs, "coefficients");
     d.metadata.resize(n_meta);
     in.read_bytes(&d.metadata[0], n_meta, "metadata");
 
-    d.pairs.resize(size_t(nn));
-    for (uint64_t p = 0; p < nn; ++p) {
-        TableData::Pair &q = d.pairs[size_t(p)];
-        const std::string where = "offset table entry (" + std::to_string(p / n) + ", " +
-                                  std::to_string(p % n) + ")";
+    auto where = [&](uint64_t p) {
+        return "offset table entry (" + std::to_string(p / n) + ", " + std::to_string(p % n) + ")";
+    };
+    for (uint64_t p = nn; p-- > 0;) {
+        uint32_t w[3];
         uint32_t offset, ms, md;
         if (version == 1) {
-            offset = offsets[2 * p];
-            md = offsets[2 * p + 1];
+            std::memcpy(w, raw + 8 * p, 8);
+            offset = w[0];
+            md = w[1];
             ms = md ? 1 : 0;
             if (md > max_order_d)
-                throw fail(where, "length " + std::to_string(md) + " exceeds nMaxOrder " +
-                                      std::to_string(max_order_d));
+                throw fail(where(p), "length " + std::to_string(md) + " exceeds nMaxOrder " +
+                                         std::to_string(max_order_d));
         } else {
-            offset = offsets[3 * p];
-            ms = offsets[3 * p + 1];
-            md = offsets[3 * p + 2];
+            std::memcpy(w, raw + 12 * p, 12);
+            offset = w[0];
+            ms = w[1];
+            md = w[2];
             if (ms == 0 || md == 0)
                 ms = md = 0;
             else if (ms % 2 != 1 || ms > max_order_s || md > max_order_d)
-                throw fail(where, "orders " + std::to_string(ms) + " x " + std::to_string(md) +
-                                      " exceed the header's " + std::to_string(max_order_s) +
-                                      " x " + std::to_string(max_order_d) + " or ms is even");
+                throw fail(where(p), "orders " + std::to_string(ms) + " x " + std::to_string(md) +
+                                         " exceed the header's " + std::to_string(max_order_s) +
+                                         " x " + std::to_string(max_order_d) + " or ms is even");
         }
         uint64_t end = uint64_t(offset) + uint64_t(n_channels) * ms * md;
         if (ms && end > n_coeffs)
-            throw fail(where, "coefficients [" + std::to_string(offset) + ", " +
-                                  std::to_string(end) + ") run past nCoeffs = " +
-                                  std::to_string(n_coeffs));
+            throw fail(where(p), "coefficients [" + std::to_string(offset) + ", " +
+                                     std::to_string(end) + ") run past nCoeffs = " +
+                                     std::to_string(n_coeffs));
+        TableData::Pair &q = d.pairs[size_t(p)];
         q.offset = ms ? offset : 0;
         q.ms = ms;
         q.md = md;
@@ -169,20 +233,23 @@ inline Table read_scatfun(const std::string &path) {
     for (uint64_t c = 0; c < n_coeffs; ++c)
         if (!std::isfinite(d.coeffs[size_t(c)]))
             throw fail("coefficients", "entry " + std::to_string(c) + " is not a finite number");
-    if (version == 2) {
-        // Pairs may share storage in a hostile file; double each stored
-        // coefficient exactly once.
-        std::vector<bool> done(d.coeffs.size(), false);
-        for (const auto &q : d.pairs)
-            for (uint32_t c = 0; c < n_channels * q.ms; ++c)
-                for (uint32_t j = 1; j < q.md; ++j) {
-                    size_t idx = size_t(q.offset) + size_t(c) * q.md + j;
-                    if (!done[idx]) {
-                        d.coeffs[idx] *= 2.0f;
-                        done[idx] = true;
-                    }
-                }
-    }
+    detail::check_pair_ranges(d.pairs, n_channels, [&](size_t p, size_t other) {
+        const auto &a = d.pairs[p], &b = d.pairs[other];
+        const uint64_t ea = a.offset + uint64_t(n_channels) * a.ms * a.md;
+        const uint64_t eb = b.offset + uint64_t(n_channels) * b.ms * b.md;
+        return fail(where(p), "coefficients [" + std::to_string(a.offset) + ", " +
+                                  std::to_string(ea) + ") overlap those of " + where(other) +
+                                  " [" + std::to_string(b.offset) + ", " + std::to_string(eb) +
+                                  "); pairs may only share identical ranges");
+    }, [&](const TableData::Pair &q) {
+        // v2 stores a[s,d] of the symmetric series: A[s,d>=1] = 2 a[s,d].
+        // Called once per distinct range, so shared storage is doubled once.
+        if (version != 2)
+            return;
+        for (uint32_t r = 0; r < n_channels * q.ms; ++r)
+            for (uint32_t j = 1; j < q.md; ++j)
+                d.coeffs[size_t(q.offset) + size_t(r) * q.md + j] *= 2.0f;
+    });
     return Table::from_data(std::move(d), path);
 }
 
