@@ -1,0 +1,11 @@
+# Benchmarks (issue 2 "Speed", issue 5). Built in CI so they keep compiling,
+# never run there as timing tests: scripts/bench-report.sh runs them.
+
+find_package(Threads REQUIRED)
+
+add_executable(fbsdf_bench ${CMAKE_CURRENT_SOURCE_DIR}/fbsdf_bench.cpp)
+target_include_directories(fbsdf_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fbsdf_bench PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings Threads::Threads)
+target_compile_features(fbsdf_bench PRIVATE cxx_std_17)
+get_filename_component(_fbsdf_bench_data "${fourierbsdf_SOURCE_DIR}/../shared/data" ABSOLUTE)
+target_compile_definitions(fbsdf_bench PRIVATE FBSDF_BENCH_DEFAULT_DATA="${_fbsdf_bench_data}")

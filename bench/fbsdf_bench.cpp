@@ -1,0 +1,501 @@
+// fbsdf_bench: ns per call of eval, pdf, eval_pdf and sample for the library
+// and for the plain reference of plain_bsdf.hpp, float and double, coherent
+// and incoherent query streams, 1..N threads (issue 2 "Speed", issue 5).
+// Output: a human-readable table per table file and one line per measurement
+//   BENCH <table> <query>/<type>/<stream> <impl> <threads> <ns_per_call>
+// (see docs/bench.md). Not a test: it never fails on timing.
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fourierbsdf/fourierbsdf.hpp>
+
+#include "harness.hpp"
+#include "plain_bsdf.hpp"
+
+namespace {
+
+using bench::Stream;
+
+#ifndef FBSDF_BENCH_DEFAULT_DATA
+#define FBSDF_BENCH_DEFAULT_DATA "../shared/data"
+#endif
+
+const char *const kCalls[] = {"eval", "pdf", "eval_pdf", "sample"};
+
+struct Options {
+    std::vector<std::string> tables;
+    size_t queries = 1000000;
+    size_t plain_queries = 20000;
+    size_t warmup = 100000;
+    size_t check_queries = 5000;
+    int runs = 5;
+    std::vector<int> threads = {1, 2};
+    std::vector<std::string> types = {"f32", "f64"};
+    std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
+    std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
+    bool plain = true;
+    std::string csv;
+    uint64_t seed = 20140701;
+};
+
+struct Row {
+    std::string table, call, type, stream, impl;
+    int threads;
+    double ns, min_ns, max_ns, cpu_ns, bytes;
+};
+
+std::vector<std::string> split(const std::string &s) {
+    std::vector<std::string> out;
+    std::stringstream ss(s);
+    std::string item;
+    while (std::getline(ss, item, ','))
+        if (!item.empty())
+            out.push_back(item);
+    return out;
+}
+
+std::string table_label(const std::string &path) {
+    std::string base = path.substr(path.find_last_of('/') + 1);
+    for (const char *ext : {".bsdf", ".fbsdf"}) {
+        size_t l = std::strlen(ext);
+        if (base.size() > l && base.compare(base.size() - l, l, ext) == 0)
+            return base.substr(0, base.size() - l);
+    }
+    return base;
+}
+
+[[noreturn]] void usage(int code) {
+    std::fprintf(code ? stderr : stdout,
+                 "usage: fbsdf_bench [--table FILE]... [options]\n"
+                 "  --table FILE         time this table (repeatable); default: the reference\n"
+                 "                       tables roughgold_alpha_0.2 and aniso_gold_rgb_a0.2_0.4\n"
+                 "                       in --data DIR\n"
+                 "  --data DIR           folder of the default tables (default %s)\n"
+                 "  --queries N          queries per run for the library (default 1000000)\n"
+                 "  --plain-queries N    queries per run for the plain reference (default 20000)\n"
+                 "  --runs N             timed runs, the median is reported (default 5)\n"
+                 "  --threads LIST       e.g. 1,2 (default 1,2)\n"
+                 "  --types LIST         f32,f64 (default both)\n"
+                 "  --streams LIST       incoherent,coherent (default both)\n"
+                 "  --calls LIST         eval,pdf,eval_pdf,sample (default all)\n"
+                 "  --no-plain           skip the plain reference\n"
+                 "  --csv FILE           also write every measurement as CSV\n"
+                 "  --seed N             query seed (default 20140701)\n",
+                 FBSDF_BENCH_DEFAULT_DATA);
+    std::exit(code);
+}
+
+Options parse(int argc, char **argv) {
+    Options o;
+    std::string data = FBSDF_BENCH_DEFAULT_DATA;
+    auto value = [&](int &i) -> std::string {
+        if (i + 1 >= argc) {
+            std::fprintf(stderr, "fbsdf_bench: %s needs a value\n", argv[i]);
+            usage(2);
+        }
+        return argv[++i];
+    };
+    auto count = [&](int &i) -> size_t {
+        std::string v = value(i);
+        char *end = nullptr;
+        unsigned long long n = std::strtoull(v.c_str(), &end, 10);
+        if (!end || *end || n == 0) {
+            std::fprintf(stderr, "fbsdf_bench: %s: expected a positive integer, got '%s'\n",
+                         argv[i - 1], v.c_str());
+            usage(2);
+        }
+        return size_t(n);
+    };
+    for (int i = 1; i < argc; ++i) {
+        std::string a = argv[i];
+        if (a == "--table")
+            o.tables.push_back(value(i));
+        else if (a == "--data")
+            data = value(i);
+        else if (a == "--queries")
+            o.queries = count(i);
+        else if (a == "--plain-queries")
+            o.plain_queries = count(i);
+        else if (a == "--runs")
+            o.runs = int(count(i));
+        else if (a == "--seed")
+            o.seed = count(i);
+        else if (a == "--no-plain")
+            o.plain = false;
+        else if (a == "--csv")
+            o.csv = value(i);
+        else if (a == "--threads") {
+            o.threads.clear();
+            for (auto &t : split(value(i))) {
+                int n = std::atoi(t.c_str());
+                if (n < 1 || n > 256) {
+                    std::fprintf(stderr, "fbsdf_bench: --threads: bad count '%s'\n", t.c_str());
+                    usage(2);
+                }
+                o.threads.push_back(n);
+            }
+        } else if (a == "--types") {
+            o.types = split(value(i));
+            for (auto &t : o.types)
+                if (t != "f32" && t != "f64") {
+                    std::fprintf(stderr, "fbsdf_bench: --types: expected f32 or f64, got '%s'\n",
+                                 t.c_str());
+                    usage(2);
+                }
+        } else if (a == "--streams") {
+            o.streams.clear();
+            for (auto &s : split(value(i))) {
+                if (s == "incoherent")
+                    o.streams.push_back(Stream::Incoherent);
+                else if (s == "coherent")
+                    o.streams.push_back(Stream::Coherent);
+                else {
+                    std::fprintf(stderr, "fbsdf_bench: --streams: unknown '%s'\n", s.c_str());
+                    usage(2);
+                }
+            }
+        } else if (a == "--calls") {
+            o.calls = split(value(i));
+            for (auto &c : o.calls)
+                if (std::find(std::begin(kCalls), std::end(kCalls), c) == std::end(kCalls)) {
+                    std::fprintf(stderr, "fbsdf_bench: --calls: unknown '%s'\n", c.c_str());
+                    usage(2);
+                }
+        } else if (a == "-h" || a == "--help")
+            usage(0);
+        else {
+            std::fprintf(stderr, "fbsdf_bench: unknown argument '%s'\n", a.c_str());
+            usage(2);
+        }
+    }
+    if (o.tables.empty())
+        for (const char *f : {"roughgold_alpha_0.2.bsdf", "aniso_gold_rgb_a0.2_0.4.bsdf"})
+            o.tables.push_back(data + "/" + f);
+    if (o.threads.empty() || o.types.empty() || o.streams.empty() || o.calls.empty())
+        usage(2);
+    return o;
+}
+
+// Bytes of coefficients (and sampling tables) one query reads, counted from
+// the spline weights and the pair orders: the library blends only the pairs
+// with a non-zero weight; the plain reference blends all in-range pairs.
+struct Bytes {
+    double lib = 0, plain = 0;
+};
+
+struct Neighbours {
+    int off[2];
+    double w[2][4];
+};
+
+bool neighbours(const fbsdf::Table &t, double mu_i, double mu_o, Neighbours &nb) {
+    return fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), mu_i, nb.off[0], nb.w[0]) &&
+           fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), mu_o, nb.off[1], nb.w[1]);
+}
+
+// Pair coefficient bytes for `channels` channels.
+Bytes pair_bytes(const fbsdf::Table &t, const Neighbours &nb, int channels) {
+    Bytes b;
+    const int n = t.node_count();
+    for (int a = 0; a < 4; ++a)
+        for (int c = 0; c < 4; ++c) {
+            int i = nb.off[0] + a, o = nb.off[1] + c;
+            if (i < 0 || i >= n || o < 0 || o >= n)
+                continue;
+            const auto &p = t.pair(i, o);
+            double bytes = double(channels) * p.ms * p.md * sizeof(float);
+            b.plain += bytes;
+            if (nb.w[0][a] != 0.0 && nb.w[0][a] * nb.w[1][c] != 0.0)
+                b.lib += bytes;
+        }
+    return b;
+}
+
+// CDF / marginal entries of one blend over the incident weights.
+double cdf_blend_bytes(const fbsdf::Table &t, const double *w, bool skip_zero, size_t entry) {
+    int k = 0;
+    for (int a = 0; a < 4; ++a)
+        k += !skip_zero || w[a] != 0.0;
+    return double(k) * t.marginal_orders() * double(entry);
+}
+
+template <typename T>
+Bytes query_bytes(const fbsdf::Table &t, const std::string &call, const bench::Queries<T> &q,
+                  size_t count) {
+    fbsdf::BSDF<T> bsdf(t);
+    Bytes total;
+    const int C = t.channels();
+    const int n = t.node_count();
+    int lg = 0;
+    while ((1 << lg) < n)
+        ++lg;
+    count = std::min(count, q.size());
+    for (size_t k = 0; k < count; ++k) {
+        Neighbours nb;
+        double mu_i = double(q.wi[k].z), mu_o = -double(q.wo[k].z);
+        if (call == "sample") {
+            auto s = bsdf.sample(q.wi[k], q.u1[k], q.u2[k]);
+            if (!s.valid)
+                continue;
+            mu_o = -double(s.wo.z);
+        }
+        if (!neighbours(t, mu_i, mu_o, nb))
+            continue;
+        Bytes b;
+        if (call == "eval") {
+            b = pair_bytes(t, nb, C);
+        } else if (call == "pdf" || call == "eval_pdf") {
+            b = pair_bytes(t, nb, call == "pdf" ? 1 : C);
+            b.lib += cdf_blend_bytes(t, nb.w[0], true, sizeof(double));
+            b.plain += cdf_blend_bytes(t, nb.w[0], false, sizeof(double));
+        } else {
+            // Library: binary search over the CDF (about log2 n + 2 blends),
+            // four marginal values, the luminance blend, then all channels.
+            Bytes y = pair_bytes(t, nb, 1), all = pair_bytes(t, nb, C);
+            b.lib = y.lib + (C > 1 ? all.lib : 0.0) +
+                    (lg + 2) * cdf_blend_bytes(t, nb.w[0], true, sizeof(double)) +
+                    4 * cdf_blend_bytes(t, nb.w[0], true, sizeof(float));
+            // Plain: marginal and CDF at every node, luminance blend, all channels.
+            b.plain = y.plain + all.plain +
+                      n * cdf_blend_bytes(t, nb.w[0], false, sizeof(double) + sizeof(double));
+        }
+        total.lib += b.lib;
+        total.plain += b.plain;
+    }
+    if (count) {
+        total.lib /= double(count);
+        total.plain /= double(count);
+    }
+    return total;
+}
+
+// The plain reference and the library must agree, or the ratios mean nothing.
+template <typename T>
+void cross_check(const fbsdf::Table &t, const bench::Queries<T> &q, size_t count,
+                 const char *type) {
+    fbsdf::BSDF<T> lib(t);
+    bench::PlainBSDF<T> plain(t);
+    count = std::min(count, q.size());
+    double peak = 0, peak_pdf = 0;
+    std::vector<double> pv(count * 3), pp(count);
+    for (size_t k = 0; k < count; ++k) {
+        auto v = plain.eval(q.wi[k], q.wo[k]);
+        for (int c = 0; c < 3; ++c) {
+            pv[k * 3 + c] = double(v.v[c]);
+            peak = std::max(peak, pv[k * 3 + c]);
+        }
+        pp[k] = double(plain.pdf(q.wi[k], q.wo[k]));
+        peak_pdf = std::max(peak_pdf, pp[k]);
+    }
+    double de = 0, dp = 0, dw = 0, dsp = 0;
+    size_t valid_mismatch = 0, far = 0, valid = 0;
+    for (size_t k = 0; k < count; ++k) {
+        auto v = lib.eval(q.wi[k], q.wo[k]);
+        for (int c = 0; c < 3; ++c)
+            de = std::max(de, std::abs(double(v[c]) - pv[k * 3 + c]) /
+                                  std::max(std::abs(pv[k * 3 + c]), 1e-3 * peak));
+        dp = std::max(dp, std::abs(double(lib.pdf(q.wi[k], q.wo[k])) - pp[k]) /
+                              std::max(pp[k], 1e-3 * peak_pdf));
+        auto sl = lib.sample(q.wi[k], q.u1[k], q.u2[k]);
+        auto sp = plain.sample(q.wi[k], q.u1[k], q.u2[k]);
+        if (sl.valid != sp.valid) {
+            ++valid_mismatch;
+            continue;
+        }
+        if (!sl.valid)
+            continue;
+        ++valid;
+        double dx = double(sl.wo.x) - double(sp.wo.x), dy = double(sl.wo.y) - double(sp.wo.y),
+               dz = double(sl.wo.z) - double(sp.wo.z);
+        double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+        dw = std::max(dw, dist);
+        if (dist > 1e-3)
+            ++far;
+        else
+            dsp = std::max(dsp, std::abs(double(sl.pdf) - double(sp.pdf)) / double(sp.pdf));
+    }
+    std::printf("  check %s (library vs plain, %zu queries): eval max rel diff %.2g, pdf %.2g; "
+                "sample: %zu valid, %zu validity mismatches, %zu directions > 1e-3 apart "
+                "(max %.2g), pdf max rel diff %.2g where they agree\n",
+                type, count, de, dp, valid, valid_mismatch, far, dw, dsp);
+}
+
+template <typename T>
+double library_call(const fbsdf::BSDF<T> &b, const std::string &call, const bench::Queries<T> &q,
+                    size_t lo, size_t hi) {
+    double s = 0;
+    if (call == "eval") {
+        for (size_t k = lo; k < hi; ++k) {
+            auto v = b.eval(q.wi[k], q.wo[k]);
+            s += double(v[0]) + double(v[1]) + double(v[2]);
+        }
+    } else if (call == "pdf") {
+        for (size_t k = lo; k < hi; ++k)
+            s += double(b.pdf(q.wi[k], q.wo[k]));
+    } else if (call == "eval_pdf") {
+        for (size_t k = lo; k < hi; ++k) {
+            auto v = b.eval_pdf(q.wi[k], q.wo[k]);
+            s += double(v.value[0]) + double(v.pdf);
+        }
+    } else {
+        for (size_t k = lo; k < hi; ++k) {
+            auto r = b.sample(q.wi[k], q.u1[k], q.u2[k]);
+            s += double(r.pdf) + double(r.wo.z) + double(r.weight[0]);
+        }
+    }
+    return s;
+}
+
+template <typename T>
+double plain_call(const bench::PlainBSDF<T> &b, const std::string &call,
+                  const bench::Queries<T> &q, size_t lo, size_t hi) {
+    double s = 0;
+    if (call == "eval") {
+        for (size_t k = lo; k < hi; ++k) {
+            auto v = b.eval(q.wi[k], q.wo[k]);
+            s += double(v.v[0]) + double(v.v[1]) + double(v.v[2]);
+        }
+    } else if (call == "pdf") {
+        for (size_t k = lo; k < hi; ++k)
+            s += double(b.pdf(q.wi[k], q.wo[k]));
+    } else if (call == "eval_pdf") {
+        for (size_t k = lo; k < hi; ++k) {
+            T p;
+            auto v = b.eval_pdf(q.wi[k], q.wo[k], p);
+            s += double(v.v[0]) + double(p);
+        }
+    } else {
+        for (size_t k = lo; k < hi; ++k) {
+            auto r = b.sample(q.wi[k], q.u1[k], q.u2[k]);
+            s += double(r.pdf) + double(r.wo.z) + double(r.weight.v[0]);
+        }
+    }
+    return s;
+}
+
+// ns/call (min, cpu) Mcalls/s bytes/q of one measurement.
+std::string cells(const Row &r) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%9.1f (%7.1f %7.1f) %9.3f %8.0f", r.ns, r.min_ns, r.cpu_ns,
+                  1e3 / r.ns, r.bytes);
+    return buf;
+}
+
+std::string load_average() {
+    std::ifstream f("/proc/loadavg");
+    std::string a, b, c;
+    if (!(f >> a >> b >> c))
+        return "unknown";
+    return a + " " + b + " " + c;
+}
+
+void print_bench(const Row &r) {
+    std::printf("BENCH %s %s/%s/%s %s %d %.2f\n", r.table.c_str(), r.call.c_str(), r.type.c_str(),
+                r.stream.c_str(), r.impl.c_str(), r.threads, r.ns);
+    std::fflush(stdout);
+}
+
+template <typename T>
+void run_type(const fbsdf::Table &t, const std::string &label, const std::string &type,
+              const Options &o, std::vector<Row> &rows) {
+    fbsdf::BSDF<T> lib(t);
+    bench::PlainBSDF<T> plain(t);
+    for (Stream stream : o.streams) {
+        bench::Queries<T> q = bench::make_queries<T>(o.queries, stream, o.seed);
+        if (stream == Stream::Incoherent && o.plain)
+            cross_check(t, q, o.check_queries, type.c_str());
+        std::printf("  %s %s                  library                      plain\n",
+                    type.c_str(), bench::stream_name(stream));
+        std::printf("  threads query     ns/call  (min, cpu)     Mcalls/s  bytes/q     ns/call  "
+                    "(min, cpu)     Mcalls/s  bytes/q  plain/library\n");
+        for (int th : o.threads)
+            for (const std::string &call : o.calls) {
+                Bytes bytes = query_bytes(t, call, q, 20000);
+                Row r{label, call, type, bench::stream_name(stream), "library", th, 0, 0, 0, 0,
+                      bytes.lib};
+                auto tl = bench::measure(q.size(), th, o.runs, o.warmup, [&](size_t lo, size_t hi) {
+                    return library_call(lib, call, q, lo, hi);
+                });
+                r.ns = tl.ns_per_call;
+                r.min_ns = tl.min_ns;
+                r.max_ns = tl.max_ns;
+                r.cpu_ns = tl.cpu_ns;
+                rows.push_back(r);
+                print_bench(r);
+                Row rp = r;
+                if (o.plain) {
+                    size_t np = std::min(o.plain_queries, q.size());
+                    auto tp = bench::measure(np, th, o.runs, np / 5 + 1, [&](size_t lo, size_t hi) {
+                        return plain_call(plain, call, q, lo, hi);
+                    });
+                    rp.impl = "plain";
+                    rp.ns = tp.ns_per_call;
+                    rp.min_ns = tp.min_ns;
+                    rp.max_ns = tp.max_ns;
+                    rp.cpu_ns = tp.cpu_ns;
+                    rp.bytes = bytes.plain;
+                    rows.push_back(rp);
+                    print_bench(rp);
+                    std::printf("  %7d %-9s %s  %s  %6.2fx\n", th, call.c_str(),
+                                cells(r).c_str(), cells(rp).c_str(), rp.ns / r.ns);
+                } else {
+                    std::printf("  %7d %-9s %s\n", th, call.c_str(), cells(r).c_str());
+                }
+                std::fflush(stdout);
+            }
+    }
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    Options o = parse(argc, argv);
+    std::vector<Row> rows;
+    std::printf("fbsdf_bench: %zu queries per run (plain reference: %zu), median of %d runs, "
+                "hardware threads %u, load average %s\n",
+                o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
+                std::thread::hardware_concurrency(), load_average().c_str());
+    for (const std::string &path : o.tables) {
+        fbsdf::Table t;
+        try {
+            t = fbsdf::Table::load(path);
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "fbsdf_bench: %s\n", e.what());
+            return 1;
+        }
+        const std::string label = table_label(path);
+        std::printf("\n== %s: %d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.1f MiB of "
+                    "coefficients\n",
+                    label.c_str(), t.node_count(), t.channels(), t.channels() > 1 ? "s" : "",
+                    t.max_order_s(), t.max_order_d(), double(t.eta()),
+                    double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0));
+        for (const std::string &type : o.types) {
+            if (type == "f32")
+                run_type<float>(t, label, type, o, rows);
+            else
+                run_type<double>(t, label, type, o, rows);
+        }
+    }
+    if (!o.csv.empty()) {
+        std::ofstream f(o.csv);
+        if (!f) {
+            std::fprintf(stderr, "fbsdf_bench: cannot write %s\n", o.csv.c_str());
+            return 1;
+        }
+        f << "table,query,type,stream,impl,threads,ns_per_call,min_ns,max_ns,cpu_ns,calls_per_s,"
+             "bytes_per_query\n";
+        for (const Row &r : rows)
+            f << r.table << ',' << r.call << ',' << r.type << ',' << r.stream << ',' << r.impl
+              << ',' << r.threads << ',' << r.ns << ',' << r.min_ns << ',' << r.max_ns << ','
+              << r.cpu_ns << ',' << 1e9 / r.ns << ',' << r.bytes << '\n';
+    }
+    return 0;
+}
