@@ -1,0 +1,48 @@
+# examples/minipt: a small Embree 3 path tracer rendering fourierbsdf materials.
+# Needs Embree 3, OpenEXR, libpng and GLM (Debian: libembree-dev libopenexr-dev
+# libpng-dev libglm-dev); skipped with a message when one is missing.
+
+find_package(embree 3 QUIET)
+find_package(OpenEXR CONFIG QUIET)
+find_package(PNG QUIET)
+find_path(MINIPT_GLM_INCLUDE_DIR glm/glm.hpp)
+if(NOT embree_FOUND OR NOT OpenEXR_FOUND OR NOT PNG_FOUND OR NOT MINIPT_GLM_INCLUDE_DIR)
+    message(WARNING "minipt: skipped (needs Embree 3, OpenEXR, libpng and GLM: "
+                    "embree=${embree_FOUND} OpenEXR=${OpenEXR_FOUND} PNG=${PNG_FOUND} "
+                    "GLM=${MINIPT_GLM_INCLUDE_DIR}); run scripts/install-deps.sh")
+    return()
+endif()
+
+# Projected tables are cached here (override at run time with MINIPT_CACHE_DIR).
+set(MINIPT_CACHE_DIR "${CMAKE_CURRENT_BINARY_DIR}/tables")
+
+add_library(minipt_core STATIC
+    src/environment.cpp
+    src/image_io.cpp
+    src/material.cpp
+    src/mesh.cpp
+    src/render.cpp
+    src/scene.cpp
+    src/scene_file.cpp
+    src/tables.cpp)
+target_include_directories(minipt_core PUBLIC src ${MINIPT_GLM_INCLUDE_DIR})
+target_link_libraries(minipt_core
+    PUBLIC fourierbsdf::fourierbsdf embree OpenEXR::OpenEXR PNG::PNG
+    PRIVATE fbsdf_warnings)
+target_compile_features(minipt_core PUBLIC cxx_std_17)
+target_compile_definitions(minipt_core PRIVATE MINIPT_DEFAULT_CACHE_DIR="${MINIPT_CACHE_DIR}")
+find_package(Threads REQUIRED)
+target_link_libraries(minipt_core PUBLIC Threads::Threads)
+
+add_executable(minipt src/main.cpp)
+target_link_libraries(minipt PRIVATE minipt_core fbsdf_warnings)
+
+if(FBSDF_BUILD_TESTS)
+    find_package(Catch2 REQUIRED)
+    add_executable(minipt_tests tests/minipt_tests.cpp)
+    target_link_libraries(minipt_tests PRIVATE minipt_core fbsdf_warnings Catch2::Catch2)
+    target_compile_definitions(minipt_tests PRIVATE
+        MINIPT_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests"
+        MINIPT_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/test_output")
+    file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/test_output)
+endif()

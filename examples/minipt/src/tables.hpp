@@ -1,0 +1,51 @@
+// minipt: Fourier tables made in code (an exact Lambert table) and by
+// projecting analytic models (fbsdf::project), cached as SCATFUN files.
+#pragma once
+
+#include "common.hpp"
+
+#include <fourierbsdf/fourierbsdf.hpp>
+
+#include <memory>
+#include <string>
+
+namespace minipt {
+
+// Y of linear Rec. 709 RGB, the inverse of the library's G recovery rule
+// G = 1.39829 Y - 0.100913 B - 0.297375 R (docs/api.md).
+inline float table_luminance(const Color &c) {
+    return (0.297375f * c.r + c.g + 0.100913f * c.b) / 1.39829f;
+}
+
+// Lambert table: F = albedo |mu_o| / pi on reflection pairs, order 1. The
+// spline through |mu_o| is exact (Catmull-Rom reproduces linear functions);
+// each zero node's row belongs to its own hemisphere, so along mu_i only
+// [0, 1e-3] feels the step to the other side.
+fbsdf::Table make_lambert_table(const Color &albedo);
+
+// The analytic models the scene file can ask for (fbsdf/analytic.hpp).
+struct AnalyticSpec {
+    enum class Model { Lambert, Conductor, Dielectric } model = Model::Lambert;
+    Color albedo{0.8f};                       // Lambert
+    std::string metal = "Au";                 // Conductor: name for fbsdf::analytic::find_metal
+    float alpha_u = 0.1f, alpha_v = 0.1f;     // Conductor; Dielectric uses alpha_u
+    float eta = 1.5f;                         // Dielectric
+    bool ggx = true;                          // GGX, else Beckmann
+    int nodes = 0, max_order_d = 0, max_order_s = 0;  // 0: the projector chooses
+    float tolerance = 1e-3f;
+};
+
+bool have_projection();  // compiled with fourierbsdf/project.hpp
+
+// Projects the model (fbsdf::project), or loads the cached result from
+// cache_dir (empty: no cache). `what` receives a short description
+// (cache hit or projection time). Throws fbsdf::Error / std::runtime_error.
+std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
+                                                   const std::string &cache_dir,
+                                                   std::string *what);
+
+// MINIPT_CACHE_DIR from the environment, else the folder configured at build
+// time (build/examples/minipt/tables).
+std::string default_cache_dir();
+
+}  // namespace minipt
