@@ -127,6 +127,8 @@ fbsdf_optional_subdirectory(FBSDF_BUILD_TOOLS tools)
 fbsdf_optional_subdirectory(FBSDF_BUILD_EXAMPLES examples/minipt)
 fbsdf_optional_subdirectory(FBSDF_BUILD_BENCH bench)
 fbsdf_optional_subdirectory(FBSDF_BUILD_TESTS tests)
+option(FBSDF_BUILD_FUZZ "Build the libFuzzer targets (fuzz/, Clang)" OFF)
+fbsdf_optional_subdirectory(FBSDF_BUILD_FUZZ fuzz)
 
 if(FBSDF_IS_TOP_LEVEL)
     message(STATUS "fourierbsdf ${PROJECT_VERSION}: tools=${FBSDF_BUILD_TOOLS} tests=${FBSDF_BUILD_TESTS} "

@@ -358,6 +358,8 @@ std::vector<Hostile> hostile_corpus(const Bytes &good) {
         add(e + "-Inf",
             [=](Bytes &b) { put_f32(b, at, -std::numeric_limits<float>::infinity()); });
         add(e + "signalling NaN", [=](Bytes &b) { put_u32(b, at, 0x7F800001u); });
+        add(e + "1e30", [=](Bytes &b) { put_f32(b, at, 1e30f); });
+        add(e + "-3e38", [=](Bytes &b) { put_f32(b, at, -3e38f); });
     }
     return out;
 }

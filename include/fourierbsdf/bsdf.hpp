@@ -444,8 +444,11 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     const Spectrum<T> value = to_rgb(raw);
     r.wo = from_table_outgoing<V>(mu_o, phi_o);
     r.pdf = p;
-    for (int c = 0; c < 3; ++c)
+    for (int c = 0; c < 3; ++c) {
         r.weight.v[c] = value.v[c] / p;
+        if (!std::isfinite(r.weight.v[c]))
+            return BSDFSample<T, V>();  // value / pdf overflows T: no usable sample
+    }
     r.valid = true;
     r.reflection = mu_i * mu_o < T(0);
     return r;

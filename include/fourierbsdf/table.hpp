@@ -20,6 +20,10 @@ namespace fbsdf {
 // phi_d up to kMaxOrderD, in phi_s up to kMaxOrderS (|s| <= K).
 constexpr int kMaxOrderD = 4096;
 constexpr int kMaxOrderS = 255;
+// Largest coefficient magnitude accepted. A very specular BSDF peaks near
+// 1 / (pi alpha^2) (about 3e5 at alpha 0.001); the bound keeps a blend of 16
+// arrays summed over 511 x 4096 orders (< 1e23) far from float overflow.
+constexpr float kMaxCoefficient = 1e15f;
 
 // A table as plain arrays, in the table convention of docs/api.md:
 //   F(mu_i, phi_i, mu_o, phi_o) = sum_{s=-K..K} sum_{d=0..md-1} A[s,d] cos(s phi_s + d phi_d)
@@ -157,8 +161,12 @@ inline Table Table::from_data(TableData data, const std::string &name) {
                                     std::to_string(ncoeffs) + " stored");
     }
     for (size_t k = 0; k < data.coeffs.size(); ++k)
-        if (!std::isfinite(data.coeffs[k]))
-            throw fail("coeffs[" + std::to_string(k) + "]", "not a finite number");
+        if (!(std::fabs(data.coeffs[k]) <= kMaxCoefficient))
+            throw fail("coeffs[" + std::to_string(k) + "]",
+                       std::isfinite(data.coeffs[k])
+                           ? "magnitude " + std::to_string(data.coeffs[k]) + " exceeds " +
+                                 std::to_string(kMaxCoefficient)
+                           : std::string("not a finite number"));
     if (!(std::isfinite(data.alpha[0]) && std::isfinite(data.alpha[1])))
         throw fail("alpha", "not a finite number");
 
