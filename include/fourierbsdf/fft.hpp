@@ -1,0 +1,78 @@
+#pragma once
+
+// Radix-2 complex FFT, used by the projection of analytic models onto the
+// Fourier basis (project.hpp) and by the estimate of a pair's peak value
+// (truncate.hpp). Twiddle factors are computed once per size by a rotation
+// recurrence refreshed with exact values every 64 steps (no trig per term in
+// the transform).
+
+#include <complex>
+#include <cstddef>
+#include <vector>
+
+#include "fourier.hpp"
+
+namespace fbsdf {
+
+class FFT {
+public:
+    FFT() = default;
+    // n: a power of two >= 1.
+    explicit FFT(size_t n) : n_(n), tw_(n / 2 > 0 ? n / 2 : 1) {
+        for (size_t k = 0; k < n / 2; k += 64) {
+            double a = -kTwoPi * double(k) / double(n);
+            std::complex<double> w(std::cos(a), std::sin(a));
+            const std::complex<double> step(std::cos(-kTwoPi / double(n)),
+                                            std::sin(-kTwoPi / double(n)));
+            for (size_t j = k; j < k + 64 && j < n / 2; ++j, w *= step)
+                tw_[j] = w;
+        }
+    }
+    size_t size() const noexcept { return n_; }
+
+    // In place, forward: X_k = sum_j x_j exp(-2 pi i j k / n); `stride`
+    // lets the 2D transform run over columns.
+    void forward(std::complex<double> *x, size_t stride = 1) const noexcept {
+        const size_t n = n_;
+        for (size_t i = 1, j = 0; i < n; ++i) {
+            size_t bit = n >> 1;
+            for (; j & bit; bit >>= 1)
+                j ^= bit;
+            j ^= bit;
+            if (i < j)
+                std::swap(x[i * stride], x[j * stride]);
+        }
+        for (size_t len = 2; len <= n; len <<= 1) {
+            const size_t half = len / 2, step = n / len;
+            for (size_t i = 0; i < n; i += len)
+                for (size_t k = 0; k < half; ++k) {
+                    std::complex<double> &a = x[(i + k) * stride], &b = x[(i + k + half) * stride];
+                    std::complex<double> t = b * tw_[k * step];
+                    b = a - t;
+                    a += t;
+                }
+        }
+    }
+
+private:
+    size_t n_ = 0;
+    std::vector<std::complex<double>> tw_;
+};
+
+// 2D forward transform of a row-major rows x cols array.
+inline void fft2d(const FFT &row_fft, const FFT &col_fft, std::complex<double> *x) {
+    const size_t rows = col_fft.size(), cols = row_fft.size();
+    for (size_t r = 0; r < rows; ++r)
+        row_fft.forward(x + r * cols);
+    for (size_t c = 0; c < cols; ++c)
+        col_fft.forward(x + c, cols);
+}
+
+inline size_t next_pow2(size_t n) {
+    size_t p = 1;
+    while (p < n)
+        p <<= 1;
+    return p;
+}
+
+}  // namespace fbsdf

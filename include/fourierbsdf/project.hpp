@@ -1,0 +1,325 @@
+#pragma once
+
+// Projection of an analytic BSDF (analytic.hpp) onto the Fourier basis of
+// docs/api.md: for every node pair (mu_i, mu_o) the model is sampled on a
+// uniform azimuthal grid, transformed by FFT, and the series is cut to the
+// tolerance (truncate.hpp). docs/make.md describes the choices.
+//
+//   fbsdf::ProjectOptions opt;            // automatic nodes and orders, tolerance 1e-3, RGB
+//   fbsdf::analytic::Conductor gold;      // ... set parameters
+//   fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(gold, opt));
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <complex>
+#include <cstdint>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "fft.hpp"
+#include "table.hpp"
+#include "truncate.hpp"
+#include "version.hpp"
+
+namespace fbsdf {
+
+struct ProjectOptions {
+    int nodes = 0;            // total node count incl. the doubled 0 (even, >= 4); 0 = automatic
+    int max_order_d = 0;      // cap on md (columns d < md); 0 = automatic (kMaxOrderD)
+    int max_order_s = 0;      // cap on K (|s| <= K) of anisotropic models; 0 = automatic
+    double tolerance = 1e-3;  // truncation error per pair (truncate.hpp, docs/format.md)
+    int channels = 3;         // 3: Y, R, B; 1: Y
+};
+
+struct ProjectReport {
+    int nodes = 0;
+    int max_order_s = 0, max_order_d = 0;
+    uint64_t coefficients = 0;
+    double max_truncation_error = 0.0;  // max over pairs of the kept series' error bound
+    double max_alias_estimate = 0.0;    // max over pairs of the unresolved tail / peak
+    uint64_t model_evaluations = 0;
+};
+
+// Luminance of linear sRGB / Rec. 709 primaries; the inverse of the
+// G = 1.39829 Y - 0.100913 B - 0.297375 R of DESIGN.md section 5.
+inline double luminance(double r, double g, double b) {
+    return 0.212671 * r + 0.715160 * g + 0.072169 * b;
+}
+
+// Nodes per hemisphere for a lobe of angular width `width` (radians, about
+// alpha for reflection): about 7 nodes per width of polar angle (the node
+// spacing is uniform in theta; docs/make.md has the measured errors). At
+// least 32, so that the segments next to mu = 0, where the table falls to 0,
+// stay within |mu| < 0.1; at most 200.
+inline int automatic_nodes_per_hemisphere(double width) {
+    double w = std::isfinite(width) && width > 0.0 ? width : 1.0;
+    int m = int(std::ceil(11.0 / w)) + 1;
+    return std::max(32, std::min(m, 200));
+}
+
+// Chebyshev-Lobatto nodes on each hemisphere: mu = cos(theta) with theta
+// uniform in [0, pi/2] (dense near the pole, where a lobe is narrow in mu),
+// so the node set is ascending with 0 twice (DESIGN.md section 5).
+inline std::vector<float> hemisphere_nodes(int per_hemisphere) {
+    const int m = std::max(2, per_hemisphere);
+    std::vector<float> pos(m);
+    for (int k = 0; k < m; ++k)
+        pos[k] = k == m - 1 ? 0.0f : float(std::cos(0.5 * kPi * double(k) / double(m - 1)));
+    std::vector<float> nodes;
+    nodes.reserve(2 * m);
+    for (int k = 0; k < m; ++k)
+        nodes.push_back(-pos[k]);
+    for (int k = m - 1; k >= 0; --k)
+        nodes.push_back(pos[k]);
+    nodes[m - 1] = 0.0f;  // -0.0f -> 0.0f
+    return nodes;
+}
+
+namespace detail {
+
+struct Dir {
+    double x, y, z;
+};
+
+// Azimuthal grids: cos and sin of the half angles pi j / N (the 2D grid
+// needs (phi_s -+ phi_d) / 2) and of the full angles 2 pi j / N.
+struct AngleGrid {
+    std::vector<double> ch, sh, cf, sf;
+    explicit AngleGrid(size_t n) : ch(n), sh(n), cf(n), sf(n) {
+        for (size_t j = 0; j < n; ++j) {
+            ch[j] = std::cos(kPi * double(j) / double(n));
+            sh[j] = std::sin(kPi * double(j) / double(n));
+            cf[j] = std::cos(kTwoPi * double(j) / double(n));
+            sf[j] = std::sin(kTwoPi * double(j) / double(n));
+        }
+    }
+};
+
+// Caches of FFT plans and angle grids by log2 of the size. Both vectors are
+// reserved for every size up front, so references stay valid as they grow.
+class Projector {
+public:
+    Projector() {
+        ffts_.reserve(64);
+        grids_.reserve(64);
+    }
+    const FFT &fft(size_t n) {
+        size_t k = 0;
+        while ((size_t(1) << k) < n)
+            ++k;
+        if (ffts_.size() <= k)
+            ffts_.resize(k + 1);
+        if (ffts_[k].size() != n)
+            ffts_[k] = FFT(n);
+        return ffts_[k];
+    }
+    const AngleGrid &grid(size_t n) {
+        size_t k = 0;
+        while ((size_t(1) << k) < n)
+            ++k;
+        while (grids_.size() <= k)
+            grids_.emplace_back(size_t(1) << grids_.size());
+        return grids_[k];
+    }
+
+private:
+    std::vector<FFT> ffts_;
+    std::vector<AngleGrid> grids_;
+};
+
+// Table-convention angles to API-convention directions (docs/api.md):
+// wi = (sin_i cos phi_i, sin_i sin phi_i, mu_i), wo = -(sin_o cos phi_o, ...).
+template <class Model>
+inline void eval_channels(const Model &model, double mu_i, double si, double ci_phi,
+                          double si_phi, double mu_o, double so, double co_phi, double so_phi,
+                          int channels, double *out) {
+    Dir wi{si * ci_phi, si * si_phi, mu_i};
+    Dir wo{-so * co_phi, -so * so_phi, -mu_o};
+    std::array<double, 3> rgb = model.eval(wi, wo);
+    out[0] = luminance(rgb[0], rgb[1], rgb[2]);
+    if (channels == 3) {
+        out[1] = rgb[0];
+        out[2] = rgb[2];
+    }
+}
+
+}  // namespace detail
+
+// Projects `model` onto the basis. The model's eval(wi, wo) returns
+// f * |wo.z| as RGB in the API convention; isotropic() says whether it
+// depends on the azimuths only through their difference; table_eta(),
+// roughness(), lobe_width() and describe() fill the table's fields.
+template <class Model>
+TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *report = nullptr) {
+    if (opt.channels != 1 && opt.channels != 3)
+        throw Error("project: channels: expected 1 or 3, got " + std::to_string(opt.channels));
+    if (!(opt.tolerance > 0.0 && opt.tolerance < 1.0))
+        throw Error("project: tolerance: expected a value in (0, 1)");
+    if (opt.nodes != 0 && (opt.nodes < 4 || opt.nodes % 2 != 0 || opt.nodes > 1024))
+        throw Error("project: nodes: expected an even count in 4 .. 1024 (or 0: automatic), got " +
+                    std::to_string(opt.nodes));
+    if (opt.max_order_d < 0 || opt.max_order_d > kMaxOrderD || opt.max_order_s < 0 ||
+        opt.max_order_s > kMaxOrderS)
+        throw Error("project: max orders: expected 0 .. " + std::to_string(kMaxOrderS) +
+                    " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
+    const int C = opt.channels;
+    const bool iso = model.isotropic();
+    const int per_h =
+        opt.nodes ? opt.nodes / 2 : automatic_nodes_per_hemisphere(model.lobe_width());
+    TableData data;
+    data.nodes = hemisphere_nodes(per_h);
+    data.channels = C;
+    data.eta = float(model.table_eta());
+    data.alpha[0] = float(model.roughness()[0]);
+    data.alpha[1] = float(model.roughness()[1]);
+    const int n = int(data.nodes.size());
+    data.pairs.resize(size_t(n) * n);
+
+    // Automatic cap: the narrowest lobes (grazing pairs, order ~ 1 / (alpha mu))
+    // and the kinks of total internal reflection (coefficients ~ d^-1.5) would
+    // otherwise grow the grid to kMaxOrderD for little energy.
+    const double width = std::isfinite(model.lobe_width()) && model.lobe_width() > 0.0
+                             ? model.lobe_width()
+                             : 1.0;
+    const int auto_md = int(std::min<double>(kMaxOrderD, std::ceil(128.0 / width)));
+    const int cap_md = opt.max_order_d ? opt.max_order_d : std::max(64, auto_md);
+    const int cap_K = iso ? 0 : (opt.max_order_s ? opt.max_order_s : kMaxOrderS);
+    // Grids hold orders up to N/2 - 1; the largest are 2 (cap + 1) rounded up.
+    const size_t max_nd = next_pow2(size_t(2 * cap_md + 2));
+    const size_t max_ns = iso ? 1 : next_pow2(size_t(2 * cap_K + 2));
+    // A grid resolves the series when the upper half of its orders holds
+    // less than this share of the truncation budget (the aliased remainder
+    // is smaller still for a decaying spectrum).
+    const double resolve = 0.1 * opt.tolerance;
+
+    detail::Projector proj;
+    ProjectReport rep;
+    rep.nodes = n;
+    std::vector<std::complex<double>> x;
+    std::vector<double> values;  // [c][a][b]
+    std::vector<float> dense;    // [c][s+K][d]
+    double peak[3], tail_s[3], tail_d[3];
+    // Pairs on a mu = 0 node stay empty (value 0), the convention of SCATFUN
+    // files: a spline segment next to 0 takes its end derivative across the
+    // doubled node, so a value there that differs from the other side's
+    // (reflection vs. transmission at mu_i = 0) would ring into both
+    // hemispheres. F carries |wo.z| and vanishes at mu_o = 0 anyway.
+    for (int i = 0; i < n; ++i) {
+        const double mu_i = data.nodes[i], s_i = std::sqrt(std::max(0.0, 1.0 - mu_i * mu_i));
+        size_t ns = iso ? 1 : 8, nd = 32;
+        for (int o = 0; o < n; ++o) {
+            if (mu_i == 0.0 || data.nodes[o] == 0.0f)
+                continue;
+            const double mu_o = data.nodes[o], s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
+            // Start from half the previous pair's grid: neighbours are alike.
+            ns = iso ? 1 : std::max<size_t>(8, ns / 2);
+            nd = std::max<size_t>(32, nd / 2);
+            for (;;) {
+                values.assign(size_t(C) * ns * nd, 0.0);
+                const detail::AngleGrid &gs = proj.grid(ns), &gd = proj.grid(nd);
+                double v[3];
+                // F(-phi_s, -phi_d) = F(phi_s, phi_d) (mirror symmetry): evaluate
+                // one of each mirrored pair of grid points.
+                for (size_t a = 0; a < ns; ++a)
+                    for (size_t b = 0; b < nd; ++b) {
+                        size_t ma = (ns - a) % ns, mb = (nd - b) % nd;
+                        if (ma * nd + mb < a * nd + b)
+                            continue;
+                        double cpi, spi, cpo, spo;
+                        if (iso) {
+                            cpi = 1.0;
+                            spi = 0.0;
+                            cpo = gd.cf[b];
+                            spo = gd.sf[b];
+                        } else {
+                            // phi_i = (phi_s - phi_d) / 2, phi_o = (phi_s + phi_d) / 2
+                            double cs = gs.ch[a], ss = gs.sh[a], cd = gd.ch[b], sd = gd.sh[b];
+                            cpi = cs * cd + ss * sd;
+                            spi = ss * cd - cs * sd;
+                            cpo = cs * cd - ss * sd;
+                            spo = ss * cd + cs * sd;
+                        }
+                        detail::eval_channels(model, mu_i, s_i, cpi, spi, mu_o, s_o, cpo, spo, C,
+                                              v);
+                        ++rep.model_evaluations;
+                        for (int c = 0; c < C; ++c) {
+                            values[(size_t(c) * ns + a) * nd + b] = v[c];
+                            values[(size_t(c) * ns + ma) * nd + mb] = v[c];
+                        }
+                    }
+                const int K = int(ns / 2) - (iso ? 0 : 1), D = int(nd / 2);
+                const int ms = 2 * K + 1;
+                dense.assign(size_t(C) * ms * D, 0.0f);
+                const FFT &fs = proj.fft(ns), &fd = proj.fft(nd);
+                const double norm = 1.0 / double(ns * nd);
+                for (int c = 0; c < C; ++c) {
+                    x.assign(values.begin() + ptrdiff_t(size_t(c) * ns * nd),
+                             values.begin() + ptrdiff_t(size_t(c + 1) * ns * nd));
+                    peak[c] = 0.0;
+                    for (size_t k = 0; k < ns * nd; ++k)
+                        peak[c] = std::max(peak[c], std::abs(x[k].real()));
+                    fft2d(fd, fs, x.data());
+                    tail_s[c] = tail_d[c] = 0.0;
+                    for (int s = -K; s <= K; ++s)
+                        for (int d = 0; d < D; ++d) {
+                            size_t r = size_t((s + int(ns)) % int(ns));
+                            // A[s,0] = c[s,0]; A[s,d>0] = 2 c[s,d] (the (-s,-d) twin).
+                            double val = x[r * nd + size_t(d)].real() * norm * (d ? 2.0 : 1.0);
+                            dense[(size_t(c) * ms + (s + K)) * D + d] = float(val);
+                            if (!iso && 2 * std::abs(s) >= int(ns / 2))
+                                tail_s[c] += std::abs(val);
+                            if (2 * d >= int(nd / 2))
+                                tail_d[c] += std::abs(val);
+                        }
+                }
+                bool grow_s = false, grow_d = false;
+                for (int c = 0; c < C; ++c) {
+                    grow_s = grow_s || tail_s[c] > resolve * peak[c];
+                    grow_d = grow_d || tail_d[c] > resolve * peak[c];
+                }
+                grow_s = grow_s && ns < max_ns;
+                grow_d = grow_d && nd < max_nd;
+                if (!grow_s && !grow_d) {
+                    for (int c = 0; c < C; ++c)
+                        if (peak[c] > 0.0)
+                            rep.max_alias_estimate = std::max(
+                                rep.max_alias_estimate, std::max(tail_s[c], tail_d[c]) / peak[c]);
+                    PairTruncation keep = truncate_pair(dense.data(), C, K, D, peak,
+                                                        opt.tolerance, cap_K, cap_md);
+                    TableData::Pair &p = data.pairs[size_t(i) * n + o];
+                    if (keep.md > 0) {
+                        if (data.coeffs.size() > UINT32_MAX - uint64_t(C) * (2 * keep.K + 1) * keep.md)
+                            throw Error("project: the table exceeds 2^32 coefficients");
+                        p.offset = uint32_t(data.coeffs.size());
+                        p.ms = uint32_t(2 * keep.K + 1);
+                        p.md = uint32_t(keep.md);
+                        append_block(dense.data(), C, K, D, keep, data.coeffs);
+                        rep.max_order_s = std::max(rep.max_order_s, keep.K);
+                        rep.max_order_d = std::max(rep.max_order_d, keep.md);
+                    }
+                    rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
+                    break;
+                }
+                if (grow_s)
+                    ns *= 2;
+                if (grow_d)
+                    nd *= 2;
+            }
+        }
+    }
+    rep.coefficients = data.coeffs.size();
+    std::ostringstream meta;
+    meta.precision(9);
+    meta << "{\"generator\": \"fbsdf make\", \"version\": \"" << version_string
+         << "\", \"model\": " << model.describe() << ", \"tolerance\": " << opt.tolerance
+         << ", \"nodes\": " << n << ", \"channels\": " << C
+         << ", \"max_truncation_error\": " << rep.max_truncation_error << "}";
+    data.metadata = meta.str();
+    if (report)
+        *report = rep;
+    return data;
+}
+
+}  // namespace fbsdf

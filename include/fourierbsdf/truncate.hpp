@@ -1,0 +1,157 @@
+#pragma once
+
+// Truncation of a pair's Fourier series to a tolerance (docs/format.md,
+// "Truncation error"). For one node pair and channel c the series
+//   F_c(phi_s, phi_d) = sum_{s=-K..K} sum_{d=0..md-1} A_c[s,d] cos(s phi_s + d phi_d)
+// is cut to the rows |s| <= K' and columns d < m'. Every dropped term moves
+// F_c by at most its |A|, so the change is bounded everywhere by
+//   E_c = sum over dropped terms of |A_c[s,d]|.
+// The truncation error of the pair is max_c E_c / P_c, with P_c the pair's
+// peak |F_c| over its azimuths (pair_peaks). truncate_pair keeps the
+// smallest block (2K'+1) m' with that error <= tolerance.
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdint>
+#include <vector>
+
+#include "fft.hpp"
+#include "table.hpp"
+
+namespace fbsdf {
+
+struct PairTruncation {
+    int K = 0;           // rows s = -K .. K kept
+    int md = 0;          // columns d = 0 .. md-1 kept (0: empty pair)
+    double error = 0.0;  // max over channels of E_c / P_c (0 when nothing was dropped)
+};
+
+// Peak |F_c| of one pair's series for each channel, taken over a uniform
+// grid of azimuths with at least 4 points per period of the highest order
+// (N_s = next_pow2(4K + 4) in phi_s, N_d = next_pow2(4 md + 4) in phi_d),
+// evaluated by one FFT. `a` points at channel 0 of a [c][s+K][d] block.
+inline void pair_peaks(const float *a, int channels, int K, int md, double *peak) {
+    for (int c = 0; c < channels; ++c)
+        peak[c] = 0.0;
+    if (md <= 0)
+        return;
+    const size_t ns = K > 0 ? next_pow2(size_t(4 * K + 4)) : 1, nd = next_pow2(size_t(4 * md + 4));
+    const FFT fs(ns), fd(nd);
+    std::vector<std::complex<double>> x(ns * nd);
+    const int ms = 2 * K + 1;
+    for (int c = 0; c < channels; ++c) {
+        std::fill(x.begin(), x.end(), std::complex<double>(0.0, 0.0));
+        const float *ac = a + size_t(c) * ms * md;
+        // cos(u) = (e^{iu} + e^{-iu}) / 2: each term lands on (s, d) and (-s, -d).
+        for (int s = -K; s <= K; ++s)
+            for (int d = 0; d < md; ++d) {
+                double h = 0.5 * double(ac[(s + K) * md + d]);
+                size_t r0 = size_t((s + int(ns)) % int(ns)), r1 = size_t((int(ns) - s) % int(ns));
+                size_t c0 = size_t(d), c1 = size_t((int(nd) - d) % int(nd));
+                x[r0 * nd + c0] += h;
+                x[r1 * nd + c1] += h;
+            }
+        fft2d(fd, fs, x.data());
+        double p = 0.0;
+        for (const auto &v : x)
+            p = std::max(p, std::abs(v.real()));
+        peak[c] = p;
+    }
+}
+
+// Chooses the block to keep. `a`: [c][s+K][d] for s = -K..K, d < md;
+// `peak`: P_c per channel; orders are capped by max_K and max_md (when the
+// caps force a larger error than the tolerance, the error says so).
+inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
+                                    const double *peak, double tolerance, int max_K, int max_md) {
+    PairTruncation best;
+    if (md <= 0)
+        return best;
+    const int ms = 2 * K + 1;
+    max_K = std::max(0, std::min(max_K, K));
+    max_md = std::max(0, std::min(max_md, md));
+    // Row sums of |A| and the total per channel.
+    std::vector<double> total(channels, 0.0), row(size_t(channels) * ms, 0.0);
+    for (int c = 0; c < channels; ++c)
+        for (int r = 0; r < ms; ++r) {
+            double s = 0.0;
+            for (int d = 0; d < md; ++d)
+                s += std::abs(double(a[(size_t(c) * ms + r) * md + d]));
+            row[size_t(c) * ms + r] = s;
+            total[c] += s;
+        }
+    std::vector<double> kept_rows(channels, 0.0), col(size_t(channels) * md, 0.0);
+    auto error_of = [&](int c, double dropped) {
+        if (dropped <= 0.0)
+            return 0.0;
+        return peak[c] > 0.0 ? dropped / peak[c] : HUGE_VAL;
+    };
+    bool found = false;
+    double best_area = 0.0;
+    for (int k = 0; k <= max_K; ++k) {
+        // Add rows s = -k and s = k to the kept set.
+        auto add_row = [&](int r) {
+            for (int c = 0; c < channels; ++c) {
+                kept_rows[c] += row[size_t(c) * ms + r];
+                for (int d = 0; d < md; ++d)
+                    col[size_t(c) * md + d] += std::abs(double(a[(size_t(c) * ms + r) * md + d]));
+            }
+        };
+        add_row(K - k);
+        if (k > 0)
+            add_row(K + k);
+        // Smallest m with every channel's dropped sum within tolerance.
+        int m = max_md;
+        std::vector<double> tail(channels, 0.0);  // sum over kept rows of columns >= m
+        bool all_ok = true;
+        for (int c = 0; c < channels; ++c) {
+            for (int d = max_md; d < md; ++d)
+                tail[c] += col[size_t(c) * md + d];
+            all_ok = all_ok && error_of(c, total[c] - kept_rows[c] + tail[c]) <= tolerance;
+        }
+        if (all_ok) {
+            while (m > 0) {
+                bool next_ok = true;
+                for (int c = 0; c < channels && next_ok; ++c) {
+                    double t = tail[c] + col[size_t(c) * md + m - 1];
+                    next_ok = error_of(c, total[c] - kept_rows[c] + t) <= tolerance;
+                }
+                if (!next_ok)
+                    break;
+                --m;
+                for (int c = 0; c < channels; ++c)
+                    tail[c] += col[size_t(c) * md + m];
+            }
+        }
+        double err = 0.0;
+        for (int c = 0; c < channels; ++c)
+            err = std::max(err, error_of(c, total[c] - kept_rows[c] + tail[c]));
+        double area = m == 0 ? 0.0 : double(2 * k + 1) * m;
+        if (all_ok && (!found || area < best_area)) {
+            found = true;
+            best_area = area;
+            best = {m == 0 ? 0 : k, m, err};
+        }
+        if (found && best_area == 0.0)
+            break;
+        if (!found && k == max_K)
+            best = {k, m, err};  // the caps do not allow the tolerance
+    }
+    if (best.md == 0)
+        best.K = 0;
+    return best;
+}
+
+// Copies the kept block (rows |s| <= keep.K, columns < keep.md) of a pair
+// stored with K rows each side and md columns, appending to `out`.
+inline void append_block(const float *a, int channels, int K, int md, const PairTruncation &keep,
+                         std::vector<float> &out) {
+    const int ms = 2 * K + 1;
+    for (int c = 0; c < channels; ++c)
+        for (int s = -keep.K; s <= keep.K; ++s)
+            for (int d = 0; d < keep.md; ++d)
+                out.push_back(a[(size_t(c) * ms + (s + K)) * md + d]);
+}
+
+}  // namespace fbsdf
