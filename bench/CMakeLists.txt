@@ -9,3 +9,16 @@ target_link_libraries(fbsdf_bench PRIVATE fourierbsdf::fourierbsdf fbsdf_warning
 target_compile_features(fbsdf_bench PRIVATE cxx_std_17)
 get_filename_component(_fbsdf_bench_data "${fourierbsdf_SOURCE_DIR}/../shared/data" ABSOLUTE)
 target_compile_definitions(fbsdf_bench PRIVATE FBSDF_BENCH_DEFAULT_DATA="${_fbsdf_bench_data}")
+
+# Speed against error (needs libpng for the plots).
+find_package(PNG)
+if(PNG_FOUND)
+    add_executable(fbsdf_sweep ${CMAKE_CURRENT_SOURCE_DIR}/fbsdf_sweep.cpp)
+    target_include_directories(fbsdf_sweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_libraries(fbsdf_sweep PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings PNG::PNG
+                          Threads::Threads)
+    target_compile_features(fbsdf_sweep PRIVATE cxx_std_17)
+    target_compile_definitions(fbsdf_sweep PRIVATE FBSDF_BENCH_DEFAULT_DATA="${_fbsdf_bench_data}")
+else()
+    message(STATUS "fourierbsdf: libpng not found, bench/fbsdf_sweep is not built")
+endif()

@@ -1,0 +1,472 @@
+// fbsdf_sweep: speed against error (issue 5). For each table of the fixed
+// set (tables.hpp): a reference ("untruncated") table, then for every
+// tolerance and precision the truncated table's coefficients, bytes, ns per
+// eval and per sample, and its error against the reference and against the
+// analytic model. Writes sweep.csv and sweep.md into --out, and with
+// --write-tables also the fixed set itself (at the tolerance of `fbsdf make`,
+// 1e-3) for fbsdf_bench. See docs/bench.md.
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <sys/stat.h>
+#include <vector>
+
+#include "harness.hpp"
+#include "png_plot.hpp"
+#include "tables.hpp"
+
+namespace {
+
+#ifndef FBSDF_BENCH_DEFAULT_DATA
+#define FBSDF_BENCH_DEFAULT_DATA "../shared/data"
+#endif
+
+struct Options {
+    std::string data = FBSDF_BENCH_DEFAULT_DATA;
+    std::string out = "bench/results";
+    std::string cache;  // reference tables (SCATFUN), made once
+    std::string write_tables;
+    std::vector<std::string> only;
+    std::vector<double> tolerances = {1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5};
+    double reference_tolerance = 1e-6;
+    size_t queries = 100000;  // timed queries per run
+    int runs = 3;
+    size_t directions = 20000;  // error directions
+};
+
+[[noreturn]] void usage(int code) {
+    std::fprintf(code ? stderr : stdout,
+                 "usage: fbsdf_sweep [options]\n"
+                 "  --out DIR            results folder (default bench/results)\n"
+                 "  --data DIR           shared reference tables (default %s)\n"
+                 "  --cache DIR          where made reference tables are kept (default: --out/../tables-cache)\n"
+                 "  --write-tables DIR   also write the fixed set at tolerance 1e-3 (.bsdf) there\n"
+                 "  --only NAME[,NAME]   only these tables of the fixed set\n"
+                 "  --tolerances LIST    default 1e-1,3e-2,1e-2,3e-3,1e-3,3e-4,1e-4,3e-5,1e-5\n"
+                 "  --reference-tolerance T   tolerance of the made reference tables (default 1e-6)\n"
+                 "  --queries N          timed queries per run (default 100000)\n"
+                 "  --runs N             timed runs, median reported (default 3)\n"
+                 "  --directions N       directions for the error statistics (default 20000)\n",
+                 FBSDF_BENCH_DEFAULT_DATA);
+    std::exit(code);
+}
+
+std::vector<std::string> split(const std::string &s) {
+    std::vector<std::string> out;
+    std::stringstream ss(s);
+    std::string item;
+    while (std::getline(ss, item, ','))
+        if (!item.empty())
+            out.push_back(item);
+    return out;
+}
+
+Options parse(int argc, char **argv) {
+    Options o;
+    auto value = [&](int &i) -> std::string {
+        if (i + 1 >= argc) {
+            std::fprintf(stderr, "fbsdf_sweep: %s needs a value\n", argv[i]);
+            usage(2);
+        }
+        return argv[++i];
+    };
+    auto number = [&](int &i) -> double {
+        std::string v = value(i);
+        char *end = nullptr;
+        double x = std::strtod(v.c_str(), &end);
+        if (!end || *end || !(x > 0)) {
+            std::fprintf(stderr, "fbsdf_sweep: %s: expected a positive number, got '%s'\n",
+                         argv[i - 1], v.c_str());
+            usage(2);
+        }
+        return x;
+    };
+    for (int i = 1; i < argc; ++i) {
+        std::string a = argv[i];
+        if (a == "--out")
+            o.out = value(i);
+        else if (a == "--data")
+            o.data = value(i);
+        else if (a == "--cache")
+            o.cache = value(i);
+        else if (a == "--write-tables")
+            o.write_tables = value(i);
+        else if (a == "--only")
+            o.only = split(value(i));
+        else if (a == "--tolerances") {
+            o.tolerances.clear();
+            for (auto &t : split(value(i))) {
+                double x = std::strtod(t.c_str(), nullptr);
+                if (!(x > 0)) {
+                    std::fprintf(stderr, "fbsdf_sweep: --tolerances: bad value '%s'\n", t.c_str());
+                    usage(2);
+                }
+                o.tolerances.push_back(x);
+            }
+        } else if (a == "--reference-tolerance")
+            o.reference_tolerance = number(i);
+        else if (a == "--queries")
+            o.queries = size_t(number(i));
+        else if (a == "--runs")
+            o.runs = int(number(i));
+        else if (a == "--directions")
+            o.directions = size_t(number(i));
+        else if (a == "-h" || a == "--help")
+            usage(0);
+        else {
+            std::fprintf(stderr, "fbsdf_sweep: unknown argument '%s'\n", a.c_str());
+            usage(2);
+        }
+    }
+    if (o.cache.empty())
+        o.cache = o.out + "/../tables-cache";
+    if (o.tolerances.empty() || o.queries == 0 || o.runs < 1)
+        usage(2);
+    return o;
+}
+
+bool file_exists(const std::string &p) {
+    struct stat st;
+    return stat(p.c_str(), &st) == 0;
+}
+
+void make_dirs(const std::string &p) {
+    std::string cur;
+    for (size_t i = 0; i <= p.size(); ++i) {
+        if (i == p.size() || p[i] == '/') {
+            if (!cur.empty())
+                mkdir(cur.c_str(), 0755);
+        }
+        if (i < p.size())
+            cur += p[i];
+    }
+}
+
+std::string fmt(const char *f, double v) {
+    char b[64];
+    std::snprintf(b, sizeof b, f, v);
+    return b;
+}
+
+// The fixed directions of the error statistics: half uniform pairs (wi over
+// the upper hemisphere, wo over the sphere), half importance-sampled from
+// the reference table so that narrow lobes are covered; cosines below 0.05
+// (where the splines blur the step at mu = 0) are left out.
+struct Directions {
+    std::vector<bench::Vec3<double>> wi, wo;
+};
+
+Directions make_directions(const fbsdf::Table &ref, size_t n) {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    fbsdf::BSDF<double> b(ref);
+    Directions d;
+    size_t tries = 0;
+    while (d.wi.size() < n && tries++ < 50 * n) {
+        bench::Vec3<double> wi, wo;
+        bench::hemisphere(rng, wi.x, wi.y, wi.z);
+        if (d.wi.size() % 2 == 0) {
+            bench::hemisphere(rng, wo.x, wo.y, wo.z);
+            if (U(rng) < 0.5)
+                wo.z = -wo.z;
+        } else {
+            auto s = b.sample(wi, U(rng), U(rng));
+            if (!s.valid)
+                continue;
+            wo = s.wo;
+        }
+        if (wi.z < 0.05 || std::abs(wo.z) < 0.05)
+            continue;
+        d.wi.push_back(wi);
+        d.wo.push_back(wo);
+    }
+    return d;
+}
+
+struct Errors {
+    double rms = 0, max = 0;  // relative RMS; max |difference| over the peak of the truth
+};
+
+Errors compare(const std::vector<double> &a, const std::vector<double> &truth) {
+    double num = 0, den = 0, peak = 0, dmax = 0;
+    for (size_t k = 0; k < a.size(); ++k) {
+        double e = a[k] - truth[k];
+        num += e * e;
+        den += truth[k] * truth[k];
+        peak = std::max(peak, std::abs(truth[k]));
+        dmax = std::max(dmax, std::abs(e));
+    }
+    Errors r;
+    r.rms = den > 0 ? std::sqrt(num / den) : 0.0;
+    r.max = peak > 0 ? dmax / peak : 0.0;
+    return r;
+}
+
+std::vector<double> table_values(const fbsdf::Table &t, const Directions &d) {
+    fbsdf::BSDF<double> b(t);
+    std::vector<double> v;
+    v.reserve(d.wi.size() * 3);
+    for (size_t k = 0; k < d.wi.size(); ++k) {
+        auto e = b.eval(d.wi[k], d.wo[k]);
+        for (int c = 0; c < 3; ++c)
+            v.push_back(e[c]);
+    }
+    return v;
+}
+
+struct Point {
+    std::string table, precision;
+    double tolerance;  // 0: the reference itself
+    size_t coefficients;
+    double bytes;
+    int max_s, max_d;
+    double ns_eval, ns_sample, cpu_eval, cpu_sample;
+    Errors vs_ref, vs_model;
+    bool has_model;
+};
+
+void time_table(const fbsdf::Table &t, const Options &o, const bench::Queries<float> &q, Point &p) {
+    fbsdf::BSDF<float> b(t);
+    auto te = bench::measure(o.queries, 1, o.runs, o.queries / 5, [&](size_t lo, size_t hi) {
+        double s = 0;
+        for (size_t k = lo; k < hi; ++k)
+            s += double(b.eval(q.wi[k], q.wo[k])[0]);
+        return s;
+    });
+    auto ts = bench::measure(o.queries, 1, o.runs, o.queries / 5, [&](size_t lo, size_t hi) {
+        double s = 0;
+        for (size_t k = lo; k < hi; ++k)
+            s += double(b.sample(q.wi[k], q.u1[k], q.u2[k]).pdf);
+        return s;
+    });
+    p.ns_eval = te.ns_per_call;
+    p.cpu_eval = te.cpu_ns;
+    p.ns_sample = ts.ns_per_call;
+    p.cpu_sample = ts.cpu_ns;
+}
+
+fbsdf::Table reference_table(const bench::TableSpec &s, const Options &o, std::string &note) {
+    if (s.kind == bench::TableSpec::Kind::File) {
+        note = "the file as shipped";
+        return fbsdf::Table::load(o.data + "/" + s.file);
+    }
+    std::string path = o.cache + "/" + s.name + "_ref" + fmt("%g", o.reference_tolerance) + ".bsdf";
+    note = "projected at tolerance " + fmt("%g", o.reference_tolerance);
+    if (file_exists(path)) {
+        try {
+            return fbsdf::Table::load(path);
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "fbsdf_sweep: %s unreadable (%s), making it again\n",
+                         path.c_str(), e.what());
+        }
+    }
+    std::fprintf(stderr, "fbsdf_sweep: projecting %s at tolerance %g ...\n", s.name.c_str(),
+                 o.reference_tolerance);
+    fbsdf::Table t = fbsdf::Table::from_data(bench::Model(s).project(o.reference_tolerance), s.name);
+    make_dirs(o.cache);
+    fbsdf::save_scatfun(t, path);
+    return t;
+}
+
+void write_results(const Options &o, const std::vector<Point> &pts,
+                   const std::vector<bench::TableSpec> &specs,
+                   const std::map<std::string, std::string> &notes) {
+    make_dirs(o.out);
+    std::ofstream csv(o.out + "/sweep.csv");
+    csv << "table,tolerance,precision,coefficients,coeff_bytes,max_order_s,max_order_d,"
+           "ns_eval,ns_sample,cpu_ns_eval,cpu_ns_sample,rel_rms_vs_reference,"
+           "rel_max_vs_reference,rel_rms_vs_model,rel_max_vs_model\n";
+    for (const Point &p : pts) {
+        csv << p.table << ',' << (p.tolerance > 0 ? fmt("%g", p.tolerance) : "reference") << ','
+            << p.precision << ',' << p.coefficients << ',' << p.bytes << ',' << p.max_s << ','
+            << p.max_d << ',' << p.ns_eval << ',' << p.ns_sample << ',' << p.cpu_eval << ','
+            << p.cpu_sample << ',' << p.vs_ref.rms << ',' << p.vs_ref.max << ',';
+        if (p.has_model)
+            csv << p.vs_model.rms << ',' << p.vs_model.max;
+        else
+            csv << ',';
+        csv << '\n';
+    }
+    std::ofstream md(o.out + "/sweep.md");
+    md << "# Speed against error\n\n"
+          "Made by `fbsdf_sweep` (scripts/bench-report.sh); see docs/bench.md for the method. "
+          "ns are per call, float queries, 1 thread, random reflection queries (both "
+          "directions uniform over the upper hemisphere), median of "
+       << o.runs << " runs of " << o.queries
+       << " queries; the CPU column is process CPU time per call (the machine is shared, so "
+          "wall time includes waiting for a core). Errors are over "
+       << o.directions
+       << " fixed directions (cosines >= 0.05): relative RMS and max |difference| over the "
+          "peak, against the reference table and against the analytic model.\n\n";
+    for (const auto &s : specs) {
+        auto it = notes.find(s.name);
+        if (it == notes.end())
+            continue;
+        md << "## " << s.name << "\n\n" << s.what << "; reference: " << it->second << ".\n\n";
+        md << "| tolerance | precision | coefficients | coeff bytes | K | md | ns/eval (cpu) | "
+              "ns/sample (cpu) | rms vs ref | max vs ref | rms vs model | max vs model |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        for (const Point &p : pts) {
+            if (p.table != s.name)
+                continue;
+            md << "| " << (p.tolerance > 0 ? fmt("%g", p.tolerance) : "reference") << " | "
+               << p.precision << " | " << p.coefficients << " | " << fmt("%.0f", p.bytes) << " | "
+               << p.max_s << " | " << p.max_d << " | " << fmt("%.0f", p.ns_eval) << " ("
+               << fmt("%.0f", p.cpu_eval) << ") | " << fmt("%.0f", p.ns_sample) << " ("
+               << fmt("%.0f", p.cpu_sample) << ") | " << fmt("%.2e", p.vs_ref.rms) << " | "
+               << fmt("%.2e", p.vs_ref.max) << " | "
+               << (p.has_model ? fmt("%.2e", p.vs_model.rms) : std::string("-")) << " | "
+               << (p.has_model ? fmt("%.2e", p.vs_model.max) : std::string("-")) << " |\n";
+        }
+        md << "\n";
+    }
+}
+
+void write_plots(const Options &o, const std::vector<Point> &pts,
+                 const std::vector<bench::TableSpec> &specs) {
+    struct PlotDef {
+        const char *file, *title, *ylabel;
+        double Point::*y;
+    };
+    const PlotDef defs[] = {
+        {"bytes_vs_error.png", "COEFFICIENT BYTES VS ERROR (F32 SOLID, F16 DASHED)", "BYTES",
+         &Point::bytes},
+        {"ns_eval_vs_error.png", "NS PER EVAL VS ERROR (CPU TIME, F32 SOLID, F16 DASHED)", "NS/EVAL",
+         &Point::cpu_eval},
+        {"ns_sample_vs_error.png", "NS PER SAMPLE VS ERROR (CPU TIME, F32 SOLID, F16 DASHED)",
+         "NS/SAMPLE", &Point::cpu_sample},
+    };
+    for (const PlotDef &def : defs) {
+        bench::Plot plot(def.title, "RELATIVE RMS ERROR VS REFERENCE", def.ylabel);
+        int colour = 0;
+        for (const auto &s : specs) {
+            for (const char *prec : {"f32", "f16"}) {
+                bench::Series ser;
+                ser.label = s.name;
+                ser.colour = colour;
+                ser.dashed = std::string(prec) == "f16";
+                ser.legend = !ser.dashed;
+                for (const Point &p : pts)
+                    if (p.table == s.name && p.precision == prec && p.tolerance > 0 &&
+                        p.vs_ref.rms > 0)
+                        ser.points.push_back({p.vs_ref.rms, p.*(def.y)});
+                if (!ser.points.empty())
+                    plot.add(ser);
+            }
+            ++colour;
+        }
+        std::string path = o.out + "/" + def.file;
+        if (!plot.write(path))
+            std::fprintf(stderr, "fbsdf_sweep: cannot write %s\n", path.c_str());
+    }
+}
+
+bool half_self_check() {
+    struct {
+        float f;
+        uint16_t h;
+    } known[] = {{1.0f, 0x3c00}, {-2.0f, 0xc000}, {65504.0f, 0x7bff}, {1e9f, 0x7bff},
+                 {0.1f, 0x2e66}, {5.9604645e-8f, 0x0001}, {6.1035156e-5f, 0x0400}, {0.0f, 0}};
+    for (auto &k : known)
+        if (bench::float_to_half(k.f) != k.h) {
+            std::fprintf(stderr, "fbsdf_sweep: float16 conversion of %g gave 0x%04x, expected 0x%04x\n",
+                         double(k.f), bench::float_to_half(k.f), k.h);
+            return false;
+        }
+    return true;
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    Options o = parse(argc, argv);
+    if (!half_self_check())
+        return 1;
+    std::vector<bench::TableSpec> specs;
+    for (const auto &s : bench::fixed_set())
+        if (o.only.empty() || std::find(o.only.begin(), o.only.end(), s.name) != o.only.end())
+            specs.push_back(s);
+    if (specs.empty()) {
+        std::fprintf(stderr, "fbsdf_sweep: --only matches no table of the fixed set\n");
+        return 2;
+    }
+    const bench::Queries<float> q =
+        bench::make_queries<float>(o.queries, bench::Stream::Incoherent, 20140701);
+    std::vector<Point> pts;
+    std::map<std::string, std::string> notes;
+    for (const auto &s : specs) {
+        std::string note;
+        fbsdf::Table ref;
+        try {
+            ref = reference_table(s, o, note);
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "fbsdf_sweep: %s: %s (skipped)\n", s.name.c_str(), e.what());
+            continue;
+        }
+        notes[s.name] = note;
+        const bench::Model model(s);
+        const Directions dirs = make_directions(ref, o.directions);
+        const std::vector<double> ref_values = table_values(ref, dirs);
+        std::vector<double> model_values;
+        if (model.exists())
+            for (size_t k = 0; k < dirs.wi.size(); ++k) {
+                double v[3];
+                model.eval(dirs.wi[k], dirs.wo[k], v);
+                model_values.insert(model_values.end(), v, v + 3);
+            }
+        const std::vector<double> peaks = bench::all_pair_peaks(ref.data());
+        if (!o.write_tables.empty()) {
+            make_dirs(o.write_tables);
+            fbsdf::Table t = fbsdf::Table::from_data(
+                s.kind == bench::TableSpec::Kind::File ? ref.data()
+                                                       : bench::truncate_table(ref.data(), peaks, 1e-3),
+                s.name);
+            fbsdf::save_scatfun(t, o.write_tables + "/" + s.name + ".bsdf");
+        }
+        std::vector<double> tols = {0.0};
+        tols.insert(tols.end(), o.tolerances.begin(), o.tolerances.end());
+        for (double tol : tols)
+            for (const char *prec : {"f32", "f16"}) {
+                if (tol == 0.0 && std::string(prec) == "f16")
+                    continue;
+                fbsdf::TableData d = tol > 0 ? bench::truncate_table(ref.data(), peaks, tol)
+                                             : ref.data();
+                if (std::string(prec) == "f16")
+                    d = bench::round_to_half(std::move(d));
+                fbsdf::Table t = fbsdf::Table::from_data(std::move(d), s.name);
+                Point p;
+                p.table = s.name;
+                p.precision = prec;
+                p.tolerance = tol;
+                p.coefficients = t.coeff_count();
+                p.bytes = double(t.coeff_count()) * (p.precision == "f16" ? 2.0 : 4.0);
+                p.max_s = t.max_order_s();
+                p.max_d = t.max_order_d();
+                const std::vector<double> v = table_values(t, dirs);
+                p.vs_ref = compare(v, ref_values);
+                p.has_model = model.exists();
+                if (p.has_model)
+                    p.vs_model = compare(v, model_values);
+                time_table(t, o, q, p);
+                pts.push_back(p);
+                std::printf("%-26s tol %-9s %s  coeffs %9zu  K %2d md %4d  eval %7.0f ns (cpu %6.0f)"
+                            "  sample %7.0f ns (cpu %6.0f)  rms/ref %.2e  max/ref %.2e",
+                            s.name.c_str(), tol > 0 ? fmt("%g", tol).c_str() : "reference", prec,
+                            p.coefficients, p.max_s, p.max_d, p.ns_eval, p.cpu_eval, p.ns_sample,
+                            p.cpu_sample, p.vs_ref.rms, p.vs_ref.max);
+                if (p.has_model)
+                    std::printf("  rms/model %.2e  max/model %.2e", p.vs_model.rms, p.vs_model.max);
+                std::printf("\n");
+                std::fflush(stdout);
+            }
+        write_results(o, pts, specs, notes);
+    }
+    write_plots(o, pts, specs);
+    return 0;
+}
