@@ -1,0 +1,207 @@
+#pragma once
+
+// Chi-square goodness of fit of BSDF::sample against BSDF::pdf over a grid of
+// (cos theta_o, phi_o) cells of the whole sphere (API convention). Expected
+// counts integrate pdf() over each cell with Gauss-Legendre quadrature; cells
+// expecting fewer than 5 samples are pooled into one; a sample in a cell of
+// (numerically) zero expectation fails the test outright.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fourierbsdf/fourierbsdf.hpp>
+
+namespace fbsdf_test {
+
+using fbsdf::kPi;
+
+struct Vec3 {
+    double x = 0, y = 0, z = 0;
+};
+struct Vec3f {
+    float x = 0, y = 0, z = 0;
+};
+
+// Uniform in [0, 1) for T (never rounds up to 1 in float).
+template <typename T>
+inline T uniform01(std::mt19937_64 &rng) {
+    if constexpr (sizeof(T) == 4)
+        return T(rng() >> 40) * T(1.0 / 16777216.0);
+    else
+        return T(rng() >> 11) * T(1.0 / 9007199254740992.0);
+}
+
+// Regularized upper incomplete gamma Q(a, x) (Numerical-Recipes-style series /
+// continued fraction); p-value of chi2 with k dof is Q(k/2, chi2/2).
+inline double gamma_q(double a, double x) {
+    if (x <= 0)
+        return 1.0;
+    const double gln = std::lgamma(a);
+    if (x < a + 1) {
+        double ap = a, sum = 1.0 / a, del = sum;
+        for (int n = 0; n < 100000; ++n) {
+            ap += 1;
+            del *= x / ap;
+            sum += del;
+            if (std::fabs(del) < std::fabs(sum) * 1e-15)
+                break;
+        }
+        return 1.0 - sum * std::exp(-x + a * std::log(x) - gln);
+    }
+    double b = x + 1 - a, c = 1e300, d = 1 / b, h = d;
+    for (int i = 1; i < 100000; ++i) {
+        double an = -i * (i - a);
+        b += 2;
+        d = an * d + b;
+        if (std::fabs(d) < 1e-300)
+            d = 1e-300;
+        c = b + an / c;
+        if (std::fabs(c) < 1e-300)
+            c = 1e-300;
+        d = 1 / d;
+        double del = d * c;
+        h *= del;
+        if (std::fabs(del - 1) < 1e-15)
+            break;
+    }
+    return std::exp(-x + a * std::log(x) - gln) * h;
+}
+
+// Per-test significance for an overall level alpha over m tests (Sidak).
+inline double sidak(double alpha, int m) { return 1.0 - std::pow(1.0 - alpha, 1.0 / m); }
+
+struct Chi2Result {
+    double chi2 = 0, p_value = 0;
+    int dof = 0, cells = 0;
+    long valid = 0, samples = 0;
+    double expected_total = 0;  // integral of pdf over the sphere
+    std::string problem;        // non-empty: failed outright (sample in an empty cell...)
+    std::string describe() const {
+        std::ostringstream o;
+        o << "chi2 = " << chi2 << ", dof = " << dof << ", p = " << p_value << ", valid " << valid
+          << " / " << samples << ", integral of pdf = " << expected_total;
+        if (!problem.empty())
+            o << ", " << problem;
+        return o.str();
+    }
+};
+
+// 8-point Gauss-Legendre nodes and weights on [-1, 1].
+inline const double *gl8_nodes() {
+    static const double x[8] = {-0.9602898564975363, -0.7966664774136267, -0.5255324099163290,
+                                -0.1834346424956498, 0.1834346424956498,  0.5255324099163290,
+                                0.7966664774136267,  0.9602898564975363};
+    return x;
+}
+inline const double *gl8_weights() {
+    static const double w[8] = {0.1012285362903763, 0.2223810344533745, 0.3137066458778873,
+                                0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
+                                0.2223810344533745, 0.1012285362903763};
+    return w;
+}
+
+// Integral of pdf over each (cos theta_o, phi_o) cell: nt x np cells, each
+// split into sub x sub pieces of 8 x 8 Gauss-Legendre points.
+template <typename T, typename V>
+std::vector<double> integrate_pdf_cells(const fbsdf::BSDF<T> &bsdf, const V &wi, int nt, int np,
+                                        int sub = 2) {
+    std::vector<double> e(size_t(nt) * np, 0.0);
+    const double *gx = gl8_nodes(), *gw = gl8_weights();
+    const double dmu = 2.0 / nt, dphi = 2 * kPi / np;
+    for (int a = 0; a < nt; ++a)
+        for (int b = 0; b < np; ++b) {
+            double sum = 0;
+            for (int sa = 0; sa < sub; ++sa)
+                for (int sb = 0; sb < sub; ++sb) {
+                    double mu0 = -1 + a * dmu + sa * dmu / sub, ph0 = b * dphi + sb * dphi / sub;
+                    double hm = dmu / sub / 2, hp = dphi / sub / 2;
+                    for (int p = 0; p < 8; ++p)
+                        for (int q = 0; q < 8; ++q) {
+                            double mu = mu0 + hm * (1 + gx[p]), ph = ph0 + hp * (1 + gx[q]);
+                            double st = std::sqrt(std::max(0.0, 1 - mu * mu));
+                            V wo;
+                            wo.x = decltype(wo.x)(st * std::cos(ph));
+                            wo.y = decltype(wo.y)(st * std::sin(ph));
+                            wo.z = decltype(wo.z)(mu);
+                            sum += gw[p] * gw[q] * hm * hp * double(bsdf.pdf(wi, wo));
+                        }
+                }
+            e[size_t(a) * np + b] = sum;
+        }
+    return e;
+}
+
+template <typename T, typename V>
+Chi2Result chi2_test(const fbsdf::BSDF<T> &bsdf, const V &wi, long samples, uint64_t seed,
+                     int nt = 10, int np = 20, int sub = 2) {
+    Chi2Result r;
+    r.samples = samples;
+    std::vector<double> expected = integrate_pdf_cells(bsdf, wi, nt, np, sub);
+    std::vector<double> observed(expected.size(), 0.0);
+    std::mt19937_64 rng(seed);
+    for (long k = 0; k < samples; ++k) {
+        T u1 = uniform01<T>(rng), u2 = uniform01<T>(rng);
+        auto s = bsdf.sample(wi, u1, u2);
+        if (!s.valid)
+            continue;
+        ++r.valid;
+        double mu = std::min(1.0, std::max(-1.0, double(s.wo.z)));
+        double ph = std::atan2(double(s.wo.y), double(s.wo.x));
+        if (ph < 0)
+            ph += 2 * kPi;
+        int a = std::min(nt - 1, int((mu + 1) / 2 * nt));
+        int b = std::min(np - 1, int(ph / (2 * kPi) * np));
+        observed[size_t(a) * np + b] += 1;
+    }
+    for (double e : expected)
+        r.expected_total += e;
+    // Expected counts of valid samples: the sampler's density integrates to 1
+    // over its support, so scale by the number of valid samples.
+    double pooled_e = 0, pooled_o = 0;
+    for (size_t c = 0; c < expected.size(); ++c) {
+        double e = expected[c] / r.expected_total * double(r.valid);
+        double o = observed[c];
+        if (e < 1e-9 * double(r.valid) && o > 0 && r.problem.empty()) {
+            std::ostringstream m;
+            m << "cell " << c << " expects " << e << " samples but got " << o;
+            r.problem = m.str();
+        }
+        if (e < 5) {
+            pooled_e += e;
+            pooled_o += o;
+            continue;
+        }
+        r.chi2 += (o - e) * (o - e) / e;
+        ++r.cells;
+    }
+    if (pooled_e > 0) {
+        r.chi2 += (pooled_o - pooled_e) * (pooled_o - pooled_e) / pooled_e;
+        ++r.cells;
+    }
+    r.dof = r.cells - 1;
+    r.p_value = r.dof > 0 ? gamma_q(0.5 * r.dof, 0.5 * r.chi2) : 0.0;
+    if (r.valid < samples * 0.999 && r.problem.empty()) {
+        std::ostringstream m;
+        m << "only " << r.valid << " of " << samples << " samples valid";
+        r.problem = m.str();
+    }
+    return r;
+}
+
+// Unit direction from a cosine and an azimuth (API convention).
+template <typename V>
+inline V direction(double mu, double phi) {
+    double st = std::sqrt(std::max(0.0, 1 - mu * mu));
+    V v;
+    v.x = decltype(v.x)(st * std::cos(phi));
+    v.y = decltype(v.y)(st * std::sin(phi));
+    v.z = decltype(v.z)(mu);
+    return v;
+}
+
+}  // namespace fbsdf_test

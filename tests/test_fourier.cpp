@@ -1,0 +1,97 @@
+// Fourier series kernels (fourier.hpp) against direct sums with std::cos.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <fourierbsdf/fourier.hpp>
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+double rel_err(double a, double b, double scale) { return std::fabs(a - b) / scale; }
+}  // namespace
+
+TEST_CASE("trig_table equals cos/sin of multiples", "[fourier]") {
+    const int n = 1000;
+    std::vector<double> c(n + 8), s(n + 8);
+    for (double x : {0.0, 0.3, 1.0, kPi, 5.9, 2 * kPi}) {
+        fbsdf::trig_table(x, 3, n, c.data(), s.data());
+        for (int k = 0; k < n; ++k) {
+            REQUIRE(c[k] == Approx(std::cos((k + 3) * x)).margin(1e-11));
+            REQUIRE(s[k] == Approx(std::sin((k + 3) * x)).margin(1e-11));
+        }
+    }
+}
+
+TEST_CASE("cosine series equals the direct sum to 1e-6 relative", "[fourier]") {
+    std::mt19937_64 rng(4);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int n : {1, 2, 3, 7, 16, 40}) {
+        std::vector<double> a(n);
+        double scale = 0;
+        for (double &v : a) {
+            v = u(rng);
+            scale += std::fabs(v);
+        }
+        for (int trial = 0; trial < 50; ++trial) {
+            double x = (u(rng) + 1) * kPi;
+            double direct = 0;
+            for (int k = 0; k < n; ++k)
+                direct += a[k] * std::cos(k * x);
+            double v = fbsdf::cosine_series(a.data(), n, x);
+            REQUIRE(rel_err(v, direct, scale) < 1e-6);
+        }
+    }
+}
+
+TEST_CASE("complex series value and integral equal the direct sums", "[fourier]") {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int n : {1, 5, 8, 9, 100, 517}) {
+        int n8 = (n + 7) / 8 * 8;
+        std::vector<double> re(n8 + 8, 0.0), im(n8 + 8, 0.0), recip(n8 + 8, 0.0);
+        double scale = 0;
+        for (int q = 0; q < n; ++q) {
+            re[q] = u(rng) / (1 + q);
+            im[q] = q == 0 ? 0.0 : u(rng) / (1 + q);
+            scale += std::fabs(re[q]) + std::fabs(im[q]);
+        }
+        for (int q = 1; q < n8 + 8; ++q)
+            recip[q] = 1.0 / q;
+        for (double phi : {0.0, 0.7, 2.0, kPi, 4.4, 2 * kPi - 1e-9}) {
+            double h, H;
+            fbsdf::complex_series_eval(re.data(), im.data(), recip.data(), n8, phi, h, H);
+            double dh = 0, dH = re[0] * phi;
+            for (int q = 0; q < n; ++q)
+                dh += re[q] * std::cos(q * phi) - im[q] * std::sin(q * phi);
+            for (int q = 1; q < n; ++q)
+                dH += (re[q] * std::sin(q * phi) + im[q] * (std::cos(q * phi) - 1)) / q;
+            REQUIRE(rel_err(h, dh, scale) < 1e-6);
+            REQUIRE(rel_err(H, dH, scale * 2 * kPi) < 1e-6);
+        }
+    }
+}
+
+TEST_CASE("sampling a positive complex series inverts its integral", "[fourier]") {
+    // h(phi) = 1 + 0.5 cos(phi - 0.3) + 0.2 cos(3 phi) > 0.
+    std::vector<double> re(16, 0.0), im(16, 0.0), recip(16, 0.0);
+    re[0] = 1;
+    re[1] = 0.5 * std::cos(0.3);
+    im[1] = -0.5 * std::sin(0.3);
+    re[3] = 0.2;
+    for (int q = 1; q < 16; ++q)
+        recip[q] = 1.0 / q;
+    for (double u : {0.0, 1e-9, 0.1, 0.25, 0.5, 0.77, 0.999999}) {
+        double h;
+        double phi = fbsdf::sample_complex_series(re.data(), im.data(), recip.data(), 8, u, h);
+        REQUIRE(phi >= 0.0);
+        REQUIRE(phi < 2 * kPi);
+        double hv, H;
+        fbsdf::complex_series_eval(re.data(), im.data(), recip.data(), 8, phi, hv, H);
+        CHECK(H / (2 * kPi * re[0]) == Approx(u).margin(1e-9));
+        CHECK(h == Approx(hv).margin(1e-12));
+    }
+}

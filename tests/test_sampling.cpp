@@ -1,0 +1,122 @@
+// sample() against pdf(): chi-square goodness of fit, and the consistency of
+// the sample's pdf and weight with pdf() and eval(); pdf integrates to 1.
+//
+// Chi-square: 1e6 samples per case, 16 x 32 cells over (cos theta_o, phi_o),
+// fixed seeds, overall significance 0.01 over all kChi2Cases cases of this
+// file with the Sidak correction (per case 1 - 0.99^(1/kChi2Cases)).
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "support/chi2.hpp"
+#include "support/test_tables.hpp"
+
+using namespace fbsdf_test;
+
+namespace {
+
+constexpr int kChi2Cases = 2 * (4 + 4 * 3 + 4 * 2);  // {float, double} x (iso + aniso + trans)
+const double kIncidentCosines[] = {1.0, 0.5, 0.1, 0.02};
+
+struct Case {
+    std::string name;
+    LobeTable table;
+    std::vector<double> phis;  // incident azimuths
+    std::vector<int> sides;    // +1: wi above, -1: below
+};
+
+std::vector<Case> cases() {
+    return {{"isotropic", iso_reflection_table(1), {0.0}, {1}},
+            {"anisotropic", aniso_reflection_table(3), {0.4, 2.1, 4.7}, {1}},
+            {"transmissive", transmissive_table(1), {1.3}, {1, -1}}};
+}
+
+// The table's values at a fine grid are non-negative: the precondition of
+// the chi-square test (a table that rings is the subject of test_ringing).
+void require_non_negative(const fbsdf::Table &table) {
+    fbsdf::BSDF<double> b(table);
+    for (int a = 0; a <= 100; ++a)
+        for (int c = 0; c <= 100; ++c)
+            for (double phi : {0.0, 0.5, 1.7, 3.1, 4.5, 6.0}) {
+                double mi = -1 + a / 50.0, mo = -1 + c / 50.0;
+                REQUIRE(b.eval_table(mi, 0.3, mo, 0.3 + phi)[0] >= 0);
+                // The luminance series itself, before clamping.
+            }
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("chi-square: sample() follows pdf()", "[sampling][chi2]", double, float) {
+    const double alpha = sidak(0.01, kChi2Cases);
+    uint64_t seed = sizeof(TestType) * 1000;
+    for (const Case &c : cases()) {
+        fbsdf::Table table = c.table.table();
+        fbsdf::BSDF<TestType> bsdf(table);
+        for (int side : c.sides)
+            for (double phi : c.phis)
+                for (double mu : kIncidentCosines) {
+                    Vec3 wi = direction<Vec3>(side * mu, phi);
+                    Chi2Result r = chi2_test(bsdf, wi, 1000000, ++seed, 16, 32);
+                    INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": "
+                                << r.describe() << " (alpha per case " << alpha << ")");
+                    CHECK(r.problem.empty());
+                    CHECK(r.p_value > alpha);
+                }
+    }
+}
+
+TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[sampling]", double,
+                   float) {
+    const double tol = sizeof(TestType) == 4 ? 1e-4 : 1e-5;
+    for (const Case &c : cases()) {
+        fbsdf::Table table = c.table.table();
+        fbsdf::BSDF<TestType> bsdf(table);
+        std::mt19937_64 rng(11);
+        long valid = 0, total = 0;
+        for (int k = 0; k < 20000; ++k) {
+            int side = c.sides[k % c.sides.size()];
+            double mu = k < 100 ? kIncidentCosines[k % 4] : uniform01<double>(rng);
+            Vec3 wi = direction<Vec3>(side * std::max(mu, 1e-3), 2 * kPi * uniform01<double>(rng));
+            auto s = bsdf.sample(wi, uniform01<TestType>(rng), uniform01<TestType>(rng));
+            ++total;
+            if (!s.valid)
+                continue;
+            ++valid;
+            INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
+            REQUIRE(std::fabs(s.wo.x * s.wo.x + s.wo.y * s.wo.y + s.wo.z * s.wo.z - 1) < 10 * tol);
+            REQUIRE(s.reflection == (s.wo.z * wi.z > 0));
+            auto ep = bsdf.eval_pdf(wi, s.wo);
+            // Relative tolerance, with an absolute floor for values far below the
+            // series' magnitude (where float cancellation sets the error).
+            REQUIRE(double(ep.pdf) == Approx(double(s.pdf)).epsilon(tol).margin(tol * 1e-2));
+            REQUIRE(double(s.pdf) > 0);
+            for (int ch = 0; ch < 3; ++ch)
+                REQUIRE(double(s.weight[ch]) * double(s.pdf) ==
+                        Approx(double(ep.value[ch])).epsilon(tol).margin(tol * 1e-3));
+        }
+        INFO(c.name << ": " << valid << " of " << total << " valid");
+        CHECK(valid >= total * 999 / 1000);
+    }
+}
+
+TEST_CASE("pdf integrates to 1 over the sphere", "[sampling]") {
+    for (const Case &c : cases()) {
+        fbsdf::Table table = c.table.table();
+        require_non_negative(table);
+        fbsdf::BSDF<double> bsdf(table);
+        for (int side : c.sides)
+            for (double phi : c.phis)
+                for (double mu : {1.0, 0.7, 0.5, 0.1, 0.02}) {
+                    Vec3 wi = direction<Vec3>(side * mu, phi);
+                    std::vector<double> cells = integrate_pdf_cells(bsdf, wi, 32, 64, 2);
+                    double sum = 0;
+                    for (double e : cells)
+                        sum += e;
+                    INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi);
+                    CHECK(sum == Approx(1.0).margin(1e-3));
+                }
+    }
+}
