@@ -17,6 +17,7 @@
 
 #include <fourierbsdf/fourierbsdf.hpp>
 
+#include "cli.hpp"
 #include "harness.hpp"
 #include "plain_bsdf.hpp"
 
@@ -50,17 +51,16 @@ struct Row {
     std::string table, call, type, stream, impl;
     int threads;
     double ns, min_ns, max_ns, cpu_ns, bytes;
+
+    void take(const bench::Timing &t) {
+        ns = t.ns_per_call;
+        min_ns = t.min_ns;
+        max_ns = t.max_ns;
+        cpu_ns = t.cpu_ns;
+    }
 };
 
-std::vector<std::string> split(const std::string &s) {
-    std::vector<std::string> out;
-    std::stringstream ss(s);
-    std::string item;
-    while (std::getline(ss, item, ','))
-        if (!item.empty())
-            out.push_back(item);
-    return out;
-}
+using bench::split_list;
 
 std::string table_label(const std::string &path) {
     std::string base = path.substr(path.find_last_of('/') + 1);
@@ -96,24 +96,9 @@ std::string table_label(const std::string &path) {
 Options parse(int argc, char **argv) {
     Options o;
     std::string data = FBSDF_BENCH_DEFAULT_DATA;
-    auto value = [&](int &i) -> std::string {
-        if (i + 1 >= argc) {
-            std::fprintf(stderr, "fbsdf_bench: %s needs a value\n", argv[i]);
-            usage(2);
-        }
-        return argv[++i];
-    };
-    auto count = [&](int &i) -> size_t {
-        std::string v = value(i);
-        char *end = nullptr;
-        unsigned long long n = std::strtoull(v.c_str(), &end, 10);
-        if (!end || *end || n == 0) {
-            std::fprintf(stderr, "fbsdf_bench: %s: expected a positive integer, got '%s'\n",
-                         argv[i - 1], v.c_str());
-            usage(2);
-        }
-        return size_t(n);
-    };
+    const bench::Args args{"fbsdf_bench", argc, argv, usage};
+    auto value = [&](int &i) { return args.value(i); };
+    auto count = [&](int &i) { return args.count(i); };
     for (int i = 1; i < argc; ++i) {
         std::string a = argv[i];
         if (a == "--table")
@@ -134,7 +119,7 @@ Options parse(int argc, char **argv) {
             o.csv = value(i);
         else if (a == "--threads") {
             o.threads.clear();
-            for (auto &t : split(value(i))) {
+            for (auto &t : split_list(value(i))) {
                 int n = std::atoi(t.c_str());
                 if (n < 1 || n > 256) {
                     std::fprintf(stderr, "fbsdf_bench: --threads: bad count '%s'\n", t.c_str());
@@ -143,7 +128,7 @@ Options parse(int argc, char **argv) {
                 o.threads.push_back(n);
             }
         } else if (a == "--types") {
-            o.types = split(value(i));
+            o.types = split_list(value(i));
             for (auto &t : o.types)
                 if (t != "f32" && t != "f64") {
                     std::fprintf(stderr, "fbsdf_bench: --types: expected f32 or f64, got '%s'\n",
@@ -152,7 +137,7 @@ Options parse(int argc, char **argv) {
                 }
         } else if (a == "--streams") {
             o.streams.clear();
-            for (auto &s : split(value(i))) {
+            for (auto &s : split_list(value(i))) {
                 if (s == "incoherent")
                     o.streams.push_back(Stream::Incoherent);
                 else if (s == "coherent")
@@ -163,7 +148,7 @@ Options parse(int argc, char **argv) {
                 }
             }
         } else if (a == "--calls") {
-            o.calls = split(value(i));
+            o.calls = split_list(value(i));
             for (auto &c : o.calls)
                 if (std::find(std::begin(kCalls), std::end(kCalls), c) == std::end(kCalls)) {
                     std::fprintf(stderr, "fbsdf_bench: --calls: unknown '%s'\n", c.c_str());
@@ -424,10 +409,7 @@ void run_type(const fbsdf::Table &t, const std::string &label, const std::string
                 auto tl = bench::measure(q.size(), th, o.runs, o.warmup, [&](size_t lo, size_t hi) {
                     return library_call(lib, call, q, lo, hi);
                 });
-                r.ns = tl.ns_per_call;
-                r.min_ns = tl.min_ns;
-                r.max_ns = tl.max_ns;
-                r.cpu_ns = tl.cpu_ns;
+                r.take(tl);
                 rows.push_back(r);
                 print_bench(r);
                 Row rp = r;
@@ -437,10 +419,7 @@ void run_type(const fbsdf::Table &t, const std::string &label, const std::string
                         return plain_call(plain, call, q, lo, hi);
                     });
                     rp.impl = "plain";
-                    rp.ns = tp.ns_per_call;
-                    rp.min_ns = tp.min_ns;
-                    rp.max_ns = tp.max_ns;
-                    rp.cpu_ns = tp.cpu_ns;
+                    rp.take(tp);
                     rp.bytes = bytes.plain;
                     rows.push_back(rp);
                     print_bench(rp);

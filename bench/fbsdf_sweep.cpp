@@ -17,6 +17,7 @@
 #include <sys/stat.h>
 #include <vector>
 
+#include "cli.hpp"
 #include "harness.hpp"
 #include "png_plot.hpp"
 #include "tables.hpp"
@@ -57,36 +58,13 @@ struct Options {
     std::exit(code);
 }
 
-std::vector<std::string> split(const std::string &s) {
-    std::vector<std::string> out;
-    std::stringstream ss(s);
-    std::string item;
-    while (std::getline(ss, item, ','))
-        if (!item.empty())
-            out.push_back(item);
-    return out;
-}
+using bench::split_list;
 
 Options parse(int argc, char **argv) {
     Options o;
-    auto value = [&](int &i) -> std::string {
-        if (i + 1 >= argc) {
-            std::fprintf(stderr, "fbsdf_sweep: %s needs a value\n", argv[i]);
-            usage(2);
-        }
-        return argv[++i];
-    };
-    auto number = [&](int &i) -> double {
-        std::string v = value(i);
-        char *end = nullptr;
-        double x = std::strtod(v.c_str(), &end);
-        if (!end || *end || !(x > 0)) {
-            std::fprintf(stderr, "fbsdf_sweep: %s: expected a positive number, got '%s'\n",
-                         argv[i - 1], v.c_str());
-            usage(2);
-        }
-        return x;
-    };
+    const bench::Args args{"fbsdf_sweep", argc, argv, usage};
+    auto value = [&](int &i) { return args.value(i); };
+    auto number = [&](int &i) { return args.number(i); };
     for (int i = 1; i < argc; ++i) {
         std::string a = argv[i];
         if (a == "--out")
@@ -98,10 +76,10 @@ Options parse(int argc, char **argv) {
         else if (a == "--write-tables")
             o.write_tables = value(i);
         else if (a == "--only")
-            o.only = split(value(i));
+            o.only = split_list(value(i));
         else if (a == "--tolerances") {
             o.tolerances.clear();
-            for (auto &t : split(value(i))) {
+            for (auto &t : split_list(value(i))) {
                 double x = std::strtod(t.c_str(), nullptr);
                 if (!(x > 0)) {
                     std::fprintf(stderr, "fbsdf_sweep: --tolerances: bad value '%s'\n", t.c_str());
