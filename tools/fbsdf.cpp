@@ -65,9 +65,9 @@ FileKind file_kind(const std::string &path) {
     if (in.gcount() == 8 && std::memcmp(head, "SCATFUN", 7) == 0) {
         k.format = "SCATFUN";
         k.version = static_cast<unsigned char>(head[7]);
-    } else if (in.gcount() >= 5 && std::memcmp(head, "FBSDF", 5) == 0) {
+    } else if (fbsdf::is_fbsdf_file(path)) {
         k.format = "fbsdf";
-        k.version = static_cast<unsigned char>(head[7]);
+        k.version = fbsdf::read_fbsdf_header(path).version_major;
     }
     return k;
 }
@@ -133,6 +133,11 @@ int cmd_info(int argc, char **argv) {
         std::printf("  \"coefficients\": %zu,\n", t.coeff_count());
         std::printf("  \"bytes\": %llu,\n", k.bytes);
         std::printf("  \"memory_bytes\": %zu,\n", t.memory_bytes());
+        std::printf("  \"scatfun_bytes\": %llu,\n",
+                    static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)));
+        std::printf("  \"fbsdf_bytes\": [%llu, %llu],\n",
+                    static_cast<unsigned long long>(fbsdf::fbsdf_bytes(t, fbsdf::Precision::f32)),
+                    static_cast<unsigned long long>(fbsdf::fbsdf_bytes(t, fbsdf::Precision::f16)));
         std::printf("  \"metadata\": \"%s\"\n", json_escape(t.metadata()).c_str());
         std::printf("}\n");
     } else {
@@ -148,6 +153,11 @@ int cmd_info(int argc, char **argv) {
         std::printf("pairs         %zu (%zu non-empty)\n", d.pairs.size(), nonempty_pairs(t));
         std::printf("coefficients  %zu\n", t.coeff_count());
         std::printf("bytes         %llu (file), %zu (in memory)\n", k.bytes, t.memory_bytes());
+        std::printf("same table    %llu as SCATFUN v%d, %llu as .fbsdf f32, %llu as .fbsdf f16\n",
+                    static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)),
+                    t.anisotropic() ? 2 : 1,
+                    static_cast<unsigned long long>(fbsdf::fbsdf_bytes(t, fbsdf::Precision::f32)),
+                    static_cast<unsigned long long>(fbsdf::fbsdf_bytes(t, fbsdf::Precision::f16)));
         if (!t.metadata().empty())
             std::printf("metadata      %s\n", t.metadata().c_str());
     }

@@ -42,14 +42,21 @@ public:
             if (i < j)
                 std::swap(x[i * stride], x[j * stride]);
         }
+        // Butterflies in explicit real arithmetic: std::complex multiplication
+        // goes through the NaN-checking __muldc3 unless -ffast-math.
         for (size_t len = 2; len <= n; len <<= 1) {
             const size_t half = len / 2, step = n / len;
             for (size_t i = 0; i < n; i += len)
                 for (size_t k = 0; k < half; ++k) {
-                    std::complex<double> &a = x[(i + k) * stride], &b = x[(i + k + half) * stride];
-                    std::complex<double> t = b * tw_[k * step];
-                    b = a - t;
-                    a += t;
+                    double *a = reinterpret_cast<double *>(&x[(i + k) * stride]);
+                    double *b = reinterpret_cast<double *>(&x[(i + k + half) * stride]);
+                    const std::complex<double> w = tw_[k * step];
+                    double tr = b[0] * w.real() - b[1] * w.imag();
+                    double ti = b[0] * w.imag() + b[1] * w.real();
+                    b[0] = a[0] - tr;
+                    b[1] = a[1] - ti;
+                    a[0] += tr;
+                    a[1] += ti;
                 }
         }
     }
@@ -59,13 +66,25 @@ private:
     std::vector<std::complex<double>> tw_;
 };
 
-// 2D forward transform of a row-major rows x cols array.
-inline void fft2d(const FFT &row_fft, const FFT &col_fft, std::complex<double> *x) {
+// 2D forward transform of a row-major rows x cols array; only the columns
+// c < cols_needed are transformed along the rows (the others keep the row
+// transform only). Columns are copied to a contiguous buffer first: a strided
+// transform thrashes the cache for long rows.
+inline void fft2d(const FFT &row_fft, const FFT &col_fft, std::complex<double> *x,
+                  size_t cols_needed = size_t(-1)) {
     const size_t rows = col_fft.size(), cols = row_fft.size();
     for (size_t r = 0; r < rows; ++r)
         row_fft.forward(x + r * cols);
-    for (size_t c = 0; c < cols; ++c)
-        col_fft.forward(x + c, cols);
+    if (rows == 1)
+        return;
+    std::vector<std::complex<double>> col(rows);
+    for (size_t c = 0; c < cols && c < cols_needed; ++c) {
+        for (size_t r = 0; r < rows; ++r)
+            col[r] = x[r * cols + c];
+        col_fft.forward(col.data());
+        for (size_t r = 0; r < rows; ++r)
+            x[r * cols + c] = col[r];
+    }
 }
 
 inline size_t next_pow2(size_t n) {

@@ -10,6 +10,14 @@
 
 namespace fbsdf {
 
+namespace detail {
+// The magic of .fbsdf files (docs/format.md section 3).
+constexpr char kFbsdfMagic[8] = {'\x89', 'F', 'B', 'S', 'D', 'F', '\r', '\n'};
+}  // namespace detail
+
+// Defined in fbsdf_file.hpp (included at the end of this file).
+inline Table read_fbsdf(const std::string &path);
+
 inline Table Table::load(const std::string &path) {
     std::ifstream in(path, std::ios::binary);
     if (!in)
@@ -18,7 +26,12 @@ inline Table Table::load(const std::string &path) {
     in.read(magic, 8);
     if (in.gcount() >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
         return read_scatfun(path);
-    throw Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN)");
+    if (in.gcount() == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
+        return read_fbsdf(path);
+    throw Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN "
+                       "or .fbsdf)");
 }
 
 }  // namespace fbsdf
+
+#include "fbsdf_file.hpp"

@@ -213,9 +213,8 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
             if (mu_i == 0.0 || data.nodes[o] == 0.0f)
                 continue;
             const double mu_o = data.nodes[o], s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
-            // Start from half the previous pair's grid: neighbours are alike.
-            ns = iso ? 1 : std::max<size_t>(8, ns / 2);
-            nd = std::max<size_t>(32, nd / 2);
+            // Start from the previous pair's grid (neighbours are alike), halved
+            // where that pair kept less than an eighth of it.
             for (;;) {
                 values.assign(size_t(C) * ns * nd, 0.0);
                 const detail::AngleGrid &gs = proj.grid(ns), &gd = proj.grid(nd);
@@ -254,25 +253,39 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                 dense.assign(size_t(C) * ms * D, 0.0f);
                 const FFT &fs = proj.fft(ns), &fd = proj.fft(nd);
                 const double norm = 1.0 / double(ns * nd);
-                for (int c = 0; c < C; ++c) {
-                    x.assign(values.begin() + ptrdiff_t(size_t(c) * ns * nd),
-                             values.begin() + ptrdiff_t(size_t(c + 1) * ns * nd));
-                    peak[c] = 0.0;
-                    for (size_t k = 0; k < ns * nd; ++k)
-                        peak[c] = std::max(peak[c], std::abs(x[k].real()));
-                    fft2d(fd, fs, x.data());
-                    tail_s[c] = tail_d[c] = 0.0;
-                    for (int s = -K; s <= K; ++s)
-                        for (int d = 0; d < D; ++d) {
-                            size_t r = size_t((s + int(ns)) % int(ns));
-                            // A[s,0] = c[s,0]; A[s,d>0] = 2 c[s,d] (the (-s,-d) twin).
-                            double val = x[r * nd + size_t(d)].real() * norm * (d ? 2.0 : 1.0);
-                            dense[(size_t(c) * ms + (s + K)) * D + d] = float(val);
-                            if (!iso && 2 * std::abs(s) >= int(ns / 2))
-                                tail_s[c] += std::abs(val);
-                            if (2 * d >= int(nd / 2))
-                                tail_d[c] += std::abs(val);
-                        }
+                // Two channels per transform: the samples are real and mirror
+                // symmetric, so the spectrum of each is real and even, and the
+                // spectrum of u + i v has Re = U, Im = V.
+                for (int c0 = 0; c0 < C; c0 += 2) {
+                    const int nc = std::min(2, C - c0);
+                    x.resize(ns * nd);
+                    const double *u = values.data() + size_t(c0) * ns * nd;
+                    const double *w = nc == 2 ? u + ns * nd : nullptr;
+                    for (int c = c0; c < c0 + nc; ++c)
+                        peak[c] = 0.0;
+                    for (size_t k = 0; k < ns * nd; ++k) {
+                        x[k] = std::complex<double>(u[k], w ? w[k] : 0.0);
+                        peak[c0] = std::max(peak[c0], std::abs(u[k]));
+                        if (w)
+                            peak[c0 + 1] = std::max(peak[c0 + 1], std::abs(w[k]));
+                    }
+                    fft2d(fd, fs, x.data(), size_t(D));
+                    for (int c = c0; c < c0 + nc; ++c) {
+                        tail_s[c] = tail_d[c] = 0.0;
+                        for (int s = -K; s <= K; ++s)
+                            for (int d = 0; d < D; ++d) {
+                                size_t r = size_t((s + int(ns)) % int(ns));
+                                const std::complex<double> X = x[r * nd + size_t(d)];
+                                // A[s,0] = c[s,0]; A[s,d>0] = 2 c[s,d] (the (-s,-d) twin).
+                                double val =
+                                    (c == c0 ? X.real() : X.imag()) * norm * (d ? 2.0 : 1.0);
+                                dense[(size_t(c) * ms + (s + K)) * D + d] = float(val);
+                                if (!iso && 2 * std::abs(s) >= int(ns / 2))
+                                    tail_s[c] += std::abs(val);
+                                if (2 * d >= int(nd / 2))
+                                    tail_d[c] += std::abs(val);
+                            }
+                    }
                 }
                 bool grow_s = false, grow_d = false;
                 for (int c = 0; c < C; ++c) {
@@ -299,6 +312,10 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                         rep.max_order_s = std::max(rep.max_order_s, keep.K);
                         rep.max_order_d = std::max(rep.max_order_d, keep.md);
                     }
+                    if (!iso && size_t(8 * (keep.K + 1)) < ns && ns > 8)
+                        ns /= 2;
+                    if (size_t(8 * keep.md) < nd && nd > 32)
+                        nd /= 2;
                     rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
                     break;
                 }

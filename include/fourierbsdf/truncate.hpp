@@ -64,7 +64,8 @@ inline void pair_peaks(const float *a, int channels, int K, int md, double *peak
 // `peak`: P_c per channel; orders are capped by max_K and max_md (when the
 // caps force a larger error than the tolerance, the error says so).
 inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
-                                    const double *peak, double tolerance, int max_K, int max_md) {
+                                    const double *peak, double tolerance, int max_K, int max_md,
+                                    bool retry = true) {
     PairTruncation best;
     if (md <= 0)
         return best;
@@ -138,6 +139,11 @@ inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
         if (!found && k == max_K)
             best = {k, m, err};  // the caps do not allow the tolerance
     }
+    // The caps force a larger error: keep the smallest block that attains the
+    // error of the whole capped block.
+    if (!found && retry && std::isfinite(best.error))
+        return truncate_pair(a, channels, K, md, peak, best.error * (1.0 + 1e-9), max_K, max_md,
+                             false);
     if (best.md == 0)
         best.K = 0;
     return best;
@@ -152,6 +158,109 @@ inline void append_block(const float *a, int channels, int K, int md, const Pair
         for (int s = -keep.K; s <= keep.K; ++s)
             for (int d = 0; d < keep.md; ++d)
                 out.push_back(a[(size_t(c) * ms + (s + K)) * md + d]);
+}
+
+// Re-truncation of a whole table (`fbsdf convert`).
+struct RetruncateOptions {
+    double tolerance = 0.0;  // per-pair truncation error; 0 keeps every non-zero term
+    int max_order_s = -1;    // cap on K (|s| <= K); -1: no cap
+    int max_order_d = -1;    // cap on md (columns d < md); -1: no cap
+    int channels = 0;        // 1: keep only Y; 0 or the table's count: keep all
+};
+
+// Peak |F_c| of every pair of a table (pair_peaks), [pair][channel].
+inline std::vector<double> table_peaks(const Table &t) {
+    const int n = t.node_count(), C = t.channels();
+    std::vector<double> peaks(size_t(n) * n * C, 0.0);
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            const auto &p = t.pair(i, o);
+            if (p.md)
+                pair_peaks(t.coeffs(p), C, int(p.ms / 2), int(p.md),
+                           peaks.data() + (size_t(i) * n + o) * C);
+        }
+    return peaks;
+}
+
+// The table cut to the options. `peaks` from table_peaks(t).
+inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
+                            const std::vector<double> &peaks) {
+    const int n = t.node_count(), C = t.channels();
+    const int Cout = opt.channels == 1 ? 1 : C;
+    if (opt.channels != 0 && opt.channels != 1 && opt.channels != C)
+        throw Error(t.name() + ": channels: can keep 1 (Y) or all " + std::to_string(C) +
+                    ", not " + std::to_string(opt.channels));
+    if (!(opt.tolerance >= 0.0 && opt.tolerance < 1.0))
+        throw Error("tolerance: expected a value in [0, 1)");
+    TableData d;
+    d.nodes = t.data().nodes;
+    d.channels = Cout;
+    d.eta = t.eta();
+    d.alpha[0] = t.data().alpha[0];
+    d.alpha[1] = t.data().alpha[1];
+    d.metadata = t.metadata();
+    d.pairs.resize(size_t(n) * n);
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            const auto &p = t.pair(i, o);
+            if (!p.md)
+                continue;
+            const int K = int(p.ms / 2), md = int(p.md);
+            const int capK = opt.max_order_s < 0 ? K : opt.max_order_s;
+            const int capD = opt.max_order_d < 0 ? md : opt.max_order_d;
+            // Channels beyond Cout are dropped, so only the first Cout decide.
+            PairTruncation keep =
+                truncate_pair(t.coeffs(p), Cout, K, md, peaks.data() + (size_t(i) * n + o) * C,
+                              opt.tolerance, capK, capD);
+            if (!keep.md)
+                continue;
+            TableData::Pair &q = d.pairs[size_t(i) * n + o];
+            q.offset = uint32_t(d.coeffs.size());
+            q.ms = uint32_t(2 * keep.K + 1);
+            q.md = uint32_t(keep.md);
+            append_block(t.coeffs(p), Cout, K, md, keep, d.coeffs);
+        }
+    return d;
+}
+
+// What a conversion changed (docs/format.md section 7): for every node pair
+// and kept channel, sum over all terms of |A_in - A_out| (A_out = 0 where a
+// term was dropped), which bounds |F_in - F_out| at every azimuth of that
+// pair; `max_relative` divides by the input pair's peak P_c.
+struct ConversionError {
+    double max_relative = 0.0;
+    double max_absolute = 0.0;
+};
+
+inline ConversionError conversion_error(const Table &in, const Table &out,
+                                        const std::vector<double> &peaks_in) {
+    ConversionError e;
+    const int n = in.node_count(), C = out.channels(), Cin = in.channels();
+    if (out.node_count() != n || C > Cin)
+        throw Error("conversion_error: tables do not correspond");
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            const auto &p = in.pair(i, o), &q = out.pair(i, o);
+            const int K = int(p.ms / 2), md = int(p.md), Kq = int(q.ms / 2), mdq = int(q.md);
+            for (int c = 0; c < C; ++c) {
+                double sum = 0.0;
+                for (int s = -std::max(K, Kq); s <= std::max(K, Kq); ++s)
+                    for (int dd = 0; dd < std::max(md, mdq); ++dd) {
+                        double a = (std::abs(s) <= K && dd < md)
+                                       ? in.coeffs(p)[(size_t(c) * p.ms + (s + K)) * md + dd]
+                                       : 0.0;
+                        double b = (std::abs(s) <= Kq && dd < mdq)
+                                       ? out.coeffs(q)[(size_t(c) * q.ms + (s + Kq)) * mdq + dd]
+                                       : 0.0;
+                        sum += std::abs(a - b);
+                    }
+                e.max_absolute = std::max(e.max_absolute, sum);
+                double peak = peaks_in[(size_t(i) * n + o) * Cin + c];
+                if (sum > 0.0)
+                    e.max_relative = std::max(e.max_relative, peak > 0.0 ? sum / peak : HUGE_VAL);
+            }
+        }
+    return e;
 }
 
 }  // namespace fbsdf

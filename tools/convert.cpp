@@ -1,0 +1,142 @@
+// `fbsdf convert IN OUT [options]`: re-truncate, drop channels, change the
+// precision or the format of a table (docs/format.md section 7).
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <fourierbsdf/fbsdf_file.hpp>
+#include <fourierbsdf/load.hpp>
+#include <fourierbsdf/truncate.hpp>
+
+#include "commands.hpp"
+#include "table_output.hpp"
+
+namespace {
+
+using fbsdf_tool::UsageError;
+
+const char *kConvertUsage =
+    "usage: fbsdf convert IN OUT [--tolerance t] [--max-orders K,L] [--channels 1|3]\n"
+    "                            [--precision f32|f16] [--format fbsdf|scatfun]\n"
+    "                            [--sampling-tables] [--quiet]\n"
+    "\n"
+    "  IN                   SCATFUN v1 / v2 or .fbsdf\n"
+    "  --tolerance t        cut each pair to truncation error t (relative to the pair's\n"
+    "                       peak; default: keep every non-zero term)\n"
+    "  --max-orders K,L     keep at most |s| <= K and d < L\n"
+    "  --channels 1|3       1 keeps the luminance Y only\n"
+    "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
+    "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf);\n"
+    "                       SCATFUN output is version 1 for isotropic tables, else 2\n"
+    "Prints coefficients and bytes before and after and the error introduced: the\n"
+    "largest sum over a pair's terms of |A_in - A_out|, which bounds the change of\n"
+    "the value at every azimuth of that node pair (docs/format.md section 7).\n";
+
+std::string describe_input(const std::string &path) {
+    if (fbsdf::is_fbsdf_file(path)) {
+        fbsdf::FbsdfHeader h = fbsdf::read_fbsdf_header(path);
+        return std::string(".fbsdf ") + fbsdf::precision_name(h.precision());
+    }
+    std::FILE *f = std::fopen(path.c_str(), "rb");
+    unsigned char head[8] = {};
+    size_t got = f ? std::fread(head, 1, 8, f) : 0;
+    if (f)
+        std::fclose(f);
+    return got == 8 ? "SCATFUN v" + std::to_string(head[7]) : "?";
+}
+
+int run(int argc, char **argv) {
+    std::vector<std::string> pos;
+    fbsdf::RetruncateOptions opt;
+    fbsdf::Precision precision = fbsdf::Precision::f32;
+    fbsdf_tool::Format format = fbsdf_tool::Format::fbsdf;
+    bool have_format = false, sampling = false, quiet = false;
+    for (int k = 1; k < argc; ++k) {
+        const std::string arg = argv[k];
+        auto value = [&]() -> std::string {
+            if (k + 1 >= argc)
+                throw UsageError{arg + ": expected a value"};
+            return argv[++k];
+        };
+        if (arg == "--help" || arg == "-h") {
+            std::fputs(kConvertUsage, stdout);
+            return 0;
+        } else if (arg == "--tolerance") {
+            opt.tolerance = fbsdf_tool::parse_number(arg, value());
+            if (!(opt.tolerance >= 0.0 && opt.tolerance < 1.0))
+                throw UsageError{"--tolerance: expected a value in [0, 1)"};
+        } else if (arg == "--max-orders") {
+            std::vector<double> m = fbsdf_tool::parse_list(arg, value(), 2);
+            opt.max_order_s = int(m[0]);
+            opt.max_order_d = int(m[1]);
+            if (m[0] != opt.max_order_s || m[1] != opt.max_order_d || m[0] < 0 || m[1] < 1)
+                throw UsageError{"--max-orders: expected integers K >= 0, L >= 1"};
+        } else if (arg == "--channels") {
+            opt.channels = fbsdf_tool::parse_int(arg, value());
+            if (opt.channels != 1 && opt.channels != 3)
+                throw UsageError{"--channels: expected 1 or 3"};
+        } else if (arg == "--precision") {
+            precision = fbsdf_tool::parse_precision(value());
+        } else if (arg == "--format") {
+            format = fbsdf_tool::parse_format(value());
+            have_format = true;
+        } else if (arg == "--sampling-tables") {
+            sampling = true;
+        } else if (arg == "--quiet") {
+            quiet = true;
+        } else if (!arg.empty() && arg[0] == '-') {
+            throw UsageError{"unexpected option '" + arg + "'"};
+        } else {
+            pos.push_back(arg);
+        }
+    }
+    if (pos.size() != 2)
+        throw UsageError{"expected IN and OUT"};
+    const std::string &in_path = pos[0], &out_path = pos[1];
+    if (in_path == out_path)
+        throw UsageError{"IN and OUT must differ"};
+    if (!have_format)
+        format = fbsdf_tool::format_for_path(out_path);
+
+    const std::string in_label = describe_input(in_path);
+    fbsdf::Table in = fbsdf::Table::load(in_path);
+    if (opt.channels == 3 && in.channels() == 1)
+        throw UsageError{"--channels 3: " + in_path + " has one channel"};
+    const std::vector<double> peaks = fbsdf::table_peaks(in);
+    fbsdf::Table cut = fbsdf::Table::from_data(fbsdf::retruncate(in, opt, peaks), out_path);
+    fbsdf_tool::write_table(cut, out_path, format, precision, sampling);
+    // Measure what was written: read the file back.
+    fbsdf::Table out = fbsdf::Table::load(out_path);
+    const fbsdf::ConversionError err = fbsdf::conversion_error(in, out, peaks);
+    if (!quiet) {
+        const unsigned long long b0 = fbsdf_tool::file_bytes(in_path),
+                                 b1 = fbsdf_tool::file_bytes(out_path);
+        std::printf("fbsdf convert: %s (%s) -> %s (%s)\n", in_path.c_str(), in_label.c_str(),
+                    out_path.c_str(), fbsdf_tool::format_label(format, out, precision).c_str());
+        std::printf("  channels      %d -> %d\n", in.channels(), out.channels());
+        std::printf("  max orders    K %d -> %d, md %d -> %d\n", in.max_order_s(),
+                    out.max_order_s(), in.max_order_d(), out.max_order_d());
+        std::printf("  coefficients  %zu -> %zu\n", in.coeff_count(), out.coeff_count());
+        std::printf("  bytes         %llu -> %llu (%.3fx)\n", b0, b1,
+                    b0 ? double(b1) / double(b0) : 0.0);
+        std::printf("  error         %.3g of the pair peak (max relative), %.3g absolute\n",
+                    err.max_relative, err.max_absolute);
+    }
+    return 0;
+}
+
+}  // namespace
+
+int fbsdf_convert_main(int argc, char **argv) {
+    try {
+        return run(argc, argv);
+    } catch (const UsageError &e) {
+        std::fprintf(stderr, "fbsdf convert: %s\n(see fbsdf convert --help)\n",
+                     e.message.c_str());
+        return 2;
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "fbsdf convert: %s\n", e.what());
+        return 1;
+    }
+}
