@@ -62,3 +62,18 @@ add_test(NAME subdirectory_consumer
 set_tests_properties(install_consumer subdirectory_consumer PROPERTIES
     LABELS "packaging"
     TIMEOUT 600)
+
+# Cross-checks against the reference tables of ../shared/data (FBSDF_SHARED_DATA_DIR):
+# their own executable, whose main exits 77 when the folder is absent so that ctest
+# reports the test as skipped (a fresh clone has no ../shared).
+file(GLOB FBSDF_SHARED_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shared_data/test_*.cpp)
+list(SORT FBSDF_SHARED_TEST_SOURCES)
+add_executable(fbsdf_shared_data_tests ${CMAKE_CURRENT_SOURCE_DIR}/shared_data/main.cpp
+    ${FBSDF_SHARED_TEST_SOURCES})
+target_link_libraries(fbsdf_shared_data_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings
+    Catch2::Catch2)
+target_compile_features(fbsdf_shared_data_tests PRIVATE cxx_std_17)
+target_compile_definitions(fbsdf_shared_data_tests PRIVATE
+    FBSDF_SHARED_DATA_DIR="${FBSDF_SHARED_DATA_DIR}")
+add_test(NAME shared_data_reference COMMAND fbsdf_shared_data_tests)
+set_tests_properties(shared_data_reference PROPERTIES SKIP_RETURN_CODE 77 LABELS "shared")

@@ -1,0 +1,92 @@
+// No NaN or Inf out of any query, over a sweep of the awkward inputs: mu = 0
+// and +-1, exact node values (including the doubled zero), phi at 0 and
+// 2 pi, and NaN / Inf / zero-length directions.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "support/chi2.hpp"
+#include "support/test_tables.hpp"
+
+using namespace fbsdf_test;
+
+namespace {
+
+template <typename T>
+bool finite_spectrum(const fbsdf::Spectrum<T> &s) {
+    return std::isfinite(s[0]) && std::isfinite(s[1]) && std::isfinite(s[2]) && s[0] >= 0 &&
+           s[1] >= 0 && s[2] >= 0;
+}
+
+template <typename T>
+void sweep(const fbsdf::Table &table) {
+    fbsdf::BSDF<T> b(table);
+    using V = std::conditional_t<sizeof(T) == 4, Vec3f, Vec3>;
+    std::vector<double> mus = {-1.0, -0.999999, -0.5, -1e-7, -0.0, 0.0, 1e-7, 0.02, 0.5, 0.999999, 1.0};
+    for (int k = 0; k < table.node_count(); ++k) {
+        mus.push_back(table.nodes()[k]);
+        mus.push_back(-table.nodes()[k]);
+    }
+    const double phis[] = {0.0, 1e-12, 0.5, kPi, 2 * kPi - 1e-12, 2 * kPi, -0.3, 7.0};
+    std::vector<V> dirs;
+    for (double mu : mus)
+        for (double phi : phis) {
+            double st = std::sqrt(std::max(0.0, 1 - mu * mu));
+            dirs.push_back(V{T(st * std::cos(phi)), T(st * std::sin(phi)), T(mu)});
+        }
+    const T nan = std::numeric_limits<T>::quiet_NaN(), inf = std::numeric_limits<T>::infinity();
+    const V bad[] = {{0, 0, 0}, {nan, 0, 1}, {0, nan, 0}, {0, 0, nan}, {inf, 0, 0}, {0, -inf, 1},
+                     {inf, inf, inf}, {T(1e-30), 0, 0}, {T(1e30), T(1e30), T(1e30)}, {0, 0, -0.0f}};
+    for (const V &v : bad)
+        dirs.push_back(v);
+    const T us[] = {T(0), T(0.5), T(1) - std::numeric_limits<T>::epsilon(), T(1), nan, -inf};
+    long queries = 0;
+    for (const V &wi : dirs) {
+        for (size_t j = 0; j < dirs.size(); j += 7) {
+            const V &wo = dirs[j];
+            auto e = b.eval(wi, wo);
+            T p = b.pdf(wi, wo);
+            auto ep = b.eval_pdf(wi, wo);
+            REQUIRE(finite_spectrum(e));
+            REQUIRE(finite_spectrum(ep.value));
+            REQUIRE(std::isfinite(p));
+            REQUIRE(p >= 0);
+            REQUIRE(std::isfinite(ep.pdf));
+            REQUIRE(std::isfinite(b.radiance_scale(wi, wo)));
+            ++queries;
+        }
+        for (T u1 : us)
+            for (T u2 : us) {
+                auto s = b.sample(wi, u1, u2);
+                if (!s.valid)
+                    continue;
+                REQUIRE(std::isfinite(s.wo.x));
+                REQUIRE(std::isfinite(s.wo.y));
+                REQUIRE(std::isfinite(s.wo.z));
+                REQUIRE(std::isfinite(s.pdf));
+                REQUIRE(s.pdf > 0);
+                REQUIRE(finite_spectrum(s.weight));
+            }
+    }
+    // Angle-level queries with awkward angles.
+    for (double mi : mus)
+        for (double mo : mus)
+            for (double phi : phis) {
+                REQUIRE(finite_spectrum(b.eval_angles(T(mi), T(phi), T(mo), T(-phi))));
+                T p = b.pdf_angles(T(mi), T(phi), T(mo), T(2 * phi));
+                REQUIRE((std::isfinite(p) && p >= 0));
+            }
+    REQUIRE(b.pdf_angles(nan, T(0), T(0.5), T(0)) == T(0));
+    CHECK(queries > 1000);
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("no NaN or Inf out of any query on awkward inputs", "[robust]", float, double) {
+    for (const LobeTable &lt :
+         {iso_reflection_table(1), aniso_reflection_table(3), transmissive_table(3), bilinear_table(1)})
+        sweep<TestType>(lt.table());
+}
