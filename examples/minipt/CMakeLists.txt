@@ -46,3 +46,22 @@ if(FBSDF_BUILD_TESTS)
         MINIPT_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/test_output")
     file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/test_output)
 endif()
+
+# ctest: small images, a few seconds each.
+if(FBSDF_BUILD_TESTS)
+    foreach(_t furnace mis lambert finite determinism scene)
+        add_test(NAME minipt_${_t} COMMAND minipt_tests "[${_t}]")
+        set_tests_properties(minipt_${_t} PROPERTIES LABELS "minipt" TIMEOUT 300
+            ENVIRONMENT "MINIPT_CACHE_DIR=${MINIPT_CACHE_DIR}")
+    endforeach()
+    # The command line itself: render, then check what it wrote.
+    add_test(NAME minipt_cli_render
+        COMMAND minipt --width 40 --height 24 --spp 2 --threads 2 --seed 3
+                -o ${CMAKE_CURRENT_BINARY_DIR}/test_output/cli.exr)
+    set_tests_properties(minipt_cli_render PROPERTIES FIXTURES_SETUP minipt_cli LABELS "minipt"
+        TIMEOUT 300 ENVIRONMENT "MINIPT_CACHE_DIR=${MINIPT_CACHE_DIR}")
+    add_test(NAME minipt_cli_output COMMAND minipt_tests "[cli]")
+    set_tests_properties(minipt_cli_output PROPERTIES FIXTURES_REQUIRED minipt_cli LABELS "minipt")
+    add_test(NAME minipt_cli_bad_flag COMMAND minipt --widht 10)
+    set_tests_properties(minipt_cli_bad_flag PROPERTIES WILL_FAIL TRUE LABELS "minipt")
+endif()

@@ -22,13 +22,15 @@ film width 640 height 360 spp 64
 render max_depth 12 clamp 40
 camera position 0 1.25 4.6 target 0 0.42 0 up 0 1 0 fov 34
 
-environment sky intensity 1 sun_direction -0.45 0.55 -0.7 sun_intensity 150 sun_radius 2.5
+environment sky intensity 0.6 sun_direction -0.45 0.55 -0.7 sun_intensity 150 sun_radius 2.5 zenith 0.15 0.3 0.65 horizon 0.7 0.78 0.9 sun_color 1 0.85 0.65
 
-material floor_light lambert 0.62 0.62 0.6
-material floor_dark  lambert 0.24 0.25 0.27
-material gold    conductor metal Au alpha 0.18
-material brushed conductor metal Al alpha_u 0.06 alpha_v 0.35
-material glass   dielectric eta 1.5 alpha 0.08
+material floor_light lambert 0.55 0.55 0.53
+material floor_dark  lambert 0.1 0.11 0.13
+# Projected onto the Fourier basis at startup (cached in the build folder);
+# nodes and orders are capped so that projecting takes seconds, not minutes.
+material gold    conductor metal Au alpha 0.18 nodes 80 order_d 100
+material brushed conductor metal Al alpha_u 0.12 alpha_v 0.4 nodes 48 order_d 32 order_s 4
+material glass   dielectric eta 1.5 alpha 0.15 nodes 64 order_d 64
 material matte   projected_lambert 0.7 0.12 0.1
 
 quad center 0 0 0 u 12 0 0 v 0 0 -12 material floor_light checker floor_dark divisions 24
@@ -36,7 +38,7 @@ sphere center -1.8 0.55 0 radius 0.55 material gold
 sphere center -0.6 0.55 0 radius 0.55 material brushed axis 0.3 1 0.2
 sphere center  0.6 0.55 0 radius 0.55 material glass
 sphere center  1.8 0.55 0 radius 0.55 material matte
-light quad center 1.5 3.2 2.2 u 0.6 0 0 v 0 -0.42 0.42 radiance 18 17 15
+light quad center 1.5 3.2 2.2 u 0.6 0 0 v 0 -0.42 0.42 radiance 20 16 11
 )";
 
 namespace {
@@ -231,7 +233,8 @@ private:
         } else if (kind == "sky") {
             SkyParams p;
             keys("environment sky",
-                 "intensity, sun_direction, sun_intensity, sun_radius, zenith, horizon, ground",
+                 "intensity, sun_direction, sun_intensity, sun_radius, sun_color, zenith, "
+                 "horizon, ground",
                  [&](const std::string &k) {
                      if (k == "intensity")
                          p.intensity = number(k);
@@ -241,6 +244,8 @@ private:
                          p.sun_intensity = number(k);
                      else if (k == "sun_radius")
                          p.sun_radius_deg = positive(k);
+                     else if (k == "sun_color")
+                         p.sun = color(k);
                      else if (k == "zenith")
                          p.zenith = color(k);
                      else if (k == "horizon")

@@ -115,7 +115,7 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
         if (!an::find_metal(spec.metal, conductor.eta, conductor.k))
             throw std::runtime_error("conductor: unknown metal '" + spec.metal +
                                      "' (expected Au, Ag, Al, Cu, Cr or mirror)");
-        conductor.two_sided = true;
+        conductor.two_sided = false;  // minipt turns opaque frames towards wi
         describe = conductor.describe();
         stem = "conductor";
         break;
