@@ -77,3 +77,9 @@ target_compile_definitions(fbsdf_shared_data_tests PRIVATE
     FBSDF_SHARED_DATA_DIR="${FBSDF_SHARED_DATA_DIR}")
 add_test(NAME shared_data_reference COMMAND fbsdf_shared_data_tests)
 set_tests_properties(shared_data_reference PROPERTIES SKIP_RETURN_CODE 77 LABELS "shared")
+
+# test_tool.cpp runs the fbsdf executable when the tools are built.
+if(TARGET fbsdf)
+    target_compile_definitions(fbsdf_tests PRIVATE FBSDF_TOOL_PATH="$<TARGET_FILE:fbsdf>")
+    add_dependencies(fbsdf_tests fbsdf)
+endif()

@@ -1,0 +1,142 @@
+// The fbsdf tool's command-line contracts (issue 2): `eval` prints C values
+// then the pdf, `sample` prints wo, pdf and C weights (zeros on failure),
+// `info --json` describes the table, errors exit non-zero. Runs the built
+// executable (FBSDF_TOOL_PATH) on tables written by the tests.
+
+#include <catch2/catch.hpp>
+
+#ifdef FBSDF_TOOL_PATH
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "support/chi2.hpp"
+#include "support/test_tables.hpp"
+
+using namespace fbsdf_test;
+
+namespace {
+
+std::string out_path(const std::string &name) { return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" + name; }
+
+// Runs `fbsdf ARGS < input`, returns the exit status and stdout. `tag` keeps
+// the files of test cases that ctest runs in parallel apart.
+int run_tool(const std::string &tag, const std::string &args, const std::string &input,
+             std::string &out) {
+    std::string in = out_path("tool_" + tag + "_in.txt"), res = out_path("tool_" + tag + "_out.txt");
+    std::ofstream(in) << input;
+    std::string cmd = std::string("\"") + FBSDF_TOOL_PATH + "\" " + args + " < \"" + in + "\" > \"" +
+                      res + "\" 2> \"" + res + ".err\"";
+    int status = std::system(cmd.c_str());
+    std::ifstream r(res);
+    std::stringstream ss;
+    ss << r.rdbuf();
+    out = ss.str();
+    return status;
+}
+
+std::vector<std::vector<double>> parse_lines(const std::string &text) {
+    std::vector<std::vector<double>> rows;
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+        std::istringstream ls(line);
+        std::vector<double> row;
+        double v;
+        while (ls >> v)
+            row.push_back(v);
+        rows.push_back(row);
+    }
+    return rows;
+}
+
+}  // namespace
+
+TEST_CASE("fbsdf eval prints C values then the pdf, as the library computes them", "[tool]") {
+    fbsdf::Table table = transmissive_table(3).table();
+    std::string path = out_path("tool_trans.bsdf");
+    fbsdf::save_scatfun(fbsdf::Table::from_data(table.data()), path);
+    fbsdf::Table loaded = fbsdf::Table::load(path);
+    fbsdf::BSDF<double> b(loaded);
+    std::mt19937_64 rng(21);
+    std::ostringstream input;
+    std::vector<std::pair<Vec3, Vec3>> q;
+    for (int k = 0; k < 200; ++k) {
+        Vec3 wi = direction<Vec3>(2 * uniform01<double>(rng) - 1, 2 * kPi * uniform01<double>(rng));
+        Vec3 wo = direction<Vec3>(2 * uniform01<double>(rng) - 1, 2 * kPi * uniform01<double>(rng));
+        q.push_back({wi, wo});
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g %.17g\n", wi.x, wi.y, wi.z,
+                      wo.x, wo.y, wo.z);
+        input << buf;
+        if (k == 10)
+            input << "# a comment line\n\n";
+    }
+    for (bool scaled : {false, true}) {
+        std::string out;
+        REQUIRE(run_tool("eval", std::string("eval \"") + path + "\"" + (scaled ? " --radiance-scale" : ""),
+                         input.str(), out) == 0);
+        auto rows = parse_lines(out);
+        REQUIRE(rows.size() == q.size());
+        for (size_t k = 0; k < q.size(); ++k) {
+            REQUIRE(rows[k].size() == 4);
+            auto ep = b.eval_pdf(q[k].first, q[k].second);
+            double s = scaled ? b.radiance_scale(q[k].first, q[k].second) : 1.0;
+            for (int c = 0; c < 3; ++c)
+                REQUIRE(rows[k][c] == Approx(ep.value[c] * s).epsilon(1e-8).margin(1e-300));
+            REQUIRE(rows[k][3] == Approx(ep.pdf).epsilon(1e-8).margin(1e-300));
+        }
+    }
+}
+
+TEST_CASE("fbsdf sample prints wo, pdf and C weights; zeros on failure", "[tool]") {
+    fbsdf::Table table = iso_reflection_table(1).table();
+    std::string path = out_path("tool_iso.bsdf");
+    fbsdf::save_scatfun(table, path);
+    fbsdf::Table loaded = fbsdf::Table::load(path);
+    fbsdf::BSDF<double> b(loaded);
+    std::string input = "0 0 1 0.25 0.5\n0.3 0.1 0.9 0.7 0.1\nnan 0 1 0.5 0.5\n0 0 0 0.5 0.5\n";
+    std::string out;
+    REQUIRE(run_tool("sample", "sample \"" + path + "\"", input, out) == 0);
+    auto rows = parse_lines(out);
+    REQUIRE(rows.size() == 4);
+    for (const auto &r : rows)
+        REQUIRE(r.size() == 5);  // wo (3), pdf, one weight
+    auto s = b.sample(Vec3{0.3, 0.1, 0.9}, 0.7, 0.1);
+    REQUIRE(s.valid);
+    CHECK(rows[1][0] == Approx(s.wo.x).margin(1e-8));
+    CHECK(rows[1][1] == Approx(s.wo.y).margin(1e-8));
+    CHECK(rows[1][2] == Approx(s.wo.z).margin(1e-8));
+    CHECK(rows[1][3] == Approx(s.pdf).epsilon(1e-8));
+    CHECK(rows[1][4] == Approx(s.weight[0]).epsilon(1e-8));
+    CHECK(rows[0][3] > 0);
+    for (int k = 2; k < 4; ++k)
+        for (double v : rows[k])
+            CHECK(v == 0.0);
+}
+
+TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[tool]") {
+    fbsdf::Table table = aniso_reflection_table(3).table();
+    std::string path = out_path("tool_aniso.bsdf");
+    fbsdf::save_scatfun(table, path);
+    std::string out;
+    REQUIRE(run_tool("info", "info \"" + path + "\" --json", "", out) == 0);
+    CHECK(out.find("\"nodes\": " + std::to_string(table.node_count())) != std::string::npos);
+    CHECK(out.find("\"channels\": 3") != std::string::npos);
+    CHECK(out.find("\"max_order_s\": " + std::to_string(table.max_order_s())) != std::string::npos);
+    CHECK(out.find("\"version\": 2") != std::string::npos);
+    CHECK(run_tool("info", "eval \"" + path + "\"", "1 2 3\n", out) != 0);
+    CHECK(run_tool("info", "sample \"" + path + "\"", "1 2 3 x 5\n", out) != 0);
+    CHECK(run_tool("info", "eval \"" + out_path("does_not_exist.bsdf") + "\"", "", out) != 0);
+    CHECK(run_tool("info", "frobnicate", "", out) != 0);
+    std::ifstream err(out_path("tool_info_out.txt.err"));
+    std::stringstream ss;
+    ss << err.rdbuf();
+    CHECK(ss.str().find("unknown command") != std::string::npos);
+}
+
+#endif  // FBSDF_TOOL_PATH
