@@ -211,6 +211,25 @@ bool parse_query_args(const char *cmd, int argc, char **argv, bool allow_scale, 
     return true;
 }
 
+// Reads stdin line by line (blank and '#' lines skipped); each line must hold
+// exactly N numbers, handed to `query`. A malformed line stops with an error.
+template <int N, typename F>
+int for_each_line(const char *cmd, const char *fields, F query) {
+    std::string line;
+    long lineno = 0;
+    while (std::getline(std::cin, line)) {
+        ++lineno;
+        if (skip_line(line))
+            continue;
+        double v[N];
+        if (!parse_numbers(line, N, v))
+            return fail(std::string(cmd) + ": stdin line " + std::to_string(lineno) + ": expected " +
+                        std::to_string(N) + " numbers '" + fields + "'");
+        query(v);
+    }
+    return 0;
+}
+
 int cmd_eval(int argc, char **argv) {
     QueryArgs q;
     int status = 0;
@@ -219,24 +238,14 @@ int cmd_eval(int argc, char **argv) {
     fbsdf::Table t = fbsdf::Table::load(q.path);
     fbsdf::BSDF<double> bsdf(t);
     const int C = t.channels();
-    std::string line;
-    long lineno = 0;
-    while (std::getline(std::cin, line)) {
-        ++lineno;
-        if (skip_line(line))
-            continue;
-        double v[6];
-        if (!parse_numbers(line, 6, v))
-            return fail("eval: stdin line " + std::to_string(lineno) +
-                        ": expected 6 numbers 'wix wiy wiz wox woy woz'");
+    return for_each_line<6>("eval", "wix wiy wiz wox woy woz", [&](const double *v) {
         Vec wi{v[0], v[1], v[2]}, wo{v[3], v[4], v[5]};
         fbsdf::EvalPdf<double> ep = bsdf.eval_pdf(wi, wo);
         double scale = q.radiance_scale ? bsdf.radiance_scale(wi, wo) : 1.0;
         for (int c = 0; c < C; ++c)
             std::printf("%.9g ", ep.value[c] * scale);
         std::printf("%.9g\n", ep.pdf);
-    }
-    return 0;
+    });
 }
 
 int cmd_sample(int argc, char **argv) {
@@ -247,16 +256,7 @@ int cmd_sample(int argc, char **argv) {
     fbsdf::Table t = fbsdf::Table::load(q.path);
     fbsdf::BSDF<double> bsdf(t);
     const int C = t.channels();
-    std::string line;
-    long lineno = 0;
-    while (std::getline(std::cin, line)) {
-        ++lineno;
-        if (skip_line(line))
-            continue;
-        double v[5];
-        if (!parse_numbers(line, 5, v))
-            return fail("sample: stdin line " + std::to_string(lineno) +
-                        ": expected 5 numbers 'wix wiy wiz u1 u2'");
+    return for_each_line<5>("sample", "wix wiy wiz u1 u2", [&](const double *v) {
         Vec wi{v[0], v[1], v[2]};
         fbsdf::BSDFSample<double, Vec> s = bsdf.sample(wi, v[3], v[4]);
         if (!s.valid) {
@@ -264,14 +264,13 @@ int cmd_sample(int argc, char **argv) {
             for (int c = 0; c < C; ++c)
                 std::printf(" 0");
             std::printf("\n");
-            continue;
+            return;
         }
         std::printf("%.9g %.9g %.9g %.9g", s.wo.x, s.wo.y, s.wo.z, s.pdf);
         for (int c = 0; c < C; ++c)
             std::printf(" %.9g", s.weight[c]);
         std::printf("\n");
-    }
-    return 0;
+    });
 }
 
 #if !defined(FBSDF_TOOL_HAS_MAKE) || !defined(FBSDF_TOOL_HAS_CONVERT)
