@@ -22,3 +22,13 @@ if(PNG_FOUND)
 else()
     message(STATUS "fourierbsdf: libpng not found, bench/fbsdf_sweep is not built")
 endif()
+
+# Image error of the minipt tolerance study (needs OpenEXR, as minipt does).
+find_package(OpenEXR CONFIG QUIET)
+if(OpenEXR_FOUND)
+    add_executable(fbsdf_imgerr ${CMAKE_CURRENT_SOURCE_DIR}/fbsdf_imgerr.cpp)
+    target_link_libraries(fbsdf_imgerr PRIVATE OpenEXR::OpenEXR fbsdf_warnings)
+    target_compile_features(fbsdf_imgerr PRIVATE cxx_std_17)
+else()
+    message(STATUS "fourierbsdf: OpenEXR not found, bench/fbsdf_imgerr is not built")
+endif()

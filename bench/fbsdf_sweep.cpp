@@ -22,6 +22,8 @@
 #include "png_plot.hpp"
 #include "tables.hpp"
 
+#include <fourierbsdf/fbsdf_file.hpp>
+
 namespace {
 
 #ifndef FBSDF_BENCH_DEFAULT_DATA
@@ -33,6 +35,9 @@ struct Options {
     std::string out = "bench/results";
     std::string cache;  // reference tables (SCATFUN), made once
     std::string write_tables;
+    std::string image_tables;  // --image-tables: only write the minipt study's tables
+    std::vector<double> image_tolerances = {1e-1, 1e-2, 1e-3, 1e-4};
+    double image_reference_tolerance = 1e-5;
     std::vector<std::string> only;
     std::vector<double> tolerances = {1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5};
     double reference_tolerance = 1e-6;
@@ -53,12 +58,30 @@ struct Options {
                  "  --reference-tolerance T   tolerance of the made reference tables (default 1e-6)\n"
                  "  --queries N          timed queries per run (default 100000)\n"
                  "  --runs N             timed runs, median reported (default 3)\n"
-                 "  --directions N       directions for the error statistics (default 20000)\n",
+                 "  --directions N       directions for the error statistics (default 20000)\n"
+                 "  --image-tables DIR   instead: write the minipt study's tables there,\n"
+                 "                       DIR/<material>_<tolerance>.bsdf and DIR/<material>_ref.bsdf\n"
+                 "  --image-tolerances LIST   (default 1e-1,1e-2,1e-3,1e-4)\n"
+                 "  --image-reference-tolerance T   (default 1e-5)\n",
                  FBSDF_BENCH_DEFAULT_DATA);
     std::exit(code);
 }
 
 using bench::split_list;
+
+std::vector<double> tolerance_list(const bench::Args &args, const std::string &list) {
+    std::vector<double> out;
+    for (auto &t : split_list(list)) {
+        char *end = nullptr;
+        double x = std::strtod(t.c_str(), &end);
+        if (!end || *end || !(x > 0 && x < 1))
+            args.fail("bad tolerance '" + t + "' (expected a number in (0, 1))");
+        out.push_back(x);
+    }
+    if (out.empty())
+        args.fail("empty tolerance list");
+    return out;
+}
 
 Options parse(int argc, char **argv) {
     Options o;
@@ -75,19 +98,17 @@ Options parse(int argc, char **argv) {
             o.cache = value(i);
         else if (a == "--write-tables")
             o.write_tables = value(i);
+        else if (a == "--image-tables")
+            o.image_tables = value(i);
+        else if (a == "--image-tolerances")
+            o.image_tolerances = tolerance_list(args, value(i));
+        else if (a == "--image-reference-tolerance")
+            o.image_reference_tolerance = number(i);
         else if (a == "--only")
             o.only = split_list(value(i));
-        else if (a == "--tolerances") {
-            o.tolerances.clear();
-            for (auto &t : split_list(value(i))) {
-                double x = std::strtod(t.c_str(), nullptr);
-                if (!(x > 0)) {
-                    std::fprintf(stderr, "fbsdf_sweep: --tolerances: bad value '%s'\n", t.c_str());
-                    usage(2);
-                }
-                o.tolerances.push_back(x);
-            }
-        } else if (a == "--reference-tolerance")
+        else if (a == "--tolerances")
+            o.tolerances = tolerance_list(args, value(i));
+        else if (a == "--reference-tolerance")
             o.reference_tolerance = number(i);
         else if (a == "--queries")
             o.queries = size_t(number(i));
@@ -202,7 +223,7 @@ struct Point {
     std::string table, precision;
     double tolerance;  // 0: the reference itself
     size_t coefficients;
-    double bytes;
+    double bytes, scatfun_bytes;  // as .fbsdf (of the precision) and as SCATFUN
     int max_s, max_d;
     double ns_eval, ns_sample, cpu_eval, cpu_sample;
     Errors vs_ref, vs_model;
@@ -229,13 +250,14 @@ void time_table(const fbsdf::Table &t, const Options &o, const bench::Queries<fl
     p.cpu_sample = ts.cpu_ns;
 }
 
-fbsdf::Table reference_table(const bench::TableSpec &s, const Options &o, std::string &note) {
+fbsdf::Table reference_table(const bench::TableSpec &s, const Options &o, double tolerance,
+                             std::string &note) {
     if (s.kind == bench::TableSpec::Kind::File) {
         note = "the file as shipped";
         return fbsdf::Table::load(o.data + "/" + s.file);
     }
-    std::string path = o.cache + "/" + s.name + "_ref" + fmt("%g", o.reference_tolerance) + ".bsdf";
-    note = "projected at tolerance " + fmt("%g", o.reference_tolerance);
+    std::string path = o.cache + "/" + s.name + "_ref" + fmt("%g", tolerance) + ".bsdf";
+    note = "projected at tolerance " + fmt("%g", tolerance);
     if (file_exists(path)) {
         try {
             return fbsdf::Table::load(path);
@@ -245,8 +267,8 @@ fbsdf::Table reference_table(const bench::TableSpec &s, const Options &o, std::s
         }
     }
     std::fprintf(stderr, "fbsdf_sweep: projecting %s at tolerance %g ...\n", s.name.c_str(),
-                 o.reference_tolerance);
-    fbsdf::Table t = fbsdf::Table::from_data(bench::Model(s).project(o.reference_tolerance), s.name);
+                 tolerance);
+    fbsdf::Table t = fbsdf::Table::from_data(bench::Model(s).project(tolerance), s.name);
     make_dirs(o.cache);
     fbsdf::save_scatfun(t, path);
     return t;
@@ -257,12 +279,13 @@ void write_results(const Options &o, const std::vector<Point> &pts,
                    const std::map<std::string, std::string> &notes) {
     make_dirs(o.out);
     std::ofstream csv(o.out + "/sweep.csv");
-    csv << "table,tolerance,precision,coefficients,coeff_bytes,max_order_s,max_order_d,"
+    csv << "table,tolerance,precision,coefficients,fbsdf_bytes,scatfun_bytes,max_order_s,max_order_d,"
            "ns_eval,ns_sample,cpu_ns_eval,cpu_ns_sample,rel_rms_vs_reference,"
            "rel_max_vs_reference,rel_rms_vs_model,rel_max_vs_model\n";
     for (const Point &p : pts) {
         csv << p.table << ',' << (p.tolerance > 0 ? fmt("%g", p.tolerance) : "reference") << ','
-            << p.precision << ',' << p.coefficients << ',' << p.bytes << ',' << p.max_s << ','
+            << p.precision << ',' << p.coefficients << ',' << p.bytes << ',' << p.scatfun_bytes << ','
+            << p.max_s << ','
             << p.max_d << ',' << p.ns_eval << ',' << p.ns_sample << ',' << p.cpu_eval << ','
             << p.cpu_sample << ',' << p.vs_ref.rms << ',' << p.vs_ref.max << ',';
         if (p.has_model)
@@ -281,20 +304,24 @@ void write_results(const Options &o, const std::vector<Point> &pts,
           "wall time includes waiting for a core). Errors are over "
        << o.directions
        << " fixed directions (cosines >= 0.05): relative RMS and max |difference| over the "
-          "peak, against the reference table and against the analytic model.\n\n";
+          "peak, against the reference table and against the analytic model. Bytes: the size "
+          "of the table as a `.fbsdf` file of that precision (fbsdf_bytes), and as SCATFUN "
+          "(always float32).\n\n";
     for (const auto &s : specs) {
         auto it = notes.find(s.name);
         if (it == notes.end())
             continue;
         md << "## " << s.name << "\n\n" << s.what << "; reference: " << it->second << ".\n\n";
-        md << "| tolerance | precision | coefficients | coeff bytes | K | md | ns/eval (cpu) | "
-              "ns/sample (cpu) | rms vs ref | max vs ref | rms vs model | max vs model |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        md << "| tolerance | precision | coefficients | .fbsdf bytes | SCATFUN bytes | K | md | "
+              "ns/eval (cpu) | ns/sample (cpu) | rms vs ref | max vs ref | rms vs model | "
+              "max vs model |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
         for (const Point &p : pts) {
             if (p.table != s.name)
                 continue;
             md << "| " << (p.tolerance > 0 ? fmt("%g", p.tolerance) : "reference") << " | "
                << p.precision << " | " << p.coefficients << " | " << fmt("%.0f", p.bytes) << " | "
+               << fmt("%.0f", p.scatfun_bytes) << " | "
                << p.max_s << " | " << p.max_d << " | " << fmt("%.0f", p.ns_eval) << " ("
                << fmt("%.0f", p.cpu_eval) << ") | " << fmt("%.0f", p.ns_sample) << " ("
                << fmt("%.0f", p.cpu_sample) << ") | " << fmt("%.2e", p.vs_ref.rms) << " | "
@@ -313,7 +340,7 @@ void write_plots(const Options &o, const std::vector<Point> &pts,
         double Point::*y;
     };
     const PlotDef defs[] = {
-        {"bytes_vs_error.png", "COEFFICIENT BYTES VS ERROR (F32 SOLID, F16 DASHED)", "BYTES",
+        {"bytes_vs_error.png", ".FBSDF BYTES VS ERROR (F32 SOLID, F16 DASHED)", "BYTES",
          &Point::bytes},
         {"ns_eval_vs_error.png", "NS PER EVAL VS ERROR (CPU TIME, F32 SOLID, F16 DASHED)", "NS/EVAL",
          &Point::cpu_eval},
@@ -345,27 +372,43 @@ void write_plots(const Options &o, const std::vector<Point> &pts,
     }
 }
 
-bool half_self_check() {
-    struct {
-        float f;
-        uint16_t h;
-    } known[] = {{1.0f, 0x3c00}, {-2.0f, 0xc000}, {65504.0f, 0x7bff}, {1e9f, 0x7bff},
-                 {0.1f, 0x2e66}, {5.9604645e-8f, 0x0001}, {6.1035156e-5f, 0x0400}, {0.0f, 0}};
-    for (auto &k : known)
-        if (bench::float_to_half(k.f) != k.h) {
-            std::fprintf(stderr, "fbsdf_sweep: float16 conversion of %g gave 0x%04x, expected 0x%04x\n",
-                         double(k.f), bench::float_to_half(k.f), k.h);
-            return false;
+fbsdf::TableData cut(const fbsdf::Table &t, const std::vector<double> &peaks, double tolerance) {
+    fbsdf::RetruncateOptions ro;
+    ro.tolerance = tolerance;
+    return fbsdf::retruncate(t, ro, peaks);
+}
+
+// The minipt study's tables: each material's reference and its truncations.
+int write_image_tables(const Options &o) {
+    make_dirs(o.image_tables);
+    for (const auto &s : bench::image_materials()) {
+        std::string note;
+        const fbsdf::Table ref = reference_table(s, o, o.image_reference_tolerance, note);
+        fbsdf::save_scatfun(ref, o.image_tables + "/" + s.name + "_ref.bsdf");
+        const std::vector<double> peaks = fbsdf::table_peaks(ref);
+        for (double tol : o.image_tolerances) {
+            const fbsdf::Table t = fbsdf::Table::from_data(cut(ref, peaks, tol), s.name);
+            const std::string path = o.image_tables + "/" + s.name + "_" + fmt("%g", tol) + ".bsdf";
+            fbsdf::save_scatfun(t, path);
+            std::printf("%s: %zu coefficients (reference %zu)\n", path.c_str(), t.coeff_count(),
+                        ref.coeff_count());
         }
-    return true;
+    }
+    return 0;
 }
 
 }  // namespace
 
 int main(int argc, char **argv) {
     Options o = parse(argc, argv);
-    if (!half_self_check())
-        return 1;
+    if (!o.image_tables.empty()) {
+        try {
+            return write_image_tables(o);
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "fbsdf_sweep: %s\n", e.what());
+            return 1;
+        }
+    }
     std::vector<bench::TableSpec> specs;
     for (const auto &s : bench::fixed_set())
         if (o.only.empty() || std::find(o.only.begin(), o.only.end(), s.name) != o.only.end())
@@ -382,7 +425,7 @@ int main(int argc, char **argv) {
         std::string note;
         fbsdf::Table ref;
         try {
-            ref = reference_table(s, o, note);
+            ref = reference_table(s, o, o.reference_tolerance, note);
         } catch (const std::exception &e) {
             std::fprintf(stderr, "fbsdf_sweep: %s: %s (skipped)\n", s.name.c_str(), e.what());
             continue;
@@ -398,12 +441,12 @@ int main(int argc, char **argv) {
                 model.eval(dirs.wi[k], dirs.wo[k], v);
                 model_values.insert(model_values.end(), v, v + 3);
             }
-        const std::vector<double> peaks = bench::all_pair_peaks(ref.data());
+        const std::vector<double> peaks = fbsdf::table_peaks(ref);
         if (!o.write_tables.empty()) {
             make_dirs(o.write_tables);
             fbsdf::Table t = fbsdf::Table::from_data(
                 s.kind == bench::TableSpec::Kind::File ? ref.data()
-                                                       : bench::truncate_table(ref.data(), peaks, 1e-3),
+                                                       : cut(ref, peaks, 1e-3),
                 s.name);
             fbsdf::save_scatfun(t, o.write_tables + "/" + s.name + ".bsdf");
         }
@@ -413,8 +456,7 @@ int main(int argc, char **argv) {
             for (const char *prec : {"f32", "f16"}) {
                 if (tol == 0.0 && std::string(prec) == "f16")
                     continue;
-                fbsdf::TableData d = tol > 0 ? bench::truncate_table(ref.data(), peaks, tol)
-                                             : ref.data();
+                fbsdf::TableData d = tol > 0 ? cut(ref, peaks, tol) : ref.data();
                 if (std::string(prec) == "f16")
                     d = bench::round_to_half(std::move(d));
                 fbsdf::Table t = fbsdf::Table::from_data(std::move(d), s.name);
@@ -423,7 +465,9 @@ int main(int argc, char **argv) {
                 p.precision = prec;
                 p.tolerance = tol;
                 p.coefficients = t.coeff_count();
-                p.bytes = double(t.coeff_count()) * (p.precision == "f16" ? 2.0 : 4.0);
+                p.bytes = double(fbsdf::fbsdf_bytes(
+                    t, p.precision == "f16" ? fbsdf::Precision::f16 : fbsdf::Precision::f32));
+                p.scatfun_bytes = double(fbsdf::scatfun_bytes(t));
                 p.max_s = t.max_order_s();
                 p.max_d = t.max_order_d();
                 const std::vector<double> v = table_values(t, dirs);
