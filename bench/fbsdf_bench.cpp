@@ -43,7 +43,7 @@ struct Options {
     std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
-    std::string csv;
+    std::string csv, markdown;
     uint64_t seed = 20140701;
 };
 
@@ -88,6 +88,7 @@ std::string table_label(const std::string &path) {
                  "  --calls LIST         eval,pdf,eval_pdf,sample (default all)\n"
                  "  --no-plain           skip the plain reference\n"
                  "  --csv FILE           also write every measurement as CSV\n"
+                 "  --markdown FILE      also write them as markdown tables\n"
                  "  --seed N             query seed (default 20140701)\n",
                  FBSDF_BENCH_DEFAULT_DATA);
     std::exit(code);
@@ -117,6 +118,8 @@ Options parse(int argc, char **argv) {
             o.plain = false;
         else if (a == "--csv")
             o.csv = value(i);
+        else if (a == "--markdown")
+            o.markdown = value(i);
         else if (a == "--threads") {
             o.threads.clear();
             for (auto &t : split_list(value(i))) {
@@ -433,11 +436,58 @@ void run_type(const fbsdf::Table &t, const std::string &label, const std::string
     }
 }
 
+// One markdown table per table file: library and plain side by side.
+void write_markdown(const std::string &path, const std::vector<Row> &rows, const Options &o,
+                    const std::vector<std::string> &headers) {
+    std::ofstream f(path);
+    if (!f) {
+        std::fprintf(stderr, "fbsdf_bench: cannot write %s\n", path.c_str());
+        return;
+    }
+    f << "Made by `fbsdf_bench` (" << o.queries << " queries per run for the library, "
+      << o.plain_queries << " for the plain reference, median of " << o.runs
+      << " runs, load average at start " << load_average()
+      << "). ns = wall time per call (with 2 threads: wall time / all calls, the inverse of "
+         "the combined throughput); cpu = process CPU time per call; bytes = coefficients and "
+         "sampling tables read per query.\n";
+    size_t h = 0;
+    std::string current;
+    for (const Row &r : rows) {
+        if (r.impl != "library")
+            continue;
+        if (r.table != current) {
+            current = r.table;
+            f << "\n### " << r.table << "\n\n" << (h < headers.size() ? headers[h++] : "")
+              << "\n\n| type | stream | threads | query | library ns | cpu ns | Mcalls/s | "
+                 "bytes/query | plain ns | plain cpu ns | plain bytes | plain/library (cpu) |\n"
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        }
+        const Row *p = nullptr;
+        for (const Row &q : rows)
+            if (q.impl == "plain" && q.table == r.table && q.call == r.call && q.type == r.type &&
+                q.stream == r.stream && q.threads == r.threads)
+                p = &q;
+        char buf[512];
+        std::snprintf(buf, sizeof buf, "| %s | %s | %d | %s | %.0f | %.0f | %.3f | %.0f |",
+                      r.type.c_str(), r.stream.c_str(), r.threads, r.call.c_str(), r.ns, r.cpu_ns,
+                      1e3 / r.ns, r.bytes);
+        f << buf;
+        if (p) {
+            std::snprintf(buf, sizeof buf, " %.0f | %.0f | %.0f | %.2fx |\n", p->ns, p->cpu_ns,
+                          p->bytes, p->cpu_ns / r.cpu_ns);
+            f << buf;
+        } else {
+            f << " - | - | - | - |\n";
+        }
+    }
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
     Options o = parse(argc, argv);
     std::vector<Row> rows;
+    std::vector<std::string> headers;
     std::printf("fbsdf_bench: %zu queries per run (plain reference: %zu), median of %d runs, "
                 "hardware threads %u, load average %s\n",
                 o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
@@ -451,11 +501,14 @@ int main(int argc, char **argv) {
             return 1;
         }
         const std::string label = table_label(path);
-        std::printf("\n== %s: %d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.1f MiB of "
-                    "coefficients\n",
-                    label.c_str(), t.node_count(), t.channels(), t.channels() > 1 ? "s" : "",
-                    t.max_order_s(), t.max_order_d(), double(t.eta()),
-                    double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0));
+        char head[256];
+        std::snprintf(head, sizeof head,
+                      "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients",
+                      t.node_count(), t.channels(), t.channels() > 1 ? "s" : "", t.max_order_s(),
+                      t.max_order_d(), double(t.eta()),
+                      double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0));
+        headers.push_back(head);
+        std::printf("\n== %s: %s\n", label.c_str(), head);
         for (const std::string &type : o.types) {
             if (type == "f32")
                 run_type<float>(t, label, type, o, rows);
@@ -463,6 +516,8 @@ int main(int argc, char **argv) {
                 run_type<double>(t, label, type, o, rows);
         }
     }
+    if (!o.markdown.empty())
+        write_markdown(o.markdown, rows, o, headers);
     if (!o.csv.empty()) {
         std::ofstream f(o.csv);
         if (!f) {
