@@ -1,32 +1,26 @@
 #!/usr/bin/env bash
-# Install what is missing, build, and render the default minipt scene to
-# out/minipt.exr (+ out/minipt.png). Extra arguments are passed to minipt.
+# Install what is missing, build minipt, and render its default scene to
+# out/minipt.exr and out/minipt.png. Extra arguments go to minipt, e.g.
+#   bash scripts/render.sh --spp 256 --width 1280 --height 720
+#   bash scripts/render.sh --scene my.scene -o out/my.exr
+# Same environment knobs as scripts/build.sh (FBSDF_BUILD_DIR, FBSDF_JOBS, ...).
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
+start=$(date +%s)
 bash scripts/install-deps.sh
-bash scripts/build.sh
+# Only what rendering needs: the other targets are built by scripts/run-tests.sh.
+FBSDF_TARGETS="${FBSDF_TARGETS:-minipt}" bash scripts/build.sh
 
 BUILD_DIR="${FBSDF_BUILD_DIR:-build}"
+MINIPT="$BUILD_DIR/examples/minipt/minipt"
+if [ ! -x "$MINIPT" ]; then
+    echo "render: $MINIPT was not built (see the CMake messages above: minipt needs" \
+        "Embree 3, OpenEXR, libpng and GLM)" >&2
+    exit 1
+fi
+
 mkdir -p out
-
-if [ -x "$BUILD_DIR/examples/minipt/minipt" ]; then
-    "$BUILD_DIR/examples/minipt/minipt" -o out/minipt.exr "$@"
-    ls -l out/minipt.* 2>/dev/null || true
-    exit 0
-fi
-
-# TEMPORARY fallback until examples/minipt exists: inspect a table with the fbsdf tool.
-echo "render: $BUILD_DIR/examples/minipt/minipt not built yet; nothing rendered." >&2
-if [ -x "$BUILD_DIR/tools/fbsdf" ]; then
-    table="$(ls ../shared/data/*.bsdf data/*.bsdf 2>/dev/null | head -n 1 || true)"
-    if [ -n "$table" ]; then
-        echo "render: fallback: $BUILD_DIR/tools/fbsdf info $table" >&2
-        exec "$BUILD_DIR/tools/fbsdf" info "$table"
-    fi
-    echo "render: fallback: no .bsdf table found to inspect" >&2
-else
-    echo "render: fallback: $BUILD_DIR/tools/fbsdf not built either" >&2
-fi
-exit 1
+"$MINIPT" -o out/minipt.exr "$@"
+echo "render: done in $(($(date +%s) - start)) s (install + build + render)"

@@ -29,7 +29,8 @@ Environment Environment::sky(const SkyParams &p, int width, int height) {
             for (int sy = 0; sy < ss; ++sy)
                 for (int sx = 0; sx < ss; ++sx) {
                     const float theta = kPi * (float(y) + (float(sy) + 0.5f) / ss) / float(height);
-                    const float phi = 2.0f * kPi * (float(x) + (float(sx) + 0.5f) / ss) / float(width);
+                    const float phi =
+                        2.0f * kPi * (float(x) + (float(sx) + 0.5f) / ss) / float(width);
                     const vec3 d(std::sin(theta) * std::cos(phi), std::cos(theta),
                                  std::sin(theta) * std::sin(phi));
                     Color c;

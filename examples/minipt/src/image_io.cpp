@@ -45,11 +45,13 @@ Image read_exr(const std::string &path) {
         Imf::FrameBuffer fb;
         const size_t xs = sizeof(Color), ys = sizeof(Color) * size_t(img.width);
         // The slice base is the address of pixel (0, 0), which the data window may not contain.
-        char *base = reinterpret_cast<char *>(img.pixels.data()) - ptrdiff_t(dw.min.x) * ptrdiff_t(xs) -
+        char *base = reinterpret_cast<char *>(img.pixels.data()) -
+                     ptrdiff_t(dw.min.x) * ptrdiff_t(xs) -
                      ptrdiff_t(dw.min.y) * ptrdiff_t(ys);
         const char *names[3] = {"R", "G", "B"};
         for (int c = 0; c < 3; ++c)
-            fb.insert(names[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys, 1, 1, 0.0));
+            fb.insert(names[c],
+                      Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys, 1, 1, 0.0));
         file.setFrameBuffer(fb);
         file.readPixels(dw.min.y, dw.max.y);
     } catch (const std::exception &e) {
@@ -99,9 +101,11 @@ bool png_write_rows(png_structp png, png_infop info, int w, int h, png_bytepp ro
 void write_png(const std::string &path, const Image &img, float exposure) {
     std::vector<uint8_t> bytes(size_t(img.width) * size_t(img.height) * 3);
     for (size_t k = 0; k < img.pixels.size(); ++k)
-        for (int c = 0; c < 3; ++c) bytes[3 * k + size_t(c)] = tonemap_srgb8(exposure * img.pixels[k][c]);
+        for (int c = 0; c < 3; ++c)
+            bytes[3 * k + size_t(c)] = tonemap_srgb8(exposure * img.pixels[k][c]);
     std::vector<png_bytep> rows(size_t(img.height));
-    for (int y = 0; y < img.height; ++y) rows[size_t(y)] = bytes.data() + size_t(y) * size_t(img.width) * 3;
+    for (int y = 0; y < img.height; ++y)
+        rows[size_t(y)] = bytes.data() + size_t(y) * size_t(img.width) * 3;
 
     PngState s;
     s.file = std::fopen(path.c_str(), "wb");

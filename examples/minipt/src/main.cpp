@@ -20,7 +20,8 @@ namespace {
 void usage(std::FILE *f) {
     std::fprintf(f,
                  "usage: minipt [options]\n"
-                 "  --scene FILE     scene description (docs/minipt.md); default: the built-in scene\n"
+                 "  --scene FILE     scene description (docs/minipt.md);\n"
+                 "                   default: the built-in scene\n"
                  "  --width N        image width in pixels (default: from the scene, 640)\n"
                  "  --height N       image height in pixels (default: from the scene, 360)\n"
                  "  --spp N          samples per pixel (default: from the scene, 64)\n"
@@ -139,7 +140,8 @@ int main(int argc, char **argv) {
             opt.spp = int(spp);
         if (seed >= 0)
             opt.seed = uint64_t(seed);
-        opt.threads = threads > 0 ? int(threads) : int(std::max(1u, std::thread::hardware_concurrency()));
+        opt.threads =
+            threads > 0 ? int(threads) : int(std::max(1u, std::thread::hardware_concurrency()));
         opt.progress = true;
         std::fprintf(stderr, "minipt: %s, %zu shapes (%zu triangles), %zu area lights%s%s\n",
                      scene_path.empty() ? "default scene" : scene_path.c_str(),

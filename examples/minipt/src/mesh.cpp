@@ -22,7 +22,8 @@ Mesh make_quad(const vec3 &center, const vec3 &u, const vec3 &v, int divisions, 
     const vec3 normal = glm::normalize(glm::cross(u, v)), tangent = glm::normalize(u);
     for (int j = 0; j <= n; ++j)
         for (int i = 0; i <= n; ++i) {
-            const float a = 2.0f * float(i) / float(n) - 1.0f, b = 2.0f * float(j) / float(n) - 1.0f;
+            const float a = 2.0f * float(i) / float(n) - 1.0f;
+            const float b = 2.0f * float(j) / float(n) - 1.0f;
             m.positions.push_back(center + a * u + b * v);
             m.normals.push_back(normal);
             m.tangents.push_back(tangent);
@@ -133,7 +134,8 @@ Mesh load_obj(const std::string &path,
                 size_t pos = 0;
                 while (field < 3 && pos <= tok.size()) {
                     size_t slash = tok.find('/', pos);
-                    std::string part = tok.substr(pos, slash == std::string::npos ? slash : slash - pos);
+                    const std::string part =
+                        tok.substr(pos, slash == std::string::npos ? slash : slash - pos);
                     if (!part.empty()) {
                         try {
                             size_t used = 0;
@@ -141,7 +143,8 @@ Mesh load_obj(const std::string &path,
                             if (used != part.size())
                                 throw std::invalid_argument(part);
                         } catch (const std::exception &) {
-                            throw fail("bad face corner '" + tok + "' (expected v, v/vt, v//vn or v/vt/vn)");
+                            throw fail("bad face corner '" + tok +
+                                       "' (expected v, v/vt, v//vn or v/vt/vn)");
                         }
                     }
                     ++field;
@@ -176,12 +179,14 @@ Mesh load_obj(const std::string &path,
     if (!any_material)
         m.tri_material.clear();
     // Vertices without a normal get the area-weighted face normals.
-    std::vector<vec3> face_sum(m.positions.size(), vec3(0.0f)), tan_sum(m.positions.size(), vec3(0.0f));
+    std::vector<vec3> face_sum(m.positions.size(), vec3(0.0f));
+    std::vector<vec3> tan_sum(m.positions.size(), vec3(0.0f));
     bool any_tangent = false;
     for (const glm::uvec3 &t : m.triangles) {
         const vec3 p0 = m.positions[t.x], e1 = m.positions[t.y] - p0, e2 = m.positions[t.z] - p0;
         const vec3 ng = glm::cross(e1, e2);
-        const vec2 uv0 = uv_of_vertex[t.x], d1 = uv_of_vertex[t.y] - uv0, d2 = uv_of_vertex[t.z] - uv0;
+        const vec2 uv0 = uv_of_vertex[t.x];
+        const vec2 d1 = uv_of_vertex[t.y] - uv0, d2 = uv_of_vertex[t.z] - uv0;
         const float det = d1.x * d2.y - d1.y * d2.x;
         vec3 dpdu(0.0f);
         if (std::abs(det) > 1e-12f) {

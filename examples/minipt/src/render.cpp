@@ -1,7 +1,10 @@
 #include "render.hpp"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
+#include <string>
 #include <cstdio>
 #include <thread>
 #include <vector>
@@ -174,11 +177,24 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
     auto elapsed = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
+    // On a terminal the bar is redrawn in place; into a file or pipe, one
+    // line per 10 % so that logs stay short.
+    const bool tty = isatty(fileno(stderr)) != 0;
+    int last_decile = 0;
     if (opt.progress) {
         while (tiles_done.load() < tiles) {
             std::this_thread::sleep_for(std::chrono::milliseconds(250));
             const int done = tiles_done.load();
             const double e = elapsed(), frac = double(done) / double(tiles);
+            if (!tty) {
+                const int decile = int(frac * 10.0);
+                if (decile > last_decile && decile < 10) {
+                    last_decile = decile;
+                    std::fprintf(stderr, "minipt: %3d%%  %6.1f s  ETA %6.1f s\n", decile * 10, e,
+                                 e * (1.0 - frac) / frac);
+                }
+                continue;
+            }
             char bar[41];
             const int filled = int(frac * 40.0);
             for (int k = 0; k < 40; ++k) bar[k] = k < filled ? '=' : (k == filled ? '>' : ' ');
@@ -195,10 +211,9 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
     res.stats.seconds = elapsed();
     res.stats.samples = uint64_t(W) * uint64_t(H) * uint64_t(spp);
     res.stats.rays = rays_total.load();
-    if (opt.progress) {
-        std::fprintf(stderr, "\rminipt [========================================] 100%%  %6.1f s  ETA    0.0 s\n",
-                     res.stats.seconds);
-    }
+    if (opt.progress)
+        std::fprintf(stderr, "%sminipt [%s] 100%%  %6.1f s             \n", tty ? "\r" : "",
+                     std::string(40, '=').c_str(), res.stats.seconds);
     return res;
 }
 

@@ -67,7 +67,8 @@ void Scene::add_area_light(int shape, const Color &radiance, bool two_sided) {
     l.two_sided = two_sided;
     std::vector<float> areas;
     for (const glm::uvec3 &t : s.mesh.triangles) {
-        const vec3 &a = s.mesh.positions[t.x], &b = s.mesh.positions[t.y], &c = s.mesh.positions[t.z];
+        const vec3 &a = s.mesh.positions[t.x], &b = s.mesh.positions[t.y],
+                   &c = s.mesh.positions[t.z];
         areas.push_back(0.5f * glm::length(glm::cross(b - a, c - a)));
         l.area += areas.back();
     }

@@ -4,6 +4,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -16,13 +17,15 @@
 
 namespace minipt {
 
-const char *const kDefaultScene = R"(# minipt default scene: four spheres on a checkered floor, lit by a
-# procedural sky with a sun and by one square area light.
+// Kept verbatim in docs/minipt.md (a test compares the two).
+const char *const kDefaultScene = R"(# minipt default scene: four spheres on a checkered floor,
+# lit by a procedural sky with a sun and by one square area light.
 film width 640 height 360 spp 64
-render max_depth 12 clamp 40
+render max_depth 12 clamp 10
 camera position 0 1.25 4.6 target 0 0.42 0 up 0 1 0 fov 34
 
-environment sky intensity 0.6 sun_direction -0.45 0.55 -0.7 sun_intensity 150 sun_radius 2.5 zenith 0.15 0.3 0.65 horizon 0.7 0.78 0.9 sun_color 1 0.85 0.65
+environment sky intensity 0.6 sun_direction -0.45 0.55 -0.7 sun_intensity 150 sun_radius 2.5 \
+    zenith 0.15 0.3 0.65 horizon 0.7 0.78 0.9 sun_color 1 0.85 0.65
 
 material floor_light lambert 0.55 0.55 0.53
 material floor_dark  lambert 0.1 0.11 0.13
@@ -33,7 +36,7 @@ material brushed conductor metal Al alpha_u 0.12 alpha_v 0.4 nodes 48 order_d 32
 material glass   dielectric eta 1.5 alpha 0.15 nodes 64 order_d 64
 material matte   projected_lambert 0.7 0.12 0.1
 
-quad center 0 0 0 u 12 0 0 v 0 0 -12 material floor_light checker floor_dark divisions 24
+quad center 0 0 0 u 40 0 0 v 0 0 -40 material floor_light checker floor_dark divisions 80
 sphere center -1.8 0.55 0 radius 0.55 material gold
 sphere center -0.6 0.55 0 radius 0.55 material brushed axis 0.3 1 0.2
 sphere center  0.6 0.55 0 radius 0.55 material glass
@@ -51,12 +54,25 @@ public:
 
     void run(const std::string &text) {
         std::istringstream in(text);
-        std::string line;
+        std::string line, part;
         while (std::getline(in, line)) {
             ++line_no_;
-            const size_t hash = line.find('#');
+            size_t hash = line.find('#');
             if (hash != std::string::npos)
                 line.resize(hash);
+            // A backslash at the end of a line continues the statement on the next one.
+            auto trim = [](std::string &t) {
+                while (!t.empty() && std::isspace(static_cast<unsigned char>(t.back())))
+                    t.pop_back();
+            };
+            trim(line);
+            while (!line.empty() && line.back() == '\\' && std::getline(in, part)) {
+                ++line_no_;
+                line.back() = ' ';
+                hash = part.find('#');
+                line += hash == std::string::npos ? part : part.substr(0, hash);
+                trim(line);
+            }
             std::istringstream ss(line);
             tok_.clear();
             pos_ = 0;
@@ -451,7 +467,8 @@ private:
             s.mesh = make_torus(center, axis, major, minor);
         } else {
             try {
-                s.mesh = load_obj(file, [&](const std::string &m) { return scene_.find_material(m); });
+                s.mesh = load_obj(file,
+                                  [&](const std::string &m) { return scene_.find_material(m); });
             } catch (const std::exception &e) {
                 throw fail(e.what());
             }

@@ -238,7 +238,8 @@ TEST_CASE("Lambert table: eval and pdf equal the analytic Lambert", "[lambert]")
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     int checked = 0;
     for (int k = 0; k < 2000; ++k) {
-        const vec3 wi = sample_uniform_sphere(u(gen), u(gen)), wo = sample_uniform_sphere(u(gen), u(gen));
+        const vec3 wi = sample_uniform_sphere(u(gen), u(gen));
+        const vec3 wo = sample_uniform_sphere(u(gen), u(gen));
         if (std::abs(wi.z) < 2e-3f)  // within the first node of grazing: the spline's step
             continue;
         const auto ep = bsdf.eval_pdf(wi, wo);
@@ -373,7 +374,8 @@ TEST_CASE("scene files: OBJ meshes load; errors name the line and what was expec
         return std::string("(no error)");
     };
     using Catch::Matchers::Contains;
-    CHECK_THAT(error_of("material m lambert 1 1\n"), Contains("<test scene>:1") && Contains("number"));
+    CHECK_THAT(error_of("material m lambert 1 1\n"),
+               Contains("<test scene>:1") && Contains("number"));
     CHECK_THAT(error_of("\nsphere radius 1 material nope\n"),
                Contains(":2") && Contains("unknown material 'nope'"));
     CHECK_THAT(error_of("camera fov 500\n"), Contains("fov"));
@@ -414,4 +416,22 @@ TEST_CASE("the command-line render wrote a finite EXR and a PNG", "[cli]") {
     char magic[8] = {};
     png.read(magic, 8);
     CHECK(std::string(magic + 1, 3) == "PNG");
+}
+
+TEST_CASE("docs/minipt.md lists the built-in default scene verbatim", "[scene]") {
+    std::ifstream in(std::string(MINIPT_TEST_DIR) + "/../../../docs/minipt.md");
+    REQUIRE(in);
+    std::string line, listing;
+    bool inside = false, fence = false;
+    while (std::getline(in, line)) {
+        if (line == "<!-- default-scene-begin -->")
+            inside = true;
+        else if (line == "<!-- default-scene-end -->")
+            inside = false;
+        else if (inside && line.rfind("```", 0) == 0)
+            fence = !fence;
+        else if (inside && fence)
+            listing += line + "\n";
+    }
+    CHECK(listing == kDefaultScene);
 }
