@@ -5,6 +5,7 @@
 #   FBSDF_BUILD_TYPE  CMake build type (default: Release)
 #   FBSDF_JOBS        parallel jobs (default: 2)
 #   FBSDF_CMAKE_ARGS  extra arguments for the configure step
+#   FBSDF_TARGETS     build only these targets (default: all)
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -29,4 +30,5 @@ cmake -S . -B "$BUILD_DIR" -G Ninja \
     -DFBSDF_BUILD_BENCH=ON \
     ${FBSDF_CMAKE_ARGS:-}
 
-cmake --build "$BUILD_DIR" -j"$JOBS"
+# shellcheck disable=SC2086
+cmake --build "$BUILD_DIR" -j"$JOBS" ${FBSDF_TARGETS:+--target $FBSDF_TARGETS}
