@@ -20,12 +20,12 @@ namespace minipt {
 // Kept verbatim in docs/minipt.md (a test compares the two).
 const char *const kDefaultScene = R"(# minipt default scene: four spheres on a checkered floor,
 # lit by a procedural sky with a sun and by one square area light.
-film width 640 height 360 spp 64
-render max_depth 12 clamp 10
+film width 640 height 360 spp 96
+render max_depth 12 clamp 6
 camera position 0 1.25 4.6 target 0 0.42 0 up 0 1 0 fov 34
 
 environment sky intensity 0.6 sun_direction -0.45 0.55 -0.7 sun_intensity 150 sun_radius 2.5 \
-    zenith 0.15 0.3 0.65 horizon 0.7 0.78 0.9 sun_color 1 0.85 0.65
+    zenith 0.25 0.33 0.48 horizon 0.72 0.75 0.8 sun_color 1 0.85 0.65
 
 material floor_light lambert 0.55 0.55 0.53
 material floor_dark  lambert 0.1 0.11 0.13

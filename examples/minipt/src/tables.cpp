@@ -7,6 +7,8 @@
 #include <sstream>
 #include <system_error>
 
+#include <unistd.h>
+
 #if __has_include(<fourierbsdf/project.hpp>)
 #include <fourierbsdf/analytic.hpp>
 #include <fourierbsdf/project.hpp>
@@ -161,13 +163,19 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
     msg.precision(3);
     msg << "projected in " << secs << " s";
     if (!file.empty()) {
-        // Write to a temporary name first: concurrent runs never read half a file.
+        // Write to a name of this process first, then rename: concurrent runs
+        // (ctest -j) never read or write half a file.
         fs::create_directories(file.parent_path(), ec);
-        const fs::path tmp = file.string() + ".tmp" + std::to_string(fnv1a(key.str() + name) % 997);
+        const fs::path tmp = file.string() + ".tmp" + std::to_string(long(getpid()));
         try {
             fbsdf::save_scatfun(*t, tmp.string());
             fs::rename(tmp, file, ec);
-            msg << ", cached as " << file.string();
+            if (ec) {
+                fs::remove(tmp, ec);
+                msg << " (not cached: cannot rename into " << file.string() << ")";
+            } else {
+                msg << ", cached as " << file.string();
+            }
         } catch (const std::exception &e) {
             msg << " (not cached: " << e.what() << ")";
         }
