@@ -2,10 +2,13 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <string>
 #include <cstdio>
+#include <numeric>
+#include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -136,14 +139,21 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
     threads = std::max(1, std::min(threads, tiles));
     const float aspect = float(W) / float(H);
 
+    // Tiles in a fixed shuffled order, so that the fraction done tracks the
+    // work done (the sky rows at the top are cheap) and the ETA holds. The
+    // image does not depend on the order: each pixel has its own stream.
+    std::vector<int> order(static_cast<size_t>(tiles));
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), std::mt19937(12345));
     std::atomic<int> next_tile{0}, tiles_done{0};
     std::atomic<uint64_t> rays_total{0};
     auto worker = [&] {
         uint64_t rays = 0;
         for (;;) {
-            const int t = next_tile.fetch_add(1);
-            if (t >= tiles)
+            const int k = next_tile.fetch_add(1);
+            if (k >= tiles)
                 break;
+            const int t = order[size_t(k)];
             const int x0 = (t % tiles_x) * kTile, y0 = (t / tiles_x) * kTile;
             for (int y = y0; y < std::min(H, y0 + kTile); ++y)
                 for (int x = x0; x < std::min(W, x0 + kTile); ++x) {
