@@ -31,6 +31,7 @@ struct TableSpec {
     double eta = 1.5;          // Kind::Dielectric
     int channels = 3;
     fbsdf::analytic::RGB albedo{0.5, 0.5, 0.5};  // Kind::Lambert
+    int nodes = 0, max_order_d = 0, max_order_s = 0;  // ProjectOptions caps, 0: automatic
 };
 
 inline std::vector<TableSpec> fixed_set() {
@@ -49,22 +50,26 @@ inline std::vector<TableSpec> fixed_set() {
     return s;
 }
 
-// The materials of the minipt default scene (examples/minipt, scene_file.cpp)
-// for the image-error study, named as there. `brushed` is rougher than the
-// scene's (alpha 0.06 x 0.35): projecting that one at the fine reference
-// tolerance takes far longer than the report's 15 minutes.
+// The Fourier materials of the minipt default scene
+// (examples/minipt/src/scene_file.cpp), named and capped as there, for the
+// image-error study.
 inline std::vector<TableSpec> image_materials() {
     using K = TableSpec::Kind;
-    std::vector<TableSpec> s;
-    s.push_back({K::Conductor, "gold", "GGX gold, alpha 0.18", "", "Au", 0.18, 0.18, 1.5, 3});
-    s.push_back({K::Conductor, "brushed", "GGX aluminium, alpha 0.2 x 0.4", "", "Al", 0.2, 0.4,
-                 1.5, 3});
-    s.push_back({K::Dielectric, "glass", "GGX dielectric, alpha 0.08, eta 1.5", "", "Au", 0.08,
-                 0.08, 1.5, 3});
+    TableSpec gold{K::Conductor, "gold", "GGX gold, alpha 0.18", "", "Au", 0.18, 0.18, 1.5, 3};
+    gold.nodes = 80;
+    gold.max_order_d = 100;
+    TableSpec brushed{K::Conductor, "brushed", "GGX aluminium, alpha 0.12 x 0.4", "", "Al",
+                      0.12, 0.4, 1.5, 3};
+    brushed.nodes = 48;
+    brushed.max_order_d = 32;
+    brushed.max_order_s = 4;
+    TableSpec glass{K::Dielectric, "glass", "GGX dielectric, alpha 0.15, eta 1.5", "", "Au",
+                    0.15, 0.15, 1.5, 3};
+    glass.nodes = 64;
+    glass.max_order_d = 64;
     TableSpec matte{K::Lambert, "matte", "Lambert 0.7 0.12 0.1", "", "Au", 0, 0, 1.5, 3};
     matte.albedo = {0.7, 0.12, 0.1};
-    s.push_back(matte);
-    return s;
+    return {gold, brushed, glass, matte};
 }
 
 // The analytic model of a made entry, evaluated as eval() of the table
@@ -102,6 +107,9 @@ public:
         fbsdf::ProjectOptions o;
         o.tolerance = tolerance;
         o.channels = spec_.channels;
+        o.nodes = spec_.nodes;
+        o.max_order_d = spec_.max_order_d;
+        o.max_order_s = spec_.max_order_s;
         if (spec_.kind == TableSpec::Kind::Conductor)
             return fbsdf::project(conductor_, o);
         if (spec_.kind == TableSpec::Kind::Dielectric)

@@ -91,7 +91,7 @@ render() { # $1: suffix, $2: spp, $3: seed, $4: output
 render ref "$REF_SPP" 1000 "$WORK/img_reference.exr"
 render ref "$SPP" 2 "$WORK/img_noise.exr"
 ARGS=("noise=$WORK/img_noise.exr")
-for tol in 1e-1 1e-2 1e-3 1e-4; do
+for tol in 0.1 0.01 0.001 0.0001; do
     render "$tol" "$SPP" 2 "$WORK/img_$tol.exr"
     ARGS+=("$tol=$WORK/img_$tol.exr")
 done
