@@ -49,23 +49,35 @@ void require_non_negative(const fbsdf::Table &table) {
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("chi-square: sample() follows pdf()", "[sampling][chi2]", double, float) {
+template <typename T>
+void chi2_case(const Case &c, uint64_t seed) {
     const double alpha = sidak(0.01, kChi2Cases);
-    uint64_t seed = sizeof(TestType) * 1000;
-    for (const Case &c : cases()) {
-        fbsdf::Table table = c.table.table();
-        fbsdf::BSDF<TestType> bsdf(table);
-        for (int side : c.sides)
-            for (double phi : c.phis)
-                for (double mu : kIncidentCosines) {
-                    Vec3 wi = direction<Vec3>(side * mu, phi);
-                    Chi2Result r = chi2_test(bsdf, wi, 1000000, ++seed, 16, 32);
-                    INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": "
-                                << r.describe() << " (alpha per case " << alpha << ")");
-                    CHECK(r.problem.empty());
-                    CHECK(r.p_value > alpha);
-                }
-    }
+    fbsdf::Table table = c.table.table();
+    fbsdf::BSDF<T> bsdf(table);
+    for (int side : c.sides)
+        for (double phi : c.phis)
+            for (double mu : kIncidentCosines) {
+                Vec3 wi = direction<Vec3>(side * mu, phi);
+                Chi2Result r = chi2_test(bsdf, wi, 1000000, ++seed, 16, 32);
+                INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": " << r.describe()
+                            << " (alpha per case " << alpha << ")");
+                CHECK(r.problem.empty());
+                CHECK(r.p_value > alpha);
+            }
+}
+
+// One test case per table, so that ctest spreads them over the cores.
+TEMPLATE_TEST_CASE("chi-square: sample() follows pdf(), isotropic", "[sampling][chi2]", double,
+                   float) {
+    chi2_case<TestType>(cases()[0], sizeof(TestType) * 1000);
+}
+TEMPLATE_TEST_CASE("chi-square: sample() follows pdf(), anisotropic", "[sampling][chi2]", double,
+                   float) {
+    chi2_case<TestType>(cases()[1], sizeof(TestType) * 1000 + 100);
+}
+TEMPLATE_TEST_CASE("chi-square: sample() follows pdf(), transmissive", "[sampling][chi2]", double,
+                   float) {
+    chi2_case<TestType>(cases()[2], sizeof(TestType) * 1000 + 200);
 }
 
 TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[sampling]", double,
