@@ -230,6 +230,45 @@ TEST_CASE("MIS consistency: BSDF-only, light-only and MIS agree (rough gold, gla
     run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48");
 }
 
+TEST_CASE("MIS consistency under an EXR environment map with a bright spot", "[mis]") {
+    // A 64 x 32 equirectangular map: a vertical gradient, a dim ground, and a
+    // bright 3 x 3 pixel patch, written here and read back through the scene file.
+    Image env;
+    env.width = 64;
+    env.height = 32;
+    env.pixels.assign(64 * 32, Color(0.0f));
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 64; ++x)
+            env.at(x, y) = y < 16 ? Color(0.3f + 0.04f * float(y), 0.5f, 0.9f) : Color(0.1f);
+    for (int y = 6; y < 9; ++y)
+        for (int x = 10; x < 13; ++x) env.at(x, y) = Color(60.0f, 50.0f, 40.0f);
+    const std::string path = std::string(MINIPT_TEST_OUTPUT_DIR) + "/env.exr";
+    write_exr(path, env);
+    auto scene = make_scene("camera position 0 1.0 3.2 target 0 0.45 0 fov 40\n"
+                            "environment map " + path + " scale 1 rotate 30\n"
+                            "material floor lambert 0.6 0.6 0.6\n"
+                            "material m lambert_table 0.8 0.5 0.3\n"
+                            "quad center 0 0 0 u 3 0 0 v 0 0 -3 material floor\n"
+                            "sphere center 0 0.5 0 radius 0.5 material m\n");
+    RenderOptions o = small(24, 16, 1024, 51);
+    const RenderResult mis = render(*scene, o);
+    o.strategy = Strategy::Bsdf;
+    o.seed = 52;
+    const RenderResult bsdf = render(*scene, o);
+    o.strategy = Strategy::Light;
+    o.seed = 53;
+    const RenderResult light = render(*scene, o);
+    // 4 quadrants x 2 pairs = 8 comparisons: family-wise level about 2.1 %.
+    for (int q = 0; q < 4; ++q) {
+        const int x0 = (q % 2) * 12, y0 = (q / 2) * 8;
+        const Stat a = region(mis, x0, y0, x0 + 12, y0 + 8, 3);
+        require_agree(a, region(bsdf, x0, y0, x0 + 12, y0 + 8, 3),
+                      "environment map, quadrant " + std::to_string(q) + ", MIS vs BSDF only");
+        require_agree(a, region(light, x0, y0, x0 + 12, y0 + 8, 3),
+                      "environment map, quadrant " + std::to_string(q) + ", MIS vs light only");
+    }
+}
+
 TEST_CASE("Lambert table: eval and pdf equal the analytic Lambert", "[lambert]") {
     const Color albedo(0.8f, 0.5f, 0.3f);
     const fbsdf::Table t = make_lambert_table(albedo);
