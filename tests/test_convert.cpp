@@ -57,13 +57,17 @@ TEST_CASE("the truncation bound holds at node pairs and between them", "[convert
             fbsdf::BSDF<double> bi(in), bo(out);
             std::mt19937 rng(31);
             std::uniform_real_distribution<double> u(0.0, 1.0);
-            // At node pairs: |F_in - F_out| <= tol P at every azimuth.
+            // R(i): the largest pair peak of row i (the reference of the tolerance).
+            std::vector<double> R(n);
+            for (int i = 0; i < n; ++i)
+                R[i] = fbsdf::row_references(peaks, n, 1, i)[0];
+            // At node pairs: |F_in - F_out| <= tol R(i) at every azimuth.
             int checked = 0;
             for (int i = 0; i < n; ++i)
                 for (int o = 0; o < n; ++o) {
                     if (!in.pair(i, o).md || in.nodes()[i] == 0.0f || in.nodes()[o] == 0.0f)
                         continue;
-                    const double P = peaks[size_t(i) * n + o];
+                    const double P = R[i];
                     for (int k = 0; k < 3; ++k) {
                         double pi_ = 2 * fbsdf::kPi * u(rng), po = 2 * fbsdf::kPi * u(rng);
                         double a = bi.eval_table(in.nodes()[i], pi_, in.nodes()[o], po)[0];
@@ -74,7 +78,7 @@ TEST_CASE("the truncation bound holds at node pairs and between them", "[convert
                     }
                 }
             REQUIRE(checked > 50);
-            // Between nodes: at most sum |w_i w_o| tol P over the blended pairs.
+            // Between nodes: at most sum |w_i w_o| tol R over the blended pairs.
             for (int k = 0; k < 3000; ++k) {
                 double mu_i = 2 * u(rng) - 1, mu_o = 2 * u(rng) - 1;
                 double pi_ = 2 * fbsdf::kPi * u(rng), po = 2 * fbsdf::kPi * u(rng);
@@ -88,7 +92,7 @@ TEST_CASE("the truncation bound holds at node pairs and between them", "[convert
                         int ii = oi + a, jj = oo + b;
                         if (ii < 0 || ii >= n || jj < 0 || jj >= n)
                             continue;
-                        bound += std::abs(wi[a] * wo[b]) * tol * peaks[size_t(ii) * n + jj];
+                        bound += std::abs(wi[a] * wo[b]) * tol * R[ii];
                     }
                 double x = bi.eval_table(mu_i, pi_, mu_o, po)[0];
                 double y = bo.eval_table(mu_i, pi_, mu_o, po)[0];

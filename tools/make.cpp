@@ -7,6 +7,8 @@
 #include <vector>
 
 #include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/load.hpp>
+#include <fourierbsdf/model_check.hpp>
 #include <fourierbsdf/project.hpp>
 
 #include "commands.hpp"
@@ -32,12 +34,15 @@ const char *kMakeUsage =
     "  --nodes N            node count incl. the doubled mu = 0 (even; default: from alpha)\n"
     "  --max-orders K,L     keep |s| <= K and d < L (defaults: automatic)\n"
     "  --max-order-s K, --max-order-d L\n"
-    "  --tolerance t        per-pair truncation error, relative to the pair's peak (1e-3)\n"
+    "  --tolerance t        per-pair truncation error, relative to the largest value of\n"
+    "                       the pair's row of incidence (default 1e-3)\n"
     "  --channels 1|3       Y only, or Y, R, B (default 3; dielectric 1)\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
     "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
     "  -o OUT               output file\n"
+    "  --check              compare the written table with the model (docs/make.md,\n"
+    "                       \"Accuracy\"): max |table - model| / P(wi)\n"
     "  --quiet              print nothing on success\n";
 
 struct Args {
@@ -66,7 +71,8 @@ double positive(const std::string &option, double v) {
 
 template <class Model>
 int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string &out,
-               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool quiet) {
+               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool quiet,
+               bool check) {
     auto t0 = std::chrono::steady_clock::now();
     fbsdf::ProjectReport rep;
     fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(model, opt, &rep), out);
@@ -84,12 +90,18 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
         std::printf("  coefficients  %zu\n", t.coeff_count());
         std::printf("  bytes         %llu (as SCATFUN: %llu)\n", fbsdf_tool::file_bytes(out),
                     static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)));
-        std::printf("  truncation    max %.3g of the pair peak (tolerance %.3g)\n",
+        std::printf("  truncation    max %.3g of the row peak (tolerance %.3g)\n",
                     rep.max_truncation_error, opt.tolerance);
-        std::printf("  unresolved    max %.3g of the pair peak (azimuthal grid tail)\n",
+        std::printf("  unresolved    max %.3g of the row peak (azimuthal grid tail)\n",
                     rep.max_alias_estimate);
         std::printf("  time          %.2f s, %llu model evaluations\n", seconds,
                     static_cast<unsigned long long>(rep.model_evaluations));
+    }
+    if (check) {
+        // What was written (f16 rounding included), read back.
+        fbsdf::ModelCheck c = fbsdf::check_against_model(model, fbsdf::Table::load(out));
+        std::printf("  check         max |table - model| / P(wi) = %.3g over %ld queries\n",
+                    c.max_error, c.queries);
     }
     return 0;
 }
@@ -109,7 +121,7 @@ int run(int argc, char **argv) {
     fbsdf::ProjectOptions opt;
     opt.channels = model == "dielectric" ? 1 : 3;
     std::string out, material;
-    bool quiet = false, sampling = false, two_sided = false, have_format = false;
+    bool quiet = false, sampling = false, check = false, two_sided = false, have_format = false;
     bool have_alpha = false, have_au = false, have_av = false, have_eta = false, have_k = false;
     fbsdf::Precision precision = fbsdf::Precision::f32;
     fbsdf_tool::Format format = fbsdf_tool::Format::fbsdf;
@@ -163,6 +175,8 @@ int run(int argc, char **argv) {
             sampling = true;
         else if (arg == "--quiet")
             quiet = true;
+        else if (arg == "--check")
+            check = true;
         else
             throw UsageError{"unexpected argument '" + arg + "' for model " + model};
     }
@@ -180,7 +194,7 @@ int run(int argc, char **argv) {
                 throw UsageError{"--albedo: expected values in [0, 1]"};
             m.albedo[c] = albedo[c];
         }
-        return make_table(m, opt, out, format, precision, sampling, quiet);
+        return make_table(m, opt, out, format, precision, sampling, quiet, check);
     }
     if (model == "conductor") {
         an::Conductor m;
@@ -208,7 +222,7 @@ int run(int argc, char **argv) {
                 m.k[c] = k[c];
             }
         }  // else: the default, a perfect mirror Fresnel term (k = infinity)
-        return make_table(m, opt, out, format, precision, sampling, quiet);
+        return make_table(m, opt, out, format, precision, sampling, quiet, check);
     }
     an::Dielectric m;
     m.distribution = dist;
@@ -218,7 +232,7 @@ int run(int argc, char **argv) {
             throw UsageError{"--eta: expected a positive index other than 1"};
         m.eta = eta[0];
     }
-    return make_table(m, opt, out, format, precision, sampling, quiet);
+    return make_table(m, opt, out, format, precision, sampling, quiet, check);
 }
 
 }  // namespace

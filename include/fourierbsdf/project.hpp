@@ -29,7 +29,8 @@ struct ProjectOptions {
     int nodes = 0;            // total node count incl. the doubled 0 (even, >= 4); 0 = automatic
     int max_order_d = 0;      // cap on md (columns d < md); 0 = automatic (kMaxOrderD)
     int max_order_s = 0;      // cap on K (|s| <= K) of anisotropic models; 0 = automatic
-    double tolerance = 1e-3;  // truncation error per pair (truncate.hpp, docs/format.md)
+    double tolerance = 1e-3;  // truncation error per pair, relative to its row's peak
+                              // (truncate.hpp, docs/format.md section 7)
     int channels = 3;         // 3: Y, R, B; 1: Y
 };
 
@@ -38,7 +39,7 @@ struct ProjectReport {
     int max_order_s = 0, max_order_d = 0;
     uint64_t coefficients = 0;
     double max_truncation_error = 0.0;  // max over pairs of the kept series' error bound
-    double max_alias_estimate = 0.0;    // max over pairs of the unresolved tail / peak
+    double max_alias_estimate = 0.0;    // max over pairs of the unresolved tail / reference
     uint64_t model_evaluations = 0;
 };
 
@@ -206,9 +207,31 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     // doubled node, so a value there that differs from the other side's
     // (reflection vs. transmission at mu_i = 0) would ring into both
     // hemispheres. F carries |wo.z| and vanishes at mu_o = 0 anyway.
+    std::vector<double> row_error;  // per pair of the row and channel: E_c
     for (int i = 0; i < n; ++i) {
         const double mu_i = data.nodes[i], s_i = std::sqrt(std::max(0.0, 1.0 - mu_i * mu_i));
         size_t ns = iso ? 1 : 8, nd = 32;
+        // The tolerance is relative to the row's reference R_c(i), the largest
+        // pair peak of the row (docs/format.md section 7). A first estimate
+        // from the model at phi_d = 0, pi (where lobes peak; points of every
+        // grid) never exceeds R, so bounds kept against it hold against R.
+        double ref[3] = {0.0, 0.0, 0.0}, row_peak[3] = {0.0, 0.0, 0.0};
+        for (int o = 0; o < n && mu_i != 0.0; ++o) {
+            const double mu_o = data.nodes[o], s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
+            if (mu_o == 0.0)
+                continue;
+            for (int a = 0; a < (iso ? 1 : 4); ++a)
+                for (int b = 0; b < 2; ++b) {
+                    const double hs = 0.25 * kPi * a, hd = 0.5 * kPi * b;  // half angles
+                    double v[3];
+                    detail::eval_channels(model, mu_i, s_i, std::cos(hs - hd), std::sin(hs - hd),
+                                          mu_o, s_o, std::cos(hs + hd), std::sin(hs + hd), C, v);
+                    ++rep.model_evaluations;
+                    for (int c = 0; c < C; ++c)
+                        ref[c] = std::max(ref[c], std::abs(v[c]));
+                }
+        }
+        row_error.assign(size_t(n) * 3, 0.0);
         for (int o = 0; o < n; ++o) {
             if (mu_i == 0.0 || data.nodes[o] == 0.0f)
                 continue;
@@ -289,18 +312,24 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                 }
                 bool grow_s = false, grow_d = false;
                 for (int c = 0; c < C; ++c) {
-                    grow_s = grow_s || tail_s[c] > resolve * peak[c];
-                    grow_d = grow_d || tail_d[c] > resolve * peak[c];
+                    ref[c] = std::max(ref[c], peak[c]);
+                    grow_s = grow_s || tail_s[c] > resolve * ref[c];
+                    grow_d = grow_d || tail_d[c] > resolve * ref[c];
                 }
                 grow_s = grow_s && ns < max_ns;
                 grow_d = grow_d && nd < max_nd;
                 if (!grow_s && !grow_d) {
-                    for (int c = 0; c < C; ++c)
-                        if (peak[c] > 0.0)
+                    for (int c = 0; c < C; ++c) {
+                        row_peak[c] = std::max(row_peak[c], peak[c]);
+                        if (ref[c] > 0.0)
                             rep.max_alias_estimate = std::max(
-                                rep.max_alias_estimate, std::max(tail_s[c], tail_d[c]) / peak[c]);
-                    PairTruncation keep = truncate_pair(dense.data(), C, K, D, peak,
-                                                        opt.tolerance, cap_K, cap_md);
+                                rep.max_alias_estimate, std::max(tail_s[c], tail_d[c]) / ref[c]);
+                    }
+                    PairTruncation keep = truncate_pair(dense.data(), C, K, D, ref, opt.tolerance,
+                                                        cap_K, cap_md);
+                    // E_c, divided by the final reference when the row is done.
+                    for (int c = 0; c < C; ++c)
+                        row_error[size_t(o) * 3 + c] = keep.dropped[c];
                     TableData::Pair &p = data.pairs[size_t(i) * n + o];
                     if (keep.md > 0) {
                         if (data.coeffs.size() > UINT32_MAX - uint64_t(C) * (2 * keep.K + 1) * keep.md)
@@ -316,7 +345,6 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                         ns /= 2;
                     if (size_t(8 * keep.md) < nd && nd > 32)
                         nd /= 2;
-                    rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
                     break;
                 }
                 if (grow_s)
@@ -325,6 +353,12 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                     nd *= 2;
             }
         }
+        // Errors relative to R_c(i) = row_peak_c.
+        for (int o = 0; o < n; ++o)
+            for (int c = 0; c < C; ++c)
+                if (row_error[size_t(o) * 3 + c] > 0.0 && row_peak[c] > 0.0)
+                    rep.max_truncation_error = std::max(rep.max_truncation_error,
+                                                        row_error[size_t(o) * 3 + c] / row_peak[c]);
     }
     rep.coefficients = data.coeffs.size();
     std::ostringstream meta;

@@ -1,14 +1,15 @@
 #pragma once
 
-// Truncation of a pair's Fourier series to a tolerance (docs/format.md,
-// "Truncation error"). For one node pair and channel c the series
+// Truncation of a pair's Fourier series to a tolerance (docs/format.md
+// section 7). For one node pair and channel c the series
 //   F_c(phi_s, phi_d) = sum_{s=-K..K} sum_{d=0..md-1} A_c[s,d] cos(s phi_s + d phi_d)
 // is cut to the rows |s| <= K' and columns d < m'. Every dropped term moves
 // F_c by at most its |A|, so the change is bounded everywhere by
 //   E_c = sum over dropped terms of |A_c[s,d]|.
-// The truncation error of the pair is max_c E_c / P_c, with P_c the pair's
-// peak |F_c| over its azimuths (pair_peaks). truncate_pair keeps the
-// smallest block (2K'+1) m' with that error <= tolerance.
+// The truncation error of the pair is max_c E_c / R_c, with R_c the
+// reference of its row of incidence: the largest peak |F_c| over the row's
+// pairs (pair_peaks). truncate_pair keeps the smallest block (2K'+1) m' with
+// that error <= tolerance.
 
 #include <algorithm>
 #include <cmath>
@@ -22,9 +23,10 @@
 namespace fbsdf {
 
 struct PairTruncation {
-    int K = 0;           // rows s = -K .. K kept
-    int md = 0;          // columns d = 0 .. md-1 kept (0: empty pair)
-    double error = 0.0;  // max over channels of E_c / P_c (0 when nothing was dropped)
+    int K = 0;             // rows s = -K .. K kept
+    int md = 0;            // columns d = 0 .. md-1 kept (0: empty pair)
+    double error = 0.0;    // max over channels of E_c / R_c (0 when nothing was dropped)
+    double dropped[3] = {0.0, 0.0, 0.0};  // E_c (channels beyond the table's: 0)
 };
 
 // Peak |F_c| of one pair's series for each channel, taken over a uniform
@@ -61,8 +63,9 @@ inline void pair_peaks(const float *a, int channels, int K, int md, double *peak
 }
 
 // Chooses the block to keep. `a`: [c][s+K][d] for s = -K..K, d < md;
-// `peak`: P_c per channel; orders are capped by max_K and max_md (when the
-// caps force a larger error than the tolerance, the error says so).
+// `peak`: the reference R_c per channel; orders are capped by max_K and
+// max_md (when the caps force a larger error than the tolerance, the error
+// says so).
 inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
                                     const double *peak, double tolerance, int max_K, int max_md,
                                     bool retry = true) {
@@ -126,18 +129,24 @@ inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
             }
         }
         double err = 0.0;
-        for (int c = 0; c < channels; ++c)
-            err = std::max(err, error_of(c, total[c] - kept_rows[c] + tail[c]));
+        PairTruncation here;
+        for (int c = 0; c < channels && c < 3; ++c) {
+            here.dropped[c] = std::max(0.0, total[c] - kept_rows[c] + tail[c]);
+            err = std::max(err, error_of(c, here.dropped[c]));
+        }
+        here.K = m == 0 ? 0 : k;
+        here.md = m;
+        here.error = err;
         double area = m == 0 ? 0.0 : double(2 * k + 1) * m;
         if (all_ok && (!found || area < best_area)) {
             found = true;
             best_area = area;
-            best = {m == 0 ? 0 : k, m, err};
+            best = here;
         }
         if (found && best_area == 0.0)
             break;
         if (!found && k == max_K)
-            best = {k, m, err};  // the caps do not allow the tolerance
+            best = here;  // the caps do not allow the tolerance
     }
     // The caps force a larger error: keep the smallest block that attains the
     // error of the whole capped block.
@@ -182,6 +191,16 @@ inline std::vector<double> table_peaks(const Table &t) {
     return peaks;
 }
 
+// R_c(i): the largest pair peak of row i, per channel.
+inline std::vector<double> row_references(const std::vector<double> &peaks, int n, int channels,
+                                          int i) {
+    std::vector<double> ref(size_t(channels), 0.0);
+    for (int o = 0; o < n; ++o)
+        for (int c = 0; c < channels; ++c)
+            ref[c] = std::max(ref[c], peaks[(size_t(i) * n + o) * channels + c]);
+    return ref;
+}
+
 // The table cut to the options. `peaks` from table_peaks(t).
 inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
                             const std::vector<double> &peaks) {
@@ -200,7 +219,8 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
     d.alpha[1] = t.data().alpha[1];
     d.metadata = t.metadata();
     d.pairs.resize(size_t(n) * n);
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
+        const std::vector<double> ref = row_references(peaks, n, C, i);
         for (int o = 0; o < n; ++o) {
             const auto &p = t.pair(i, o);
             if (!p.md)
@@ -209,9 +229,8 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
             const int capK = opt.max_order_s < 0 ? K : opt.max_order_s;
             const int capD = opt.max_order_d < 0 ? md : opt.max_order_d;
             // Channels beyond Cout are dropped, so only the first Cout decide.
-            PairTruncation keep =
-                truncate_pair(t.coeffs(p), Cout, K, md, peaks.data() + (size_t(i) * n + o) * C,
-                              opt.tolerance, capK, capD);
+            PairTruncation keep = truncate_pair(t.coeffs(p), Cout, K, md, ref.data(),
+                                                opt.tolerance, capK, capD);
             if (!keep.md)
                 continue;
             TableData::Pair &q = d.pairs[size_t(i) * n + o];
@@ -220,13 +239,14 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
             q.md = uint32_t(keep.md);
             append_block(t.coeffs(p), Cout, K, md, keep, d.coeffs);
         }
+    }
     return d;
 }
 
 // What a conversion changed (docs/format.md section 7): for every node pair
 // and kept channel, sum over all terms of |A_in - A_out| (A_out = 0 where a
 // term was dropped), which bounds |F_in - F_out| at every azimuth of that
-// pair; `max_relative` divides by the input pair's peak P_c.
+// pair; `max_relative` divides by the input row's reference R_c(i).
 struct ConversionError {
     double max_relative = 0.0;
     double max_absolute = 0.0;
@@ -238,7 +258,8 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
     const int n = in.node_count(), C = out.channels(), Cin = in.channels();
     if (out.node_count() != n || C > Cin)
         throw Error("conversion_error: tables do not correspond");
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
+        const std::vector<double> ref = row_references(peaks_in, n, Cin, i);
         for (int o = 0; o < n; ++o) {
             const auto &p = in.pair(i, o), &q = out.pair(i, o);
             const int K = int(p.ms / 2), md = int(p.md), Kq = int(q.ms / 2), mdq = int(q.md);
@@ -255,11 +276,12 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
                         sum += std::abs(a - b);
                     }
                 e.max_absolute = std::max(e.max_absolute, sum);
-                double peak = peaks_in[(size_t(i) * n + o) * Cin + c];
                 if (sum > 0.0)
-                    e.max_relative = std::max(e.max_relative, peak > 0.0 ? sum / peak : HUGE_VAL);
+                    e.max_relative =
+                        std::max(e.max_relative, ref[c] > 0.0 ? sum / ref[c] : HUGE_VAL);
             }
         }
+    }
     return e;
 }
 

@@ -1,0 +1,224 @@
+// Tables made from the analytic models (project.hpp) against the models
+// themselves (analytic.hpp): accuracy within the errors docs/make.md states
+// (measured by model_check.hpp), reciprocity, energy, the exact Lambert table.
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/bsdf.hpp>
+#include <fourierbsdf/model_check.hpp>
+#include <fourierbsdf/project.hpp>
+
+namespace {
+
+namespace an = fbsdf::analytic;
+
+struct V3 {
+    double x, y, z;
+};
+
+V3 from_z_phi(double z, double phi) {
+    double s = std::sqrt(std::max(0.0, 1.0 - z * z));
+    return {s * std::cos(phi), s * std::sin(phi), z};
+}
+
+V3 normalized(V3 v) {
+    double l = std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
+    return {v.x / l, v.y / l, v.z / l};
+}
+
+struct Case {
+    const char *name;
+    int kind;  // 0 conductor GGX, 1 conductor Beckmann, 2 dielectric, 3 anisotropic GGX
+    double alpha_u, alpha_v;
+    int nodes, max_order_s, max_order_d;
+    double stated;  // docs/make.md, "Accuracy"
+};
+
+bool measuring() { return std::getenv("FBSDF_MEASURE") != nullptr; }
+
+}  // namespace
+
+TEST_CASE("made tables match their analytic models", "[make][accuracy]") {
+    // The settings and stated errors of docs/make.md ("Accuracy").
+    const Case cases[] = {
+        {"conductor ggx 0.5", 0, 0.5, 0.5, 0, 0, 0, 0.02},
+        {"conductor ggx 0.2", 0, 0.2, 0.2, 0, 0, 0, 0.01},
+        {"conductor ggx 0.05", 0, 0.05, 0.05, 160, 0, 512, 0.02},
+        {"conductor beckmann 0.5", 1, 0.5, 0.5, 0, 0, 0, 0.02},
+        {"conductor beckmann 0.2", 1, 0.2, 0.2, 0, 0, 0, 0.01},
+        {"conductor beckmann 0.05", 1, 0.05, 0.05, 160, 0, 512, 0.02},
+        {"dielectric 0.5", 2, 0.5, 0.5, 0, 0, 0, 0.05},
+        {"dielectric 0.2", 2, 0.2, 0.2, 0, 0, 0, 0.03},
+        {"dielectric 0.05", 2, 0.05, 0.05, 320, 0, 384, 0.08},
+        {"anisotropic ggx 0.05 x 0.3", 3, 0.05, 0.3, 32, 24, 96, 0.5},
+    };
+    for (const Case &c : cases) {
+        INFO(c.name);
+        fbsdf::ProjectOptions opt;
+        opt.nodes = c.nodes;
+        opt.max_order_s = c.max_order_s;
+        opt.max_order_d = c.max_order_d;
+        double err;
+        const auto t0 = std::chrono::steady_clock::now();
+        if (c.kind == 2) {
+            an::Dielectric m;
+            m.alpha = c.alpha_u;
+            m.eta = 1.5;
+            opt.channels = 1;
+            fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, opt));
+            err = fbsdf::check_against_model(m, t).max_error;
+        } else {
+            an::Conductor m;
+            an::find_metal("Au", m.eta, m.k);
+            m.distribution = c.kind == 1 ? an::Distribution::Beckmann : an::Distribution::GGX;
+            m.alpha_u = c.alpha_u;
+            m.alpha_v = c.alpha_v;
+            fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, opt));
+            err = fbsdf::check_against_model(m, t).max_error;
+        }
+        if (measuring())
+            std::printf("%-28s max |table - model| / P(wi) = %.3g (stated %.3g), %.1f s\n",
+                        c.name, err, c.stated,
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                            .count());
+        CHECK(err <= c.stated);
+    }
+}
+
+TEST_CASE("a Lambert table equals albedo cos / pi", "[make]") {
+    an::Lambert m;
+    m.albedo = {0.8, 0.45, 0.1};
+    fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, fbsdf::ProjectOptions()));
+    fbsdf::BSDF<double> b(t);
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int k = 0; k < 20000; ++k) {
+        double zi = (u(rng) < 0.5 ? 1 : -1) * (0.2 + 0.8 * u(rng));
+        double zo = (u(rng) < 0.5 ? 1 : -1) * (0.2 + 0.8 * u(rng));
+        V3 wi = from_z_phi(zi, 2 * fbsdf::kPi * u(rng)), wo = from_z_phi(zo, 2 * fbsdf::kPi * u(rng));
+        auto v = b.eval(wi, wo);
+        for (int c = 0; c < 3; ++c) {
+            double expect = zi * zo > 0 ? m.albedo[c] * std::abs(zo) / fbsdf::kPi : 0.0;
+            REQUIRE(std::abs(v[c] - expect) <= 1e-4);
+        }
+    }
+}
+
+TEST_CASE("made tables are reciprocal", "[make]") {
+    // f(wi, wo) |wi.z| |wo.z| / n(wo)^2 is symmetric (n = index on a side);
+    // each value carries the table's error e P, so the two sides differ by at
+    // most e (P(wi) |wi.z| + P(wo) |wo.z|) with the stated e of docs/make.md.
+    an::Conductor gold;
+    an::find_metal("Au", gold.eta, gold.k);
+    gold.alpha_u = gold.alpha_v = 0.3;
+    an::Dielectric glass;
+    glass.alpha = 0.3;
+    glass.eta = 1.5;
+    fbsdf::ProjectOptions opt;
+    fbsdf::Table tg = fbsdf::Table::from_data(fbsdf::project(gold, opt));
+    opt.channels = 1;
+    opt.nodes = 120;
+    fbsdf::Table td = fbsdf::Table::from_data(fbsdf::project(glass, opt));
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int which = 0; which < 2; ++which) {
+        const fbsdf::Table &t = which ? td : tg;
+        const double eta = which ? glass.eta : 1.0, stated = which ? 0.05 : 0.02;
+        fbsdf::BSDF<double> b(t);
+        // P(w): the table's largest value from w over a dense set of directions.
+        auto peak = [&](const V3 &w) {
+            double p = 0;
+            for (int k = 0; k < 400; ++k) {
+                double z = -1.0 + 2.0 * (k / 20 + 0.5) / 20.0;
+                V3 o = from_z_phi(z, 2 * fbsdf::kPi * (k % 20) / 20.0);
+                p = std::max(p, b.eval(w, o)[1]);
+            }
+            V3 mirror{-w.x, -w.y, w.z};
+            return std::max(p, b.eval(w, mirror)[1]);
+        };
+        int compared = 0;
+        for (int k = 0; k < 300; ++k) {
+            double zi = (which && u(rng) < 0.5 ? -1 : 1) * (0.25 + 0.75 * u(rng));
+            double zo = (which && u(rng) < 0.5 ? -1 : 1) * (0.25 + 0.75 * u(rng));
+            V3 wi = from_z_phi(zi, 2 * fbsdf::kPi * u(rng));
+            V3 wo = from_z_phi(zo, 2 * fbsdf::kPi * u(rng));
+            if (k % 2)  // near the mirror direction
+                wo = normalized({-wi.x + 0.2 * (u(rng) - 0.5), -wi.y + 0.2 * (u(rng) - 0.5), wi.z});
+            if (std::abs(wo.z) < 0.25)
+                continue;
+            if (which && (fbsdf::near_model_feature(wi, wo, eta) ||
+                          fbsdf::near_model_feature(wo, wi, eta)))
+                continue;
+            auto n2 = [&](const V3 &w) { return w.z < 0 ? eta * eta : 1.0; };
+            double a = b.eval(wi, wo)[1] * std::abs(wi.z) / n2(wo);
+            double c = b.eval(wo, wi)[1] * std::abs(wo.z) / n2(wi);
+            double bound = stated * (peak(wi) * std::abs(wi.z) / n2(wo) +
+                                     peak(wo) * std::abs(wo.z) / n2(wi));
+            INFO("table " << which << " wi.z " << wi.z << " wo.z " << wo.z);
+            REQUIRE(std::abs(a - c) <= bound);
+            ++compared;
+        }
+        REQUIRE(compared > 100);
+    }
+}
+
+TEST_CASE("the albedo of a k -> infinity conductor table never exceeds 1", "[make]") {
+    for (double alpha : {0.1, 0.3, 0.6}) {
+        for (auto dist : {an::Distribution::GGX, an::Distribution::Beckmann}) {
+            an::Conductor mirror;  // default eta 0, k = infinity: F = 1
+            mirror.alpha_u = mirror.alpha_v = alpha;
+            mirror.distribution = dist;
+            fbsdf::ProjectOptions opt;
+            opt.channels = 1;
+            opt.nodes = 48;
+            fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(mirror, opt));
+            // The table's own albedo at each incident node: 2 pi times the
+            // integral of its spline over mu_o (the last CDF entry).
+            double best = 0;
+            for (int i = 0; i < t.node_count(); ++i) {
+                double albedo = 2 * fbsdf::kPi * t.cdf(i, t.node_count() - 1)[0];
+                INFO("alpha " << alpha << " mu_i " << t.nodes()[i]);
+                REQUIRE(albedo <= 1.0 + opt.tolerance);  // docs/make.md: within the tolerance
+                best = std::max(best, albedo);
+            }
+            // ... and the table is not trivially dark: single scattering keeps
+            // most of the energy at these roughnesses.
+            REQUIRE(best > 0.7);
+        }
+    }
+}
+
+TEST_CASE("projection reports and bounds its truncation", "[make]") {
+    an::Conductor gold;
+    an::find_metal("Au", gold.eta, gold.k);
+    gold.alpha_u = gold.alpha_v = 0.3;
+    fbsdf::ProjectOptions opt;
+    opt.nodes = 32;
+    opt.max_order_d = 2048;  // no cap below what the tolerance asks
+    double previous_coeffs = 1e300;
+    for (double tol : {1e-4, 1e-3, 1e-2}) {
+        opt.tolerance = tol;
+        fbsdf::ProjectReport rep;
+        fbsdf::TableData d = fbsdf::project(gold, opt, &rep);
+        REQUIRE(rep.max_truncation_error <= tol);
+        REQUIRE(double(d.coeffs.size()) < previous_coeffs);  // looser tolerance, fewer terms
+        previous_coeffs = double(d.coeffs.size());
+        REQUIRE(d.metadata.find("\"tolerance\"") != std::string::npos);
+    }
+    REQUIRE_THROWS_AS(fbsdf::project(gold, [] {
+                          fbsdf::ProjectOptions o;
+                          o.nodes = 7;
+                          return o;
+                      }()),
+                      fbsdf::Error);
+}
