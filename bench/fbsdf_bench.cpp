@@ -403,7 +403,7 @@ void run_type(const fbsdf::Table &t, const std::string &label, const std::string
         std::printf("  %s %s                  library                      plain\n",
                     type.c_str(), bench::stream_name(stream));
         std::printf("  threads query     ns/call  (min, cpu)     Mcalls/s  bytes/q     ns/call  "
-                    "(min, cpu)     Mcalls/s  bytes/q  plain/library\n");
+                    "(min, cpu)     Mcalls/s  bytes/q  plain/library (cpu)\n");
         for (int th : o.threads)
             for (const std::string &call : o.calls) {
                 Bytes bytes = query_bytes(t, call, q, 20000);
@@ -427,7 +427,7 @@ void run_type(const fbsdf::Table &t, const std::string &label, const std::string
                     rows.push_back(rp);
                     print_bench(rp);
                     std::printf("  %7d %-9s %s  %s  %6.2fx\n", th, call.c_str(),
-                                cells(r).c_str(), cells(rp).c_str(), rp.ns / r.ns);
+                                cells(r).c_str(), cells(rp).c_str(), rp.cpu_ns / r.cpu_ns);
                 } else {
                     std::printf("  %7d %-9s %s\n", th, call.c_str(), cells(r).c_str());
                 }
