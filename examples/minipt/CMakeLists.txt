@@ -14,7 +14,19 @@ if(NOT embree_FOUND OR NOT OpenEXR_FOUND OR NOT PNG_FOUND OR NOT MINIPT_GLM_INCL
 endif()
 
 # Projected tables are cached here (override at run time with MINIPT_CACHE_DIR).
+# The cache key includes a hash of the projector's headers, so a changed
+# projector never serves stale tables; CMake re-runs when they change.
 set(MINIPT_CACHE_DIR "${CMAKE_CURRENT_BINARY_DIR}/tables")
+set(_minipt_projector_hash "")
+foreach(_h project.hpp analytic.hpp truncate.hpp fft.hpp)
+    set(_f "${fourierbsdf_SOURCE_DIR}/include/fourierbsdf/${_h}")
+    if(EXISTS "${_f}")
+        file(SHA1 "${_f}" _sha)
+        string(APPEND _minipt_projector_hash "${_sha}")
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_f}")
+    endif()
+endforeach()
+string(SHA1 MINIPT_PROJECTOR_HASH "${_minipt_projector_hash}")
 
 add_library(minipt_core STATIC
     src/environment.cpp
@@ -30,7 +42,9 @@ target_link_libraries(minipt_core
     PUBLIC fourierbsdf::fourierbsdf embree OpenEXR::OpenEXR PNG::PNG
     PRIVATE fbsdf_warnings)
 target_compile_features(minipt_core PUBLIC cxx_std_17)
-target_compile_definitions(minipt_core PRIVATE MINIPT_DEFAULT_CACHE_DIR="${MINIPT_CACHE_DIR}")
+target_compile_definitions(minipt_core PRIVATE
+    MINIPT_DEFAULT_CACHE_DIR="${MINIPT_CACHE_DIR}"
+    MINIPT_PROJECTOR_HASH="${MINIPT_PROJECTOR_HASH}")
 find_package(Threads REQUIRED)
 target_link_libraries(minipt_core PUBLIC Threads::Threads)
 

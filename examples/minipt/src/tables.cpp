@@ -9,6 +9,10 @@
 
 #include <unistd.h>
 
+#ifndef MINIPT_PROJECTOR_HASH
+#define MINIPT_PROJECTOR_HASH ""
+#endif
+
 #if __has_include(<fourierbsdf/project.hpp>)
 #include <fourierbsdf/analytic.hpp>
 #include <fourierbsdf/project.hpp>
@@ -132,7 +136,7 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
     std::ostringstream key;
     key << describe << " nodes=" << spec.nodes << " md=" << spec.max_order_d
         << " ms=" << spec.max_order_s << " tol=" << spec.tolerance << " fbsdf "
-        << FBSDF_VERSION_STRING;
+        << FBSDF_VERSION_STRING << " projector " << MINIPT_PROJECTOR_HASH;
     char name[64];
     std::snprintf(name, sizeof name, "%s-%016llx.bsdf", stem.c_str(),
                   static_cast<unsigned long long>(fnv1a(key.str())));
