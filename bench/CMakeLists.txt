@@ -32,3 +32,11 @@ if(OpenEXR_FOUND)
 else()
     message(STATUS "fourierbsdf: OpenEXR not found, bench/fbsdf_imgerr is not built")
 endif()
+
+# A smoke test, not a timing test: tiny tables made in memory, a few thousand
+# queries; fails only if the program breaks or library and plain reference
+# disagree on eval (double, 1e-9 relative).
+if(FBSDF_BUILD_TESTS)
+    add_test(NAME bench_selftest COMMAND fbsdf_bench --selftest)
+    set_tests_properties(bench_selftest PROPERTIES LABELS "bench" TIMEOUT 300)
+endif()

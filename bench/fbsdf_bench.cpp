@@ -20,6 +20,7 @@
 #include "cli.hpp"
 #include "harness.hpp"
 #include "plain_bsdf.hpp"
+#include "tables.hpp"
 
 namespace {
 
@@ -43,6 +44,7 @@ struct Options {
     std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
+    bool selftest = false;
     std::string csv, markdown;
     uint64_t seed = 20140701;
 };
@@ -89,7 +91,10 @@ std::string table_label(const std::string &path) {
                  "  --no-plain           skip the plain reference\n"
                  "  --csv FILE           also write every measurement as CSV\n"
                  "  --markdown FILE      also write them as markdown tables\n"
-                 "  --seed N             query seed (default 20140701)\n",
+                 "  --seed N             query seed (default 20140701)\n"
+                 "  --selftest           small tables made in memory, few queries: checks that\n"
+                 "                       the program runs and that library and plain agree on\n"
+                 "                       eval in double (exit status 1 otherwise); no timing goal\n",
                  FBSDF_BENCH_DEFAULT_DATA);
     std::exit(code);
 }
@@ -116,6 +121,14 @@ Options parse(int argc, char **argv) {
             o.seed = count(i);
         else if (a == "--no-plain")
             o.plain = false;
+        else if (a == "--selftest") {
+            o.selftest = true;
+            o.queries = 2000;
+            o.plain_queries = 200;
+            o.warmup = 500;
+            o.check_queries = 500;
+            o.runs = 1;
+        }
         else if (a == "--csv")
             o.csv = value(i);
         else if (a == "--markdown")
@@ -164,7 +177,7 @@ Options parse(int argc, char **argv) {
             usage(2);
         }
     }
-    if (o.tables.empty())
+    if (o.tables.empty() && !o.selftest)
         for (const char *f : {"roughgold_alpha_0.2.bsdf", "aniso_gold_rgb_a0.2_0.4.bsdf"})
             o.tables.push_back(data + "/" + f);
     if (o.threads.empty() || o.types.empty() || o.streams.empty() || o.calls.empty())
@@ -266,9 +279,10 @@ Bytes query_bytes(const fbsdf::Table &t, const std::string &call, const bench::Q
 }
 
 // The plain reference and the library must agree, or the ratios mean nothing.
+// Returns the largest relative difference of eval.
 template <typename T>
-void cross_check(const fbsdf::Table &t, const bench::Queries<T> &q, size_t count,
-                 const char *type) {
+double cross_check(const fbsdf::Table &t, const bench::Queries<T> &q, size_t count,
+                   const char *type) {
     fbsdf::BSDF<T> lib(t);
     bench::PlainBSDF<T> plain(t);
     count = std::min(count, q.size());
@@ -314,6 +328,7 @@ void cross_check(const fbsdf::Table &t, const bench::Queries<T> &q, size_t count
                 "sample: %zu valid, %zu validity mismatches, %zu directions > 1e-3 apart "
                 "(max %.2g), pdf max rel diff %.2g where they agree\n",
                 type, count, de, dp, valid, valid_mismatch, far, dw, dsp);
+    return de;
 }
 
 template <typename T>
@@ -391,15 +406,17 @@ void print_bench(const Row &r) {
     std::fflush(stdout);
 }
 
+// Returns the largest eval difference of the library-vs-plain checks (0 if none ran).
 template <typename T>
-void run_type(const fbsdf::Table &t, const std::string &label, const std::string &type,
-              const Options &o, std::vector<Row> &rows) {
+double run_type(const fbsdf::Table &t, const std::string &label, const std::string &type,
+                const Options &o, std::vector<Row> &rows) {
+    double worst = 0.0;
     fbsdf::BSDF<T> lib(t);
     bench::PlainBSDF<T> plain(t);
     for (Stream stream : o.streams) {
         bench::Queries<T> q = bench::make_queries<T>(o.queries, stream, o.seed);
         if (stream == Stream::Incoherent && o.plain)
-            cross_check(t, q, o.check_queries, type.c_str());
+            worst = std::max(worst, cross_check(t, q, o.check_queries, type.c_str()));
         std::printf("  %s %s                  library                      plain\n",
                     type.c_str(), bench::stream_name(stream));
         std::printf("  threads query     ns/call  (min, cpu)     Mcalls/s  bytes/q     ns/call  "
@@ -434,6 +451,24 @@ void run_type(const fbsdf::Table &t, const std::string &label, const std::string
                 std::fflush(stdout);
             }
     }
+    return worst;
+}
+
+// Small tables for --selftest: capped nodes and orders so that projecting
+// takes milliseconds; isotropic RGB, anisotropic RGB, transmissive mono.
+std::vector<bench::TableSpec> selftest_specs() {
+    using K = bench::TableSpec::Kind;
+    bench::TableSpec iso{K::Conductor, "selftest_conductor", "", "", "Au", 0.3, 0.3, 1.5, 3};
+    iso.nodes = 24;
+    iso.max_order_d = 48;
+    bench::TableSpec aniso{K::Conductor, "selftest_aniso", "", "", "Al", 0.2, 0.4, 1.5, 3};
+    aniso.nodes = 16;
+    aniso.max_order_d = 24;
+    aniso.max_order_s = 3;
+    bench::TableSpec glass{K::Dielectric, "selftest_dielectric", "", "", "Au", 0.3, 0.3, 1.5, 1};
+    glass.nodes = 16;
+    glass.max_order_d = 32;
+    return {iso, aniso, glass};
 }
 
 // One markdown table per table file: library and plain side by side.
@@ -492,15 +527,20 @@ int main(int argc, char **argv) {
                 "hardware threads %u, load average %s\n",
                 o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
                 std::thread::hardware_concurrency(), load_average().c_str());
-    for (const std::string &path : o.tables) {
-        fbsdf::Table t;
-        try {
-            t = fbsdf::Table::load(path);
-        } catch (const std::exception &e) {
-            std::fprintf(stderr, "fbsdf_bench: %s\n", e.what());
-            return 1;
-        }
-        const std::string label = table_label(path);
+    std::vector<std::pair<std::string, fbsdf::Table>> tables;
+    try {
+        for (const std::string &path : o.tables)
+            tables.emplace_back(table_label(path), fbsdf::Table::load(path));
+        if (o.selftest)
+            for (const bench::TableSpec &s : selftest_specs())
+                tables.emplace_back(s.name, fbsdf::Table::from_data(
+                                                bench::Model(s).project(1e-3), s.name));
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "fbsdf_bench: %s\n", e.what());
+        return 1;
+    }
+    double worst_f64 = 0.0;
+    for (const auto &[label, t] : tables) {
         char head[256];
         std::snprintf(head, sizeof head,
                       "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients",
@@ -513,7 +553,7 @@ int main(int argc, char **argv) {
             if (type == "f32")
                 run_type<float>(t, label, type, o, rows);
             else
-                run_type<double>(t, label, type, o, rows);
+                worst_f64 = std::max(worst_f64, run_type<double>(t, label, type, o, rows));
         }
     }
     if (!o.markdown.empty())
@@ -530,6 +570,15 @@ int main(int argc, char **argv) {
             f << r.table << ',' << r.call << ',' << r.type << ',' << r.stream << ',' << r.impl
               << ',' << r.threads << ',' << r.ns << ',' << r.min_ns << ',' << r.max_ns << ','
               << r.cpu_ns << ',' << 1e9 / r.ns << ',' << r.bytes << '\n';
+    }
+    if (o.selftest) {
+        bool ok = worst_f64 <= 1e-9 && !rows.empty();
+        for (const Row &r : rows)
+            ok = ok && std::isfinite(r.ns) && r.ns > 0 && std::isfinite(r.bytes);
+        std::printf("selftest: %s (library vs plain eval in double: max rel diff %.2g, limit 1e-9; "
+                    "%zu measurements)\n",
+                    ok ? "passed" : "FAILED", worst_f64, rows.size());
+        return ok ? 0 : 1;
     }
     return 0;
 }
