@@ -232,7 +232,7 @@ TEST_CASE("fbsdf f16 round trip is stable and within the stated error", "[format
                 ++checked;
             }
         }
-    REQUIRE(checked > 1000);
+    REQUIRE(checked > 500);
     // Halves are smaller: coefficients take half the bytes.
     REQUIRE(fbsdf::fbsdf_bytes(t, fbsdf::Precision::f16) <
             fbsdf::fbsdf_bytes(t, fbsdf::Precision::f32));

@@ -60,6 +60,18 @@ inline int automatic_nodes_per_hemisphere(double width) {
     return std::max(32, std::min(m, 200));
 }
 
+// Anisotropic tables cost (2K + 1) md per pair and a 2D grid per pair, so
+// their automatic choices are a budget (docs/make.md, "Cost"): nodes from the
+// geometric mean roughness g (m = 11 / g + 1 as for isotropic lobes), at most
+// 32 per hemisphere, and orders capped at K <= 24, md <= 192. Ask for more
+// with ProjectOptions.
+constexpr int kAnisotropicAutoMaxK = 24, kAnisotropicAutoMaxD = 192;
+inline int automatic_nodes_per_hemisphere_anisotropic(const std::array<double, 2> &alpha) {
+    double g = std::sqrt(std::max(1e-6, alpha[0]) * std::max(1e-6, alpha[1]));
+    int m = int(std::ceil(11.0 / g)) + 1;
+    return std::max(16, std::min(m, 32));
+}
+
 // Chebyshev-Lobatto nodes on each hemisphere: mu = cos(theta) with theta
 // uniform in [0, pi/2] (dense near the pole, where a lobe is narrow in mu),
 // so the node set is ascending with 0 twice (DESIGN.md section 5).
@@ -168,7 +180,9 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     const int C = opt.channels;
     const bool iso = model.isotropic();
     const int per_h =
-        opt.nodes ? opt.nodes / 2 : automatic_nodes_per_hemisphere(model.lobe_width());
+        opt.nodes ? opt.nodes / 2
+        : iso     ? automatic_nodes_per_hemisphere(model.lobe_width())
+                  : automatic_nodes_per_hemisphere_anisotropic(model.roughness());
     TableData data;
     data.nodes = hemisphere_nodes(per_h);
     data.channels = C;
@@ -185,8 +199,10 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                              ? model.lobe_width()
                              : 1.0;
     const int auto_md = int(std::min<double>(kMaxOrderD, std::ceil(128.0 / width)));
-    const int cap_md = opt.max_order_d ? opt.max_order_d : std::max(64, auto_md);
-    const int cap_K = iso ? 0 : (opt.max_order_s ? opt.max_order_s : kMaxOrderS);
+    const int cap_md = opt.max_order_d ? opt.max_order_d
+                       : iso           ? std::max(64, auto_md)
+                                       : std::min(kAnisotropicAutoMaxD, std::max(64, auto_md));
+    const int cap_K = iso ? 0 : (opt.max_order_s ? opt.max_order_s : kAnisotropicAutoMaxK);
     // Grids hold orders up to N/2 - 1; the largest are 2 (cap + 1) rounded up.
     const size_t max_nd = next_pow2(size_t(2 * cap_md + 2));
     const size_t max_ns = iso ? 1 : next_pow2(size_t(2 * cap_K + 2));
