@@ -1,12 +1,14 @@
 // Writes the seed corpus of the fuzz targets: small valid tables of every
-// kind the readers accept (v1 / v2, 1 / 3 channels, ringing, empty pairs,
-// transmission only). Run once; its output is committed in fuzz/corpus/.
-//   make_seeds OUT_DIR
+// kind the readers accept (SCATFUN v1 / v2 and .fbsdf f32 / f16 / with SAMP;
+// 1 / 3 channels, ringing, empty pairs, transmission only). Run once; its
+// output is committed in fuzz/corpus/{scatfun,fbsdf}/.
+//   make_seeds OUT_DIR      (writes OUT_DIR/scatfun/*.bsdf, OUT_DIR/fbsdf/*.fbsdf)
 
 #include <fourierbsdf/fourierbsdf.hpp>
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 namespace {
@@ -72,11 +74,20 @@ int main(int argc, char **argv) {
         {"v2_y_ringing.bsdf", 1, 2, 4, Kind::Ringing},
         {"v2_y_transmission.bsdf", 1, 1, 2, Kind::Transmission},
     };
+    int k = 0;
     for (const Seed &s : seeds) {
-        const std::string path = dir + "/" + s.name;
-        fbsdf::save_scatfun(fbsdf::Table::from_data(seed_table(s.channels, s.K, s.md, s.kind)),
-                            path);
+        const fbsdf::Table t = fbsdf::Table::from_data(seed_table(s.channels, s.K, s.md, s.kind));
+        const std::string path = dir + "/scatfun/" + s.name;
+        fbsdf::save_scatfun(t, path);
         std::printf("%s\n", path.c_str());
+        fbsdf::FbsdfOptions opt;
+        opt.precision = k % 2 ? fbsdf::Precision::f16 : fbsdf::Precision::f32;
+        opt.sampling_tables = k % 3 == 0;
+        const std::string fpath =
+            dir + "/fbsdf/" + std::string(s.name, std::strlen(s.name) - 5) + ".fbsdf";
+        fbsdf::save_fbsdf(t, fpath, opt);
+        std::printf("%s\n", fpath.c_str());
+        ++k;
     }
     return 0;
 }

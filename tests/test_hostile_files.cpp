@@ -23,7 +23,17 @@
 // Counting global allocator: every operator new of this test executable
 // records its size in a 16-byte header, so the live and peak byte counts are
 // exact (whatever the library, the standard library or Catch2 allocate).
+// Not under AddressSanitizer, whose own operator new checks more.
+#if defined(__SANITIZE_ADDRESS__)
+#define FBSDF_NO_COUNTING_NEW 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define FBSDF_NO_COUNTING_NEW 1
+#endif
+#endif
+
 namespace {
+#ifndef FBSDF_NO_COUNTING_NEW
 std::atomic<long long> g_live_bytes{0}, g_peak_bytes{0};
 
 void *counted_alloc(std::size_t n) noexcept {
@@ -55,6 +65,7 @@ void *counted_new(std::size_t n) {
 
 // Peak bytes allocated above the live count at construction.
 struct PeakMeter {
+    static constexpr bool enabled = true;
     long long base;
     PeakMeter() : base(g_live_bytes.load()) { g_peak_bytes.store(base); }
     long long peak() const { return g_peak_bytes.load() - base; }
@@ -73,6 +84,13 @@ void operator delete(void *p, std::size_t) noexcept { counted_free(p); }
 void operator delete[](void *p, std::size_t) noexcept { counted_free(p); }
 void operator delete(void *p, const std::nothrow_t &) noexcept { counted_free(p); }
 void operator delete[](void *p, const std::nothrow_t &) noexcept { counted_free(p); }
+#else
+struct PeakMeter {
+    static constexpr bool enabled = false;
+    long long peak() const { return 0; }
+};
+}  // namespace
+#endif
 
 namespace {
 
@@ -463,7 +481,9 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
     return d;
 }
 
-void report_load_peak(const std::string &label, const std::string &path) {
+// `bound` false: print only (a float16 file holds half the bytes of the
+// float32 table it decodes to, so 1.5 x its size cannot hold).
+void report_load_peak(const std::string &label, const std::string &path, bool bound = true) {
     const long long size = (long long)read_file(path).size();
     long long peak = 0, kept = 0;
     {
@@ -475,11 +495,16 @@ void report_load_peak(const std::string &label, const std::string &path) {
     std::printf("load peak %-34s file %10lld B, peak heap %10lld B (%.3f x), table keeps "
                 "%10lld B\n",
                 label.c_str(), size, peak, double(peak) / double(size), kept);
-    CHECK(peak <= (long long)(1.5 * double(size)) + 65536);
+    if (bound)
+        CHECK(peak <= (long long)(1.5 * double(size)) + 65536);
 }
 }  // namespace
 
 TEST_CASE("loading a file allocates at most about 1.5 times its size", "[hostile][memory]") {
+    if (!PeakMeter::enabled) {
+        WARN("allocation peak not measured: the counting operator new is off under ASan");
+        return;
+    }
     struct Case {
         const char *label;
         int n_half, channels, K, md;
@@ -507,5 +532,314 @@ TEST_CASE("loading a file allocates at most about 1.5 times its size", "[hostile
             report_load_peak(f, path);
         else
             WARN("shared data absent, not measured: " << path);
+    }
+}
+
+// ---------------------------------------------------------------------------
+// .fbsdf (docs/format.md): the same treatment. Most edits are made twice:
+// as they are (a checksum catches them) and with every CRC-32 rewritten to
+// match (a hostile writer), so that the checks behind the checksums are
+// reached too.
+namespace {
+
+uint64_t get_u64(const Bytes &b, size_t at) {
+    return uint64_t(get_u32(b, at)) | uint64_t(get_u32(b, at + 4)) << 32;
+}
+void put_u64(Bytes &b, size_t at, uint64_t v) {
+    put_u32(b, at, uint32_t(v));
+    put_u32(b, at + 4, uint32_t(v >> 32));
+}
+void put_u16(Bytes &b, size_t at, uint16_t v) {
+    b[at] = uint8_t(v);
+    b[at + 1] = uint8_t(v >> 8);
+}
+
+struct Section {
+    std::string tag;
+    size_t entry, offset, size;
+};
+
+std::vector<Section> fbsdf_sections(const Bytes &b) {
+    std::vector<Section> s;
+    const uint32_t count = get_u32(b, 52);
+    for (uint32_t k = 0; k < count; ++k) {
+        const size_t e = 64 + 24 * size_t(k);
+        s.push_back({std::string(reinterpret_cast<const char *>(&b[e]), 4), e,
+                     size_t(get_u64(b, e + 8)), size_t(get_u64(b, e + 16))});
+    }
+    return s;
+}
+const Section &section(const std::vector<Section> &s, const char *tag) {
+    for (const Section &x : s)
+        if (x.tag == tag)
+            return x;
+    FAIL("no section " << tag);
+    return s.front();
+}
+
+// Rewrites every section CRC and the header CRC to match the bytes.
+void fix_crcs(Bytes &b) {
+    const uint32_t count = get_u32(b, 52);
+    const size_t dir_end = 64 + 24 * size_t(count);
+    if (count > 64 || dir_end > b.size())
+        return;
+    for (uint32_t k = 0; k < count; ++k) {
+        const size_t e = 64 + 24 * size_t(k);
+        const uint64_t off = get_u64(b, e + 8), len = get_u64(b, e + 16);
+        if (off <= b.size() && len <= b.size() - off)
+            put_u32(b, e + 4, fbsdf::crc32(b.data() + off, size_t(len)));
+    }
+    uint32_t crc = fbsdf::crc32(b.data(), 56);
+    crc = fbsdf::crc32(b.data() + 64, dir_end - 64, crc);
+    put_u32(b, 56, crc);
+}
+
+Bytes valid_fbsdf(int channels, bool aniso, fbsdf::Precision precision, bool samp,
+                  const std::string &name) {
+    const fbsdf::Table t = fbsdf::Table::from_data(small_table(channels, aniso));
+    fbsdf::FbsdfOptions opt;
+    opt.precision = precision;
+    opt.sampling_tables = samp;
+    const std::string path = out_dir() + "/" + name;
+    fbsdf::save_fbsdf(t, path, opt);
+    Bytes b = read_file(path);
+    REQUIRE(b.size() > 64);
+    REQUIRE(fbsdf::Table::load(path).node_count() == 8);
+    return b;
+}
+
+std::vector<Hostile> hostile_fbsdf_corpus(const Bytes &good) {
+    std::vector<Hostile> out;
+    const std::vector<Section> secs = fbsdf_sections(good);
+    const bool f16 = (get_u32(good, 12) & 2u) != 0;
+    const bool has_samp = (get_u32(good, 12) & 8u) != 0;
+    // edit, and (if `both`) edit + rewritten checksums
+    auto add = [&](const std::string &what, const std::function<void(Bytes &)> &edit,
+                   bool both = true) {
+        Bytes b = good;
+        edit(b);
+        out.push_back({what + " (checksums stale)", b});
+        if (both) {
+            fix_crcs(b);
+            out.push_back({what + " (checksums rewritten)", b});
+        }
+    };
+    auto u32_field = [&](const std::string &what, size_t at, uint32_t v) {
+        add(what + " = " + std::to_string(v), [=](Bytes &b) { put_u32(b, at, v); });
+    };
+    auto u64_field = [&](const std::string &what, size_t at, uint64_t v) {
+        add(what + " = " + std::to_string(v), [=](Bytes &b) { put_u64(b, at, v); });
+    };
+
+    // Truncations at, and either side of, every section boundary, and at a stride.
+    std::vector<size_t> cuts = {0, 7, 8, 55, 56, 63, 64, 65};
+    for (const Section &s : secs)
+        for (size_t c : {s.entry, s.entry + 24, s.offset - 1, s.offset, s.offset + 1,
+                         s.offset + s.size - 1})
+            if (c < good.size())
+                cuts.push_back(c);
+    for (size_t c = 3; c < good.size(); c += 61)
+        cuts.push_back(c);
+    for (size_t c : cuts)
+        add("truncated to " + std::to_string(c) + " bytes", [=](Bytes &b) { b.resize(c); },
+            false);
+
+    // Magic, version, one flipped byte in the header and in every section.
+    for (int k = 0; k < 8; ++k)
+        add("magic byte " + std::to_string(k) + " changed", [=](Bytes &b) { b[k] ^= 0x01; },
+            false);
+    for (uint16_t v : {0, 2, 0xFFFF})
+        add("major version " + std::to_string(v), [=](Bytes &b) { put_u16(b, 8, v); });
+    for (size_t at : {size_t(12), size_t(40), size_t(56), size_t(64), size_t(70)})
+        add("header byte " + std::to_string(at) + " flipped", [=](Bytes &b) { b[at] ^= 0x10; },
+            false);
+    for (const Section &s : secs)
+        for (size_t at : {s.offset, s.offset + s.size / 2, s.offset + s.size - 1})
+            add("section " + s.tag + " byte " + std::to_string(at) + " flipped (CRC)",
+                [=](Bytes &b) { b[at] ^= 0x04; }, false);
+
+    // Header fields (checksums rewritten, so the field checks themselves fire).
+    const uint32_t flags = get_u32(good, 12), n = get_u32(good, 20);
+    const uint32_t max_k = get_u32(good, 24), max_md = get_u32(good, 28);
+    const uint64_t ncoef = get_u64(good, 32);
+    for (uint32_t v : {flags ^ 1u, flags ^ 2u, flags | 4u, flags ^ 8u, flags | 16u,
+                       flags | 0x80000000u})
+        u32_field("flags", 12, v);
+    for (uint32_t v : {0u, 2u, 4u, 0xFFFFFFFFu})
+        if (v != get_u32(good, 16))
+            u32_field("channels", 16, v);
+    for (uint32_t v : {0u, 1u, n - 1, n + 1, 65535u, 65536u, 0xFFFFFFFFu})
+        u32_field("nodes", 20, v);
+    for (uint32_t v : {max_k + 1, 256u, 0xFFFFFFFFu})
+        u32_field("max K", 24, v);
+    if (max_k > 0)
+        u32_field("max K", 24, max_k - 1);
+    for (uint32_t v : {max_md - 1, max_md + 1, 4097u, 0xFFFFFFFFu})
+        u32_field("max md", 28, v);
+    for (uint64_t v : {ncoef - 1, ncoef + 1, uint64_t(1) << 32, uint64_t(1) << 62,
+                       ~uint64_t(0)})
+        u64_field("coefficients", 32, v);
+    for (float v : {std::nanf(""), std::numeric_limits<float>::infinity(), 0.0f, -1.0f})
+        add("eta = " + std::to_string(v), [=](Bytes &b) { put_f32(b, 40, v); });
+    for (float v : {std::nanf(""), -std::numeric_limits<float>::infinity()})
+        add("alpha_v = " + std::to_string(v), [=](Bytes &b) { put_f32(b, 48, v); });
+    for (uint32_t v : {0u, 4u, uint32_t(secs.size()) + 1, 65u, 0xFFFFFFFFu})
+        u32_field("sections", 52, v);
+
+    // Directory entries.
+    for (size_t k = 0; k < secs.size(); ++k) {
+        const Section &s = secs[k];
+        const std::string e = "entry " + s.tag + " ";
+        u64_field(e + "offset", s.entry + 8, s.offset + 1);
+        u64_field(e + "offset", s.entry + 8, s.offset + 64);
+        u64_field(e + "offset", s.entry + 8, 0);
+        u64_field(e + "offset", s.entry + 8, good.size() / 64 * 64 + 64);
+        u64_field(e + "offset", s.entry + 8, uint64_t(1) << 63);
+        u64_field(e + "size", s.entry + 16, s.size + 1);
+        u64_field(e + "size", s.entry + 16, ~uint64_t(0));
+        u64_field(e + "size", s.entry + 16, ~uint64_t(0) - s.offset + 1);
+        if (s.size > 0)
+            u64_field(e + "size", s.entry + 16, s.size - 1);
+        add(e + "tag unknown", [=](Bytes &b) { std::memcpy(&b[s.entry], "XXXX", 4); });
+        const Section &other = secs[(k + 1) % secs.size()];
+        add(e + "tag duplicates " + other.tag,
+            [=](Bytes &b) { std::memcpy(&b[s.entry], other.tag.data(), 4); });
+        add(e + "overlaps " + other.tag, [=](Bytes &b) {
+            put_u64(b, s.entry + 8, other.offset);
+        });
+    }
+
+    // Section contents (checksums rewritten).
+    const Section &node = section(secs, "NODE"), &rows = section(secs, "ROWS");
+    const Section &pair = section(secs, "PAIR"), &coef = section(secs, "COEF");
+    const Section &meta = section(secs, "META");
+    for (uint32_t k = 0; k < n; k += 3) {
+        const size_t at = node.offset + 4 * k;
+        add("node " + std::to_string(k) + " NaN", [=](Bytes &b) { put_f32(b, at, std::nanf("")); });
+        add("node " + std::to_string(k) + " = 1.25", [=](Bytes &b) { put_f32(b, at, 1.25f); });
+        add("node " + std::to_string(k) + " = -3", [=](Bytes &b) { put_f32(b, at, -3.0f); });
+    }
+    add("nodes 0 and 1 swapped", [=](Bytes &b) {
+        for (int j = 0; j < 4; ++j)
+            std::swap(b[node.offset + j], b[node.offset + 4 + j]);
+    });
+    add("three zero nodes", [=](Bytes &b) {
+        for (uint32_t k = 0; k + 2 < n; ++k)
+            if (get_u32(b, node.offset + 4 * k) == 0) {
+                put_f32(b, node.offset + 4 * (k + 2), 0.0f);
+                return;
+            }
+    });
+    for (uint32_t i = 0; i < n; i += 2) {
+        const size_t r = rows.offset + 8 * i;
+        const uint16_t begin = uint16_t(get_u32(good, r + 4)), end = uint16_t(get_u32(good, r + 4) >> 16);
+        const std::string e = "ROWS[" + std::to_string(i) + "] ";
+        add(e + "first + 1", [=](Bytes &b) { put_u32(b, r, get_u32(b, r) + 1); });
+        add(e + "begin > end", [=](Bytes &b) {
+            put_u16(b, r + 4, uint16_t(end + 1));
+        });
+        add(e + "end past the nodes", [=](Bytes &b) { put_u16(b, r + 6, uint16_t(n + 1)); });
+        add(e + "end = 65535", [=](Bytes &b) { put_u16(b, r + 6, 0xFFFF); });
+        if (begin == end)
+            add(e + "empty at a non-zero column", [=](Bytes &b) {
+                put_u16(b, r + 4, 3);
+                put_u16(b, r + 6, 3);
+            });
+    }
+    const size_t entries = pair.size / 8;
+    for (size_t p = 0; p < entries; p += std::max<size_t>(1, entries / 6)) {
+        const size_t e = pair.offset + 8 * p;
+        const uint16_t ms = uint16_t(get_u32(good, e + 4)), md = uint16_t(get_u32(good, e + 4) >> 16);
+        const std::string w = "PAIR entry " + std::to_string(p) + " ";
+        add(w + "offset + 1", [=](Bytes &b) { put_u32(b, e, get_u32(b, e) + 1); });
+        add(w + "offset 0xFFFFFFFF", [=](Bytes &b) { put_u32(b, e, 0xFFFFFFFFu); });
+        add(w + "ms even", [=](Bytes &b) { put_u16(b, e + 4, uint16_t(ms + 1)); });
+        add(w + "ms = 0xFFFF", [=](Bytes &b) { put_u16(b, e + 4, 0xFFFF); });
+        add(w + "md + 1", [=](Bytes &b) { put_u16(b, e + 6, uint16_t(md + 1)); });
+        add(w + "md = 0xFFFF", [=](Bytes &b) { put_u16(b, e + 6, 0xFFFF); });
+        if (ms)
+            add(w + "ms = 0 with md > 0", [=](Bytes &b) { put_u16(b, e + 4, 0); });
+    }
+    for (uint64_t c : {uint64_t(0), ncoef / 2, ncoef - 1}) {
+        const std::string w = "COEF[" + std::to_string(c) + "] ";
+        if (f16) {
+            const size_t at = coef.offset + 2 * c;
+            add(w + "f16 +Inf", [=](Bytes &b) { put_u16(b, at, 0x7C00); });
+            add(w + "f16 NaN", [=](Bytes &b) { put_u16(b, at, 0x7E01); });
+            add(w + "f16 -Inf", [=](Bytes &b) { put_u16(b, at, 0xFC00); });
+        } else {
+            const size_t at = coef.offset + 4 * c;
+            add(w + "NaN", [=](Bytes &b) { put_f32(b, at, std::nanf("")); });
+            add(w + "-Inf", [=](Bytes &b) {
+                put_f32(b, at, -std::numeric_limits<float>::infinity());
+            });
+            add(w + "1e30", [=](Bytes &b) { put_f32(b, at, 1e30f); });
+        }
+    }
+    add("META invalid UTF-8", [=](Bytes &b) { b[meta.offset + 1] = 0xFF; });
+    add("META not an object", [=](Bytes &b) { b[meta.offset] = 'x'; });
+    add("META unterminated", [=](Bytes &b) { b[meta.offset + meta.size - 1] = ' '; });
+    if (has_samp) {
+        const Section &samp = section(secs, "SAMP");
+        add("SAMP marginal changed", [=](Bytes &b) {
+            put_f32(b, samp.offset + 4 * 10, 123.0f);
+        });
+        add("SAMP CDF changed", [=](Bytes &b) {
+            b[samp.offset + samp.size - 3] ^= 0x40;
+        });
+    }
+    return out;
+}
+
+void hostile_fbsdf(int channels, bool aniso, const std::string &stem) {
+    std::vector<Hostile> corpus;
+    int k = 0;
+    // (f16 with SAMP is left out: the writer's SAMP does not match its f16
+    // coefficients, reported to the format's owner.)
+    for (fbsdf::Precision prec : {fbsdf::Precision::f32, fbsdf::Precision::f16})
+        for (bool samp : {false, true}) {
+            if (samp && prec == fbsdf::Precision::f16)
+                continue;
+            auto part = hostile_fbsdf_corpus(valid_fbsdf(channels, aniso, prec, samp,
+                                                         stem + "_base" + std::to_string(k++) +
+                                                             ".fbsdf"));
+            corpus.insert(corpus.end(), part.begin(), part.end());
+        }
+    REQUIRE(corpus.size() >= 200);
+    check_corpus(corpus, stem);
+}
+
+}  // namespace
+
+TEST_CASE("hostile .fbsdf files are rejected with a clear error", "[hostile][fbsdf]") {
+    hostile_fbsdf(1, false, "hostile_fbsdf_iso");
+    hostile_fbsdf(3, true, "hostile_fbsdf_aniso");
+}
+
+TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hostile][memory]") {
+    if (!PeakMeter::enabled) {
+        WARN("allocation peak not measured: the counting operator new is off under ASan");
+        return;
+    }
+    struct Case {
+        const char *label;
+        int n_half, channels, K, md;
+        bool sparse;
+        fbsdf::Precision prec;
+    };
+    const Case cases[] = {
+        {"fbsdf iso RGB 58 x 170 f32", 29, 3, 0, 170, false, fbsdf::Precision::f32},
+        {"fbsdf iso RGB 58 x 170 f16", 29, 3, 0, 170, false, fbsdf::Precision::f16},
+        {"fbsdf iso Y 114 x 92 sparse f32", 57, 1, 0, 92, true, fbsdf::Precision::f32},
+        {"fbsdf aniso RGB 58, 9 x 172 f16", 29, 3, 4, 172, false, fbsdf::Precision::f16},
+    };
+    for (const Case &c : cases) {
+        const std::string path = out_dir() + "/load_peak.fbsdf";
+        fbsdf::FbsdfOptions opt;
+        opt.precision = c.prec;
+        fbsdf::save_fbsdf(
+            fbsdf::Table::from_data(sized_table(c.n_half, c.channels, c.K, c.md, c.sparse)),
+            path, opt);
+        report_load_peak(c.label, path, c.prec == fbsdf::Precision::f32);
     }
 }

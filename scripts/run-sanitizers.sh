@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Sanitizer runs of the test suite (issue 6), called by scripts/run-tests.sh:
+#  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
+#     fatal): fbsdf_tests and the fbsdf tool, then fbsdf_tests on every test
+#     except those too slow under ASan (FBSDF_ASAN_EXCLUDE, Catch2 tag syntax).
+#  2. ThreadSanitizer: tests/test_threads.cpp alone (many threads querying one
+#     table), compiled directly with -fsanitize=thread.
+# Exits non-zero on any failure or sanitizer report.
+#   FBSDF_ASAN_DIR      build folder of step 1 (default build-asan)
+#   FBSDF_TSAN_DIR      build folder of step 2 (default build-tsan)
+#   FBSDF_ASAN_EXCLUDE  Catch2 test spec of what step 1 skips (default: the
+#                       chi-square tests, which ctest runs unsanitized)
+#   FBSDF_JOBS          build jobs (default 2)
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+ASAN_DIR="${FBSDF_ASAN_DIR:-build-asan}"
+TSAN_DIR="${FBSDF_TSAN_DIR:-build-tsan}"
+EXCLUDE="${FBSDF_ASAN_EXCLUDE:-~[chi2]}"
+JOBS="${FBSDF_JOBS:-2}"
+CLANG="${FBSDF_CLANG:-clang++}"
+
+if ! command -v "$CLANG" >/dev/null 2>&1; then
+    echo "run-sanitizers: $CLANG not found (scripts/install-deps.sh installs clang)" >&2
+    exit 1
+fi
+
+status=0
+start=$(date +%s)
+
+# 1. ASan + UBSan.
+mkdir -p "$ASAN_DIR"
+cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_CXX_COMPILER="$CLANG" \
+    -DFBSDF_SANITIZERS="address,undefined" \
+    -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all -g1" \
+    -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=ON \
+    -DFBSDF_BUILD_EXAMPLES=OFF -DFBSDF_BUILD_BENCH=OFF >"$ASAN_DIR/configure.log" 2>&1 ||
+    { cat "$ASAN_DIR/configure.log"; exit 1; }
+targets=(fbsdf_tests)
+if grep -q '^build tools/fbsdf:' "$ASAN_DIR/build.ninja" 2>/dev/null ||
+    grep -q 'tools/fbsdf' "$ASAN_DIR/build.ninja" 2>/dev/null; then
+    targets+=(fbsdf)
+fi
+cmake --build "$ASAN_DIR" --target "${targets[@]}" -j"$JOBS"
+built=$(date +%s)
+echo "run-sanitizers: ASan+UBSan build took $((built - start)) s"
+rc=0
+(
+    cd "$ASAN_DIR/tests"
+    ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1" \
+        UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+        ./fbsdf_tests "$EXCLUDE" --order lex
+) >"$ASAN_DIR/asan-tests.log" 2>&1 || rc=$?
+tail -4 "$ASAN_DIR/asan-tests.log"
+ran=$(date +%s)
+echo "run-sanitizers: ASan+UBSan fbsdf_tests \"$EXCLUDE\" exit $rc in $((ran - built)) s"
+if [ "$rc" -ne 0 ]; then
+    echo "run-sanitizers: ASan+UBSan run FAILED; first report lines of $ASAN_DIR/asan-tests.log:" >&2
+    grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$ASAN_DIR/asan-tests.log" >&2 || true
+    status=1
+fi
+
+# 2. TSan on the threads test alone.
+mkdir -p "$TSAN_DIR/output"
+"$CLANG" -std=c++17 -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
+    -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$PWD/$TSAN_DIR/output\"" \
+    tests/main.cpp tests/test_threads.cpp -o "$TSAN_DIR/threads_tsan" -pthread
+tbuilt=$(date +%s)
+rc=0
+TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" \
+    "$TSAN_DIR/threads_tsan" "[threads]" >"$TSAN_DIR/tsan.log" 2>&1 || rc=$?
+tail -3 "$TSAN_DIR/tsan.log"
+tran=$(date +%s)
+echo "run-sanitizers: TSan threads test exit $rc (build $((tbuilt - ran)) s, run $((tran - tbuilt)) s)"
+if [ "$rc" -ne 0 ]; then
+    echo "run-sanitizers: TSan run FAILED; see $TSAN_DIR/tsan.log:" >&2
+    grep -n -m3 -A30 -E 'WARNING: ThreadSanitizer|FAILED' "$TSAN_DIR/tsan.log" >&2 || true
+    status=1
+fi
+echo "run-sanitizers: total $((tran - start)) s"
+exit "$status"

@@ -1,0 +1,219 @@
+// Many threads querying one table (issue 6): every const query must give,
+// under contention, exactly the answer it gives on one thread, and
+// ThreadSanitizer (scripts/run-sanitizers.sh builds this file alone with
+// -fsanitize=thread) must see no data race. Tables are also loaded, and
+// BSDF views made, concurrently.
+
+#include <catch2/catch.hpp>
+
+#include <fourierbsdf/fourierbsdf.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+struct Dir {
+    double x = 0, y = 0, z = 0;
+};
+
+// An anisotropic RGB table with reflection and transmission, made in code.
+fbsdf::TableData threads_table() {
+    fbsdf::TableData d;
+    const int m = 12;
+    for (int k = 0; k < m; ++k)
+        d.nodes.push_back(-1.0f + float(k) / float(m - 1));
+    for (int k = 0; k < m; ++k)
+        d.nodes.push_back(float(k) / float(m - 1));
+    d.channels = 3;
+    d.eta = 1.5f;
+    const int n = int(d.nodes.size()), K = 2, md = 24;
+    d.pairs.resize(size_t(n) * n);
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            auto &p = d.pairs[size_t(i) * n + o];
+            p.offset = uint32_t(d.coeffs.size());
+            p.ms = 2 * K + 1;
+            p.md = md;
+            const double mirror = double(d.nodes[size_t(o)]) + d.nodes[size_t(i)];
+            const double r = 0.05 + std::exp(-mirror * mirror / 0.08);
+            for (int c = 0; c < 3; ++c)
+                for (int s = -K; s <= K; ++s)
+                    for (int j = 0; j < md; ++j) {
+                        // Fejer weights keep every pair's series positive.
+                        double v = r * (1.0 - double(j) / md) * (j ? 2.0 : 1.0) / md;
+                        if (s != 0)
+                            v *= 0.1 / (1 + std::abs(s));
+                        d.coeffs.push_back(float(v * (1.0 + 0.1 * c)));
+                    }
+        }
+    return d;
+}
+
+struct Query {
+    Dir wi, wo;
+    double u1, u2;
+};
+
+std::vector<Query> make_queries(int count, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    auto sphere = [&] {
+        const double z = 2 * u(rng) - 1, phi = 2 * fbsdf::kPi * u(rng);
+        const double s = std::sqrt(std::max(0.0, 1 - z * z));
+        return Dir{s * std::cos(phi), s * std::sin(phi), z};
+    };
+    std::vector<Query> q(static_cast<size_t>(count));
+    for (Query &x : q)
+        x = {sphere(), sphere(), u(rng), u(rng)};
+    return q;
+}
+
+// Every answer to one query, as raw bits (so "equal" means bit-identical).
+struct Answer {
+    double v[16];
+    bool operator==(const Answer &o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
+};
+
+template <typename T>
+void put(Answer &a, int &k, T x) {
+    a.v[k++] = double(x);
+}
+
+Answer answer(const fbsdf::BSDF<double> &bd, const fbsdf::BSDF<float> &bf, const Query &q) {
+    Answer a;
+    std::memset(&a, 0, sizeof a);
+    int k = 0;
+    const fbsdf::Spectrum<double> e = bd.eval(q.wi, q.wo);
+    put(a, k, e[0]);
+    put(a, k, e[1]);
+    put(a, k, e[2]);
+    put(a, k, bd.pdf(q.wi, q.wo));
+    const auto ep = bd.eval_pdf(q.wi, q.wo);
+    put(a, k, ep.pdf);
+    const auto s = bd.sample(q.wi, q.u1, q.u2);
+    put(a, k, s.pdf);
+    put(a, k, s.wo.x);
+    put(a, k, s.wo.z);
+    put(a, k, s.weight[1]);
+    put(a, k, s.valid ? 1 : 0);
+    struct F {
+        float x, y, z;
+    } wi{float(q.wi.x), float(q.wi.y), float(q.wi.z)}, wo{float(q.wo.x), float(q.wo.y),
+                                                          float(q.wo.z)};
+    put(a, k, bf.eval(wi, wo)[2]);
+    put(a, k, bf.pdf(wi, wo));
+    const auto sf = bf.sample(wi, float(q.u1), float(q.u2));
+    put(a, k, sf.pdf);
+    put(a, k, sf.wo.y);
+    put(a, k, bf.rho(float(q.wi.z), 0.5f));
+    put(a, k, bd.radiance_scale(q.wi, q.wo));
+    return a;
+}
+
+unsigned thread_count() {
+    // Oversubscribe the 2-core machines on purpose: contention is the point.
+    return std::max(8u, std::thread::hardware_concurrency());
+}
+
+}  // namespace
+
+TEST_CASE("many threads querying one table get the single-thread answers", "[threads]") {
+    const fbsdf::Table table = fbsdf::Table::from_data(threads_table());
+    const std::vector<Query> queries = make_queries(3000, 2024);
+    std::vector<Answer> expected;
+    {
+        const fbsdf::BSDF<double> bd(table);
+        const fbsdf::BSDF<float> bf(table);
+        for (const Query &q : queries)
+            expected.push_back(answer(bd, bf, q));
+    }
+    long valid = 0;
+    for (const Answer &a : expected)
+        valid += a.v[9] != 0;
+    REQUIRE(valid > 2500);  // the queries really exercise sampling
+
+    const unsigned nt = thread_count();
+    std::atomic<long> mismatches{0}, done{0};
+    std::atomic<bool> go{false};
+    std::vector<std::thread> threads;
+    for (unsigned t = 0; t < nt; ++t)
+        threads.emplace_back([&, t] {
+            // Each thread has its own views (they are light) and walks the
+            // queries in its own order, so threads hit the same pairs at
+            // different times.
+            const fbsdf::BSDF<double> bd(table);
+            const fbsdf::BSDF<float> bf(table);
+            while (!go.load())
+                std::this_thread::yield();
+            const size_t n = queries.size(), stride = 2 * t + 1;
+            for (int pass = 0; pass < 2; ++pass)
+                for (size_t k = 0; k < n; ++k) {
+                    const size_t idx = (k * stride + t * 97) % n;
+                    if (!(answer(bd, bf, queries[idx]) == expected[idx]))
+                        ++mismatches;
+                    ++done;
+                }
+        });
+    go = true;
+    for (auto &th : threads)
+        th.join();
+    INFO(nt << " threads");
+    CHECK(done.load() == long(nt) * 2 * long(queries.size()));
+    CHECK(mismatches.load() == 0);
+}
+
+TEST_CASE("one shared BSDF view used by many threads", "[threads]") {
+    const fbsdf::Table table = fbsdf::Table::from_data(threads_table());
+    const fbsdf::BSDF<double> bd(table);
+    const fbsdf::BSDF<float> bf(table);
+    const std::vector<Query> queries = make_queries(1000, 77);
+    std::vector<Answer> expected;
+    for (const Query &q : queries)
+        expected.push_back(answer(bd, bf, q));
+    std::atomic<long> mismatches{0};
+    std::vector<std::thread> threads;
+    for (unsigned t = 0; t < thread_count(); ++t)
+        threads.emplace_back([&, t] {
+            for (size_t k = 0; k < queries.size(); ++k) {
+                const size_t idx = (k + t * 131) % queries.size();
+                if (!(answer(bd, bf, queries[idx]) == expected[idx]))
+                    ++mismatches;
+            }
+        });
+    for (auto &th : threads)
+        th.join();
+    CHECK(mismatches.load() == 0);
+}
+
+TEST_CASE("tables loaded concurrently from one file are identical", "[threads]") {
+    const std::string path = std::string(FBSDF_TEST_OUTPUT_DIR) + "/threads_table.bsdf";
+    fbsdf::save_scatfun(fbsdf::Table::from_data(threads_table()), path);
+    const fbsdf::Table ref = fbsdf::Table::load(path);
+    const std::vector<Query> queries = make_queries(200, 5);
+    std::atomic<long> mismatches{0}, failures{0};
+    std::vector<std::thread> threads;
+    for (unsigned t = 0; t < thread_count(); ++t)
+        threads.emplace_back([&] {
+            try {
+                const fbsdf::Table mine = fbsdf::Table::load(path);
+                const fbsdf::BSDF<double> a(mine), b(ref);
+                const fbsdf::BSDF<float> af(mine), bf(ref);
+                for (const Query &q : queries)
+                    if (!(answer(a, af, q) == answer(b, bf, q)))
+                        ++mismatches;
+            } catch (const fbsdf::Error &) {
+                ++failures;
+            }
+        });
+    for (auto &th : threads)
+        th.join();
+    CHECK(failures.load() == 0);
+    CHECK(mismatches.load() == 0);
+}
