@@ -24,7 +24,7 @@ film width 640 height 360 spp 96
 render max_depth 12 clamp 6
 camera position 0 1.25 4.6 target 0 0.42 0 up 0 1 0 fov 34
 
-environment sky intensity 0.6 sun_direction -0.45 0.55 -0.7 sun_intensity 150 sun_radius 2.5 \
+environment sky intensity 0.6 sun_direction -0.55 0.5 0.45 sun_intensity 150 sun_radius 2.5 \
     zenith 0.25 0.33 0.48 horizon 0.72 0.75 0.8 sun_color 1 0.85 0.65
 
 material floor_light lambert 0.55 0.55 0.53
@@ -327,11 +327,16 @@ private:
             if (spec.model == AnalyticSpec::Model::Lambert)
                 spec.albedo = color("projected_lambert");
             keys("material " + type,
-                 "metal, alpha, alpha_u, alpha_v, eta, distribution, nodes, order_d, order_s, "
-                 "tolerance",
+                 "metal, ior, alpha, alpha_u, alpha_v, eta, distribution, nodes, order_d, "
+                 "order_s, tolerance",
                  [&](const std::string &k) {
                      if (k == "metal" && spec.model == AnalyticSpec::Model::Conductor)
                          spec.metal = word("a metal name (Au, Ag, Al, Cu, Cr, mirror)");
+                     else if (k == "ior" && spec.model == AnalyticSpec::Model::Conductor) {
+                         spec.custom_ior = true;  // eta R G B, then k R G B
+                         spec.ior_eta = color(k);
+                         spec.ior_k = color(k);
+                     }
                      else if (k == "alpha")
                          spec.alpha_u = spec.alpha_v = positive(k);
                      else if (k == "alpha_u")

@@ -118,7 +118,10 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
         conductor.distribution = dist;
         conductor.alpha_u = spec.alpha_u;
         conductor.alpha_v = spec.alpha_v;
-        if (!an::find_metal(spec.metal, conductor.eta, conductor.k))
+        if (spec.custom_ior) {
+            conductor.eta = {spec.ior_eta.r, spec.ior_eta.g, spec.ior_eta.b};
+            conductor.k = {spec.ior_k.r, spec.ior_k.g, spec.ior_k.b};
+        } else if (!an::find_metal(spec.metal, conductor.eta, conductor.k))
             throw std::runtime_error("conductor: unknown metal '" + spec.metal +
                                      "' (expected Au, Ag, Al, Cu, Cr or mirror)");
         conductor.two_sided = false;  // minipt turns opaque frames towards wi

@@ -28,6 +28,8 @@ struct AnalyticSpec {
     enum class Model { Lambert, Conductor, Dielectric } model = Model::Lambert;
     Color albedo{0.8f};                       // Lambert
     std::string metal = "Au";                 // Conductor: name for fbsdf::analytic::find_metal
+    bool custom_ior = false;                  // Conductor: use ior_eta, ior_k instead of metal
+    Color ior_eta{0.0f}, ior_k{0.0f};
     float alpha_u = 0.1f, alpha_v = 0.1f;     // Conductor; Dielectric uses alpha_u
     float eta = 1.5f;                         // Dielectric
     bool ggx = true;                          // GGX, else Beckmann

@@ -474,3 +474,26 @@ TEST_CASE("docs/minipt.md lists the built-in default scene verbatim", "[scene]")
     }
     CHECK(listing == kDefaultScene);
 }
+
+TEST_CASE("conductor 'ior' gives the table of the named metal with those indices", "[scene]") {
+    if (!have_projection()) {
+        WARN("skipped: minipt built without fourierbsdf/project.hpp");
+        return;
+    }
+    SceneSettings st;
+    auto a = make_scene("material m conductor metal Cu alpha 0.3 nodes 16 order_d 16\n", &st);
+    auto b = make_scene("material m conductor ior 0.27105 0.67693 1.31640 3.6092 2.6248 2.2921 "
+                        "alpha 0.3 nodes 16 order_d 16\n",
+                        &st);
+    const fbsdf::TableData &da = a->materials()[0].table()->data();
+    const fbsdf::TableData &db = b->materials()[0].table()->data();
+    REQUIRE(da.coeffs.size() > 0);
+    REQUIRE(da.coeffs.size() == db.coeffs.size());
+    // The scene file reads the indices as float, the metal table holds doubles.
+    double worst = 0.0;
+    for (size_t k = 0; k < da.coeffs.size(); ++k)
+        worst = std::max(worst, double(std::abs(da.coeffs[k] - db.coeffs[k])));
+    CHECK(worst < 1e-5);
+    auto c = make_scene("material m conductor metal Au alpha 0.3 nodes 16 order_d 16\n", &st);
+    CHECK(c->materials()[0].table()->data().coeffs != da.coeffs);
+}
