@@ -8,6 +8,7 @@
 #include <fourierbsdf/fbsdf_file.hpp>
 #include <fourierbsdf/load.hpp>
 #include <fourierbsdf/truncate.hpp>
+#include <fourierbsdf/version.hpp>
 
 #include "commands.hpp"
 #include "table_output.hpp"
@@ -44,6 +45,30 @@ std::string describe_input(const std::string &path) {
     if (f)
         std::fclose(f);
     return got == 8 ? "SCATFUN v" + std::to_string(head[7]) : "?";
+}
+
+// The metadata as a JSON object with a "conversion" member recording what
+// this run did (docs/format.md section 5.6).
+std::string with_conversion(const std::string &metadata, const std::string &in_path,
+                            const std::string &in_label, const fbsdf::RetruncateOptions &opt,
+                            fbsdf::Precision precision) {
+    std::string json = fbsdf::detail::metadata_json(metadata);
+    size_t end = json.find_last_of('}');
+    std::string body = json.substr(0, end);
+    size_t last = body.find_last_not_of(" \t\r\n");
+    const bool empty = last == std::string::npos || body[last] == '{';
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "\"conversion\": {\"generator\": \"fbsdf convert\", \"version\": \"%s\", "
+                  "\"tolerance\": %.9g, \"max_orders\": [%d, %d], \"precision\": \"%s\", ",
+                  FBSDF_VERSION_STRING, opt.tolerance, opt.max_order_s, opt.max_order_d,
+                  fbsdf::precision_name(precision));
+    std::string source = fbsdf::json::quote(in_path);
+    size_t bad = 0;
+    if (!fbsdf::json::valid_utf8(in_path, bad))
+        source = "\"?\"";
+    return body.substr(0, last + 1) + (empty ? "" : ", ") + buf + "\"source\": " + source +
+           ", \"source_format\": " + fbsdf::json::quote(in_label) + "}}";
 }
 
 int run(int argc, char **argv) {
@@ -104,7 +129,9 @@ int run(int argc, char **argv) {
     if (opt.channels == 3 && in.channels() == 1)
         throw UsageError{"--channels 3: " + in_path + " has one channel"};
     const std::vector<double> peaks = fbsdf::table_peaks(in);
-    fbsdf::Table cut = fbsdf::Table::from_data(fbsdf::retruncate(in, opt, peaks), out_path);
+    fbsdf::TableData data = fbsdf::retruncate(in, opt, peaks);
+    data.metadata = with_conversion(data.metadata, in_path, in_label, opt, precision);
+    fbsdf::Table cut = fbsdf::Table::from_data(std::move(data), out_path);
     fbsdf_tool::write_table(cut, out_path, format, precision, sampling);
     // Measure what was written: read the file back.
     fbsdf::Table out = fbsdf::Table::load(out_path);
