@@ -58,7 +58,7 @@ TEST_CASE("made tables match their analytic models", "[make][accuracy]") {
         {"conductor beckmann 0.2", 1, 0.2, 0.2, 0, 0, 0, 0.01},
         {"conductor beckmann 0.05", 1, 0.05, 0.05, 160, 0, 512, 0.02},
         {"dielectric 0.5", 2, 0.5, 0.5, 0, 0, 0, 0.05},
-        {"dielectric 0.2", 2, 0.2, 0.2, 0, 0, 0, 0.03},
+        {"dielectric 0.2", 2, 0.2, 0.2, 0, 0, 512, 0.03},
         {"dielectric 0.05", 2, 0.05, 0.05, 320, 0, 384, 0.08},
         {"anisotropic ggx 0.05 x 0.3", 3, 0.05, 0.3, 32, 24, 96, 0.5},
     };
