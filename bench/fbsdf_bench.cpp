@@ -86,7 +86,8 @@ std::string table_label(const std::string &path) {
                  "  --runs N             timed runs, the median is reported (default 5)\n"
                  "  --threads LIST       e.g. 1,2 (default 1,2)\n"
                  "  --types LIST         f32,f64 (default both)\n"
-                 "  --streams LIST       incoherent,coherent (default both)\n"
+                 "  --streams LIST       incoherent,coherent (default both); also transmission\n"
+                 "                       (wo uniform over the lower hemisphere)\n"
                  "  --calls LIST         eval,pdf,eval_pdf,sample (default all)\n"
                  "  --no-plain           skip the plain reference\n"
                  "  --csv FILE           also write every measurement as CSV\n"
@@ -158,6 +159,8 @@ Options parse(int argc, char **argv) {
                     o.streams.push_back(Stream::Incoherent);
                 else if (s == "coherent")
                     o.streams.push_back(Stream::Coherent);
+                else if (s == "transmission")
+                    o.streams.push_back(Stream::Transmission);
                 else {
                     std::fprintf(stderr, "fbsdf_bench: --streams: unknown '%s'\n", s.c_str());
                     usage(2);
@@ -415,7 +418,7 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
     bench::PlainBSDF<T> plain(t);
     for (Stream stream : o.streams) {
         bench::Queries<T> q = bench::make_queries<T>(o.queries, stream, o.seed);
-        if (stream == Stream::Incoherent && o.plain)
+        if (stream != Stream::Coherent && o.plain)
             worst = std::max(worst, cross_check(t, q, o.check_queries, type.c_str()));
         std::printf("  %s %s                  library                      plain\n",
                     type.c_str(), bench::stream_name(stream));

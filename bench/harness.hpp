@@ -20,14 +20,17 @@ struct Vec3 {
     T x = T(0), y = T(0), z = T(0);
 };
 
-enum class Stream { Incoherent, Coherent };
+enum class Stream { Incoherent, Coherent, Transmission };
 
 inline const char *stream_name(Stream s) {
-    return s == Stream::Incoherent ? "incoherent" : "coherent";
+    return s == Stream::Incoherent ? "incoherent"
+           : s == Stream::Coherent ? "coherent"
+                                   : "transmission";
 }
 
 // Queries for all four calls: pairs (wi, wo) for eval / pdf / eval_pdf and
-// (wi, u1, u2) for sample, all in the upper hemisphere (reflection).
+// (wi, u1, u2) for sample, in the upper hemisphere (reflection) except for
+// the transmission stream.
 template <typename T>
 struct Queries {
     std::vector<Vec3<T>> wi, wo;
@@ -47,7 +50,9 @@ inline void hemisphere(std::mt19937_64 &rng, double &x, double &y, double &z) {
 // Incoherent: every direction drawn independently. Coherent: tiles of 256
 // queries (a 16 x 16 pixel tile) whose directions lie within ~0.02 rad of a
 // random pair, as neighbouring camera rays hitting one surface; u1, u2 stay
-// independent (each pixel has its own random numbers).
+// independent (each pixel has its own random numbers). Transmission: as
+// incoherent with wo in the lower hemisphere (sample() is unchanged: it
+// picks reflection or transmission itself).
 template <typename T>
 Queries<T> make_queries(size_t n, Stream stream, uint64_t seed) {
     std::mt19937_64 rng(seed);
@@ -66,11 +71,11 @@ Queries<T> make_queries(size_t n, Stream stream, uint64_t seed) {
     };
     for (size_t k = 0; k < n; ++k) {
         double x, y, z;
-        if (stream == Stream::Incoherent) {
+        if (stream != Stream::Coherent) {
             hemisphere(rng, x, y, z);
             store(q.wi[k], x, y, z);
             hemisphere(rng, x, y, z);
-            store(q.wo[k], x, y, z);
+            store(q.wo[k], x, y, stream == Stream::Transmission ? -z : z);
         } else {
             if (k % 256 == 0) {
                 hemisphere(rng, bi[0], bi[1], bi[2]);

@@ -79,6 +79,13 @@ if want micro; then
     "$BENCH" "${TABLES[@]}" "${MICRO_ARGS[@]}" --csv "$OUT/micro.csv" --markdown "$OUT/micro.md" \
         >"$OUT/micro.txt"
     grep -v '^BENCH' "$OUT/micro.txt" | grep -E '^==|check' || true
+    # The transmissive table also with transmission queries (wo below the surface).
+    if [ -f "$WORK/tables/dielectric_a0.2_eta1.5.bsdf" ]; then
+        "$BENCH" --table "$WORK/tables/dielectric_a0.2_eta1.5.bsdf" --streams transmission \
+            "${MICRO_ARGS[@]}" --csv "$OUT/micro_transmission.csv" \
+            --markdown "$OUT/micro_transmission.md" >"$OUT/micro_transmission.txt"
+        grep -E 'check' "$OUT/micro_transmission.txt" || true
+    fi
 fi
 
 # 4. Image error against tolerance: the minipt default scene with each
