@@ -159,6 +159,9 @@ int main(int argc, char **argv) {
                      static_cast<unsigned long long>(r.stats.samples),
                      static_cast<unsigned long long>(r.stats.rays));
 
+        if (r.stats.nonfinite > 0)
+            std::fprintf(stderr, "minipt: warning: %llu samples were NaN or Inf (set to 0)\n",
+                         static_cast<unsigned long long>(r.stats.nonfinite));
         namespace fs = std::filesystem;
         const fs::path out(output);
         if (out.has_parent_path()) {

@@ -118,7 +118,7 @@ Color trace_path(const Scene &scene, vec3 ro, vec3 rd, Rng &rng, const RenderOpt
             beta /= q;
         }
     }
-    return is_finite(L) ? L : Color(0.0f);
+    return L;
 }
 
 RenderResult render(const Scene &scene, const RenderOptions &opt) {
@@ -147,8 +147,9 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
     std::shuffle(order.begin(), order.end(), std::mt19937(12345));
     std::atomic<int> next_tile{0}, tiles_done{0};
     std::atomic<uint64_t> rays_total{0};
+    std::atomic<uint64_t> nonfinite_total{0};
     auto worker = [&] {
-        uint64_t rays = 0;
+        uint64_t rays = 0, nonfinite = 0;
         for (;;) {
             const int k = next_tile.fetch_add(1);
             if (k >= tiles)
@@ -165,6 +166,10 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
                         const float fy = (float(y) + rng.next()) / float(H);
                         const vec3 d = scene.camera.direction(fx, fy, aspect);
                         Color c = trace_path(scene, scene.camera.position, d, rng, opt, rays);
+                        if (!is_finite(c)) {
+                            ++nonfinite;  // counted (a test requires none), never stored
+                            c = Color(0.0f);
+                        }
                         if (opt.clamp > 0.0f && max_component(c) > opt.clamp)
                             c *= opt.clamp / max_component(c);
                         sum += glm::dvec3(c);
@@ -179,6 +184,7 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
             tiles_done.fetch_add(1);
         }
         rays_total.fetch_add(rays);
+        nonfinite_total.fetch_add(nonfinite);
     };
 
     const auto t0 = std::chrono::steady_clock::now();
@@ -221,6 +227,7 @@ RenderResult render(const Scene &scene, const RenderOptions &opt) {
     res.stats.seconds = elapsed();
     res.stats.samples = uint64_t(W) * uint64_t(H) * uint64_t(spp);
     res.stats.rays = rays_total.load();
+    res.stats.nonfinite = nonfinite_total.load();
     if (opt.progress)
         std::fprintf(stderr, "%sminipt [%s] 100%%  %6.1f s             \n", tty ? "\r" : "",
                      std::string(40, '=').c_str(), res.stats.seconds);

@@ -29,6 +29,7 @@ struct RenderOptions {
 struct RenderStats {
     double seconds = 0.0;
     uint64_t samples = 0, rays = 0;
+    uint64_t nonfinite = 0;  // camera samples that came out NaN or Inf (stored as 0)
 };
 
 struct RenderResult {
@@ -41,7 +42,8 @@ struct RenderResult {
 // stream, so neither the thread count nor the tile order changes the result.
 RenderResult render(const Scene &scene, const RenderOptions &opt);
 
-// Radiance along one camera ray (exposed for tests).
+// Radiance along one camera ray (exposed for tests); may be NaN or Inf if
+// something upstream misbehaves, which render() counts.
 Color trace_path(const Scene &scene, vec3 origin, vec3 dir, Rng &rng, const RenderOptions &opt,
                  uint64_t &rays);
 

@@ -123,6 +123,7 @@ void run_furnace(const std::string &material, double min_albedo) {
     auto scene = make_scene(furnace_scene(material));
     const RenderOptions o = small(24, 24, 128, 11);
     const RenderResult r = render(*scene, o);
+    CHECK(r.stats.nonfinite == 0);
     double rendered = 0.0, expected = 0.0, var = 0.0, worst_z = -1e30, min_exp = 1e30;
     int n = 0;
     for (int y = 0; y < o.height; ++y)
@@ -200,6 +201,7 @@ void run_mis(const std::string &material) {
     o.strategy = Strategy::Light;
     o.seed = 23;
     const RenderResult light = render(*scene, o);
+    CHECK(mis.stats.nonfinite + bsdf.stats.nonfinite + light.stats.nonfinite == 0);
     // 4 quadrants x 2 pairs = 8 comparisons per material: family-wise level
     // about 2.1 % (1024 spp, so that the heavy tail of BSDF-only sampling of
     // the small light is averaged down).
@@ -358,6 +360,7 @@ TEST_CASE("no NaN or Inf in any pixel of the default scene", "[finite]") {
     auto scene = make_scene(text);
     const RenderResult r = render(*scene, small(48, 27, 8, 41));
     require_finite(r.image);
+    CHECK(r.stats.nonfinite == 0);  // render() zeroes them: count them at the source too
     CHECK(region(r, 0, 0, 48, 27, 3).mean > 0.01);  // something was rendered
 }
 
