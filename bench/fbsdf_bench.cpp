@@ -6,6 +6,7 @@
 // (see docs/bench.md). Not a test: it never fails on timing.
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -530,26 +531,41 @@ int main(int argc, char **argv) {
                 "hardware threads %u, load average %s\n",
                 o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
                 std::thread::hardware_concurrency(), load_average().c_str());
-    std::vector<std::pair<std::string, fbsdf::Table>> tables;
+    // Each table with its label and the wall time Table::load took (0 for
+    // tables made in memory).
+    struct Loaded {
+        std::string label;
+        fbsdf::Table table;
+        double load_ms;
+    };
+    std::vector<Loaded> tables;
     try {
-        for (const std::string &path : o.tables)
-            tables.emplace_back(table_label(path), fbsdf::Table::load(path));
+        for (const std::string &path : o.tables) {
+            auto t0 = std::chrono::steady_clock::now();
+            fbsdf::Table t = fbsdf::Table::load(path);
+            double ms = std::chrono::duration<double, std::milli>(
+                            std::chrono::steady_clock::now() - t0).count();
+            tables.push_back({table_label(path), std::move(t), ms});
+        }
         if (o.selftest)
             for (const bench::TableSpec &s : selftest_specs())
-                tables.emplace_back(s.name, fbsdf::Table::from_data(
-                                                bench::Model(s).project(1e-3), s.name));
+                tables.push_back(
+                    {s.name, fbsdf::Table::from_data(bench::Model(s).project(1e-3), s.name), 0.0});
     } catch (const std::exception &e) {
         std::fprintf(stderr, "fbsdf_bench: %s\n", e.what());
         return 1;
     }
     double worst_f64 = 0.0;
-    for (const auto &[label, t] : tables) {
-        char head[256];
+    for (const Loaded &entry : tables) {
+        const std::string &label = entry.label;
+        const fbsdf::Table &t = entry.table;
+        char head[320];
         std::snprintf(head, sizeof head,
-                      "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients",
+                      "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients, "
+                      "Table::load %.0f ms (wall)",
                       t.node_count(), t.channels(), t.channels() > 1 ? "s" : "", t.max_order_s(),
                       t.max_order_d(), double(t.eta()),
-                      double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0));
+                      double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0), entry.load_ms);
         headers.push_back(head);
         std::printf("\n== %s: %s\n", label.c_str(), head);
         for (const std::string &type : o.types) {
