@@ -85,13 +85,13 @@ uint64_t fnv1a(const std::string &s) {
 
 #if MINIPT_HAVE_PROJECT
 template <class Model>
-fbsdf::TableData project_model(const Model &model, const AnalyticSpec &spec) {
+fbsdf::TableData project_model(const Model &model, const AnalyticSpec &spec, int channels) {
     fbsdf::ProjectOptions opt;
     opt.nodes = spec.nodes;
     opt.max_order_d = spec.max_order_d;
     opt.max_order_s = spec.max_order_s;
     opt.tolerance = spec.tolerance;
-    opt.channels = 3;
+    opt.channels = channels;  // 1 for monochrome models: a third of the work per query
     return fbsdf::project(model, opt);
 }
 #endif
@@ -138,7 +138,8 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
     }
     std::ostringstream key;
     key << describe << " nodes=" << spec.nodes << " md=" << spec.max_order_d
-        << " ms=" << spec.max_order_s << " tol=" << spec.tolerance << " fbsdf "
+        << " ms=" << spec.max_order_s << " tol=" << spec.tolerance << " channels="
+        << (spec.model == AnalyticSpec::Model::Dielectric ? 1 : 3) << " fbsdf "
         << FBSDF_VERSION_STRING << " projector " << MINIPT_PROJECTOR_HASH;
     char name[64];
     std::snprintf(name, sizeof name, "%s-%016llx.bsdf", stem.c_str(),
@@ -159,9 +160,9 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
     const auto t0 = std::chrono::steady_clock::now();
     fbsdf::TableData data;
     switch (spec.model) {
-    case AnalyticSpec::Model::Lambert: data = project_model(lambert, spec); break;
-    case AnalyticSpec::Model::Conductor: data = project_model(conductor, spec); break;
-    case AnalyticSpec::Model::Dielectric: data = project_model(dielectric, spec); break;
+    case AnalyticSpec::Model::Lambert: data = project_model(lambert, spec, 3); break;
+    case AnalyticSpec::Model::Conductor: data = project_model(conductor, spec, 3); break;
+    case AnalyticSpec::Model::Dielectric: data = project_model(dielectric, spec, 1); break;
     }
     auto t = std::make_shared<const fbsdf::Table>(fbsdf::Table::from_data(std::move(data), stem));
     const double secs =
