@@ -20,7 +20,7 @@ namespace minipt {
 // Kept verbatim in docs/minipt.md (a test compares the two).
 const char *const kDefaultScene = R"(# minipt default scene: four spheres on a checkered floor,
 # lit by a procedural sky with a sun and by one square area light.
-film width 640 height 360 spp 96
+film width 640 height 360 spp 128
 render max_depth 12 clamp 6
 camera position 0 1.25 4.6 target 0 0.42 0 up 0 1 0 fov 34
 
