@@ -1,15 +1,14 @@
 #!/usr/bin/env bash
 # Sanitizer runs of the test suite (issue 6), called by scripts/run-tests.sh:
 #  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
-#     fatal): fbsdf_tests and the fbsdf tool, then fbsdf_tests on every test
-#     except those too slow under ASan (FBSDF_ASAN_EXCLUDE, Catch2 tag syntax).
+#     fatal): fbsdf_tests and the fbsdf tool, then fbsdf_tests on the tests
+#     that are fast enough under ASan (FBSDF_ASAN_TESTS, a Catch2 test spec).
 #  2. ThreadSanitizer: tests/test_threads.cpp alone (many threads querying one
 #     table), compiled directly with -fsanitize=thread.
 # Exits non-zero on any failure or sanitizer report.
 #   FBSDF_ASAN_DIR      build folder of step 1 (default build-asan)
 #   FBSDF_TSAN_DIR      build folder of step 2 (default build-tsan)
-#   FBSDF_ASAN_EXCLUDE  Catch2 test spec of what step 1 skips (default: the
-#                       chi-square tests, which ctest runs unsanitized)
+#   FBSDF_ASAN_TESTS    Catch2 test spec of what step 1 runs (default below)
 #   FBSDF_JOBS          build jobs (default 2)
 set -euo pipefail
 
@@ -17,7 +16,9 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 ASAN_DIR="${FBSDF_ASAN_DIR:-build-asan}"
 TSAN_DIR="${FBSDF_TSAN_DIR:-build-tsan}"
-EXCLUDE="${FBSDF_ASAN_EXCLUDE:-~[chi2]}"
+# Fast tests that exercise the readers and the numerics; the chi-square and
+# big-table tests run unsanitized under ctest (ASan makes them minutes long).
+SPEC="${FBSDF_ASAN_TESTS:-[hostile],[hard]~[chi2]~[big],[solver],[spline],[fourier],[eval],[threads],[format]~[shared],[robust]}"
 JOBS="${FBSDF_JOBS:-2}"
 CLANG="${FBSDF_CLANG:-clang++}"
 
@@ -51,11 +52,11 @@ rc=0
     cd "$ASAN_DIR/tests"
     ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1" \
         UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-        ./fbsdf_tests "$EXCLUDE" --order lex
+        ./fbsdf_tests "$SPEC" --order lex
 ) >"$ASAN_DIR/asan-tests.log" 2>&1 || rc=$?
 tail -4 "$ASAN_DIR/asan-tests.log"
 ran=$(date +%s)
-echo "run-sanitizers: ASan+UBSan fbsdf_tests \"$EXCLUDE\" exit $rc in $((ran - built)) s"
+echo "run-sanitizers: ASan+UBSan fbsdf_tests \"$SPEC\" exit $rc in $((ran - built)) s"
 if [ "$rc" -ne 0 ]; then
     echo "run-sanitizers: ASan+UBSan run FAILED; first report lines of $ASAN_DIR/asan-tests.log:" >&2
     grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$ASAN_DIR/asan-tests.log" >&2 || true
@@ -64,9 +65,13 @@ fi
 
 # 2. TSan on the threads test alone.
 mkdir -p "$TSAN_DIR/output"
+# Catch2's main is single-threaded: compiled quickly without instrumentation.
+if [ ! -f "$TSAN_DIR/main.o" ] || [ tests/main.cpp -nt "$TSAN_DIR/main.o" ]; then
+    "$CLANG" -std=c++17 -O0 -c tests/main.cpp -o "$TSAN_DIR/main.o"
+fi
 "$CLANG" -std=c++17 -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
     -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$PWD/$TSAN_DIR/output\"" \
-    tests/main.cpp tests/test_threads.cpp -o "$TSAN_DIR/threads_tsan" -pthread
+    "$TSAN_DIR/main.o" tests/test_threads.cpp -o "$TSAN_DIR/threads_tsan" -pthread
 tbuilt=$(date +%s)
 rc=0
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" \

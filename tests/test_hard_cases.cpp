@@ -19,6 +19,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #if __has_include(<fourierbsdf/project.hpp>)
@@ -319,59 +320,105 @@ void check_chi2(const LobeTable &lt, const fbsdf::Table &table, const std::strin
     CHECK(r.p_value > kChi2Alpha);
 }
 
-}  // namespace
 
-TEST_CASE("hard case: very specular conductor-like tables (orders above 1000)", "[hard]") {
-    // alpha 0.02: ridge 0.02 wide, Fejer order 1100; alpha 0.05: 0.05 and 450.
-    const LobeTable a02 = specular_table(60, 0.02, 1100, true, false, 1.0f, 1e-4);
-    const LobeTable a05 = specular_table(60, 0.05, 450, true, false, 1.0f, 1e-5, 3);
-    const fbsdf::Table t02 = a02.table(), t05 = a05.table();
-    REQUIRE(t02.max_order_d() > 1000);
-    check_robust(t02, "specular alpha 0.02 (120 nodes)");
-    check_robust(t05, "specular alpha 0.05 RGB (120 nodes)");
-    check_chi2(a02, t02, "specular alpha 0.02", 0.9, 0.3, 200000, 101);
-    check_chi2(a02, t02, "specular alpha 0.02", 0.3, 1.0, 200000, 102);
-    check_chi2(a05, t05, "specular alpha 0.05 RGB", 0.7, 2.0, 200000, 103);
-    check_chi2(a05, t05, "specular alpha 0.05 RGB", 0.1, 4.0, 200000, 104);
+// The tables of the test cases below, each built once per process and only
+// when a test case asks for it.
+struct Hard {
+    LobeTable lobe;
+    fbsdf::Table table;
+    explicit Hard(LobeTable l) : lobe(std::move(l)), table(lobe.table()) {}
+};
+// alpha 0.02: ridge 0.02 wide, Fejer order 1100; alpha 0.05: 0.05 and 450.
+const Hard &a02() {
+    static const Hard h(specular_table(60, 0.02, 1100, true, false, 1.0f, 1e-4));
+    return h;
+}
+const Hard &a05() {
+    static const Hard h(specular_table(60, 0.05, 450, true, false, 1.0f, 1e-5, 3));
+    return h;
+}
+const Hard &diel() {
+    static const Hard h(specular_table(200, 0.05, 160, true, true, 1.5f, 1e-3));
+    return h;
+}
+const Hard &eta1() {
+    static const Hard h(specular_table(24, 0.15, 24, true, true, 1.0f, 0.0));
+    return h;
+}
+const Hard &eta25() {
+    static const Hard h(specular_table(24, 0.15, 24, true, true, 2.5f, 0.0, 3));
+    return h;
+}
+const Hard &trans() {
+    static const Hard h(specular_table(24, 0.2, 16, false, true, 1.33f, 0.0));
+    return h;
 }
 
-TEST_CASE("hard case: dielectric-like table with 400 nodes", "[hard]") {
-    const LobeTable lt = specular_table(200, 0.05, 160, true, true, 1.5f, 1e-3);
-    const fbsdf::Table t = lt.table();
-    REQUIRE(t.node_count() == 400);
-    check_robust(t, "dielectric-like alpha 0.05 (400 nodes)");
-    check_chi2(lt, t, "dielectric-like alpha 0.05", 0.8, 0.0, 200000, 201);
-    check_chi2(lt, t, "dielectric-like alpha 0.05", -0.5, 3.0, 200000, 202);
+}  // namespace
+
+TEST_CASE("hard case: very specular conductor-like tables (orders above 1000)", "[hard][big]") {
+    REQUIRE(a02().table.max_order_d() > 1000);
+    check_robust(a02().table, "specular alpha 0.02 (120 nodes)");
+    check_robust(a05().table, "specular alpha 0.05 RGB (120 nodes)");
+}
+
+TEST_CASE("hard case: dielectric-like table with 400 nodes", "[hard][big]") {
+    REQUIRE(diel().table.node_count() == 400);
+    check_robust(diel().table, "dielectric-like alpha 0.05 (400 nodes)");
+}
+
+TEST_CASE("hard case: chi-square on the specular tables where they are non-negative",
+          "[hard][chi2]") {
+    check_chi2(a02().lobe, a02().table, "specular alpha 0.02", 0.9, 0.3, 200000, 101);
+    check_chi2(a02().lobe, a02().table, "specular alpha 0.02", 0.3, 1.0, 200000, 102);
+    check_chi2(a05().lobe, a05().table, "specular alpha 0.05 RGB", 0.7, 2.0, 200000, 103);
+    check_chi2(a05().lobe, a05().table, "specular alpha 0.05 RGB", 0.1, 4.0, 200000, 104);
+    check_chi2(diel().lobe, diel().table, "dielectric-like alpha 0.05", 0.8, 0.0, 200000, 201);
+    check_chi2(diel().lobe, diel().table, "dielectric-like alpha 0.05", -0.5, 3.0, 200000, 202);
+}
+
+TEST_CASE("hard case: chi-square at eta 1, eta 2.5 and on an all-transmission table",
+          "[hard][chi2]") {
+    check_chi2(eta1().lobe, eta1().table, "eta 1", 0.6, 1.0, 200000, 301);
+    check_chi2(eta25().lobe, eta25().table, "eta 2.5 RGB", -0.4, 5.0, 200000, 302);
+    check_chi2(trans().lobe, trans().table, "transmission only", 0.5, 0.2, 200000, 303);
+    check_chi2(trans().lobe, trans().table, "transmission only", -0.9, 2.2, 200000, 304);
 }
 
 TEST_CASE("hard case: eta 1 and eta 2.5, and a table that only transmits", "[hard]") {
-    const LobeTable eta1 = specular_table(24, 0.15, 24, true, true, 1.0f, 0.0);
-    const LobeTable eta25 = specular_table(24, 0.15, 24, true, true, 2.5f, 0.0, 3);
-    const LobeTable trans = specular_table(24, 0.2, 16, false, true, 1.33f, 0.0);
-    const fbsdf::Table t1 = eta1.table(), t25 = eta25.table(), tt = trans.table();
-    check_robust(t1, "eta 1");
-    check_robust(t25, "eta 2.5 RGB");
+    const fbsdf::Table &tt = trans().table;
+    check_robust(eta1().table, "eta 1");
+    check_robust(eta25().table, "eta 2.5 RGB");
     check_robust(tt, "transmission only, eta 1.33");
-    check_chi2(eta1, t1, "eta 1", 0.6, 1.0, 200000, 301);
-    check_chi2(eta25, t25, "eta 2.5 RGB", -0.4, 5.0, 200000, 302);
-    check_chi2(trans, tt, "transmission only", 0.5, 0.2, 200000, 303);
-    check_chi2(trans, tt, "transmission only", -0.9, 2.2, 200000, 304);
 
-    // All the energy of the transmission-only table leaves on the far side.
+    // Nearly all the energy of the transmission-only table leaves on the far
+    // side; the spline blurs the step at mu = 0 (the doubled node's
+    // neighbours enter the end derivatives), so a sliver reflects near
+    // grazing. The sampled fraction must match what pdf() integrates to
+    // there (5 sigma of the binomial count).
     fbsdf::BSDF<double> b(tt);
+    const Vec3 wi = dir<Vec3>(0.5, 1.0);
+    const std::vector<double> cells = fbsdf_test::integrate_pdf_cells(b, wi, 10, 20, 3);
+    double total = 0, upper = 0;
+    for (size_t c = 0; c < cells.size(); ++c) {
+        total += cells[c];
+        upper += c >= cells.size() / 2 ? cells[c] : 0.0;  // wo.z > 0: wi's side
+    }
+    const double p_reflect = upper / total;
     std::mt19937_64 rng(7);
     long valid = 0, reflected = 0;
     for (int k = 0; k < 20000; ++k) {
-        const auto s = b.sample(dir<Vec3>(0.5, 1.0), fbsdf_test::uniform01<double>(rng),
+        const auto s = b.sample(wi, fbsdf_test::uniform01<double>(rng),
                                 fbsdf_test::uniform01<double>(rng));
         valid += s.valid;
         reflected += s.valid && s.reflection;
     }
-    // The spline blurs the step at mu = 0 (the doubled node's neighbours
-    // enter the end derivatives), so a sliver of reflection near grazing and
-    // a few invalid samples where the transmitted ridge rings are expected.
+    const double expect = p_reflect * double(valid);
+    INFO("pdf puts " << p_reflect << " of its mass on wi's side; " << reflected << " of " << valid
+                     << " samples reflected");
+    CHECK(p_reflect < 0.05);
     CHECK(valid > 19000);
-    CHECK(reflected < valid / 100);
+    CHECK(std::fabs(double(reflected) - expect) <= 5 * std::sqrt(expect + 1) + 1);
 }
 
 TEST_CASE("hard case: tables that ring, zero pairs, an empty table", "[hard]") {
@@ -410,7 +457,7 @@ TEST_CASE("hard case: tables that ring, zero pairs, an empty table", "[hard]") {
 }
 
 #ifdef FBSDF_HARD_HAVE_PROJECT
-TEST_CASE("hard case: projected GGX conductor at alpha 0.02 and 0.05", "[hard][project]") {
+TEST_CASE("hard case: projected GGX conductor at alpha 0.02 and 0.05", "[hard][project][big]") {
     for (double alpha : {0.02, 0.05}) {
         fbsdf::analytic::Conductor gold;
         gold.alpha_u = gold.alpha_v = alpha;

@@ -382,10 +382,22 @@ std::vector<Hostile> hostile_corpus(const Bytes &good) {
     return out;
 }
 
+// Peak allocation of loading a valid file (bytes).
+long long valid_load_peak(const Bytes &b, const std::string &path) {
+    write_file(path, b);
+    PeakMeter meter;
+    fbsdf::Table t = fbsdf::Table::load(path);
+    return meter.peak();
+}
+
 // Loads every file of the corpus; each must throw fbsdf::Error naming the
-// file and a field ("<path>: <field>: <message>"), and allocate at most
-// 1.5 x its size plus a fixed allowance for stream buffers and messages.
-void check_corpus(const std::vector<Hostile> &corpus, const std::string &stem) {
+// file and a field ("<path>: <field>: <message>"), and allocate no more than
+// 1.5 x its size or `valid_peak` (what loading the valid file it was made
+// from costs: a malformed file may get as far as building the table), plus a
+// fixed allowance for stream buffers and messages. The 1.5 x bound of valid
+// loads is the test case "loading a file allocates ..." below.
+void check_corpus(const std::vector<Hostile> &corpus, const std::string &stem,
+                  long long valid_peak) {
     long long worst_peak = 0;
     size_t rejected = 0;
     for (size_t k = 0; k < corpus.size(); ++k) {
@@ -409,7 +421,7 @@ void check_corpus(const std::vector<Hostile> &corpus, const std::string &stem) {
         const std::string rest = msg.substr(path.size() + 2);
         CHECK(rest.find(": ") != std::string::npos);
         CHECK(rest.find(": ") > 0);
-        CHECK(peak <= (long long)(1.5 * double(h.bytes.size())) + 65536);
+        CHECK(peak <= std::max((long long)(1.5 * double(h.bytes.size())), valid_peak) + 65536);
         ++rejected;
         std::remove(path.c_str());
     }
@@ -423,12 +435,15 @@ void check_corpus(const std::vector<Hostile> &corpus, const std::string &stem) {
 namespace {
 void hostile_scatfun(bool aniso, const std::string &stem) {
     std::vector<Hostile> corpus;
+    long long valid_peak = 0;
     for (int channels : {1, 3}) {
-        auto part = hostile_corpus(valid_file(channels, aniso, stem + "_base.bsdf"));
+        const Bytes base = valid_file(channels, aniso, stem + "_base.bsdf");
+        valid_peak = std::max(valid_peak, valid_load_peak(base, out_dir() + "/" + stem + "_ok.bsdf"));
+        auto part = hostile_corpus(base);
         corpus.insert(corpus.end(), part.begin(), part.end());
     }
     REQUIRE(corpus.size() >= 200);
-    check_corpus(corpus, stem);
+    check_corpus(corpus, stem, valid_peak);
 }
 }  // namespace
 
@@ -793,6 +808,7 @@ std::vector<Hostile> hostile_fbsdf_corpus(const Bytes &good) {
 
 void hostile_fbsdf(int channels, bool aniso, const std::string &stem) {
     std::vector<Hostile> corpus;
+    long long valid_peak = 0;
     int k = 0;
     // (f16 with SAMP is left out: the writer's SAMP does not match its f16
     // coefficients, reported to the format's owner.)
@@ -800,13 +816,15 @@ void hostile_fbsdf(int channels, bool aniso, const std::string &stem) {
         for (bool samp : {false, true}) {
             if (samp && prec == fbsdf::Precision::f16)
                 continue;
-            auto part = hostile_fbsdf_corpus(valid_fbsdf(channels, aniso, prec, samp,
-                                                         stem + "_base" + std::to_string(k++) +
-                                                             ".fbsdf"));
+            const Bytes base = valid_fbsdf(channels, aniso, prec, samp,
+                                           stem + "_base" + std::to_string(k++) + ".fbsdf");
+            valid_peak = std::max(valid_peak,
+                                  valid_load_peak(base, out_dir() + "/" + stem + "_ok.fbsdf"));
+            auto part = hostile_fbsdf_corpus(base);
             corpus.insert(corpus.end(), part.begin(), part.end());
         }
     REQUIRE(corpus.size() >= 200);
-    check_corpus(corpus, stem);
+    check_corpus(corpus, stem, valid_peak);
 }
 
 }  // namespace

@@ -117,6 +117,20 @@ Answer answer(const fbsdf::BSDF<double> &bd, const fbsdf::BSDF<float> &bf, const
     return a;
 }
 
+// ThreadSanitizer finds a race from one unordered pair of accesses (it
+// tracks happens-before, not timing) and runs ~10x slower: fewer queries.
+#if defined(__SANITIZE_THREAD__)
+constexpr int kQueryScale = 10;
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+constexpr int kQueryScale = 10;
+#else
+constexpr int kQueryScale = 1;
+#endif
+#else
+constexpr int kQueryScale = 1;
+#endif
+
 unsigned thread_count() {
     // Oversubscribe the 2-core machines on purpose: contention is the point.
     return std::max(8u, std::thread::hardware_concurrency());
@@ -126,7 +140,7 @@ unsigned thread_count() {
 
 TEST_CASE("many threads querying one table get the single-thread answers", "[threads]") {
     const fbsdf::Table table = fbsdf::Table::from_data(threads_table());
-    const std::vector<Query> queries = make_queries(3000, 2024);
+    const std::vector<Query> queries = make_queries(3000 / kQueryScale, 2024);
     std::vector<Answer> expected;
     {
         const fbsdf::BSDF<double> bd(table);
@@ -137,7 +151,7 @@ TEST_CASE("many threads querying one table get the single-thread answers", "[thr
     long valid = 0;
     for (const Answer &a : expected)
         valid += a.v[9] != 0;
-    REQUIRE(valid > 2500);  // the queries really exercise sampling
+    REQUIRE(valid > 2500 / kQueryScale);  // the queries really exercise sampling
 
     const unsigned nt = thread_count();
     std::atomic<long> mismatches{0}, done{0};
@@ -173,7 +187,7 @@ TEST_CASE("one shared BSDF view used by many threads", "[threads]") {
     const fbsdf::Table table = fbsdf::Table::from_data(threads_table());
     const fbsdf::BSDF<double> bd(table);
     const fbsdf::BSDF<float> bf(table);
-    const std::vector<Query> queries = make_queries(1000, 77);
+    const std::vector<Query> queries = make_queries(1000 / kQueryScale, 77);
     std::vector<Answer> expected;
     for (const Query &q : queries)
         expected.push_back(answer(bd, bf, q));
