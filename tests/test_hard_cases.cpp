@@ -297,8 +297,10 @@ void check_robust(const fbsdf::Table &table, const std::string &label) {
 constexpr int kChi2Tests = 10;
 const double kChi2Alpha = fbsdf_test::sidak(0.01, kChi2Tests);
 
+// `sub`: quadrature pieces per cell side for the expected counts; lobes of
+// a few hundred orders need ~10 to be integrated to 1e-4.
 void check_chi2(const LobeTable &lt, const fbsdf::Table &table, const std::string &label,
-                double mu_i, double phi_i, long samples, uint64_t seed) {
+                double mu_i, double phi_i, long samples, uint64_t seed, int sub = 3) {
     const double neg = min_relative_radial(lt, mu_i);
     // A dip of 1e-5 of the peak moves less than one sample of 200000.
     if (neg < -1e-5) {
@@ -308,7 +310,7 @@ void check_chi2(const LobeTable &lt, const fbsdf::Table &table, const std::strin
     }
     fbsdf::BSDF<double> bsdf(table);
     const Vec3 wi = dir<Vec3>(mu_i, phi_i);
-    const fbsdf_test::Chi2Result r = fbsdf_test::chi2_test(bsdf, wi, samples, seed, 10, 20, 3);
+    const fbsdf_test::Chi2Result r = fbsdf_test::chi2_test(bsdf, wi, samples, seed, 10, 20, sub);
     std::printf("chi2 %-40s mu_i %.3g: %s\n", label.c_str(), mu_i, r.describe().c_str());
     INFO(label << " at mu_i = " << mu_i << ": " << r.describe());
     // Invalid samples are allowed (a float-stored series of 1000 orders dips
@@ -369,12 +371,12 @@ TEST_CASE("hard case: dielectric-like table with 400 nodes", "[hard][big]") {
 
 TEST_CASE("hard case: chi-square on the specular tables where they are non-negative",
           "[hard][chi2]") {
-    check_chi2(a02().lobe, a02().table, "specular alpha 0.02", 0.9, 0.3, 200000, 101);
-    check_chi2(a02().lobe, a02().table, "specular alpha 0.02", 0.3, 1.0, 200000, 102);
-    check_chi2(a05().lobe, a05().table, "specular alpha 0.05 RGB", 0.7, 2.0, 200000, 103);
-    check_chi2(a05().lobe, a05().table, "specular alpha 0.05 RGB", 0.1, 4.0, 200000, 104);
-    check_chi2(diel().lobe, diel().table, "dielectric-like alpha 0.05", 0.8, 0.0, 200000, 201);
-    check_chi2(diel().lobe, diel().table, "dielectric-like alpha 0.05", -0.5, 3.0, 200000, 202);
+    check_chi2(a02().lobe, a02().table, "specular alpha 0.02", 0.9, 0.3, 200000, 101, 10);
+    check_chi2(a02().lobe, a02().table, "specular alpha 0.02", 0.3, 1.0, 200000, 102, 10);
+    check_chi2(a05().lobe, a05().table, "specular alpha 0.05 RGB", 0.7, 2.0, 200000, 103, 10);
+    check_chi2(a05().lobe, a05().table, "specular alpha 0.05 RGB", 0.1, 4.0, 200000, 104, 10);
+    check_chi2(diel().lobe, diel().table, "dielectric-like alpha 0.05", 0.8, 0.0, 200000, 201, 10);
+    check_chi2(diel().lobe, diel().table, "dielectric-like alpha 0.05", -0.5, 3.0, 200000, 202, 10);
 }
 
 TEST_CASE("hard case: chi-square at eta 1, eta 2.5 and on an all-transmission table",
