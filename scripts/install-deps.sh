@@ -15,6 +15,7 @@ PACKAGES=(
     libpng-dev     # PNG output (examples/minipt)
     zlib1g-dev
     clang # sanitizer / fuzz builds
+    libclang-rt-14-dev # clang sanitizer and libFuzzer runtimes (scripts/run-sanitizers.sh, run-fuzz.sh)
 )
 # shellcheck disable=SC2206
 PACKAGES+=(${FBSDF_EXTRA_PACKAGES:-})
