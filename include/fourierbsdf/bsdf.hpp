@@ -14,6 +14,19 @@
 // side of wi (a path traced from the camera, wi pointing back along the path)
 // changes by (eta_wi_side / eta_wo_side)^2; multiply by radiance_scale(wi, wo)
 // when the table stores the plain BSDF (importance transport needs no factor).
+//
+// The density of sample() and pdf() (docs/sampling.md). eval() is the
+// clamped F+ = max(0, F). Truncated series and the negative outer Catmull-Rom
+// weights make F and its marginal g(mu_o) dip below zero ("ringing"); then
+// F / rho is not what a two-step sampler produces. Both queries therefore use
+//   p = (1 - eps) * g+(mu_o) / rho+ * max(0, h + e)(phi_d) / Z(mu_o) + eps / (4 pi)
+// g+ = max(0, g), rho+ its integral (exact per spline segment, cubic roots);
+// h the azimuthal series, e >= max(0, -h) a piecewise-constant floor from
+// per-pair envelopes, Z = 2 pi a_0 + integral of e; eps > 0 only on mu_i
+// segments whose marginal is not proved non-negative (a uniform-sphere lobe
+// that keeps every direction with F+ > 0 reachable). Per-cell certificates
+// prove h >= 0 and g >= 0 in advance: there e = 0, eps = 0, rho+ = rho and
+// p = F / rho, at the cost of the plain two-step sampler.
 
 #include <algorithm>
 #include <cmath>
@@ -21,6 +34,7 @@
 
 #include "directions.hpp"
 #include "fourier.hpp"
+#include "sampling.hpp"
 #include "spline.hpp"
 #include "table.hpp"
 
@@ -55,11 +69,66 @@ namespace detail {
 // Catmull-Rom weights.
 template <typename T>
 struct PairRef {
-    const float *p;  // channel 0, row s = -K, column 0
-    int K, md, stride;
+    const float *p;    // channel 0, row s = -K, column 0
+    const float *env;  // its envelope (sampling.hpp): bins minima, then maxima
+    int K, md, stride, index;  // index = i * n + o
     T w;
 };
 constexpr int kChunk = 256;  // orders in phi_d processed per block
+
+// A query in the table convention with the cosine and sine of phi_i and of
+// phi_d = phi_o - phi_i, taken straight from the direction vectors: no
+// atan2 and no trig call on the eval / pdf path.
+template <typename T>
+struct Frame {
+    T mu_i = 0, mu_o = 0;
+    T ci = 1, si = 0;  // phi_i
+    T cd = 1, sd = 0;  // phi_d
+    bool valid = false;
+};
+
+// Share of the defensive uniform-sphere lobe on incident segments whose
+// marginal is not proved non-negative (docs/sampling.md).
+constexpr double kDefensiveFraction = 0.01;
+
+// What the density needs that depends on the incident direction only.
+template <typename T>
+struct Incident {
+    int off = 0, seg = 0, nm = 1;
+    T w[4] = {0, 0, 0, 0};
+    T c2[kMaxOrderS + 1];  // cos(2 j phi_i)
+    T s2[kMaxOrderS + 1];  // sin(2 j phi_i)
+    bool exact = true;     // marginal proved >= 0 on this mu_i segment
+    T total = 0;           // integral of max(0, g) d mu_o / (2 pi)
+    T eps = 0;             // defensive fraction
+};
+
+// Piecewise-constant floor e(phi_d) >= max(0, -h) of a series that may ring.
+template <typename T>
+struct Floor {
+    bool active = false;
+    bool symmetric = true;
+    int bins = 0;
+    T width = 0;  // of a bin
+    T mass = 0;   // integral of e over [0, 2 pi)
+    T e[2 * kEnvelopeBinsPerPi];
+    T cum[2 * kEnvelopeBinsPerPi + 1];
+
+    T at(T phi) const noexcept {
+        if (!active)
+            return T(0);
+        const T x = symmetric && phi > T(kPi) ? T(kTwoPi) - phi : phi;
+        const int b = std::min(bins - 1, std::max(0, int(x / width)));
+        return e[b];
+    }
+    // Integral of e from 0 to phi, phi in [0, span] (span = pi if symmetric).
+    T integral(T phi) const noexcept {
+        if (!active)
+            return T(0);
+        const int b = std::min(bins - 1, std::max(0, int(phi / width)));
+        return cum[b] + e[b] * (phi - T(b) * width);
+    }
+};
 }  // namespace detail
 
 template <typename T>
@@ -71,22 +140,20 @@ public:
 
     template <typename V>
     Spectrum<T> eval(const V &wi, const V &wo) const noexcept {
-        TableAngles<T> a = to_table<T>(wi, wo);
-        return a.valid ? eval_table(a.mu_i, a.phi_i, a.mu_o, a.phi_o) : Spectrum<T>();
+        return eval_frame(frame(wi, wo));
     }
     template <typename V>
     T pdf(const V &wi, const V &wo) const noexcept {
-        TableAngles<T> a = to_table<T>(wi, wo);
-        return a.valid ? pdf_table(a.mu_i, a.phi_i, a.mu_o, a.phi_o) : T(0);
+        return pdf_frame(frame(wi, wo));
     }
     template <typename V>
     EvalPdf<T> eval_pdf(const V &wi, const V &wo) const noexcept {
-        TableAngles<T> a = to_table<T>(wi, wo);
-        return a.valid ? eval_pdf_table(a.mu_i, a.phi_i, a.mu_o, a.phi_o) : EvalPdf<T>();
+        return eval_pdf_frame(frame(wi, wo));
     }
 
-    // Two-step sampling of f * |wo.z| (DESIGN.md section 3): u1 picks the
-    // zenith cosine, u2 the azimuth; both in [0, 1).
+    // Two-step sampling of the density documented in docs/sampling.md (for a
+    // table that does not ring: f * |wo.z| / rho): u1 picks the zenith
+    // cosine, u2 the azimuth; both in [0, 1).
     template <typename V>
     BSDFSample<T, V> sample(const V &wi, T u1, T u2) const noexcept;
 
@@ -112,52 +179,121 @@ public:
 
     // Table-convention queries (docs/api.md): mu_o, phi_o of -wo.
     Spectrum<T> eval_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
-        detail::PairRef<T> pr[16];
-        int K, md, np = collect(mu_i, mu_o, pr, K, md);
-        T raw[3] = {T(0), T(0), T(0)};
-        if (np)
-            series(pr, np, K, md, phi_o + phi_i, phi_o - phi_i, raw);
-        return to_rgb(raw);
+        return eval_frame(angle_frame(mu_i, phi_i, mu_o, phi_o));
     }
     T pdf_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
-        detail::PairRef<T> pr[16];
-        int K, md, np = collect(mu_i, mu_o, pr, K, md);
-        if (!np)
-            return T(0);
-        T y = T(0);
-        series_values<1>(pr, np, K, md, phi_o + phi_i, phi_o - phi_i, &y);
-        return density(y, rho(mu_i, phi_i));
+        return pdf_frame(angle_frame(mu_i, phi_i, mu_o, phi_o));
     }
     EvalPdf<T> eval_pdf_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
-        EvalPdf<T> r;
-        detail::PairRef<T> pr[16];
-        int K, md, np = collect(mu_i, mu_o, pr, K, md);
-        if (!np)
-            return r;
-        T raw[3] = {T(0), T(0), T(0)};
-        series(pr, np, K, md, phi_o + phi_i, phi_o - phi_i, raw);
-        r.value = to_rgb(raw);
-        r.pdf = density(raw[0], rho(mu_i, phi_i));
-        return r;
+        return eval_pdf_frame(angle_frame(mu_i, phi_i, mu_o, phi_o));
     }
 
     // Normalisation rho(mu_i, phi_i) = integral of F over the outgoing
     // sphere = 2 pi sum_j cos(2 j phi_i) CDF_j(mu_i, last node) (section 4).
+    // This is the signed integral; the sampling density uses the integral of
+    // the positive part (docs/sampling.md), equal to it where no ringing is.
     T rho(T mu_i, T phi_i) const noexcept {
         int off;
         T w[4];
         if (!catmull_rom_weights(t_->nodes(), t_->node_count(), mu_i, off, w))
             return T(0);
-        T c2[kMaxOrderS + 1];
-        const int nm = marginal_cosines(phi_i, c2);
+        T c2[kMaxOrderS + 1], s2[kMaxOrderS + 1];
+        const int nm = marginal_cosines(std::cos(phi_i), std::sin(phi_i), c2, s2);
         return T(kTwoPi) * blend_cdf(off, w, t_->node_count() - 1, c2, nm);
     }
 
 private:
-    static T density(T y, T rho) noexcept {
-        T p = rho > T(0) && y > T(0) ? y / rho : T(0);
-        return std::isfinite(p) ? p : T(0);
+    template <typename V>
+    static detail::Frame<T> frame(const V &wi, const V &wo) noexcept {
+        detail::Frame<T> f;
+        const T xi = T(wi.x), yi = T(wi.y), zi = T(wi.z), xo = T(wo.x), yo = T(wo.y),
+                zo = T(wo.z);
+        const T li = std::sqrt(xi * xi + yi * yi + zi * zi),
+                lo = std::sqrt(xo * xo + yo * yo + zo * zo);
+        if (!(li > T(0) && li <= std::numeric_limits<T>::max() && lo > T(0) &&
+              lo <= std::numeric_limits<T>::max()))
+            return f;
+        f.mu_i = std::fmin(T(1), std::fmax(T(-1), zi / li));
+        f.mu_o = std::fmin(T(1), std::fmax(T(-1), -zo / lo));
+        // Azimuths of wi and of -wo; a direction on the pole gets phi = 0
+        // (as atan2(0, 0)).
+        const T ri = std::sqrt(xi * xi + yi * yi), ro = std::sqrt(xo * xo + yo * yo);
+        const T ci = ri > T(0) ? xi / ri : T(1), si = ri > T(0) ? yi / ri : T(0);
+        const T co = ro > T(0) ? -xo / ro : T(1), so = ro > T(0) ? -yo / ro : T(0);
+        f.ci = ci;
+        f.si = si;
+        f.cd = co * ci + so * si;
+        f.sd = so * ci - co * si;
+        f.valid = f.mu_i == f.mu_i && f.mu_o == f.mu_o && std::isfinite(f.cd) &&
+                  std::isfinite(f.sd) && std::isfinite(ci) && std::isfinite(si);
+        return f;
     }
+    static detail::Frame<T> angle_frame(T mu_i, T phi_i, T mu_o, T phi_o) noexcept {
+        detail::Frame<T> f;
+        f.mu_i = mu_i;
+        f.mu_o = mu_o;
+        f.ci = std::cos(phi_i);
+        f.si = std::sin(phi_i);
+        f.cd = std::cos(phi_o - phi_i);
+        f.sd = std::sin(phi_o - phi_i);
+        f.valid = mu_i == mu_i && mu_o == mu_o && std::isfinite(f.cd) && std::isfinite(f.sd) &&
+                  std::isfinite(f.ci);
+        return f;
+    }
+
+    Spectrum<T> eval_frame(const detail::Frame<T> &f) const noexcept {
+        detail::PairRef<T> pr[16];
+        int K, md, si, so;
+        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        T raw[3] = {T(0), T(0), T(0)};
+        if (np)
+            series(pr, np, K, md, f, raw);
+        return to_rgb(raw);
+    }
+    T pdf_frame(const detail::Frame<T> &f) const noexcept {
+        detail::PairRef<T> pr[16];
+        int K, md, si, so;
+        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        if (!np)
+            return f.valid ? lobe_only(f) : T(0);
+        T h = T(0);
+        series_values<1>(pr, np, K, md, f, &h);
+        detail::Incident<T> z;
+        if (!incident(f.mu_i, f.ci, f.si, z))
+            return T(0);
+        return density(z, pr, np, so, f, h, nullptr);
+    }
+    EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f) const noexcept {
+        EvalPdf<T> r;
+        detail::PairRef<T> pr[16];
+        int K, md, si, so;
+        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        if (!np) {
+            r.pdf = f.valid ? lobe_only(f) : T(0);
+            return r;
+        }
+        T raw[3] = {T(0), T(0), T(0)};
+        series(pr, np, K, md, f, raw);
+        r.value = to_rgb(raw);
+        detail::Incident<T> z;
+        if (incident(f.mu_i, f.ci, f.si, z))
+            r.pdf = density(z, pr, np, so, f, raw[0], nullptr);
+        return r;
+    }
+
+    // Where no pair is stored (F = 0) only the defensive lobe has density.
+    T lobe_only(const detail::Frame<T> &f) const noexcept {
+        const int n = t_->node_count();
+        int off;
+        T w[4];
+        if (!catmull_rom_weights(t_->nodes(), n, f.mu_i, off, w) ||
+            t_->ringing().marginal_row_ok[size_t(off + 1)])
+            return T(0);
+        detail::Incident<T> z;
+        return incident(f.mu_i, f.ci, f.si, z) ? z.eps * T(1.0 / (4.0 * kPi)) : T(0);
+    }
+
+    static T finite_or_zero(T p) noexcept { return std::isfinite(p) && p > T(0) ? p : T(0); }
 
     // Luminance rule of ../shared/data/README.md: Y <= 0 gives black,
     // otherwise G = 1.39829 Y - 0.100913 B - 0.297375 R and negative channels
@@ -179,8 +315,10 @@ private:
         return s;
     }
 
-    // The non-zero weights and non-empty pairs around (mu_i, mu_o).
-    int collect(T mu_i, T mu_o, detail::PairRef<T> *out, int &K, int &md) const noexcept {
+    // The non-zero weights and non-empty pairs around (mu_i, mu_o); seg_i,
+    // seg_o receive the spline segments (the cell).
+    int collect(T mu_i, T mu_o, detail::PairRef<T> *out, int &K, int &md, int &seg_i,
+                int &seg_o) const noexcept {
         K = md = 0;
         const int n = t_->node_count();
         int oi, oo;
@@ -188,6 +326,9 @@ private:
         if (!catmull_rom_weights(t_->nodes(), n, mu_i, oi, wi) ||
             !catmull_rom_weights(t_->nodes(), n, mu_o, oo, wo))
             return 0;
+        seg_i = oi + 1;
+        seg_o = oo + 1;
+        const RingingData &rd = t_->ringing();
         int np = 0;
         for (int a = 0; a < 4; ++a) {
             const int i = oi + a;
@@ -201,7 +342,9 @@ private:
                 const TableData::Pair &p = t_->pair(i, o);
                 if (p.ms == 0)
                     continue;
-                out[np++] = {t_->coeffs(p), int(p.ms / 2), int(p.md), int(p.ms * p.md), w};
+                const int index = i * n + o;
+                out[np++] = {t_->coeffs(p), rd.envelope(size_t(index)), int(p.ms / 2), int(p.md),
+                             int(p.ms * p.md), index, w};
                 K = std::max(K, int(p.ms / 2));
                 md = std::max(md, int(p.md));
             }
@@ -209,17 +352,17 @@ private:
         return np;
     }
 
-    void series(const detail::PairRef<T> *pr, int np, int K, int md, T phi_s, T phi_d,
+    void series(const detail::PairRef<T> *pr, int np, int K, int md, const detail::Frame<T> &f,
                 T *raw) const noexcept {
         if (t_->channels() == 3)
-            series_values<3>(pr, np, K, md, phi_s, phi_d, raw);
+            series_values<3>(pr, np, K, md, f, raw);
         else
-            series_values<1>(pr, np, K, md, phi_s, phi_d, raw);
+            series_values<1>(pr, np, K, md, f, raw);
     }
 
-    // cos(s x), sin(s x) for s = 0..K by rotation.
-    static void multiples(T x, int K, T *c, T *s) noexcept {
-        double cx = std::cos(double(x)), sx = std::sin(double(x)), ck = 1.0, sk = 0.0;
+    // cos(k x), sin(k x) for k = 0..K by rotation from cos x, sin x.
+    static void multiples_cs(double cx, double sx, int K, T *c, T *s) noexcept {
+        double ck = 1.0, sk = 0.0;
         for (int k = 0; k <= K; ++k) {
             c[k] = T(ck);
             s[k] = T(sk);
@@ -229,26 +372,40 @@ private:
         }
     }
 
-    // Blend the neighbouring arrays and evaluate the first C channels of
+    // The first C channels of
     // F = sum_s sum_d A[s,d] cos(s phi_s + d phi_d)
     //   = sum_s [cos(s phi_s) sum_d A cos(d phi_d) - sin(s phi_s) sum_d A sin(d phi_d)].
     // Blocks of kChunk orders keep the buffers on the stack; within a block
-    // the 16-array blend is an axpy and the series a dot product, both of
-    // which vectorize.
+    // the blend of the (up to 16) arrays is an axpy into a buffer as long as
+    // the longest of them (not the table's maximal order) and the series a
+    // dot product, both of which vectorize. cos / sin(d phi_d) come from the
+    // query's cos phi_d, sin phi_d by rotation: no trig call.
     template <int C>
-    void series_values(const detail::PairRef<T> *pr, int np, int K, int md, T phi_s, T phi_d,
-                       T *out) const noexcept {
+    void series_values(const detail::PairRef<T> *pr, int np, int K, int md,
+                       const detail::Frame<T> &f, T *out) const noexcept {
         using detail::kChunk;
         alignas(64) T acc[C][kChunk];
         alignas(64) T cd[kChunk], sd[kChunk];
         T cs[kMaxOrderS + 1], ss[kMaxOrderS + 1];
         for (int c = 0; c < C; ++c)
             out[c] = T(0);
-        if (K > 0)
-            multiples(phi_s, K, cs, ss);
+        if (K > 0) {
+            // phi_s = phi_d + 2 phi_i
+            const double c2 = double(f.ci) * f.ci - double(f.si) * f.si,
+                         s2 = 2.0 * double(f.si) * f.ci;
+            multiples_cs(f.cd * c2 - f.sd * s2, f.sd * c2 + f.cd * s2, K, cs, ss);
+        }
+        TrigLanesCS lanes(f.cd, f.sd);
         for (int d0 = 0; d0 < md; d0 += kChunk) {
             const int len = std::min(kChunk, md - d0), len8 = (len + 7) & ~7;
-            trig_table(double(phi_d), d0, len8, cd, sd);
+            for (int k = 0; k < len8; k += 8) {
+                for (int j = 0; j < 8; ++j)
+                    cd[k + j] = T(lanes.c[j]);
+                if (K > 0)
+                    for (int j = 0; j < 8; ++j)
+                        sd[k + j] = T(lanes.s[j]);
+                lanes.advance();
+            }
             for (int s = -K; s <= K; ++s) {
                 for (int c = 0; c < C; ++c)
                     std::fill(acc[c], acc[c] + len8, T(0));
@@ -265,7 +422,7 @@ private:
                 }
                 if (!any)
                     continue;
-                if (K == 0) {
+                if (s == 0) {
                     for (int c = 0; c < C; ++c)
                         out[c] += dot(acc[c], cd, len8);
                 } else {
@@ -282,59 +439,45 @@ private:
     // so h(phi_d) = sum_{q>=0} Re(c_q e^{i q phi_d}) with
     // c_q += A e^{i 2 s phi_i} (q >= 0) or c_{-q} += A e^{-i 2 s phi_i} (q < 0).
     // Returns the number of coefficients (zero padded to a multiple of 8).
-    int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md, T phi_i, T *re,
-                       T *im) const noexcept {
+    int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
+                       const detail::Incident<T> &z, T *re, T *im) const noexcept {
         const int nq = K + md, nq8 = (nq + 7) & ~7;
         std::fill(re, re + nq8, T(0));
-        std::fill(im, im + nq8, T(0));
         if (K == 0) {
             for (int k = 0; k < np; ++k)
                 axpy(re, pr[k].p, pr[k].w, pr[k].md);
             return nq8;
         }
-        T c2[kMaxOrderS + 1], s2[kMaxOrderS + 1];
-        multiples(T(2) * phi_i, K, c2, s2);
-        alignas(64) T acc[detail::kChunk];
-        for (int d0 = 0; d0 < md; d0 += detail::kChunk) {
-            const int len = std::min(detail::kChunk, md - d0);
-            for (int s = -K; s <= K; ++s) {
-                std::fill(acc, acc + len, T(0));
-                bool any = false;
-                for (int k = 0; k < np; ++k) {
-                    const detail::PairRef<T> &p = pr[k];
-                    if (p.K < (s < 0 ? -s : s) || p.md <= d0)
-                        continue;
-                    axpy(acc, p.p + (s + p.K) * p.md + d0, p.w, std::min(p.md - d0, len));
-                    any = true;
-                }
-                if (!any)
-                    continue;
-                const T ca = c2[s < 0 ? -s : s], sa = s < 0 ? -s2[-s] : s2[s];
+        std::fill(im, im + nq8, T(0));
+        for (int k = 0; k < np; ++k) {
+            const detail::PairRef<T> &p = pr[k];
+            for (int s = -p.K; s <= p.K; ++s) {
+                const float *row = p.p + (s + p.K) * p.md;
+                const T ca = p.w * z.c2[s < 0 ? -s : s];
+                const T sa = p.w * (s < 0 ? -z.s2[-s] : z.s2[s]);
                 int j = 0;
-                // q = s + d0 + j < 0 only for the first -(s + d0) columns.
-                for (; j < len && s + d0 + j < 0; ++j) {
-                    re[-(s + d0 + j)] += acc[j] * ca;
-                    im[-(s + d0 + j)] -= acc[j] * sa;
+                // q = s + j < 0 only for the first -s columns.
+                for (; j < p.md && s + j < 0; ++j) {
+                    re[-(s + j)] += T(row[j]) * ca;
+                    im[-(s + j)] -= T(row[j]) * sa;
                 }
-                T *rq = re + (s + d0), *iq = im + (s + d0);
-                for (; j < len; ++j) {
-                    rq[j] += acc[j] * ca;
-                    iq[j] += acc[j] * sa;
+                T *rq = re + s, *iq = im + s;
+                for (; j < p.md; ++j) {
+                    rq[j] += T(row[j]) * ca;
+                    iq[j] += T(row[j]) * sa;
                 }
             }
         }
         return nq8;
     }
 
-    // cos(2 j phi_i), j = 0..K: the marginal is a cosine series in 2 phi_i.
-    int marginal_cosines(T phi_i, T *c2) const noexcept {
+    // cos, sin(2 j phi_i), j = 0..K: the marginal is a cosine series in 2 phi_i.
+    int marginal_cosines(T ci, T si, T *c2, T *s2) const noexcept {
         const int nm = t_->marginal_orders();
-        if (nm == 1) {
-            c2[0] = T(1);
-            return 1;
-        }
-        T s2[kMaxOrderS + 1];
-        multiples(T(2) * phi_i, nm - 1, c2, s2);
+        c2[0] = T(1);
+        s2[0] = T(0);
+        if (nm > 1)
+            multiples_cs(double(ci) * ci - double(si) * si, 2.0 * double(si) * ci, nm - 1, c2, s2);
         return nm;
     }
     T blend_cdf(int off, const T *w, int o, const T *c2, int nm) const noexcept {
@@ -366,6 +509,140 @@ private:
         return sum;
     }
 
+    // The zenith segment k of the marginal at the incident direction z:
+    // node values, end derivatives, width, and whether the cell is proved
+    // non-negative (then the signed integral is the positive one).
+    struct Segment {
+        T f0, f1, d0, d1, width;
+        bool proved;
+    };
+    Segment zenith_segment(const detail::Incident<T> &z, int k) const noexcept {
+        const int n = t_->node_count();
+        const float *nodes = t_->nodes();
+        auto g = [&](int o) { return blend_marginal(z.off, z.w, o, z.c2, z.nm); };
+        Segment s;
+        s.width = T(nodes[k + 1]) - T(nodes[k]);
+        s.f0 = g(k);
+        s.f1 = g(k + 1);
+        catmull_rom_derivatives<T>(nodes, n, k, g, s.f0, s.f1, s.d0, s.d1);
+        s.proved = t_->ringing().marginal_ok[size_t(z.seg) * (n - 1) + k] != 0;
+        return s;
+    }
+    static T segment_mass(const Segment &s) noexcept {
+        if (s.proved)
+            return hermite_segment_integral(s.f0, s.f1, s.d0, s.d1, s.width);
+        return positive_cubic(s.f0, s.f1, s.d0, s.d1).total * s.width;
+    }
+
+    // Incident-side data of the density. On a mu_i segment whose marginal is
+    // proved non-negative the CDF table gives the normaliser directly;
+    // otherwise it is the sum over segments of the integral of max(0, g)
+    // (exact per segment, cubic roots), and a defensive lobe is mixed in.
+    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z) const noexcept {
+        const int n = t_->node_count();
+        if (!catmull_rom_weights(t_->nodes(), n, mu_i, z.off, z.w))
+            return false;
+        z.seg = z.off + 1;
+        z.nm = marginal_cosines(ci, si, z.c2, z.s2);
+        z.exact = t_->ringing().marginal_row_ok[size_t(z.seg)] != 0;
+        if (z.exact) {
+            z.total = blend_cdf(z.off, z.w, n - 1, z.c2, z.nm);
+            z.eps = T(0);
+        } else {
+            T sum = T(0);
+            for (int k = 0; k + 1 < n; ++k)
+                if (t_->nodes()[k + 1] > t_->nodes()[k])
+                    sum += segment_mass(zenith_segment(z, k));
+            z.total = sum;
+            z.eps = T(detail::kDefensiveFraction);
+        }
+        if (!(z.total > T(0)) || !std::isfinite(z.total)) {
+            z.total = T(0);
+            if (!z.exact)
+                z.eps = T(1);  // nothing to sample from g+: the lobe only
+        }
+        return z.total > T(0) || z.eps > T(0);
+    }
+
+    // The floor e_b = max(0, -L_b), L_b = sum_{w>0} w min_b + sum_{w<0} w max_b
+    // over the envelopes of the blended pairs: a lower bound of h on bin b.
+    void azimuth_floor(const detail::PairRef<T> *pr, int np, detail::Floor<T> &fl) const noexcept {
+        const RingingData &rd = t_->ringing();
+        const int bins = rd.bins;
+        fl.bins = bins;
+        fl.symmetric = rd.symmetric;
+        fl.width = T((rd.symmetric ? kPi : kTwoPi) / bins);
+        T L[2 * kEnvelopeBinsPerPi];
+        std::fill(L, L + bins, T(0));
+        for (int k = 0; k < np; ++k) {
+            const float *e = pr[k].w > T(0) ? pr[k].env : pr[k].env + bins;
+            const T w = pr[k].w;
+            for (int b = 0; b < bins; ++b)
+                L[b] += w * T(e[b]);
+        }
+        fl.cum[0] = T(0);
+        for (int b = 0; b < bins; ++b) {
+            fl.e[b] = L[b] < T(0) ? -L[b] : T(0);
+            fl.cum[b + 1] = fl.cum[b] + fl.e[b] * fl.width;
+        }
+        fl.mass = rd.symmetric ? T(2) * fl.cum[bins] : fl.cum[bins];
+        fl.active = fl.mass > T(0);
+    }
+
+    // a_0 = g(mu_o) / 2 pi: the constant term of the azimuthal series.
+    T constant_term(const detail::PairRef<T> *pr, int np, const detail::Incident<T> &z) const
+        noexcept {
+        const int n = t_->node_count();
+        T a0 = T(0);
+        for (int k = 0; k < np; ++k) {
+            const float *m = t_->marginal(pr[k].index / n, pr[k].index % n);
+            T v = T(0);
+            for (int j = 0; j < z.nm; ++j)
+                v += T(m[j]) * z.c2[j];
+            a0 += pr[k].w * v;
+        }
+        return a0;
+    }
+
+    // The sampler's density (docs/sampling.md):
+    //   p = (1 - eps) g+(mu_o) / rho+ * (h+(phi_d) + e(phi_d)) / Z(mu_o) + eps / (4 pi),
+    // Z = 2 pi a_0 + integral of e. Where both certificates hold (no ringing)
+    // eps = 0, e = 0 and this is h / rho = F / rho, at the old cost.
+    T density(const detail::Incident<T> &z, const detail::PairRef<T> *pr, int np, int seg_o,
+              const detail::Frame<T> &f, T h, const detail::Floor<T> *pre) const noexcept {
+        const int n = t_->node_count();
+        const T hp = h > T(0) ? h : T(0);
+        T main = T(0);
+        if (z.total > T(0)) {
+            const bool az_ok = t_->ringing().azimuth_ok[size_t(z.seg) * (n - 1) + seg_o] != 0;
+            if (az_ok && z.exact) {
+                main = hp / (T(kTwoPi) * z.total);
+            } else {
+                const T a0 = constant_term(pr, np, z);
+                if (a0 > T(0)) {
+                    detail::Floor<T> local;
+                    const detail::Floor<T> *fl = pre;
+                    if (!az_ok && !fl) {
+                        azimuth_floor(pr, np, local);
+                        fl = &local;
+                    }
+                    T e = T(0), mass = T(0);
+                    if (!az_ok && fl->active) {
+                        T phi = std::atan2(f.sd, f.cd);
+                        if (phi < T(0))
+                            phi += T(kTwoPi);
+                        e = fl->at(phi);
+                        mass = fl->mass;
+                    }
+                    // The sampler inverts the CDF of h + e (>= 0: e covers h's dips).
+                    const T he = h + e;
+                    main = he > T(0) ? (a0 / z.total) * he / (T(kTwoPi) * a0 + mass) : T(0);
+                }
+            }
+        }
+        return finite_or_zero((T(1) - z.eps) * main + z.eps * T(1.0 / (4.0 * kPi)));
+    }
+
     const Table *t_;
 };
 
@@ -377,72 +654,168 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     const T len = std::sqrt(x * x + y * y + z * z);
     if (!(len > T(0) && len <= std::numeric_limits<T>::max()) || !(u1 == u1) || !(u2 == u2))
         return r;
-    const T mu_i = std::fmin(T(1), std::fmax(T(-1), z / len));
-    const T phi_i = azimuth(y, x);
-    const int n = t_->node_count();
-    const float *nodes = t_->nodes();
     const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
     u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
     u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
+    detail::Frame<T> f;
+    f.mu_i = std::fmin(T(1), std::fmax(T(-1), z / len));
+    const T ri = std::sqrt(x * x + y * y);
+    f.ci = ri > T(0) ? x / ri : T(1);
+    f.si = ri > T(0) ? y / ri : T(0);
+    if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
+        return r;
+    detail::Incident<T> zi;
+    if (!incident(f.mu_i, f.ci, f.si, zi))
+        return r;
 
-    // Zenith: invert the CDF of the spline through the marginal g at the
-    // mu_o nodes (blended over mu_i, evaluated at phi_i).
-    int off;
-    T w[4];
-    if (!catmull_rom_weights(nodes, n, mu_i, off, w))
-        return r;
-    T c2[kMaxOrderS + 1];
-    const int nm = marginal_cosines(phi_i, c2);
-    const T total = blend_cdf(off, w, n - 1, c2, nm);
-    if (!(total > T(0)) || !std::isfinite(total))
-        return r;
-    const T target = u1 * total;
-    // Invariant cdf(lo) <= target < cdf(hi): holds without monotonicity,
-    // so the segment found always carries the target.
-    int lo = 0, hi = n - 1;
-    while (hi - lo > 1) {
-        const int mid = (lo + hi) >> 1;
-        if (blend_cdf(off, w, mid, c2, nm) > target)
-            hi = mid;
-        else
-            lo = mid;
+    // Defensive lobe (only on incident segments whose marginal may ring):
+    // uniform over the sphere, its density counted in pdf().
+    if (zi.eps > T(0)) {
+        if (u1 < zi.eps) {
+            const T v = u1 / zi.eps;
+            const T zo = T(1) - T(2) * v, so = std::sqrt(std::fmax(T(0), T(1) - zo * zo));
+            const T ph = T(kTwoPi) * u2;
+            V wo;
+            wo.x = so * std::cos(ph);
+            wo.y = so * std::sin(ph);
+            wo.z = zo;
+            const EvalPdf<T> ep = eval_pdf(wi, wo);
+            if (!(ep.pdf > T(0)))
+                return r;
+            r.wo = wo;
+            r.pdf = ep.pdf;
+            for (int c = 0; c < 3; ++c) {
+                r.weight.v[c] = ep.value.v[c] / ep.pdf;
+                if (!std::isfinite(r.weight.v[c]))
+                    return BSDFSample<T, V>();
+            }
+            r.valid = true;
+            r.reflection = (zo > T(0) && z > T(0)) || (zo < T(0) && z < T(0));
+            return r;
+        }
+        u1 = std::fmin((u1 - zi.eps) / (T(1) - zi.eps), one_minus);
+    }
+
+    // Zenith: invert the CDF of max(0, g) along mu_o.
+    const int n = t_->node_count();
+    const float *nodes = t_->nodes();
+    const T target = u1 * zi.total;
+    T tt = T(0), dens;
+    int lo = 0;
+    if (zi.exact) {
+        // Signed CDF table (g proved >= 0). Invariant cdf(lo) <= target <
+        // cdf(hi): holds without monotonicity, so the segment found carries
+        // the target.
+        int hi = n - 1;
+        while (hi - lo > 1) {
+            const int mid = (lo + hi) >> 1;
+            if (blend_cdf(zi.off, zi.w, mid, zi.c2, zi.nm) > target)
+                hi = mid;
+            else
+                lo = mid;
+        }
+        const Segment s = zenith_segment(zi, lo);
+        if (s.width > T(0))
+            tt = invert_hermite_integral(
+                s.f0, s.f1, s.d0, s.d1,
+                (target - blend_cdf(zi.off, zi.w, lo, zi.c2, zi.nm)) / s.width, dens);
+    } else {
+        // Walk the segments, summing exactly what incident() summed.
+        T cum = T(0);
+        int last = -1;
+        Segment chosen{};
+        bool found = false;
+        for (int k = 0; k + 1 < n && !found; ++k) {
+            if (!(nodes[k + 1] > nodes[k]))
+                continue;
+            const Segment s = zenith_segment(zi, k);
+            const T m = segment_mass(s);
+            if (!(m > T(0)))
+                continue;
+            last = k;
+            chosen = s;
+            if (cum + m > target)
+                found = true;
+            else
+                cum += m;
+        }
+        if (last < 0)
+            return r;
+        lo = last;
+        const T y = std::fmax(T(0), target - cum) / chosen.width;
+        if (chosen.proved) {
+            tt = invert_hermite_integral(chosen.f0, chosen.f1, chosen.d0, chosen.d1, y, dens);
+        } else {
+            const PositiveCubic<T> pc = positive_cubic(chosen.f0, chosen.f1, chosen.d0, chosen.d1);
+            tt = invert_positive_cubic(pc, std::fmin(y, pc.total), dens);
+        }
     }
     const T x0 = T(nodes[lo]), width = T(nodes[lo + 1]) - x0;
-    auto g = [&](int o) { return blend_marginal(off, w, o, c2, nm); };
-    const T f0 = g(lo), f1 = g(lo + 1);
-    T d0, d1;
-    catmull_rom_derivatives<T>(nodes, n, lo, g, f0, f1, d0, d1);
-    T dens;
-    const T tt = width > T(0)
-                     ? invert_hermite_integral(f0, f1, d0, d1,
-                                               (target - blend_cdf(off, w, lo, c2, nm)) / width, dens)
-                     : T(0);
-    const T mu_o = std::fmin(T(1), std::fmax(T(-1), x0 + tt * width));
+    f.mu_o = std::fmin(T(1), std::fmax(T(-1), x0 + tt * width));
 
-    // Azimuth: the luminance series in phi_d at (mu_i, mu_o, phi_i).
+    // Azimuth: the luminance series in phi_d at (mu_i, mu_o, phi_i), plus the
+    // floor where the cell is not proved non-negative.
     detail::PairRef<T> pr[16];
-    int K, md;
-    const int np = collect(mu_i, mu_o, pr, K, md);
+    int K, md, seg_i, seg_o;
+    const int np = collect(f.mu_i, f.mu_o, pr, K, md, seg_i, seg_o);
     if (!np)
         return r;
     alignas(64) T re[kMaxOrderD + kMaxOrderS + 8], im[kMaxOrderD + kMaxOrderS + 8];
-    const int nq8 = azimuth_series(pr, np, K, md, phi_i, re, im);
-    if (!(re[0] > T(0)))
+    const int nq8 = azimuth_series(pr, np, K, md, zi, re, im);
+    const T a0 = re[0];
+    if (!(a0 > T(0)))
         return r;
-    T h;
-    const T phi_d = sample_complex_series(re, im, t_->reciprocals<T>(), nq8, u2, h);
-    T phi_o = phi_i + phi_d;
-    if (phi_o >= T(kTwoPi))
-        phi_o -= T(kTwoPi);
+    detail::Floor<T> fl;
+    if (!t_->ringing().azimuth_ok[size_t(zi.seg) * (n - 1) + seg_o])
+        azimuth_floor(pr, np, fl);
+    // An isotropic series is even: sample [0, pi] and mirror with half of u2.
+    const bool sym = t_->ringing().symmetric;
+    bool mirror = false;
+    T u = u2;
+    if (sym) {
+        mirror = u2 >= T(0.5);
+        u = std::fmin(mirror ? T(2) * u2 - T(1) : T(2) * u2, one_minus);
+    }
+    const T span = sym ? T(kPi) : T(kTwoPi);
+    const T total = a0 * span + fl.integral(span);
+    const T yt = u * total;
+    const T tol = (sizeof(T) == 4 ? T(1e-6) : T(1e-11)) * total;
+    const T *recip = t_->reciprocals<T>();
+    T a = T(0), b = span, phi = u * span, h = a0;
+    double cph = 1.0, sph = 0.0;
+    for (int it = 0;; ++it) {
+        if (!(phi > a && phi < b))
+            phi = T(0.5) * (a + b);
+        cph = std::cos(double(phi));
+        sph = std::sin(double(phi));
+        T H;
+        series_eval_cs(re, sym ? nullptr : im, recip, nq8, phi, cph, sph, h, H);
+        const T val = h + fl.at(phi), res = H + fl.integral(phi) - yt;
+        if (std::abs(res) <= tol || b - a <= T(4) * std::numeric_limits<T>::epsilon() * span ||
+            it + 1 >= 64)
+            break;
+        if (res < T(0))
+            a = phi;
+        else
+            b = phi;
+        phi = val > T(0) ? phi - res / val : T(0.5) * (a + b);
+    }
+    f.cd = T(cph);
+    f.sd = mirror ? T(-sph) : T(sph);
+    f.valid = true;
 
-    T raw[3] = {h, T(0), T(0)};
-    if (t_->channels() == 3)
-        series_values<3>(pr, np, K, md, phi_o + phi_i, phi_d, raw);
-    const T p = density(raw[0], T(kTwoPi) * total);
+    T raw[3] = {T(0), T(0), T(0)};
+    series(pr, np, K, md, f, raw);
+    const T p = density(zi, pr, np, seg_o, f, raw[0], &fl);
     if (!(p > T(0)))
         return r;
     const Spectrum<T> value = to_rgb(raw);
-    r.wo = from_table_outgoing<V>(mu_o, phi_o);
+    // phi_o = phi_i + phi_d; wo is minus the table's outgoing direction.
+    const T co = f.ci * f.cd - f.si * f.sd, so_ = f.si * f.cd + f.ci * f.sd;
+    const T sin_o = std::sqrt(std::fmax(T(0), T(1) - f.mu_o * f.mu_o));
+    r.wo.x = -sin_o * co;
+    r.wo.y = -sin_o * so_;
+    r.wo.z = -f.mu_o;
     r.pdf = p;
     for (int c = 0; c < 3; ++c) {
         r.weight.v[c] = value.v[c] / p;
@@ -450,7 +823,8 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
             return BSDFSample<T, V>();  // value / pdf overflows T: no usable sample
     }
     r.valid = true;
-    r.reflection = mu_i * mu_o < T(0);
+    // Signs, not the product: it underflows for a denormal wi.z.
+    r.reflection = (f.mu_i > T(0) && f.mu_o < T(0)) || (f.mu_i < T(0) && f.mu_o > T(0));
     return r;
 }
 

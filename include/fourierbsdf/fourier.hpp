@@ -44,6 +44,80 @@ struct TrigLanes {
     }
 };
 
+// The same lanes from cos x and sin x alone (no trig call at all): lanes by
+// rotation, the step cos 8x, sin 8x by three doublings. Used where the
+// query already has the cosine and sine of the angle from the direction
+// vectors.
+struct TrigLanesCS {
+    double c[8], s[8];
+    double c8, s8;
+
+    TrigLanesCS(double cx, double sx) noexcept {
+        double ck = 1.0, sk = 0.0;
+        for (int j = 0; j < 8; ++j) {
+            c[j] = ck;
+            s[j] = sk;
+            double cn = ck * cx - sk * sx;
+            sk = sk * cx + ck * sx;
+            ck = cn;
+        }
+        double c2 = cx * cx - sx * sx, s2 = 2.0 * sx * cx;
+        double c4 = c2 * c2 - s2 * s2, s4 = 2.0 * s2 * c2;
+        c8 = c4 * c4 - s4 * s4;
+        s8 = 2.0 * s4 * c4;
+    }
+    void advance() noexcept {
+        for (int j = 0; j < 8; ++j) {
+            double cn = c[j] * c8 - s[j] * s8;
+            s[j] = s[j] * c8 + c[j] * s8;
+            c[j] = cn;
+        }
+    }
+};
+
+// cos(k x) for k = 0 .. n-1 (and sin(k x) when s is not null) from cos x,
+// sin x; n rounded up to a multiple of 8 is written.
+template <typename T>
+inline void trig_table_cs(double cx, double sx, int n, T *c, T *s) noexcept {
+    TrigLanesCS lanes(cx, sx);
+    for (int k = 0; k < n; k += 8) {
+        for (int j = 0; j < 8; ++j)
+            c[k + j] = T(lanes.c[j]);
+        if (s)
+            for (int j = 0; j < 8; ++j)
+                s[k + j] = T(lanes.s[j]);
+        lanes.advance();
+    }
+}
+
+// h(phi) = sum_q re_q cos(q phi) - im_q sin(q phi) and its integral from 0,
+// H(phi) = re_0 phi + sum_{q>=1} (re_q sin q phi + im_q (cos q phi - 1)) / q,
+// from cos phi, sin phi (one trig pair per call, by the caller). `im` may be
+// null (a cosine series). Arrays zero padded to a multiple of 8, recip[0] = 0.
+template <typename T>
+inline void series_eval_cs(const T *re, const T *im, const T *recip, int n, T phi, double cx,
+                           double sx, T &h, T &H) noexcept {
+    TrigLanesCS lanes(cx, sx);
+    T hv[8] = {0, 0, 0, 0, 0, 0, 0, 0}, Hv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (int k = 0; k < n; k += 8) {
+        if (im) {
+            for (int j = 0; j < 8; ++j) {
+                T c = T(lanes.c[j]), s = T(lanes.s[j]);
+                hv[j] += re[k + j] * c - im[k + j] * s;
+                Hv[j] += (re[k + j] * s + im[k + j] * (c - T(1))) * recip[k + j];
+            }
+        } else {
+            for (int j = 0; j < 8; ++j) {
+                hv[j] += re[k + j] * T(lanes.c[j]);
+                Hv[j] += re[k + j] * T(lanes.s[j]) * recip[k + j];
+            }
+        }
+        lanes.advance();
+    }
+    h = ((hv[0] + hv[4]) + (hv[1] + hv[5])) + ((hv[2] + hv[6]) + (hv[3] + hv[7]));
+    H = re[0] * phi + (((Hv[0] + Hv[4]) + (Hv[1] + Hv[5])) + ((Hv[2] + Hv[6]) + (Hv[3] + Hv[7])));
+}
+
 // cos(k x), sin(k x) for k = k0 .. k0 + n - 1 (n rounded up to a multiple of 8
 // is written: the arrays must have that room).
 template <typename T>

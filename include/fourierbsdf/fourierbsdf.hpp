@@ -6,6 +6,7 @@
 #include "error.hpp"
 #include "spline.hpp"
 #include "fourier.hpp"
+#include "sampling.hpp"
 #include "directions.hpp"
 #include "table.hpp"
 #include "scatfun.hpp"

@@ -23,16 +23,15 @@ template <typename T>
 inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w[4]) noexcept {
     if (!(n >= 2) || !(x >= T(nodes[0]) && x <= T(nodes[n - 1])))
         return false;
-    // upper_bound: first node > x; the segment starts one before it.
-    int lo = 0, hi = n;
-    while (lo < hi) {
-        int mid = (lo + hi) >> 1;
-        if (T(nodes[mid]) <= x)
-            lo = mid + 1;
-        else
-            hi = mid;
+    // Last node <= x (nodes[0] <= x holds): branch-free halving, so the
+    // search costs log2(n) conditional moves and no mispredicted branch.
+    int base = 0, len = n;
+    while (len > 1) {
+        const int half = len >> 1;
+        base = T(nodes[base + half]) <= x ? base + half : base;
+        len -= half;
     }
-    int k = std::min(std::max(lo - 1, 0), n - 2);
+    int k = std::min(base, n - 2);
     T x0 = T(nodes[k]), x1 = T(nodes[k + 1]), width = x1 - x0;
     T t = width > T(0) ? (x - x0) / width : T(0);
     T t2 = t * t, t3 = t2 * t;
@@ -146,6 +145,138 @@ inline T invert_hermite_integral(T f0, T f1, T d0, T d1, T y, T &density,
         t = value != T(0) ? t - r / value : T(0.5) * (a + b);
     }
     density = value;
+    return t;
+}
+
+// The positive part of one Hermite segment p(t) = f0 + d0 t + c2 t^2 + c3 t^3,
+// t in [0, 1] (issue 7: the zenith density is max(0, g), exact per segment).
+// The cubic's sign changes split [0, 1] into at most three pieces; `a`, `b`
+// hold the (at most two) intervals where p >= 0, `cum` the integral of p
+// over the intervals before each one, `total` the integral of max(0, p).
+template <typename T>
+struct PositiveCubic {
+    T f0 = 0, d0 = 0, c2 = 0, c3 = 0;
+    T a[2] = {0, 0}, b[2] = {0, 0}, cum[2] = {0, 0};
+    int count = 0;
+    T total = 0;
+
+    T value(T t) const noexcept { return f0 + t * (d0 + t * (c2 + t * c3)); }
+    T integral(T t) const noexcept {
+        return t * (f0 + t * (T(0.5) * d0 + t * (c2 * T(1.0 / 3.0) + t * (T(0.25) * c3))));
+    }
+};
+
+// Cheap sufficient test for p >= 0 on [0, 1]: non-negative Bernstein
+// coefficients f0, f0 + d0/3, f1 - d1/3, f1.
+template <typename T>
+inline bool hermite_nonnegative(T f0, T f1, T d0, T d1) noexcept {
+    return f0 >= T(0) && f1 >= T(0) && f0 + d0 * T(1.0 / 3.0) >= T(0) &&
+           f1 - d1 * T(1.0 / 3.0) >= T(0);
+}
+
+template <typename T>
+inline PositiveCubic<T> positive_cubic(T f0, T f1, T d0, T d1) noexcept {
+    PositiveCubic<T> pc;
+    pc.f0 = f0;
+    pc.d0 = d0;
+    pc.c2 = T(-3) * f0 + T(3) * f1 - T(2) * d0 - d1;
+    pc.c3 = T(2) * f0 - T(2) * f1 + d0 + d1;
+    if (hermite_nonnegative(f0, f1, d0, d1)) {
+        pc.count = 1;
+        pc.a[0] = T(0);
+        pc.b[0] = T(1);
+        pc.total = pc.integral(T(1));
+        return pc;
+    }
+    // Monotone pieces: split at the roots of p' = d0 + 2 c2 t + 3 c3 t^2.
+    T cuts[4] = {T(0), T(1), T(1), T(1)};
+    int nc = 1;
+    {
+        const T qa = T(3) * pc.c3, qb = T(2) * pc.c2, qc = d0;
+        T r[2];
+        int nr = 0;
+        if (std::abs(qa) > T(1e-12) * (std::abs(qb) + std::abs(qc))) {
+            const T disc = qb * qb - T(4) * qa * qc;
+            if (disc > T(0)) {
+                const T sq = std::sqrt(disc);
+                const T q = qb >= T(0) ? T(-0.5) * (qb + sq) : T(-0.5) * (qb - sq);
+                r[nr++] = q / qa;
+                if (q != T(0))
+                    r[nr++] = qc / q;
+            }
+        } else if (qb != T(0)) {
+            r[nr++] = -qc / qb;
+        }
+        if (nr == 2 && r[0] > r[1])
+            std::swap(r[0], r[1]);
+        for (int k = 0; k < nr; ++k)
+            if (r[k] > cuts[nc - 1] && r[k] < T(1))
+                cuts[nc++] = r[k];
+        cuts[nc] = T(1);
+    }
+    // Roots of p: bisection on each monotone piece with a sign change.
+    T roots[3];
+    int nroot = 0;
+    for (int k = 0; k < nc; ++k) {
+        T lo = cuts[k], hi = cuts[k + 1];
+        T plo = pc.value(lo), phi = pc.value(hi);
+        if ((plo < T(0)) == (phi < T(0)))
+            continue;
+        for (int it = 0; it < 100 && hi - lo > std::numeric_limits<T>::epsilon(); ++it) {
+            const T mid = T(0.5) * (lo + hi);
+            if ((pc.value(mid) < T(0)) == (plo < T(0)))
+                lo = mid;
+            else
+                hi = mid;
+        }
+        roots[nroot++] = T(0.5) * (lo + hi);
+    }
+    // Positive intervals between consecutive roots.
+    T start = T(0);
+    for (int k = 0; k <= nroot; ++k) {
+        const T end = k < nroot ? roots[k] : T(1);
+        if (end > start && pc.value(T(0.5) * (start + end)) > T(0) && pc.count < 2) {
+            pc.a[pc.count] = start;
+            pc.b[pc.count] = end;
+            pc.cum[pc.count] = pc.total;
+            pc.total += pc.integral(end) - pc.integral(start);
+            ++pc.count;
+        }
+        start = end;
+    }
+    return pc;
+}
+
+// Solve integral of max(0, p) from 0 to t = y, 0 <= y <= pc.total: find the
+// positive interval holding y, then Newton-bisection on its (monotone)
+// integral. Returns t; `density` receives p(t) (>= 0).
+template <typename T>
+inline T invert_positive_cubic(const PositiveCubic<T> &pc, T y, T &density,
+                               int max_iterations = 64) noexcept {
+    density = T(0);
+    if (pc.count == 0)
+        return T(0.5);
+    int k = pc.count == 2 && y >= pc.cum[1] ? 1 : 0;
+    T a = pc.a[k], b = pc.b[k];
+    const T base = pc.integral(a) + (y - pc.cum[k]);
+    const T span = pc.integral(b) - pc.integral(a);
+    const T tol = (sizeof(T) == 4 ? T(2e-6) : T(1e-12)) * std::max(pc.total, T(1e-300));
+    T t = span > T(0) ? a + (b - a) * std::min(T(1), std::max(T(0), (y - pc.cum[k]) / span))
+                      : T(0.5) * (a + b);
+    for (int it = 0;; ++it) {
+        if (!(t > a && t < b))
+            t = T(0.5) * (a + b);
+        const T v = pc.value(t), r = pc.integral(t) - base;
+        density = std::max(T(0), v);
+        if (std::abs(r) <= tol || b - a <= T(4) * std::numeric_limits<T>::epsilon() ||
+            it + 1 >= max_iterations)
+            break;
+        if (r < T(0))
+            a = t;
+        else
+            b = t;
+        t = v > T(0) ? t - r / v : T(0.5) * (a + b);
+    }
     return t;
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "error.hpp"
+#include "sampling.hpp"
 #include "spline.hpp"
 
 namespace fbsdf {
@@ -81,12 +82,15 @@ public:
     // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
     template <typename T>
     const T *reciprocals() const noexcept;
+    // Envelopes and cell certificates for sampling ringing series (sampling.hpp).
+    const RingingData &ringing() const noexcept { return ring_; }
 
     // Bytes held in memory by this table.
     size_t memory_bytes() const noexcept {
         return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
                d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
                cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
+               ring_.env.size() * sizeof(float) + ring_.azimuth_ok.size() * 2 +
                d_.metadata.size();
     }
 
@@ -100,6 +104,7 @@ private:
     std::vector<double> cdf_;
     std::vector<double> recip_;
     std::vector<float> recip_f_;
+    RingingData ring_;
 };
 
 template <>
@@ -209,6 +214,7 @@ inline void Table::build_sampling_tables() {
     for (int q = 1; q < nq; ++q)
         recip_[q] = 1.0 / q;
     recip_f_.assign(recip_.begin(), recip_.end());
+    ring_ = build_ringing_data(d_, max_k_, [this](int i, int o) { return marginal(i, o); });
 }
 
 // Defined in scatfun.hpp (included below) so that including this header is
