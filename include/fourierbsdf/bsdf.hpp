@@ -216,14 +216,16 @@ private:
         f.mu_i = std::fmin(T(1), std::fmax(T(-1), zi / li));
         f.mu_o = std::fmin(T(1), std::fmax(T(-1), -zo / lo));
         // Azimuths of wi and of -wo; a direction on the pole gets phi = 0
-        // (as atan2(0, 0)).
-        const T ri = std::sqrt(xi * xi + yi * yi), ro = std::sqrt(xo * xo + yo * yo);
-        const T ci = ri > T(0) ? xi / ri : T(1), si = ri > T(0) ? yi / ri : T(0);
-        const T co = ro > T(0) ? -xo / ro : T(1), so = ro > T(0) ? -yo / ro : T(0);
-        f.ci = ci;
-        f.si = si;
-        f.cd = co * ci + so * si;
-        f.sd = so * ci - co * si;
+        // (as atan2(0, 0)). In double: cos / sin of phi_d from float products
+        // would lose digits that a high-order series amplifies.
+        const double dxi = xi, dyi = yi, dxo = xo, dyo = yo;
+        const double ri = std::sqrt(dxi * dxi + dyi * dyi), ro = std::sqrt(dxo * dxo + dyo * dyo);
+        const double ci = ri > 0 ? dxi / ri : 1.0, si = ri > 0 ? dyi / ri : 0.0;
+        const double co = ro > 0 ? -dxo / ro : 1.0, so = ro > 0 ? -dyo / ro : 0.0;
+        f.ci = T(ci);
+        f.si = T(si);
+        f.cd = T(co * ci + so * si);
+        f.sd = T(so * ci - co * si);
         f.valid = f.mu_i == f.mu_i && f.mu_o == f.mu_o && std::isfinite(f.cd) &&
                   std::isfinite(f.sd) && std::isfinite(ci) && std::isfinite(si);
         return f;
