@@ -187,13 +187,13 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     const int n = int(data.nodes.size());
     const float *nodes = data.nodes.data();
     r.symmetric = max_k == 0;
-    // Envelopes take at most 1/4 of the coefficients. memory (a table
+    // Envelopes take at most 4 times the coefficients. memory (a table
     // must not grow far beyond its file): fewer bins only loosen the floor,
     // the density stays exact.
     const size_t stored = data.pairs.size();
     int per_pi = kEnvelopeBinsPerPi;
     const size_t span = r.symmetric ? 1 : 2;
-    while (per_pi > 1 && stored * 2 * span * size_t(per_pi) > data.coeffs.size() / 4)
+    while (per_pi > 1 && stored * 2 * span * size_t(per_pi) > data.coeffs.size() * 4)
         per_pi >>= 1;
     r.bins = int(span) * per_pi;
     const int bins = r.bins;
