@@ -1,7 +1,8 @@
 // Our eval and pdf on every reference file of ../shared/data equal the values
 // its maker computed (*.ref.txt): to 1e-4 relative, values under 1e-3 of the
 // file's largest compared absolutely at that level (the folder's README); in
-// float to 3e-4. Queries where a channel's series is within float round-off
+// float to 3e-4. The pdf is compared where the table does not ring (see
+// certified()); exact poles of anisotropic tables are skipped (at_pole()). Queries where a channel's series is within float round-off
 // of zero are compared absolutely (see compare()).
 // Also: eval at exact node pairs equals the stored series of the file.
 
@@ -91,6 +92,28 @@ void channel_series(const fbsdf::Table &t, const Vec &wi, const Vec &wo, double 
         }
 }
 
+// Whether the sampler's density at this query is provably the two-step
+// density F+ / rho of the makers (docs/sampling.md): the cell of (mu_i, mu_o)
+// carries the azimuthal certificate and the mu_i segment the marginal one.
+// Elsewhere the table rings and our pdf is, by design (issue 7), the density
+// our sampler really has, which the makers' pdf is not.
+template <typename T>
+bool certified(const fbsdf::Table &t, const Vec &wi, const Vec &wo) {
+    fbsdf::TableAngles<T> a = fbsdf::to_table<T>(wi, wo);
+    int oi, oo;
+    T w[4];
+    if (!a.valid || !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), a.mu_i, oi, w) ||
+        !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), a.mu_o, oo, w))
+        return true;
+    const auto &r = t.ringing();
+    const size_t ns = size_t(t.node_count() - 1), ki = size_t(oi + 1), ko = size_t(oo + 1);
+    return r.azimuth_ok[ki * ns + ko] && r.marginal_row_ok[ki];
+}
+
+// A direction exactly at a pole has no azimuth; on an anisotropic table the
+// maker's value there depends on atan2 of signed zeros, ours takes phi = 0.
+bool at_pole(const Vec &v) { return v.x == 0 && v.y == 0; }
+
 template <typename T>
 void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double rel,
              const std::string &name) {
@@ -102,7 +125,7 @@ void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double 
         pmax = std::max(pmax, std::fabs(l.pdf));
     }
     double worst_v = 0, worst_p = 0;
-    long sign_noise = 0;
+    long sign_noise = 0, ringing = 0, poles = 0;
     for (size_t k = 0; k < ref.size(); ++k) {
         const RefLine &l = ref[k];
         auto ep = bsdf.eval_pdf(l.wi, l.wo);
@@ -117,6 +140,10 @@ void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double 
         for (int c = 0; c < table.channels(); ++c)
             noisy_sign |= table.channels() == 3 && mag[c] > 0 && std::fabs(y[c]) <= 1e-4 * mag[c];
         sign_noise += noisy_sign;
+        if (table.anisotropic() && (at_pole(l.wi) || at_pole(l.wo))) {
+            ++poles;
+            continue;
+        }
         for (int c = 0; c < 3; ++c) {
             double scale = noisy_sign ? vmax : std::max(std::fabs(l.value[c]), 1e-3 * vmax);
             double err = std::fabs(double(ep.value[c]) - l.value[c]) / scale;
@@ -124,6 +151,14 @@ void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double 
             INFO(name << (sizeof(T) == 4 ? " (float)" : " (double)") << " line " << k << " channel " << c << ": ours " << double(ep.value[c])
                       << ", maker " << l.value[c]);
             REQUIRE(err <= rel);
+        }
+        REQUIRE(std::isfinite(double(ep.pdf)));
+        REQUIRE(ep.pdf >= 0);
+        // In the query's own precision too: a float query can fall in the
+        // neighbouring cell when it lies on a node.
+        if (!certified<double>(table, l.wi, l.wo) || !certified<T>(table, l.wi, l.wo)) {
+            ++ringing;
+            continue;
         }
         double pscale = std::max(std::fabs(l.pdf), 1e-3 * pmax);
         double perr = std::fabs(double(ep.pdf) - l.pdf) / pscale;
@@ -133,8 +168,11 @@ void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double 
     }
     WARN(name << " (" << (sizeof(T) == 4 ? "float" : "double") << "): " << ref.size()
               << " queries, worst relative error eval " << worst_v << ", pdf " << worst_p << "; "
-              << sign_noise << " queries with a channel series within float round-off of 0 (compared absolutely)");
+              << ringing << " queries where the table rings (pdf not compared: issue 7), " << poles
+              << " at a pole of an anisotropic table (not compared), " << sign_noise << " queries with a channel series within float round-off of 0 (compared absolutely)");
     CHECK(sign_noise <= long(ref.size()) / 4);
+    CHECK(long(ref.size()) - ringing - poles >= 20);  // the pdf was compared somewhere
+    CHECK(poles < long(ref.size()) / 20);
 }
 
 }  // namespace
