@@ -2,7 +2,8 @@
 // the sample's pdf and weight with pdf() and eval(); pdf integrates to 1.
 //
 // Chi-square: 1e6 samples per case, 16 x 32 cells over (cos theta_o, phi_o),
-// fixed seeds, overall significance 0.01 over all kChi2Cases cases of this
+// 6 x 6 x 64 quadrature points per cell (the sampler's piecewise-constant floor
+// on ringing cells needs them), fixed seeds, overall significance 0.01 over all kChi2Cases cases of this
 // file with the Sidak correction (per case 1 - 0.99^(1/kChi2Cases)).
 
 #include <catch2/catch.hpp>
@@ -58,7 +59,7 @@ void chi2_case(const Case &c, uint64_t seed) {
         for (double phi : c.phis)
             for (double mu : kIncidentCosines) {
                 Vec3 wi = direction<Vec3>(side * mu, phi);
-                Chi2Result r = chi2_test(bsdf, wi, 1000000, ++seed, 16, 32);
+                Chi2Result r = chi2_test(bsdf, wi, 1000000, ++seed, 16, 32, 6);
                 INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": " << r.describe()
                             << " (alpha per case " << alpha << ")");
                 CHECK(r.problem.empty());
