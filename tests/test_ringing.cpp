@@ -165,12 +165,8 @@ TEST_CASE("pdf integrates to 1 on ringing tables", "[ringing]") {
             for (double phi : c.phis)
                 for (double mu : {1.0, 0.7, 0.5, 0.1, 0.02}) {
                     Vec3 wi = direction<Vec3>(side * mu, phi);
-                    std::vector<double> cells = integrate_pdf_cells(bsdf, wi, 32, 64, 2);
-                    double sum = 0;
-                    for (double e : cells)
-                        sum += e;
                     INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi);
-                    CHECK(sum == Approx(1.0).margin(1e-3));
+                    CHECK(pdf_integral(bsdf, wi) == Approx(1.0).margin(1e-3));
                 }
     }
 }

@@ -136,6 +136,15 @@ std::vector<double> integrate_pdf_cells(const fbsdf::BSDF<T> &bsdf, const V &wi,
     return e;
 }
 
+// Integral of pdf over the whole sphere (32 x 64 cells, 2 x 2 pieces each).
+template <typename T, typename V>
+double pdf_integral(const fbsdf::BSDF<T> &bsdf, const V &wi) {
+    double sum = 0;
+    for (double e : integrate_pdf_cells(bsdf, wi, 32, 64, 2))
+        sum += e;
+    return sum;
+}
+
 template <typename T, typename V>
 Chi2Result chi2_test(const fbsdf::BSDF<T> &bsdf, const V &wi, long samples, uint64_t seed,
                      int nt = 10, int np = 20, int sub = 2) {
