@@ -44,7 +44,10 @@ public:
         if (!in_)
             throw Error(path + ": cannot open file");
         in_.seekg(0, std::ios::end);
-        size_ = uint64_t(in_.tellg());
+        const std::streamoff end = in_.tellg();
+        if (end < 0)
+            throw Error(path + ": cannot determine the file's size (not a regular file?)");
+        size_ = uint64_t(end);
         in_.seekg(0, std::ios::beg);
     }
     uint64_t size() const noexcept { return size_; }
@@ -67,6 +70,16 @@ public:
         read_bytes(dst, count * 4, field);
         if (!host_is_little_endian())
             byteswap4(dst, size_t(count));
+    }
+    // Moves to byte `at` (random access: the .fbsdf reader reads one section
+    // at a time, at the offsets of its directory).
+    void seek(uint64_t at, const std::string &field) {
+        if (at > size_)
+            throw Error(path_ + ": " + field + ": offset " + std::to_string(at) +
+                        " lies past the end of the file (" + std::to_string(size_) + " bytes)");
+        if (!in_.seekg(std::streamoff(at), std::ios::beg))
+            throw Error(path_ + ": " + field + ": seek error");
+        pos_ = at;
     }
     void skip(uint64_t bytes, const std::string &field) {
         if (bytes > size_ - pos_)

@@ -230,23 +230,34 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
             offset += count;
         }
     if (opt.sampling_tables) {
+        // Section 5.5: the tables of the coefficients as stored, so for f16
+        // those of the rounded values (what a reader of COEF rebuilds). The
+        // marginal M_j = A[-j, j] is a coefficient, so rounding it rounds the
+        // marginal; the CDF integrates the spline as Table does.
         sec.push_back({kTagSamp, {}});
         ByteWriter &sw = sec.back().w;
         const int nm = t.marginal_orders();
+        auto stored = [f16](float v) { return f16 ? half_to_float(float_to_half(v)) : v; };
         for (int i = 0; i < n; ++i)
             for (int o = 0; o < n; ++o)
                 for (int j = 0; j < nm; ++j)
-                    sw.f32(t.marginal(i, o)[j]);
+                    sw.f32(stored(t.marginal(i, o)[j]));
         while (sw.bytes.size() % 8)
             sw.u8(0);
+        std::vector<double> cdf(size_t(n) * n * nm), values(n), cum(n);
         for (int i = 0; i < n; ++i)
-            for (int o = 0; o < n; ++o)
-                for (int j = 0; j < nm; ++j) {
-                    double v = t.cdf(i, o)[j];
-                    uint64_t bits;
-                    std::memcpy(&bits, &v, 8);
-                    sw.u64(bits);
-                }
+            for (int j = 0; j < nm; ++j) {
+                for (int o = 0; o < n; ++o)
+                    values[o] = stored(t.marginal(i, o)[j]);
+                integrate_catmull_rom(t.nodes(), n, values.data(), cum.data());
+                for (int o = 0; o < n; ++o)
+                    cdf[(size_t(i) * n + o) * nm + j] = cum[o];
+            }
+        for (double v : cdf) {
+            uint64_t bits;
+            std::memcpy(&bits, &v, 8);
+            sw.u64(bits);
+        }
     }
     sec.push_back({kTagMeta, {}});
     const std::string meta = metadata_json(t.metadata());
@@ -298,14 +309,100 @@ inline void save_fbsdf(const Table &t, const std::string &path, const FbsdfOptio
 
 namespace detail {
 
-inline FbsdfHeader parse_fbsdf_header(const unsigned char *b, uint64_t size,
-                                      const std::string &name) {
+// Random access to the bytes of an .fbsdf file, held in memory or read from
+// disk on demand: the reader takes one section at a time (section 6), so a
+// file is never held whole while it is decoded. Callers check the bounds.
+class MemoryBytes {
+public:
+    MemoryBytes(const unsigned char *data, uint64_t size) : data_(data), size_(size) {}
+    uint64_t size() const noexcept { return size_; }
+    void read(uint64_t at, void *dst, uint64_t bytes, const std::string &) const {
+        if (bytes > 0)
+            std::memcpy(dst, data_ + at, size_t(bytes));
+    }
+
+private:
+    const unsigned char *data_;
+    uint64_t size_;
+};
+
+class FileBytes {
+public:
+    explicit FileBytes(const std::string &path) : in_(path) {}
+    uint64_t size() const noexcept { return in_.size(); }
+    void read(uint64_t at, void *dst, uint64_t bytes, const std::string &field) {
+        in_.seek(at, field);
+        in_.read_bytes(dst, bytes, field);
+    }
+
+private:
+    FileReader in_;
+};
+
+// Large sections (COEF as f16, SAMP, unknown tags) are read in pieces of
+// this many bytes (a multiple of 8: no f16, f32 or f64 value straddles two).
+constexpr uint64_t kFbsdfChunk = uint64_t(1) << 18;
+
+// The reader's limit on the dense per-pair arrays (section 6): every one of
+// the n^2 pairs costs a 12-byte entry and its sampling tables (section 5.5,
+// 12 (maxK + 1) bytes) in memory, even where the sparse file stores nothing.
+constexpr uint64_t kGridBytesPerFileByte = 32, kGridBytesFloor = uint64_t(16) << 20;
+
+inline uint64_t grid_bytes(uint64_t nodes, uint64_t max_k) {
+    return nodes * nodes * 12 * (max_k + 2);  // <= 65535^2 * 12 * 257 < 2^44
+}
+
+struct Span {
+    uint64_t offset = 0, size = 0;
+    uint32_t crc = 0;
+    bool present = false;
+};
+
+inline Error crc_error(const std::string &name, const std::string &tag) {
+    return Error(name + ": section " + tag + ": CRC-32 does not match (section corrupt)");
+}
+
+// Reads a whole section into `dst` and checks its CRC-32.
+template <typename Source>
+void read_section(Source &src, const Span &s, void *dst, const std::string &tag,
+                  const std::string &name) {
+    src.read(s.offset, dst, s.size, "section " + tag);
+    if (crc32(dst, size_t(s.size)) != s.crc)
+        throw crc_error(name, tag);
+}
+
+// Reads a section piece by piece, handing each to each(bytes, count, position
+// in the section), then checks its CRC-32. Callers defer errors about the
+// content until this returns, so that a corrupt section reads as corrupt.
+template <typename Source, typename Each>
+void stream_section(Source &src, const Span &s, const std::string &tag, const std::string &name,
+                    Each &&each) {
+    std::vector<unsigned char> buf(size_t(std::min(s.size, kFbsdfChunk)));
+    uint32_t crc = 0;
+    for (uint64_t done = 0; done < s.size;) {
+        const uint64_t len = std::min(s.size - done, kFbsdfChunk);
+        src.read(s.offset + done, buf.data(), len, "section " + tag);
+        crc = crc32(buf.data(), size_t(len), crc);
+        each(static_cast<const unsigned char *>(buf.data()), len, done);
+        done += len;
+    }
+    if (crc != s.crc)
+        throw crc_error(name, tag);
+}
+
+// Reads and checks the header and the directory (sections 3, 4); `dir`
+// receives the directory's bytes.
+template <typename Source>
+FbsdfHeader read_header(Source &src, const std::string &name, std::vector<unsigned char> &dir) {
     auto fail = [&](const std::string &field, const std::string &msg) {
         return Error(name + ": " + field + ": " + msg);
     };
+    const uint64_t size = src.size();
     if (size < kFbsdfHeaderBytes)
         throw fail("header", "file has " + std::to_string(size) +
                                  " bytes, the .fbsdf header alone needs 64");
+    unsigned char b[kFbsdfHeaderBytes];
+    src.read(0, b, kFbsdfHeaderBytes, "header");
     if (std::memcmp(b, kFbsdfMagic, 8) != 0)
         throw fail("magic", "not an .fbsdf file (expected the bytes 89 46 42 53 44 46 0D 0A)");
     FbsdfHeader h;
@@ -351,41 +448,42 @@ inline FbsdfHeader parse_fbsdf_header(const unsigned char *b, uint64_t size,
     if (h.sections < 5 || h.sections > 64)
         throw fail("sections", "expected 5 .. 64 directory entries, got " +
                                    std::to_string(h.sections));
+    if (get_u32(b + 60) != 0)
+        throw fail("reserved", "header bytes 60 .. 63 must be zero, got " +
+                                   std::to_string(get_u32(b + 60)));
     const uint64_t dir_end = kFbsdfHeaderBytes + uint64_t(h.sections) * kFbsdfEntryBytes;
     if (dir_end > size)
         throw fail("directory", "file ends at byte " + std::to_string(size) +
                                     ", the section directory needs " + std::to_string(dir_end));
+    dir.resize(size_t(dir_end - kFbsdfHeaderBytes));  // <= 64 entries
+    src.read(kFbsdfHeaderBytes, dir.data(), dir.size(), "directory");
     uint32_t crc = crc32(b, 56);
-    crc = crc32(b + kFbsdfHeaderBytes, size_t(dir_end - kFbsdfHeaderBytes), crc);
+    crc = crc32(dir.data(), dir.size(), crc);
     if (crc != get_u32(b + 56))
         throw fail("header checksum", "CRC-32 of the header and directory does not match "
                                       "(file corrupt)");
     return h;
 }
 
-}  // namespace detail
-
-// Decodes a whole .fbsdf file held in memory; `name` appears in errors.
-inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::string &name) {
-    using namespace detail;
+template <typename Source>
+Table decode_fbsdf_from(Source &src, const std::string &name) {
     auto fail = [&](const std::string &field, const std::string &msg) {
         return Error(name + ": " + field + ": " + msg);
     };
-    const FbsdfHeader h = parse_fbsdf_header(b, size, name);
+    std::vector<unsigned char> dir;
+    const FbsdfHeader h = read_header(src, name, dir);
+    const uint64_t size = src.size();
     const uint64_t n = h.nodes, C = h.channels;
     const bool f16 = (h.flags & kFlagF16) != 0;
 
     // Directory (section 4): required sections once each, aligned, inside the
-    // file, not overlapping, checksums correct. Unknown tags are skipped.
-    struct Span {
-        uint64_t offset = 0, size = 0;
-        bool present = false;
-    };
+    // file, not overlapping. A section's CRC-32 is checked when it is read;
+    // those of unknown tags here, which are otherwise skipped.
     Span node, rows, pair, coef, samp, meta;
     std::vector<std::pair<uint64_t, uint64_t>> spans;
-    const uint64_t dir_end = kFbsdfHeaderBytes + uint64_t(h.sections) * kFbsdfEntryBytes;
+    const uint64_t dir_end = kFbsdfHeaderBytes + dir.size();
     for (uint32_t k = 0; k < h.sections; ++k) {
-        const unsigned char *e = b + kFbsdfHeaderBytes + k * kFbsdfEntryBytes;
+        const unsigned char *e = dir.data() + k * kFbsdfEntryBytes;
         const uint32_t tag = get_u32(e), crc = get_u32(e + 4);
         const uint64_t off = get_u64(e + 8), len = get_u64(e + 16);
         const std::string where = "section " + tag_name(tag);
@@ -399,8 +497,6 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
             if (off < s.first + s.second && s.first < off + len)
                 throw fail(where, "overlaps another section");
         spans.push_back({off, len});
-        if (crc32(b + off, size_t(len)) != crc)
-            throw fail(where, "CRC-32 does not match (section corrupt)");
         Span *dst = tag == kTagNode   ? &node
                     : tag == kTagRows ? &rows
                     : tag == kTagPair ? &pair
@@ -408,11 +504,14 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
                     : tag == kTagSamp ? &samp
                     : tag == kTagMeta ? &meta
                                       : nullptr;
-        if (!dst)
+        if (!dst) {
+            stream_section(src, Span{off, len, crc, true}, tag_name(tag), name,
+                           [](const unsigned char *, uint64_t, uint64_t) {});
             continue;
+        }
         if (dst->present)
             throw fail(where, "appears twice");
-        *dst = {off, len, true};
+        *dst = {off, len, crc, true};
     }
     const char *names[] = {"NODE", "ROWS", "PAIR", "COEF", "META"};
     const Span *req[] = {&node, &rows, &pair, &coef, &meta};
@@ -423,6 +522,9 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
         throw fail("section SAMP", samp.present ? "present but flag 8 is not set"
                                                 : "flag 8 is set but the section is missing");
 
+    // Every size follows from the header (and ROWS for PAIR) and is checked
+    // before anything is allocated; all sections lie inside the file, so no
+    // buffer exceeds the file's length.
     auto expect_size = [&](const Span &s, uint64_t bytes, const char *tag) {
         if (s.size != bytes)
             throw fail(std::string("section ") + tag,
@@ -431,23 +533,40 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
     expect_size(node, 4 * n, "NODE");
     expect_size(rows, 8 * n, "ROWS");
     expect_size(coef, (f16 ? 2 : 4) * h.coefficients, "COEF");
+    const uint64_t samp_words = n * n * (uint64_t(h.max_order_s) + 1);
+    const uint64_t samp_cdf_at = (4 * samp_words + 7) / 8 * 8;
+    if (samp.present)
+        expect_size(samp, samp_cdf_at + 8 * samp_words, "SAMP");
+    // A sparse file may describe a grid far larger than itself (empty rows
+    // cost 8 bytes each): refuse what no real table needs (section 6).
+    const uint64_t grid = grid_bytes(n, h.max_order_s);
+    if (grid > kGridBytesFloor && (grid - kGridBytesFloor) / kGridBytesPerFileByte >= size)
+        throw fail("nodes", std::to_string(n) + " nodes and max K " +
+                                std::to_string(h.max_order_s) + " need " + std::to_string(grid) +
+                                " bytes of per-pair tables for a file of " +
+                                std::to_string(size) + " bytes; this reader accepts at most " +
+                                std::to_string(kGridBytesPerFileByte) + " x the file size + " +
+                                std::to_string(kGridBytesFloor >> 20) + " MiB");
 
     TableData d;
     d.channels = int(C);
     d.eta = h.eta;
     d.alpha[0] = h.alpha[0];
     d.alpha[1] = h.alpha[1];
+    // NODE and an f32 COEF are arrays of their element type (section 1): read
+    // straight into the table's storage.
     d.nodes.resize(size_t(n));
-    for (uint64_t k = 0; k < n; ++k)
-        d.nodes[size_t(k)] = get_f32(b + node.offset + 4 * k);
+    read_section(src, node, d.nodes.data(), "NODE", name);
+    if (!host_is_little_endian())
+        byteswap4(d.nodes.data(), d.nodes.size());
 
     // ROWS and PAIR (section 5.2, 5.3): canonical, so offsets are the
     // running sum of the block sizes in pair order.
-    d.pairs.assign(size_t(n * n), TableData::Pair());
-    uint64_t entries = 0, running = 0;
-    uint32_t seen_ms = 0, seen_md = 0;
+    std::vector<unsigned char> rb(size_t(rows.size));
+    read_section(src, rows, rb.data(), "ROWS", name);
+    uint64_t entries = 0;
     for (uint64_t i = 0; i < n; ++i) {
-        const unsigned char *r = b + rows.offset + 8 * i;
+        const unsigned char *r = rb.data() + 8 * i;
         const uint32_t first = get_u32(r);
         const uint16_t begin = get_u16(r + 4), end = get_u16(r + 6);
         const std::string where = "ROWS[" + std::to_string(i) + "]";
@@ -461,39 +580,45 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
         entries += end - begin;
     }
     expect_size(pair, 8 * entries, "PAIR");
-    for (uint64_t i = 0; i < n; ++i) {
-        const unsigned char *r = b + rows.offset + 8 * i;
-        const uint32_t first = get_u32(r);
-        const uint16_t begin = get_u16(r + 4), end = get_u16(r + 6);
-        for (uint32_t o = begin; o < end; ++o) {
-            const unsigned char *e = b + pair.offset + 8 * (uint64_t(first) + (o - begin));
-            const uint32_t off = get_u32(e), ms = get_u16(e + 4), md = get_u16(e + 6);
-            const std::string where =
-                "PAIR (" + std::to_string(i) + ", " + std::to_string(o) + ")";
-            if ((ms == 0) != (md == 0))
-                throw fail(where, "ms and md must both be zero or both positive");
-            if (ms % 2 == 0 && ms != 0)
-                throw fail(where, "ms = " + std::to_string(ms) + " is even");
-            if (ms > 2 * h.max_order_s + 1 || md > h.max_order_d)
-                throw fail(where, "orders " + std::to_string(ms) + " x " + std::to_string(md) +
-                                      " exceed the header's maxima " +
-                                      std::to_string(2 * h.max_order_s + 1) + " x " +
-                                      std::to_string(h.max_order_d));
-            if (md == 0) {
-                if (off != 0)
-                    throw fail(where, "empty pair with a non-zero offset");
-                continue;
+    d.pairs.assign(size_t(n * n), TableData::Pair());
+    uint64_t running = 0;
+    uint32_t seen_ms = 0, seen_md = 0;
+    {
+        std::vector<unsigned char> pb(size_t(pair.size));
+        read_section(src, pair, pb.data(), "PAIR", name);
+        const unsigned char *e = pb.data();
+        for (uint64_t i = 0; i < n; ++i) {
+            const uint16_t begin = get_u16(rb.data() + 8 * i + 4), end = get_u16(rb.data() + 8 * i + 6);
+            for (uint32_t o = begin; o < end; ++o, e += 8) {
+                const uint32_t off = get_u32(e), ms = get_u16(e + 4), md = get_u16(e + 6);
+                const std::string where =
+                    "PAIR (" + std::to_string(i) + ", " + std::to_string(o) + ")";
+                if ((ms == 0) != (md == 0))
+                    throw fail(where, "ms and md must both be zero or both positive");
+                if (ms % 2 == 0 && ms != 0)
+                    throw fail(where, "ms = " + std::to_string(ms) + " is even");
+                if (ms > 2 * h.max_order_s + 1 || md > h.max_order_d)
+                    throw fail(where, "orders " + std::to_string(ms) + " x " + std::to_string(md) +
+                                          " exceed the header's maxima " +
+                                          std::to_string(2 * h.max_order_s + 1) + " x " +
+                                          std::to_string(h.max_order_d));
+                if (md == 0) {
+                    if (off != 0)
+                        throw fail(where, "empty pair with a non-zero offset");
+                    continue;
+                }
+                if (off != running)
+                    throw fail(where, "offset " + std::to_string(off) + ", expected " +
+                                          std::to_string(running) +
+                                          " (blocks are stored in order)");
+                running += C * ms * md;
+                if (running > h.coefficients)
+                    throw fail(where, "coefficients run past the header's count " +
+                                          std::to_string(h.coefficients));
+                d.pairs[size_t(i * n + o)] = {off, ms, md};
+                seen_ms = std::max(seen_ms, ms);
+                seen_md = std::max(seen_md, md);
             }
-            if (off != running)
-                throw fail(where, "offset " + std::to_string(off) + ", expected " +
-                                      std::to_string(running) + " (blocks are stored in order)");
-            running += C * ms * md;
-            if (running > h.coefficients)
-                throw fail(where, "coefficients run past the header's count " +
-                                      std::to_string(h.coefficients));
-            d.pairs[size_t(i * n + o)] = {off, ms, md};
-            seen_ms = std::max(seen_ms, ms);
-            seen_md = std::max(seen_md, md);
         }
     }
     if (running != h.coefficients)
@@ -505,15 +630,24 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
                                      std::to_string(seen_ms / 2) + " x " + std::to_string(seen_md));
 
     d.coeffs.resize(size_t(h.coefficients));
-    const unsigned char *cp = b + coef.offset;
-    for (uint64_t k = 0; k < h.coefficients; ++k) {
-        float v = f16 ? half_to_float(get_u16(cp + 2 * k)) : get_f32(cp + 4 * k);
-        if (!std::isfinite(v))
-            throw fail("COEF[" + std::to_string(k) + "]", "not a finite number");
-        d.coeffs[size_t(k)] = v;
+    if (f16) {
+        float *out = d.coeffs.data();
+        stream_section(src, coef, "COEF", name,
+                       [&](const unsigned char *p, uint64_t len, uint64_t) {
+                           for (uint64_t k = 0; k + 1 < len; k += 2)
+                               *out++ = half_to_float(get_u16(p + k));
+                       });
+    } else {
+        read_section(src, coef, d.coeffs.data(), "COEF", name);
+        if (!host_is_little_endian())
+            byteswap4(d.coeffs.data(), d.coeffs.size());
     }
+    for (size_t k = 0; k < d.coeffs.size(); ++k)
+        if (!std::isfinite(d.coeffs[k]))
+            throw fail("COEF[" + std::to_string(k) + "]", "not a finite number");
 
-    d.metadata.assign(reinterpret_cast<const char *>(b + meta.offset), size_t(meta.size));
+    d.metadata.resize(size_t(meta.size));
+    read_section(src, meta, &d.metadata[0], "META", name);
     size_t at = 0;
     if (!json::valid_utf8(d.metadata, at))
         throw fail("section META", "invalid UTF-8 at byte " + std::to_string(at));
@@ -525,27 +659,57 @@ inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::stri
     if (samp.present) {
         // Section 5.5: the reader rebuilds the sampling tables and checks that
         // the stored ones agree (relative 1e-5), so a stale SAMP is caught.
-        const uint64_t words = n * n * uint64_t(t.marginal_orders());
-        expect_size(samp, (4 * words + 7) / 8 * 8 + 8 * words, "SAMP");
-        const unsigned char *sp = b + samp.offset;
-        const uint64_t cdf_at = (4 * words + 7) / 8 * 8;
-        const int nm = t.marginal_orders();
-        for (uint64_t k = 0; k < words; ++k) {
+        const uint64_t nm = uint64_t(t.marginal_orders());
+        uint64_t bad = UINT64_MAX;
+        bool bad_padding = false;
+        auto entry_ok = [&](uint64_t k, bool is_cdf, const unsigned char *p) {
             const uint64_t pair_index = k / nm, j = k % nm;
             const int i = int(pair_index / n), o = int(pair_index % n);
-            double m = get_f32(sp + 4 * k);
-            uint64_t bits = get_u64(sp + cdf_at + 8 * k);
+            if (!is_cdf) {
+                const double m = get_f32(p), m0 = t.marginal(i, o)[j];
+                return std::abs(m - m0) <= 1e-5 * (std::abs(m0) + 1e-30);
+            }
+            const uint64_t bits = get_u64(p);
             double c;
             std::memcpy(&c, &bits, 8);
-            double m0 = t.marginal(i, o)[j], c0 = t.cdf(i, o)[j];
-            double scale = std::abs(t.cdf(i, int(n) - 1)[0]) + 1e-30;
-            if (!(std::abs(m - m0) <= 1e-5 * (std::abs(m0) + 1e-30)) ||
-                !(std::abs(c - c0) <= 1e-5 * scale))
-                throw fail("section SAMP", "entry " + std::to_string(k) +
-                                               " disagrees with the coefficients");
-        }
+            const double c0 = t.cdf(i, o)[j];
+            const double scale = std::abs(t.cdf(i, int(n) - 1)[0]) + 1e-30;
+            return std::abs(c - c0) <= 1e-5 * scale;
+        };
+        stream_section(src, samp, "SAMP", name,
+                       [&](const unsigned char *p, uint64_t len, uint64_t pos) {
+                           for (uint64_t q = 0; q < len;) {
+                               const uint64_t x = pos + q;
+                               if (x < 4 * samp_words) {
+                                   if (bad == UINT64_MAX && !entry_ok(x / 4, false, p + q))
+                                       bad = x / 4;
+                                   q += 4;
+                               } else if (x < samp_cdf_at) {
+                                   bad_padding = bad_padding || p[q] != 0;
+                                   q += 1;
+                               } else {
+                                   const uint64_t k = (x - samp_cdf_at) / 8;
+                                   if (bad == UINT64_MAX && !entry_ok(k, true, p + q))
+                                       bad = samp_words + k;
+                                   q += 8;
+                               }
+                           }
+                       });
+        if (bad_padding)
+            throw fail("section SAMP", "padding after the marginals must be zero");
+        if (bad != UINT64_MAX)
+            throw fail("section SAMP", "entry " + std::to_string(bad) +
+                                           " disagrees with the coefficients");
     }
     return t;
+}
+
+}  // namespace detail
+
+// Decodes a whole .fbsdf file held in memory; `name` appears in errors.
+inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::string &name) {
+    detail::MemoryBytes src(b, size);
+    return detail::decode_fbsdf_from(src, name);
 }
 
 inline bool is_fbsdf_file(const std::string &path) {
@@ -562,15 +726,19 @@ inline std::vector<unsigned char> read_file_bytes(const std::string &path) {
     return bytes;
 }
 
+// Reads an .fbsdf file one section at a time (section 6): the transient
+// memory is one section (or a piece of kFbsdfChunk bytes), not the file.
 inline Table read_fbsdf(const std::string &path) {
-    const std::vector<unsigned char> bytes = read_file_bytes(path);
-    return decode_fbsdf(bytes.data(), bytes.size(), path);
+    detail::FileBytes src(path);
+    return detail::decode_fbsdf_from(src, path);
 }
 
-// The checked header of an .fbsdf file (what `fbsdf info` reports).
+// The checked header of an .fbsdf file (what `fbsdf info` reports); reads
+// only the header and the directory.
 inline FbsdfHeader read_fbsdf_header(const std::string &path) {
-    const std::vector<unsigned char> bytes = read_file_bytes(path);
-    return detail::parse_fbsdf_header(bytes.data(), bytes.size(), path);
+    detail::FileBytes src(path);
+    std::vector<unsigned char> dir;
+    return detail::read_header(src, path, dir);
 }
 
 }  // namespace fbsdf
