@@ -212,3 +212,271 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
         CHECK(zero_value < valid / 10);
     }
 }
+
+// ---------------------------------------------------------------------------
+// The per-cell certificates (sampling.hpp): a certified cell must really be
+// non-negative, and the Bernstein control series must prove what the older
+// envelope rule (kept below as the reference) cannot.
+
+namespace {
+
+// Luminance coefficients of the blend at (mu_i, mu_o), weights and sums in T.
+template <typename T>
+struct Blend {
+    int K = 0, md = 0;
+    std::vector<T> a;  // (2K + 1) x md
+    T scale = 0;       // sum |w A|: the rounding scale of the blend in T
+};
+
+template <typename T>
+Blend<T> blend_at(const fbsdf::Table &t, double mu_i, double mu_o) {
+    Blend<T> r;
+    int oi, oo;
+    T wi[4], wo[4];
+    const int n = t.node_count();
+    if (!fbsdf::catmull_rom_weights(t.nodes(), n, T(mu_i), oi, wi) ||
+        !fbsdf::catmull_rom_weights(t.nodes(), n, T(mu_o), oo, wo))
+        return r;
+    r.K = t.max_order_s();
+    r.md = t.max_order_d();
+    r.a.assign(size_t(2 * r.K + 1) * r.md, T(0));
+    for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) {
+            const int i = oi + a, o = oo + b;
+            if (i < 0 || i >= n || o < 0 || o >= n)
+                continue;
+            const auto &p = t.pair(i, o);
+            const int K = int(p.ms / 2), md = int(p.md);
+            for (int s = -K; s <= K; ++s)
+                for (int d = 0; d < md; ++d) {
+                    const T v = wi[a] * wo[b] * T(t.coeffs(p)[(s + K) * md + d]);
+                    r.a[size_t(s + r.K) * r.md + d] += v;
+                    r.scale += std::abs(v);
+                }
+        }
+    return r;
+}
+
+// sum_s sum_d a cos(s phi_s + d phi_d), phi_s = phi_d + 2 phi_i, in T.
+template <typename T>
+T blend_series(const Blend<T> &b, double phi_i, double phi_d) {
+    T v = 0;
+    for (int s = -b.K; s <= b.K; ++s) {
+        const double x0 = s * (phi_d + 2 * phi_i);
+        const double c1 = std::cos(phi_d), s1 = std::sin(phi_d);
+        double c = std::cos(x0), sn = std::sin(x0);
+        for (int d = 0; d < b.md; ++d) {
+            v += b.a[size_t(s + b.K) * b.md + d] * T(c);
+            const double cn = c * c1 - sn * s1;
+            sn = sn * c1 + c * s1;
+            c = cn;
+        }
+    }
+    return v;
+}
+
+// The marginal g / 2 pi = sum_j M_j cos(2 j phi_i) blended at (mu_i, mu_o), in T.
+template <typename T>
+T blend_marginal(const fbsdf::Table &t, double mu_i, double mu_o, double phi_i, T &scale) {
+    int oi, oo;
+    T wi[4], wo[4];
+    const int n = t.node_count();
+    scale = 0;
+    if (!fbsdf::catmull_rom_weights(t.nodes(), n, T(mu_i), oi, wi) ||
+        !fbsdf::catmull_rom_weights(t.nodes(), n, T(mu_o), oo, wo))
+        return 0;
+    T v = 0;
+    for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) {
+            const int i = oi + a, o = oo + b;
+            if (i < 0 || i >= n || o < 0 || o >= n)
+                continue;
+            const float *m = t.marginal(i, o);
+            for (int j = 0; j < t.marginal_orders(); ++j) {
+                const T x = wi[a] * wo[b] * T(m[j]) * T(std::cos(2 * j * phi_i));
+                v += x;
+                scale += std::abs(x);
+            }
+        }
+    return v;
+}
+
+// The envelope rule alone (the only certificate before the control series):
+// per bin, sum_{w>0} w min + sum_{w<0} w max in Bernstein form; marginal with
+// M_0 -+ sum |M_j|.
+bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
+    const int n = t.node_count();
+    const fbsdf::RingingData &rd = t.ringing();
+    double bi[4][4], bo[4][4], lo[4][4], hi[4][4];
+    fbsdf::detail::weight_bernstein(t.nodes(), n, ki, bi);
+    fbsdf::detail::weight_bernstein(t.nodes(), n, ko, bo);
+    for (int bin = 0; bin < (marginal ? 1 : rd.bins); ++bin) {
+        for (int a = 0; a < 4; ++a)
+            for (int b = 0; b < 4; ++b) {
+                const int i = ki - 1 + a, o = ko - 1 + b;
+                lo[a][b] = hi[a][b] = 0;
+                if (i < 0 || i >= n || o < 0 || o >= n)
+                    continue;
+                if (marginal) {
+                    const float *m = t.marginal(i, o);
+                    double rest = 0;
+                    for (int j = 1; j < t.marginal_orders(); ++j)
+                        rest += std::fabs(double(m[j]));
+                    lo[a][b] = m[0] - rest;
+                    hi[a][b] = m[0] + rest;
+                } else {
+                    const float *e = rd.envelope(size_t(i) * n + o);
+                    lo[a][b] = e[bin];
+                    hi[a][b] = e[rd.bins + bin];
+                }
+            }
+        if (fbsdf::detail::cell_lower_bound(bi, bo, lo, hi) < 0)
+            return false;
+    }
+    return true;
+}
+
+// A sharp positive lobe in phi_d (a Fejer kernel of order `order` over a 5 %
+// floor, narrower than an envelope bin) on a linear radial factor, which the
+// Catmull-Rom blend reproduces exactly: the blend is >= 5 % of its peak in
+// every cell, but the per-bin envelopes (a bin's minimum next to its maximum)
+// cannot show it. `aniso`: times 1 + 0.9 cos 2 phi_i (marginal M_1 = 0.9 M_0).
+LobeTable positive_lobe_table(bool aniso, int order) {
+    LobeTable t;
+    t.nodes = make_nodes(10, false);
+    std::vector<float> x = t.nodes;
+    t.radial = [x](int i, int o) { return 1.0 + 0.3 * x[i] - 0.2 * x[o]; };
+    t.terms = fejer_terms(order, 1.0 / order);
+    t.terms[0].amp += 0.05;
+    if (aniso) {
+        std::vector<Term> in{{0, 0, 1.0}, {1, -1, 0.9}};
+        t.terms = multiply(in, t.terms);
+    }
+    return t;
+}
+
+// Rings near a narrow radial ridge (Catmull-Rom overshoot) and is a positive
+// lobe elsewhere: certified and uncertified cells side by side.
+LobeTable mixed_table(bool aniso, bool both, int channels) {
+    LobeTable t = ringing_table(aniso, both, channels);
+    t.terms = fejer_terms(40, 1.0 / 40);
+    t.terms[0].amp += 0.02;
+    if (aniso) {
+        std::vector<Term> in{{0, 0, 1.0}, {1, -1, 0.6}};
+        t.terms = multiply(in, t.terms);
+    }
+    return t;
+}
+
+std::vector<std::pair<std::string, LobeTable>> certificate_tables() {
+    return {{"mixed isotropic", mixed_table(false, false, 1)},
+            {"mixed anisotropic", mixed_table(true, false, 3)},
+            {"mixed transmissive", mixed_table(false, true, 1)},
+            {"positive lobe isotropic", positive_lobe_table(false, 120)},
+            {"positive lobe anisotropic", positive_lobe_table(true, 60)},
+            {"isotropic ringing", ringing_table(false, false, 1)},
+            {"core anisotropic", aniso_reflection_table()},
+            {"core transmissive", transmissive_table()}};
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, phi_d) sampling",
+                   "[ringing][certificates]", double, float) {
+    // Rounding of the blend in TestType is all a certified cell may show.
+    const double tol = sizeof(TestType) == 4 ? 1e-5 : 1e-12;
+    long certified_total = 0, refuted_total = 0;
+    for (const auto &named : certificate_tables()) {
+        const fbsdf::Table t = named.second.table();
+        const fbsdf::RingingData &rd = t.ringing();
+        const int n = t.node_count(), ns = n - 1;
+        const float *x = t.nodes();
+        const int order = t.max_order_s() + t.max_order_d();
+        const int nphi = 8 * order + 16;
+        const std::vector<double> phis_i = t.anisotropic() ? std::vector<double>{0, 0.4, 1.3, 2.2, 2.9}
+                                                            : std::vector<double>{0};
+        long certified = 0, negative_uncertified = 0, marginal_certified = 0;
+        double worst = 0, worst_marginal = 0;
+        for (int ki = 0; ki < ns; ++ki)
+            for (int ko = 0; ko < ns; ++ko) {
+                if (!(x[ki + 1] > x[ki]) || !(x[ko + 1] > x[ko]))
+                    continue;
+                const bool az = rd.azimuth_ok[size_t(ki) * ns + ko] != 0;
+                const bool mg = rd.marginal_ok[size_t(ki) * ns + ko] != 0;
+                certified += az;
+                marginal_certified += mg;
+                bool negative = false;
+                for (int a = 0; a <= 5; ++a)
+                    for (int b = 0; b <= 5; ++b) {
+                        // Ends included; t = 1 is the next segment's t = 0 in
+                        // catmull_rom_weights, so stop just short of it.
+                        const double ta = a < 5 ? a / 5.0 : 1.0 - 1e-4,
+                                     tb = b < 5 ? b / 5.0 : 1.0 - 1e-4;
+                        const double mu_i = x[ki] + ta * (double(x[ki + 1]) - x[ki]);
+                        const double mu_o = x[ko] + tb * (double(x[ko + 1]) - x[ko]);
+                        const Blend<TestType> bl = blend_at<TestType>(t, mu_i, mu_o);
+                        for (double phi_i : phis_i) {
+                            TestType mscale;
+                            const TestType g = blend_marginal<TestType>(t, mu_i, mu_o, phi_i, mscale);
+                            if (mg && g < -tol * mscale)
+                                worst_marginal = std::min(worst_marginal, double(g));
+                            for (int k = 0; k < nphi && (az || !negative); ++k) {
+                                const TestType v = blend_series(bl, phi_i, 2 * kPi * k / nphi);
+                                if (v < -tol * bl.scale) {
+                                    negative = true;
+                                    if (az)
+                                        worst = std::min(worst, double(v) / double(bl.scale));
+                                }
+                            }
+                        }
+                    }
+                negative_uncertified += negative && !az;
+            }
+        INFO(named.first << ": " << certified << " cells certified (azimuth), " << marginal_certified
+                         << " (marginal), " << negative_uncertified
+                         << " uncertified cells found negative; worst certified value "
+                         << worst << " (relative), worst certified marginal " << worst_marginal);
+        CHECK(worst == 0);
+        CHECK(worst_marginal == 0);
+        certified_total += certified;
+        refuted_total += negative_uncertified;
+    }
+    // Not vacuous: there are certified cells to check, and the tables do ring
+    // where the certificate says no.
+    CHECK(certified_total > 100);
+    CHECK(refuted_total > 10);
+}
+
+TEST_CASE("the control-series certificates prove more cells than the envelope rule",
+          "[ringing][certificates]") {
+    for (bool aniso : {false, true}) {
+        const fbsdf::Table t = positive_lobe_table(aniso, aniso ? 60 : 120).table();
+        const fbsdf::RingingData &rd = t.ringing();
+        const int ns = t.node_count() - 1;
+        long az_new = 0, az_old = 0, mg_new = 0, mg_old = 0, cells = 0, lost = 0;
+        for (int ki = 0; ki < ns; ++ki)
+            for (int ko = 0; ko < ns; ++ko) {
+                ++cells;
+                const bool an = rd.azimuth_ok[size_t(ki) * ns + ko] != 0,
+                           ao = envelope_rule(t, ki, ko, false);
+                const bool mn = rd.marginal_ok[size_t(ki) * ns + ko] != 0,
+                           mo = envelope_rule(t, ki, ko, true);
+                az_new += an;
+                az_old += ao;
+                mg_new += mn;
+                mg_old += mo;
+                lost += (ao && !an) + (mo && !mn);
+            }
+        INFO((aniso ? "anisotropic" : "isotropic")
+             << " positive lobe, " << cells << " cells: azimuth " << az_old << " -> " << az_new
+             << ", marginal " << mg_old << " -> " << mg_new);
+        CHECK(lost == 0);
+        // The blend is >= 5 % of the lobe everywhere: every cell is provable.
+        CHECK(az_new == cells);
+        CHECK(az_old < cells / 2);
+        CHECK(mg_new == cells);
+        if (aniso)
+            CHECK(mg_old < mg_new);
+        CHECK(rd.all_marginal_ok);
+    }
+}

@@ -15,9 +15,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <vector>
 
+#include "fft.hpp"
 #include "fourier.hpp"
 
 namespace fbsdf {
@@ -176,6 +178,279 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
     }
 }
 
+// Lower bound of the minimum over the torus of
+//   F(phi_s, phi_d) = sum_{s=-K..K} sum_{d<md} A[(K + s) md + d] cos(s phi_s + d phi_d)
+// (the layout of a stored pair, in double), rigorous up to a rounding slack
+// of 1e-12 of sum |A| per transform. K = 0 gives the minimum of a cosine series.
+//
+// First the cheap proof A[0,0] - sum_{others} |A| (exact if it holds). Else,
+// as in pair_envelope, at fixed phi_d F >= B = G_0 - sum_{s>=1} |G_s| over every
+// phi_s, with G_0 = sum_d A[0,d] cos(d phi_d) and
+// G_s = sum_d A[s,d] e^{i d phi_d} + A[-s,d] e^{-i d phi_d}. B and the
+// derivatives of the G are sampled at M >= 2 md points (FFT, spacing delta).
+// Between two samples, at any fixed phi_s, F is at least its chord minus
+// delta^2 / 8 times the negative part of F''; the chord is >= the smaller B,
+// and F'' >= G_0'' - sum |G_s''| is bounded near each sample by Taylor's
+// theorem: G_0''(x + y) >= G_0'' - |G_0^(3)| a + min(0, G_0^(4)) a^2 / 2 -
+// R_5 a^3 / 6 and |G_s''(x + y)| <= |G_s''| + |G_s^(3)| a + R_{s,4} a^2 / 2
+// for |y| <= a = delta / 2, with R_p = sum_d d^p |A| >= sup of the p-th
+// derivative. The bound is local, so a lobe's tail near zero stays provable,
+// and no first derivative enters (a steep flank costs nothing). A negative
+// sample of G_0 (the mean of F over phi_s) proves F < 0 somewhere.
+class SeriesMinimum {
+public:
+    double operator()(const double *A, int K, int md) {
+        const double *c0 = A + size_t(K) * md;
+        double norm = 0;
+        for (size_t k = 0; k < size_t(2 * K + 1) * md; ++k)
+            norm += std::fabs(A[k]);
+        const double cheap = c0[0] - (norm - std::fabs(c0[0]));
+        if (cheap >= 0 || md <= 1)
+            return cheap;
+        // A coarse grid proves most series; finer ones (tighter curvature
+        // terms) are tried only where the coarse bound fails although no
+        // sample is negative.
+        bool refuted = false;
+        double lowest = -INFINITY;
+        for (int per_order : {2, 8, 32}) {
+            lowest = bound(A, K, md, norm, per_order, refuted);
+            if (lowest >= 0 || refuted)
+                break;
+        }
+        return lowest;
+    }
+
+private:
+    double bound(const double *A, int K, int md, double norm, int per_order, bool &refuted) {
+        const double *c0 = A + size_t(K) * md;
+        const size_t M = next_pow2(size_t(std::max(16, per_order * md)));
+        const FFT &fft = plan(M);
+        const double delta = kTwoPi / double(M), a = 0.5 * delta;
+        const double slack = 1e-12 * norm * (2 + 3 * K);
+        value_.resize(M);
+        curv_.resize(M);
+        even_transform(fft, c0, md, 0, 2);
+        double lowest = INFINITY;
+        for (size_t j = 0; j < M; ++j) {
+            value_[j] = w_[j].real();
+            curv_[j] = w_[j].imag();
+            lowest = std::min(lowest, value_[j]);
+        }
+        if (lowest < -slack) {
+            refuted = true;
+            return lowest;
+        }
+        even_transform(fft, c0, md, 3, 4);
+        const double r5 = moment(c0, nullptr, md, 5);
+        for (size_t j = 0; j < M; ++j)
+            curv_[j] += -std::fabs(w_[j].real()) * a + std::min(0.0, w_[j].imag()) * a * a / 2 -
+                        r5 * a * a * a / 6;
+        for (int s = 1; s <= K; ++s) {
+            const double *ap = A + size_t(K + s) * md, *am = A + size_t(K - s) * md;
+            odd_transform(fft, ap, am, md, 0);
+            lowest = INFINITY;
+            for (size_t j = 0; j < M; ++j) {
+                value_[j] -= std::abs(w_[j]);
+                lowest = std::min(lowest, value_[j]);
+            }
+            if (lowest < -slack)  // later terms only lower the bound
+                return lowest;
+            const double r4 = moment(ap, am, md, 4);
+            odd_transform(fft, ap, am, md, 2);
+            for (size_t j = 0; j < M; ++j)
+                curv_[j] -= std::abs(w_[j]) + r4 * a * a / 2;
+            odd_transform(fft, ap, am, md, 3);
+            for (size_t j = 0; j < M; ++j)
+                curv_[j] -= std::abs(w_[j]) * a;
+        }
+        lowest = INFINITY;
+        for (size_t j = 0; j < M; ++j) {
+            const size_t k = j + 1 < M ? j + 1 : 0;
+            const double c = std::min(0.0, std::min(curv_[j], curv_[k]));
+            lowest = std::min(lowest, std::min(value_[j], value_[k]) + delta * delta / 8 * c);
+        }
+        return lowest - slack;
+    }
+
+    // sum_{d>=1} d^p (|x_d| + |y_d|)
+    static double moment(const double *x, const double *y, int md, int p) noexcept {
+        double r = 0;
+        for (int d = 1; d < md; ++d)
+            r += std::pow(double(d), p) * (std::fabs(x[d]) + (y ? std::fabs(y[d]) : 0.0));
+        return r;
+    }
+    static std::complex<double> ipow(int k) noexcept {
+        switch (k & 3) {
+        case 0: return {1.0, 0.0};
+        case 1: return {0.0, 1.0};
+        case 2: return {-1.0, 0.0};
+        default: return {0.0, -1.0};
+        }
+    }
+    // w_ = G_0^(ku) + i G_0^(kv) on the grid: two real functions in one
+    // transform through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
+    void even_transform(const FFT &fft, const double *c, int md, int ku, int kv) {
+        const size_t M = fft.size();
+        w_.assign(M, std::complex<double>(0.0, 0.0));
+        w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
+        const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
+        for (int d = 1; d < md; ++d) {
+            const std::complex<double> u = 0.5 * c[d] * std::pow(double(d), ku) * iu,
+                                       v = 0.5 * c[d] * std::pow(double(d), kv) * iv;
+            w_[size_t(d)] = u + i1 * v;
+            w_[M - size_t(d)] = std::conj(u) + i1 * std::conj(v);
+        }
+        fft.forward(w_.data());
+    }
+    // w_ = G_s^(k) on the grid.
+    void odd_transform(const FFT &fft, const double *ap, const double *am, int md, int k) {
+        const size_t M = fft.size();
+        w_.assign(M, std::complex<double>(0.0, 0.0));
+        const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
+        if (k == 0)
+            w_[0] = ap[0] + am[0];
+        for (int d = 1; d < md; ++d) {
+            const double dk = std::pow(double(d), k);
+            w_[size_t(d)] = ap[d] * dk * ik;
+            w_[M - size_t(d)] = am[d] * dk * mik;
+        }
+        fft.forward(w_.data());
+    }
+    const FFT &plan(size_t m) {
+        size_t log = 0;
+        while ((size_t(1) << log) < m)
+            ++log;
+        if (plans_.size() <= log)
+            plans_.resize(log + 1);
+        if (plans_[log].size() != m)
+            plans_[log] = FFT(m);
+        return plans_[log];
+    }
+    std::vector<FFT> plans_;  // by log2 of the size
+    std::vector<std::complex<double>> w_;
+    std::vector<double> value_, curv_;
+};
+
+// The exact Bernstein form of the blend over one spline cell: with
+// w_a(t) = sum_l bi[a][l] B_l(t) (weight_bernstein), the blend
+// sum_ab w_a(t) w_b(u) S_ab is sum_lm B_l(t) B_m(u) Q_lm with
+// Q_lm = sum_ab bi[a][l] bo[b][m] S_ab, one series of the stored layout. The
+// B_l B_m are >= 0 and sum to 1, so min_lm min_phi Q_lm >= 0 proves the blend
+// >= 0 on the whole cell; the sum over pairs is taken before the minimum, so
+// neighbouring lobes cancel as they do in the blend (the per-bin envelopes of
+// cell_lower_bound mix minima of some pairs with maxima of others). The
+// corner control series are node pairs and the edge ones are shared by two
+// cells, so their verdicts are cached.
+template <typename Data, typename Marginal>
+class CellProver {
+public:
+    CellProver(const Data &data, int max_k, const Marginal &marginal, const double *bseg)
+        : data_(data), marginal_(marginal), bseg_(bseg), n_(int(data.nodes.size())),
+          nm_(max_k + 1) {
+        const size_t n = size_t(n_), ns = n - 1;
+        for (int kind = 0; kind < 2; ++kind) {
+            corner_[kind].assign(n * n, kUnknown);
+            edge_u_[kind].assign(n * ns * 2, kUnknown);
+            edge_t_[kind].assign(ns * n * 2, kUnknown);
+        }
+    }
+    // h >= 0 on cell (ki, ko) for every phi_d (and phi_i), resp. the marginal.
+    bool azimuth(int ki, int ko) { return cell(ki, ko, kAzimuth); }
+    bool marginal(int ki, int ko) { return cell(ki, ko, kMarginal); }
+
+private:
+    enum : uint8_t { kUnknown = 0, kProved = 1, kRefuted = 2 };
+    enum { kAzimuth = 0, kMarginal = 1 };
+
+    bool cell(int ki, int ko, int kind) {
+        const int ns = n_ - 1;
+        // Corners, then edges, then the interior: the cheap cached verdicts first.
+        static const int order[16][2] = {{0, 0}, {0, 3}, {3, 0}, {3, 3}, {0, 1}, {0, 2},
+                                         {3, 1}, {3, 2}, {1, 0}, {2, 0}, {1, 3}, {2, 3},
+                                         {1, 1}, {1, 2}, {2, 1}, {2, 2}};
+        for (const auto &lm : order) {
+            const int l = lm[0], m = lm[1];
+            const bool end_l = l == 0 || l == 3, end_m = m == 0 || m == 3;
+            uint8_t *cache = nullptr;
+            if (end_l && end_m)
+                cache = &corner_[kind][size_t(ki + l / 3) * n_ + ko + m / 3];
+            else if (end_l)
+                cache = &edge_u_[kind][(size_t(ki + l / 3) * ns + ko) * 2 + (m - 1)];
+            else if (end_m)
+                cache = &edge_t_[kind][(size_t(ki) * n_ + ko + m / 3) * 2 + (l - 1)];
+            uint8_t verdict = cache ? *cache : uint8_t(kUnknown);
+            if (verdict == kUnknown) {
+                verdict = control_series_min(ki, ko, l, m, kind) >= 0 ? kProved : kRefuted;
+                if (cache)
+                    *cache = verdict;
+            }
+            if (verdict == kRefuted)
+                return false;
+        }
+        return true;
+    }
+
+    // Lower bound of min Q_lm over phi (and phi_i) on cell (ki, ko).
+    double control_series_min(int ki, int ko, int l, int m, int kind) {
+        const double *bi = bseg_ + size_t(ki) * 16, *bo = bseg_ + size_t(ko) * 16;
+        double wt[4][4];
+        int K = 0, md = 0;
+        for (int a = 0; a < 4; ++a)
+            for (int b = 0; b < 4; ++b) {
+                const int i = ki - 1 + a, o = ko - 1 + b;
+                wt[a][b] = 0;
+                if (i < 0 || i >= n_ || o < 0 || o >= n_)
+                    continue;
+                const auto &p = data_.pairs[size_t(i) * n_ + o];
+                wt[a][b] = bi[a * 4 + l] * bo[b * 4 + m];
+                if (p.ms == 0 || wt[a][b] == 0)
+                    continue;
+                K = std::max(K, int(p.ms / 2));
+                md = std::max(md, int(p.md));
+            }
+        if (kind == kMarginal) {
+            q_.assign(size_t(nm_), 0.0);
+            for (int a = 0; a < 4; ++a)
+                for (int b = 0; b < 4; ++b) {
+                    const int i = ki - 1 + a, o = ko - 1 + b;
+                    if (i < 0 || i >= n_ || o < 0 || o >= n_ || wt[a][b] == 0)
+                        continue;
+                    const float *mg = marginal_(i, o);
+                    for (int j = 0; j < nm_; ++j)
+                        q_[size_t(j)] += wt[a][b] * mg[j];
+                }
+            return minimum_(q_.data(), 0, nm_);  // cosine series in 2 phi_i
+        }
+        if (md == 0)
+            return 0;
+        q_.assign(size_t(2 * K + 1) * md, 0.0);
+        for (int a = 0; a < 4; ++a)
+            for (int b = 0; b < 4; ++b) {
+                const int i = ki - 1 + a, o = ko - 1 + b;
+                if (i < 0 || i >= n_ || o < 0 || o >= n_ || wt[a][b] == 0)
+                    continue;
+                const auto &p = data_.pairs[size_t(i) * n_ + o];
+                const int pk = int(p.ms / 2), pmd = int(p.md);
+                const float *c = data_.coeffs.data() + p.offset;
+                for (int s = -pk; s <= pk; ++s) {
+                    double *row = q_.data() + size_t(K + s) * md;
+                    const float *src = c + size_t(pk + s) * pmd;
+                    for (int d = 0; d < pmd; ++d)
+                        row[d] += wt[a][b] * src[d];
+                }
+            }
+        return minimum_(q_.data(), K, md);
+    }
+
+    const Data &data_;
+    const Marginal &marginal_;
+    const double *bseg_;
+    int n_, nm_;
+    std::vector<uint8_t> corner_[2], edge_u_[2], edge_t_[2];
+    std::vector<double> q_;
+    SeriesMinimum minimum_;
+};
+
 }  // namespace detail
 
 // Builds the envelopes and cell certificates of a table. `Data` is TableData
@@ -215,6 +490,7 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     for (int k = 0; k < ns; ++k)
         detail::weight_bernstein(nodes, n, k, reinterpret_cast<double(*)[4]>(&bseg[size_t(k) * 16]));
     const int nm = max_k + 1;
+    detail::CellProver<Data, Marginal> prover(data, max_k, marginal, bseg.data());
     r.all_marginal_ok = true;
     for (int ki = 0; ki < ns; ++ki) {
         bool row_ok = true;
@@ -242,7 +518,11 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
                     lo[a][b] = m[0] - rest;
                     hi[a][b] = m[0] + rest;
                 }
-            const bool m_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
+            // The envelope bound first (cheap); for an isotropic table it is
+            // already the exact Bernstein bound of the (constant) marginal.
+            bool m_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
+            if (!m_ok && max_k > 0)
+                m_ok = prover.marginal(ki, ko);
             r.marginal_ok[size_t(ki) * ns + ko] = m_ok;
             row_ok = row_ok && m_ok;
             bool a_ok = true;
@@ -259,6 +539,8 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
                     }
                 a_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
             }
+            if (!a_ok)
+                a_ok = prover.azimuth(ki, ko);
             r.azimuth_ok[size_t(ki) * ns + ko] = a_ok;
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
