@@ -18,9 +18,11 @@
 #include <fourierbsdf/fbsdf_file.hpp>
 #include <fourierbsdf/project.hpp>
 
+#include "support/fbsdf_bytes.hpp"
+
 namespace {
 
-using Bytes = std::vector<unsigned char>;
+using namespace fbsdf_test;
 namespace an = fbsdf::analytic;
 
 // Small tables made in code (modest node counts keep the suite fast).
@@ -67,68 +69,6 @@ const fbsdf::Table &dielectric_table() {
 
 std::string out_path(const std::string &name) {
     return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" + name;
-}
-
-uint32_t rd32(const Bytes &b, size_t at) {
-    return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8 | uint32_t(b[at + 2]) << 16 |
-           uint32_t(b[at + 3]) << 24;
-}
-uint64_t rd64(const Bytes &b, size_t at) {
-    return uint64_t(rd32(b, at)) | uint64_t(rd32(b, at + 4)) << 32;
-}
-void wr16(Bytes &b, size_t at, uint16_t v) {
-    b[at] = uint8_t(v);
-    b[at + 1] = uint8_t(v >> 8);
-}
-void wr32(Bytes &b, size_t at, uint32_t v) {
-    for (int k = 0; k < 4; ++k)
-        b[at + k] = uint8_t(v >> (8 * k));
-}
-void wr64(Bytes &b, size_t at, uint64_t v) {
-    wr32(b, at, uint32_t(v));
-    wr32(b, at + 4, uint32_t(v >> 32));
-}
-void wrf(Bytes &b, size_t at, float f) {
-    uint32_t v;
-    std::memcpy(&v, &f, 4);
-    wr32(b, at, v);
-}
-
-struct Entry {
-    size_t at;  // byte position of the directory entry
-    uint32_t tag;
-    uint64_t offset, size;
-};
-
-std::vector<Entry> directory(const Bytes &b) {
-    std::vector<Entry> d;
-    uint32_t n = rd32(b, 52);
-    for (uint32_t k = 0; k < n && 64 + 24 * (k + 1) <= b.size(); ++k) {
-        size_t at = 64 + 24 * k;
-        d.push_back({at, rd32(b, at), rd64(b, at + 8), rd64(b, at + 16)});
-    }
-    return d;
-}
-
-Entry section(const Bytes &b, const char *tag) {
-    for (const Entry &e : directory(b))
-        if (std::memcmp(&b[e.at], tag, 4) == 0)
-            return e;
-    FAIL("no section " << tag);
-    return {};
-}
-
-// Recomputes every section CRC and the header CRC, so that a mutation reaches
-// the check it targets instead of a checksum.
-void refresh(Bytes &b) {
-    for (const Entry &e : directory(b))
-        if (e.offset + e.size <= b.size())
-            wr32(b, e.at + 4, fbsdf::crc32(&b[e.offset], size_t(e.size)));
-    uint32_t n = rd32(b, 52);
-    size_t dir_end = std::min<size_t>(b.size(), 64 + 24 * size_t(n));
-    uint32_t crc = fbsdf::crc32(b.data(), 56);
-    crc = fbsdf::crc32(b.data() + 64, dir_end - 64, crc);
-    wr32(b, 56, crc);
 }
 
 fbsdf::Table decode(const Bytes &b) { return fbsdf::decode_fbsdf(b.data(), b.size(), "broken"); }
@@ -375,6 +315,7 @@ TEST_CASE("every check of the .fbsdf reader has a broken file", "[format][broken
          },
          false, "section directory needs"},
         {"header checksum", [](Bytes &b) { wrf(b, 44, 0.5f); }, false, "header checksum"},
+        {"reserved word", [](Bytes &b) { wr32(b, 60, 1); }, true, "reserved"},
         {"misaligned section", [node](Bytes &b) { wr64(b, node.at + 8, node.offset + 4); },
          true, "not a multiple of 64"},
         {"section past the end", [coef](Bytes &b) { wr64(b, coef.at + 16, b.size()); }, true,

@@ -540,7 +540,8 @@ Table decode_fbsdf_from(Source &src, const std::string &name) {
     // A sparse file may describe a grid far larger than itself (empty rows
     // cost 8 bytes each): refuse what no real table needs (section 6).
     const uint64_t grid = grid_bytes(n, h.max_order_s);
-    if (grid > kGridBytesFloor && (grid - kGridBytesFloor) / kGridBytesPerFileByte >= size)
+    if (grid > kGridBytesFloor &&
+        (grid - kGridBytesFloor + kGridBytesPerFileByte - 1) / kGridBytesPerFileByte > size)
         throw fail("nodes", std::to_string(n) + " nodes and max K " +
                                 std::to_string(h.max_order_s) + " need " + std::to_string(grid) +
                                 " bytes of per-pair tables for a file of " +
@@ -588,7 +589,8 @@ Table decode_fbsdf_from(Source &src, const std::string &name) {
         read_section(src, pair, pb.data(), "PAIR", name);
         const unsigned char *e = pb.data();
         for (uint64_t i = 0; i < n; ++i) {
-            const uint16_t begin = get_u16(rb.data() + 8 * i + 4), end = get_u16(rb.data() + 8 * i + 6);
+            const unsigned char *r = rb.data() + 8 * i;
+            const uint16_t begin = get_u16(r + 4), end = get_u16(r + 6);
             for (uint32_t o = begin; o < end; ++o, e += 8) {
                 const uint32_t off = get_u32(e), ms = get_u16(e + 4), md = get_u16(e + 6);
                 const std::string where =
