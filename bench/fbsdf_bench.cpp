@@ -37,9 +37,10 @@ struct Options {
     std::vector<std::string> tables;
     size_t queries = 1000000;
     size_t plain_queries = 20000;
-    size_t warmup = 100000;
     size_t check_queries = 5000;
     int runs = 5;
+    int plain_runs = 0;      // 0: as many as --runs
+    bench::Budget budget;    // --run-time, --min-queries (library only)
     std::vector<int> threads = {1, 2};
     std::vector<std::string> types = {"f32", "f64"};
     std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
@@ -54,12 +55,14 @@ struct Row {
     std::string table, call, type, stream, impl;
     int threads;
     double ns, min_ns, max_ns, cpu_ns, bytes;
+    size_t queries;  // per timed run
 
     void take(const bench::Timing &t) {
         ns = t.ns_per_call;
         min_ns = t.min_ns;
         max_ns = t.max_ns;
         cpu_ns = t.cpu_ns;
+        queries = t.queries;
     }
 };
 
@@ -85,6 +88,11 @@ std::string table_label(const std::string &path) {
                  "  --queries N          queries per run for the library (default 1000000)\n"
                  "  --plain-queries N    queries per run for the plain reference (default 20000)\n"
                  "  --runs N             timed runs, the median is reported (default 5)\n"
+                 "  --plain-runs N       timed runs of the plain reference (default: --runs)\n"
+                 "  --run-time S         library: each run covers the first queries that take\n"
+                 "                       about S seconds by the warm-up's estimate, at least\n"
+                 "                       --min-queries (default 20000) and at most --queries;\n"
+                 "                       default 0: every run covers all queries\n"
                  "  --threads LIST       e.g. 1,2 (default 1,2)\n"
                  "  --types LIST         f32,f64 (default both)\n"
                  "  --streams LIST       incoherent,coherent (default both); also transmission\n"
@@ -119,6 +127,12 @@ Options parse(int argc, char **argv) {
             o.plain_queries = count(i);
         else if (a == "--runs")
             o.runs = int(count(i));
+        else if (a == "--plain-runs")
+            o.plain_runs = int(count(i));
+        else if (a == "--min-queries")
+            o.budget.min_queries = count(i);
+        else if (a == "--run-time")
+            o.budget.run_seconds = args.number(i);
         else if (a == "--seed")
             o.seed = count(i);
         else if (a == "--no-plain")
@@ -127,7 +141,6 @@ Options parse(int argc, char **argv) {
             o.selftest = true;
             o.queries = 2000;
             o.plain_queries = 200;
-            o.warmup = 500;
             o.check_queries = 500;
             o.runs = 1;
         }
@@ -388,13 +401,17 @@ double plain_call(const bench::PlainBSDF<T> &b, const std::string &call,
     return s;
 }
 
-// ns/call (min, cpu) Mcalls/s bytes/q of one measurement.
+// ns/call (min, cpu) Mcalls/s of one measurement.
 std::string cells(const Row &r) {
     char buf[128];
-    std::snprintf(buf, sizeof buf, "%9.1f (%7.1f %7.1f) %9.3f %8.0f", r.ns, r.min_ns, r.cpu_ns,
-                  1e3 / r.ns, r.bytes);
+    std::snprintf(buf, sizeof buf, "%9.1f (%7.1f %7.1f) %8.3f", r.ns, r.min_ns, r.cpu_ns,
+                  1e3 / r.ns);
     return buf;
 }
+
+// Throughput with more threads over throughput with the first thread count
+// (ns is wall time / all calls, so the ratio of the ns).
+double scaling(const Row &first, const Row &r) { return first.ns / r.ns; }
 
 std::string load_average() {
     std::ifstream f("/proc/loadavg");
@@ -410,6 +427,58 @@ void print_bench(const Row &r) {
     std::fflush(stdout);
 }
 
+// The human table's column heads for one (type, stream) block: per
+// implementation, bytes per query, then per thread count ns/call (min, cpu)
+// and Mcalls/s, with the scaling over the first thread count; last the
+// plain/library ratio of CPU times at the first thread count.
+void print_heads(const Options &o, const std::string &type, Stream stream) {
+    std::printf("  %s %s (ns/call: median wall time (fastest run, CPU time); scaling: throughput "
+                "over %d thread%s)\n",
+                type.c_str(), bench::stream_name(stream), o.threads[0],
+                o.threads[0] > 1 ? "s" : "");
+    std::string line = "  query    ";
+    for (int impl = 0; impl < (o.plain ? 2 : 1); ++impl) {
+        line += impl ? " | plain  " : " | library";
+        line += "  bytes/q";
+        for (size_t k = 0; k < o.threads.size(); ++k) {
+            char head[64], buf[96];
+            std::snprintf(head, sizeof head, "%d thr: ns/call (min, cpu) Mcalls/s", o.threads[k]);
+            std::snprintf(buf, sizeof buf, " | %-36s%s", head, k ? "  scaling" : "");
+            line += buf;
+        }
+    }
+    if (o.plain)
+        line += " | plain/library (cpu)";
+    std::printf("%s\n", line.c_str());
+}
+
+// One line of the human table: `rows` holds the call's measurements, per
+// thread count the library row then (with the plain reference) the plain one.
+void print_line(const Options &o, const std::string &call, const std::vector<Row> &rows) {
+    const size_t per = o.plain ? 2 : 1;
+    std::string line = "  " + call + std::string(call.size() < 9 ? 9 - call.size() : 0, ' ');
+    for (size_t impl = 0; impl < per; ++impl) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, " %8.0f", rows[impl].bytes);
+        line += std::string(impl ? " | plain  " : " | library") + buf;
+        for (size_t k = 0; k < o.threads.size(); ++k) {
+            const Row &r = rows[k * per + impl];
+            line += " | " + cells(r);
+            if (k) {
+                std::snprintf(buf, sizeof buf, "  %6.2fx", scaling(rows[impl], r));
+                line += buf;
+            }
+        }
+    }
+    if (o.plain) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, " | %6.2fx", rows[1].cpu_ns / rows[0].cpu_ns);
+        line += buf;
+    }
+    std::printf("%s\n", line.c_str());
+    std::fflush(stdout);
+}
+
 // Returns the largest eval difference of the library-vs-plain checks (0 if none ran).
 template <typename T>
 double run_type(const fbsdf::Table &t, const std::string &label, const std::string &type,
@@ -417,43 +486,40 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
     double worst = 0.0;
     fbsdf::BSDF<T> lib(t);
     bench::PlainBSDF<T> plain(t);
+    const bench::Budget whole;  // the plain reference always runs all its queries
+    const int plain_runs = o.plain_runs > 0 ? o.plain_runs : o.runs;
     for (Stream stream : o.streams) {
         bench::Queries<T> q = bench::make_queries<T>(o.queries, stream, o.seed);
         if (stream != Stream::Coherent && o.plain)
             worst = std::max(worst, cross_check(t, q, o.check_queries, type.c_str()));
-        std::printf("  %s %s                  library                      plain\n",
-                    type.c_str(), bench::stream_name(stream));
-        std::printf("  threads query     ns/call  (min, cpu)     Mcalls/s  bytes/q     ns/call  "
-                    "(min, cpu)     Mcalls/s  bytes/q  plain/library (cpu)\n");
-        for (int th : o.threads)
-            for (const std::string &call : o.calls) {
-                Bytes bytes = query_bytes(t, call, q, 20000);
+        print_heads(o, type, stream);
+        for (const std::string &call : o.calls) {
+            const Bytes bytes = query_bytes(t, call, q, 20000);
+            std::vector<Row> line;
+            for (int th : o.threads) {
                 Row r{label, call, type, bench::stream_name(stream), "library", th, 0, 0, 0, 0,
-                      bytes.lib};
-                auto tl = bench::measure(q.size(), th, o.runs, o.warmup, [&](size_t lo, size_t hi) {
+                      bytes.lib, 0};
+                r.take(bench::measure(q.size(), th, o.runs, o.budget, [&](size_t lo, size_t hi) {
                     return library_call(lib, call, q, lo, hi);
-                });
-                r.take(tl);
+                }));
                 rows.push_back(r);
+                line.push_back(r);
                 print_bench(r);
-                Row rp = r;
                 if (o.plain) {
-                    size_t np = std::min(o.plain_queries, q.size());
-                    auto tp = bench::measure(np, th, o.runs, np / 5 + 1, [&](size_t lo, size_t hi) {
-                        return plain_call(plain, call, q, lo, hi);
-                    });
+                    Row rp = r;
+                    const size_t np = std::min(o.plain_queries, q.size());
                     rp.impl = "plain";
-                    rp.take(tp);
                     rp.bytes = bytes.plain;
+                    rp.take(bench::measure(np, th, plain_runs, whole, [&](size_t lo, size_t hi) {
+                        return plain_call(plain, call, q, lo, hi);
+                    }));
                     rows.push_back(rp);
+                    line.push_back(rp);
                     print_bench(rp);
-                    std::printf("  %7d %-9s %s  %s  %6.2fx\n", th, call.c_str(),
-                                cells(r).c_str(), cells(rp).c_str(), rp.cpu_ns / r.cpu_ns);
-                } else {
-                    std::printf("  %7d %-9s %s\n", th, call.c_str(), cells(r).c_str());
                 }
-                std::fflush(stdout);
             }
+            print_line(o, call, line);
+        }
     }
     return worst;
 }
@@ -475,7 +541,24 @@ std::vector<bench::TableSpec> selftest_specs() {
     return {iso, aniso, glass};
 }
 
-// One markdown table per table file: library and plain side by side.
+const Row *find_row(const std::vector<Row> &rows, const Row &like, const std::string &impl,
+                    int threads) {
+    for (const Row &q : rows)
+        if (q.impl == impl && q.table == like.table && q.call == like.call &&
+            q.type == like.type && q.stream == like.stream && q.threads == threads)
+            return &q;
+    return nullptr;
+}
+
+std::string fmt(const char *f, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, f, v);
+    return buf;
+}
+
+// One markdown table per table file: a line per (type, stream, query) with
+// every thread count side by side and the scaling over the first one, the
+// library then the plain reference.
 void write_markdown(const std::string &path, const std::vector<Row> &rows, const Options &o,
                     const std::vector<std::string> &headers) {
     std::ofstream f(path);
@@ -483,41 +566,101 @@ void write_markdown(const std::string &path, const std::vector<Row> &rows, const
         std::fprintf(stderr, "fbsdf_bench: cannot write %s\n", path.c_str());
         return;
     }
-    f << "Made by `fbsdf_bench` (" << o.queries << " queries per run for the library, "
-      << o.plain_queries << " for the plain reference, median of " << o.runs
-      << " runs, load average at start " << load_average()
-      << "). ns = wall time per call (with 2 threads: wall time / all calls, the inverse of "
-         "the combined throughput); cpu = process CPU time per call; bytes = coefficients and "
-         "sampling tables read per query.\n";
+    const std::vector<int> &th = o.threads;
+    const std::string t0 = std::to_string(th[0]) + " thr";
+    f << "Made by `fbsdf_bench` (library: ";
+    if (o.budget.run_seconds > 0)
+        f << "each run covers the first queries that take about " << o.budget.run_seconds
+          << " s, at least " << o.budget.min_queries << " and at most " << o.queries
+          << " (the `queries` column)";
+    else
+        f << o.queries << " queries per run";
+    f << ", median of " << o.runs << " runs; plain reference: " << o.plain_queries
+      << " queries, median of " << (o.plain_runs > 0 ? o.plain_runs : o.runs)
+      << " runs; load average at start " << load_average()
+      << "). ns = wall time per call (with several threads: wall time / all calls, the "
+         "inverse of the combined throughput); cpu = process CPU time per call (all threads); "
+         "bytes = coefficients and sampling tables read per query.";
+    if (th.size() > 1)
+        f << " scaling = throughput with N threads over throughput with " << t0
+          << " (= ns with " << t0 << " / ns with N); cores = CPU time / wall time with N "
+             "threads: N when every thread had a core all the time, less when other jobs took "
+             "cores, and then the scaling cannot show.";
+    f << "\n";
     size_t h = 0;
     std::string current;
     for (const Row &r : rows) {
-        if (r.impl != "library")
+        if (r.impl != "library" || r.threads != th[0])
             continue;
         if (r.table != current) {
             current = r.table;
             f << "\n### " << r.table << "\n\n" << (h < headers.size() ? headers[h++] : "")
-              << "\n\n| type | stream | threads | query | library ns | cpu ns | Mcalls/s | "
-                 "bytes/query | plain ns | plain cpu ns | plain bytes | plain/library (cpu) |\n"
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+              << "\n\n| type | stream | query | bytes/query | queries |";
+            size_t cols = 5;
+            for (size_t k = 0; k < th.size(); ++k) {
+                const std::string n = std::to_string(th[k]) + " thr";
+                f << " " << n << " ns | " << n << " cpu ns | " << n << " Mcalls/s |";
+                cols += 3;
+                if (k) {
+                    f << " scaling " << th[k] << "/" << th[0] << " | cores (" << n << ") |";
+                    cols += 2;
+                }
+            }
+            if (o.plain) {
+                f << " plain bytes |";
+                ++cols;
+                for (size_t k = 0; k < th.size(); ++k) {
+                    const std::string n = std::to_string(th[k]) + " thr";
+                    f << " plain " << n << " ns | plain " << n << " cpu ns |";
+                    cols += 2;
+                    if (k) {
+                        f << " plain scaling " << th[k] << "/" << th[0] << " |";
+                        ++cols;
+                    }
+                }
+                f << " plain/library (cpu, " << t0 << ") |";
+                ++cols;
+            }
+            f << "\n|";
+            for (size_t c = 0; c < cols; ++c)
+                f << "---|";
+            f << "\n";
         }
-        const Row *p = nullptr;
-        for (const Row &q : rows)
-            if (q.impl == "plain" && q.table == r.table && q.call == r.call && q.type == r.type &&
-                q.stream == r.stream && q.threads == r.threads)
-                p = &q;
-        char buf[512];
-        std::snprintf(buf, sizeof buf, "| %s | %s | %d | %s | %.0f | %.0f | %.3f | %.0f |",
-                      r.type.c_str(), r.stream.c_str(), r.threads, r.call.c_str(), r.ns, r.cpu_ns,
-                      1e3 / r.ns, r.bytes);
-        f << buf;
-        if (p) {
-            std::snprintf(buf, sizeof buf, " %.0f | %.0f | %.0f | %.2fx |\n", p->ns, p->cpu_ns,
-                          p->bytes, p->cpu_ns / r.cpu_ns);
-            f << buf;
-        } else {
-            f << " - | - | - | - |\n";
+        std::string queries;
+        for (int n : th) {
+            const Row *l = find_row(rows, r, "library", n);
+            queries += (queries.empty() ? "" : " / ") + (l ? std::to_string(l->queries) : "-");
         }
+        f << "| " << r.type << " | " << r.stream << " | " << r.call << " | "
+          << fmt("%.0f", r.bytes) << " | " << queries << " |";
+        for (size_t k = 0; k < th.size(); ++k) {
+            const Row *l = find_row(rows, r, "library", th[k]);
+            if (!l) {
+                f << (k ? " - | - | - | - | - |" : " - | - | - |");
+                continue;
+            }
+            f << " " << fmt("%.0f", l->ns) << " | " << fmt("%.0f", l->cpu_ns) << " | "
+              << fmt("%.3f", 1e3 / l->ns) << " |";
+            if (k)
+                f << " " << fmt("%.2fx", scaling(r, *l)) << " | " << fmt("%.2f", l->cpu_ns / l->ns)
+                  << " |";
+        }
+        if (o.plain) {
+            const Row *p0 = find_row(rows, r, "plain", th[0]);
+            f << " " << (p0 ? fmt("%.0f", p0->bytes) : "-") << " |";
+            for (size_t k = 0; k < th.size(); ++k) {
+                const Row *p = find_row(rows, r, "plain", th[k]);
+                if (!p) {
+                    f << (k ? " - | - | - |" : " - | - |");
+                    continue;
+                }
+                f << " " << fmt("%.0f", p->ns) << " | " << fmt("%.0f", p->cpu_ns) << " |";
+                if (k)
+                    f << " " << (p0 ? fmt("%.2fx", scaling(*p0, *p)) : "-") << " |";
+            }
+            f << " " << (p0 ? fmt("%.2fx", p0->cpu_ns / r.cpu_ns) : "-") << " |";
+        }
+        f << "\n";
     }
 }
 
@@ -527,10 +670,15 @@ int main(int argc, char **argv) {
     Options o = parse(argc, argv);
     std::vector<Row> rows;
     std::vector<std::string> headers;
-    std::printf("fbsdf_bench: %zu queries per run (plain reference: %zu), median of %d runs, "
-                "hardware threads %u, load average %s\n",
+    std::printf("fbsdf_bench: %zu queries per run (plain reference: %zu), median of %d runs "
+                "(plain: %d), hardware threads %u, load average %s\n",
                 o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
-                std::thread::hardware_concurrency(), load_average().c_str());
+                o.plain_runs > 0 ? o.plain_runs : o.runs, std::thread::hardware_concurrency(),
+                load_average().c_str());
+    if (o.budget.run_seconds > 0)
+        std::printf("library runs: the first queries that take about %g s (warm-up estimate), "
+                    "at least %zu\n",
+                    o.budget.run_seconds, o.budget.min_queries);
     // Each table with its label and the wall time Table::load took (0 for
     // tables made in memory).
     struct Loaded {
@@ -584,11 +732,11 @@ int main(int argc, char **argv) {
             return 1;
         }
         f << "table,query,type,stream,impl,threads,ns_per_call,min_ns,max_ns,cpu_ns,calls_per_s,"
-             "bytes_per_query\n";
+             "bytes_per_query,queries_per_run\n";
         for (const Row &r : rows)
             f << r.table << ',' << r.call << ',' << r.type << ',' << r.stream << ',' << r.impl
               << ',' << r.threads << ',' << r.ns << ',' << r.min_ns << ',' << r.max_ns << ','
-              << r.cpu_ns << ',' << 1e9 / r.ns << ',' << r.bytes << '\n';
+              << r.cpu_ns << ',' << 1e9 / r.ns << ',' << r.bytes << ',' << r.queries << '\n';
     }
     if (o.selftest) {
         bool ok = worst_f64 <= 1e-9 && !rows.empty();

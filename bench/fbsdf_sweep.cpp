@@ -7,14 +7,18 @@
 // 1e-3) for fbsdf_bench. See docs/bench.md.
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
+#include <thread>
 #include <vector>
 
 #include "cli.hpp"
@@ -41,9 +45,12 @@ struct Options {
     std::vector<std::string> only;
     std::vector<double> tolerances = {1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5};
     double reference_tolerance = 1e-6;
-    size_t queries = 100000;  // timed queries per run
+    size_t queries = 100000;  // timed queries per run (at most, with --run-time)
     int runs = 3;
+    bench::Budget budget;       // --run-time, --min-queries
     size_t directions = 20000;  // error directions
+    int threads = 2;            // for making tables (never while timing)
+    bool prepare = false;       // --prepare: only make the cached reference tables
 };
 
 [[noreturn]] void usage(int code) {
@@ -53,11 +60,20 @@ struct Options {
                  "  --data DIR           shared reference tables (default %s)\n"
                  "  --cache DIR          where made reference tables are kept (default: --out/../tables-cache)\n"
                  "  --write-tables DIR   also write the fixed set at tolerance 1e-3 (.bsdf) there\n"
-                 "  --only NAME[,NAME]   only these tables of the fixed set\n"
+                 "  --only NAME[,NAME]   only these tables of the fixed set (with --prepare:\n"
+                 "                       also of the image study: gold, brushed, glass, matte)\n"
                  "  --tolerances LIST    default 1e-1,3e-2,1e-2,3e-3,1e-3,3e-4,1e-4,3e-5,1e-5\n"
                  "  --reference-tolerance T   tolerance of the made reference tables (default 1e-6)\n"
                  "  --queries N          timed queries per run (default 100000)\n"
                  "  --runs N             timed runs, median reported (default 3)\n"
+                 "  --run-time S         each run covers the first queries that take about S\n"
+                 "                       seconds (warm-up estimate), at least --min-queries\n"
+                 "                       (default 20000), at most --queries; default 0: all\n"
+                 "  --threads N          threads that make the truncated tables and their\n"
+                 "                       errors between the (1-thread) timings (default 2)\n"
+                 "  --prepare            only make the missing cached reference tables (fixed\n"
+                 "                       set and image study, or those named by --only),\n"
+                 "                       --threads at a time\n"
                  "  --directions N       directions for the error statistics (default 20000)\n"
                  "  --image-tables DIR   instead: write the minipt study's tables there,\n"
                  "                       DIR/<material>_<tolerance>.bsdf and DIR/<material>_ref.bsdf\n"
@@ -114,6 +130,14 @@ Options parse(int argc, char **argv) {
             o.queries = size_t(number(i));
         else if (a == "--runs")
             o.runs = int(number(i));
+        else if (a == "--run-time")
+            o.budget.run_seconds = number(i);
+        else if (a == "--min-queries")
+            o.budget.min_queries = size_t(number(i));
+        else if (a == "--threads")
+            o.threads = int(number(i));
+        else if (a == "--prepare")
+            o.prepare = true;
         else if (a == "--directions")
             o.directions = size_t(number(i));
         else if (a == "-h" || a == "--help")
@@ -226,28 +250,36 @@ struct Point {
     double bytes, scatfun_bytes;  // as .fbsdf (of the precision) and as SCATFUN
     int max_s, max_d;
     double ns_eval, ns_sample, cpu_eval, cpu_sample;
+    size_t queries_eval, queries_sample;  // per timed run
     Errors vs_ref, vs_model;
     bool has_model;
 };
 
 void time_table(const fbsdf::Table &t, const Options &o, const bench::Queries<float> &q, Point &p) {
     fbsdf::BSDF<float> b(t);
-    auto te = bench::measure(o.queries, 1, o.runs, o.queries / 5, [&](size_t lo, size_t hi) {
+    auto te = bench::measure(o.queries, 1, o.runs, o.budget, [&](size_t lo, size_t hi) {
         double s = 0;
         for (size_t k = lo; k < hi; ++k)
             s += double(b.eval(q.wi[k], q.wo[k])[0]);
         return s;
     });
-    auto ts = bench::measure(o.queries, 1, o.runs, o.queries / 5, [&](size_t lo, size_t hi) {
+    auto ts = bench::measure(o.queries, 1, o.runs, o.budget, [&](size_t lo, size_t hi) {
         double s = 0;
         for (size_t k = lo; k < hi; ++k)
             s += double(b.sample(q.wi[k], q.u1[k], q.u2[k]).pdf);
         return s;
     });
+    p.queries_eval = te.queries;
+    p.queries_sample = ts.queries;
     p.ns_eval = te.ns_per_call;
     p.cpu_eval = te.cpu_ns;
     p.ns_sample = ts.ns_per_call;
     p.cpu_sample = ts.cpu_ns;
+}
+
+// Where a made reference table is cached.
+std::string reference_path(const bench::TableSpec &s, const Options &o, double tolerance) {
+    return o.cache + "/" + s.name + "_ref" + fmt("%g", tolerance) + ".bsdf";
 }
 
 fbsdf::Table reference_table(const bench::TableSpec &s, const Options &o, double tolerance,
@@ -256,7 +288,7 @@ fbsdf::Table reference_table(const bench::TableSpec &s, const Options &o, double
         note = "the file as shipped";
         return fbsdf::Table::load(o.data + "/" + s.file);
     }
-    std::string path = o.cache + "/" + s.name + "_ref" + fmt("%g", tolerance) + ".bsdf";
+    const std::string path = reference_path(s, o, tolerance);
     note = "projected at tolerance " + fmt("%g", tolerance);
     if (file_exists(path)) {
         try {
@@ -281,7 +313,7 @@ void write_results(const Options &o, const std::vector<Point> &pts,
     std::ofstream csv(o.out + "/sweep.csv");
     csv << "table,tolerance,precision,coefficients,fbsdf_bytes,scatfun_bytes,max_order_s,max_order_d,"
            "ns_eval,ns_sample,cpu_ns_eval,cpu_ns_sample,rel_rms_vs_reference,"
-           "rel_max_vs_reference,rel_rms_vs_model,rel_max_vs_model\n";
+           "rel_max_vs_reference,rel_rms_vs_model,rel_max_vs_model,queries_eval,queries_sample\n";
     for (const Point &p : pts) {
         csv << p.table << ',' << (p.tolerance > 0 ? fmt("%g", p.tolerance) : "reference") << ','
             << p.precision << ',' << p.coefficients << ',' << p.bytes << ',' << p.scatfun_bytes << ','
@@ -292,15 +324,21 @@ void write_results(const Options &o, const std::vector<Point> &pts,
             csv << p.vs_model.rms << ',' << p.vs_model.max;
         else
             csv << ',';
-        csv << '\n';
+        csv << ',' << p.queries_eval << ',' << p.queries_sample << '\n';
     }
     std::ofstream md(o.out + "/sweep.md");
     md << "# Speed against error\n\n"
           "Made by `fbsdf_sweep` (scripts/bench-report.sh); see docs/bench.md for the method. "
           "ns are per call, float queries, 1 thread, random reflection queries (both "
           "directions uniform over the upper hemisphere), median of "
-       << o.runs << " runs of " << o.queries
-       << " queries; the CPU column is process CPU time per call (the machine is shared, so "
+       << o.runs << " runs of ";
+    if (o.budget.run_seconds > 0)
+        md << "the first queries that take about " << o.budget.run_seconds << " s (at least "
+           << o.budget.min_queries << ", at most " << o.queries
+           << "; the counts are in sweep.csv)";
+    else
+        md << o.queries << " queries";
+    md << "; the CPU column is process CPU time per call (the machine is shared, so "
           "wall time includes waiting for a core). Errors are over "
        << o.directions
        << " fixed directions (cosines >= 0.05): relative RMS and max |difference| over the "
@@ -397,10 +435,94 @@ int write_image_tables(const Options &o) {
     return 0;
 }
 
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Runs job(k) for k < count on up to `threads` threads (work done between
+// timings, never during one). The first exception is rethrown.
+template <typename Job>
+void parallel_for(size_t count, int threads, const Job &job) {
+    std::vector<std::thread> pool;
+    std::vector<std::exception_ptr> errors(count);
+    std::atomic<size_t> next{0};
+    const int n = std::max(1, std::min(threads, int(count)));
+    for (int t = 0; t < n; ++t)
+        pool.emplace_back([&] {
+            for (size_t k; (k = next++) < count;) {
+                try {
+                    job(k);
+                } catch (...) {
+                    errors[k] = std::current_exception();
+                }
+            }
+        });
+    for (auto &th : pool)
+        th.join();
+    for (auto &e : errors)
+        if (e)
+            std::rethrow_exception(e);
+}
+
+// --prepare: projects the reference tables missing from the cache, the
+// fixed set's and the image study's, --threads at a time (projection is
+// single-threaded and the biggest cost of a first run).
+int prepare_references(const Options &o) {
+    struct Job {
+        bench::TableSpec spec;
+        double tolerance;
+    };
+    std::vector<Job> jobs;
+    for (const auto &s : bench::fixed_set())
+        if (s.kind != bench::TableSpec::Kind::File)
+            jobs.push_back({s, o.reference_tolerance});
+    for (const auto &s : bench::image_materials())
+        jobs.push_back({s, o.image_reference_tolerance});
+    std::vector<Job> missing;
+    for (const Job &j : jobs)
+        if ((o.only.empty() ||
+             std::find(o.only.begin(), o.only.end(), j.spec.name) != o.only.end()) &&
+            !file_exists(reference_path(j.spec, o, j.tolerance)))
+            missing.push_back(j);
+    // Narrowest lobes (the biggest tables) first, so the longest projection
+    // does not start last; Lambert is the smallest.
+    auto cost = [](const Job &j) {
+        if (j.spec.kind == bench::TableSpec::Kind::Lambert)
+            return 0.0;
+        return 1.0 / (j.spec.alpha_u * j.spec.alpha_v);
+    };
+    std::stable_sort(missing.begin(), missing.end(),
+                     [&](const Job &a, const Job &b) { return cost(a) > cost(b); });
+    const auto t0 = std::chrono::steady_clock::now();
+    parallel_for(missing.size(), o.threads, [&](size_t k) {
+        std::string note;
+        reference_table(missing[k].spec, o, missing[k].tolerance, note);
+    });
+    std::printf("fbsdf_sweep --prepare: %zu of %zu reference tables made (%.1f s wall, %d "
+                "threads)\n",
+                missing.size(), jobs.size(), seconds_since(t0), o.threads);
+    return 0;
+}
+
+// One point of the sweep once made: the table and its error figures (the
+// timings are added afterwards, one table at a time).
+struct Made {
+    Point point;
+    fbsdf::Table table;
+};
+
 }  // namespace
 
 int main(int argc, char **argv) {
     Options o = parse(argc, argv);
+    if (o.prepare) {
+        try {
+            return prepare_references(o);
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "fbsdf_sweep: %s\n", e.what());
+            return 1;
+        }
+    }
     if (!o.image_tables.empty()) {
         try {
             return write_image_tables(o);
@@ -422,6 +544,7 @@ int main(int argc, char **argv) {
     std::vector<Point> pts;
     std::map<std::string, std::string> notes;
     for (const auto &s : specs) {
+        const auto t_spec = std::chrono::steady_clock::now();
         std::string note;
         fbsdf::Table ref;
         try {
@@ -450,23 +573,40 @@ int main(int argc, char **argv) {
                 s.name);
             fbsdf::save_scatfun(t, o.write_tables + "/" + s.name + ".bsdf");
         }
-        std::vector<double> tols = {0.0};
-        tols.insert(tols.end(), o.tolerances.begin(), o.tolerances.end());
-        for (double tol : tols)
-            for (const char *prec : {"f32", "f16"}) {
-                if (tol == 0.0 && std::string(prec) == "f16")
-                    continue;
-                fbsdf::TableData d = tol > 0 ? cut(ref, peaks, tol) : ref.data();
-                if (std::string(prec) == "f16")
+        const double setup_s = seconds_since(t_spec);
+        struct Want {
+            double tolerance;  // 0: the reference itself
+            const char *precision;
+        };
+        std::vector<Want> wants = {{0.0, "f32"}};
+        for (double tol : o.tolerances)
+            for (const char *prec : {"f32", "f16"})
+                wants.push_back({tol, prec});
+        double make_s = 0, time_s = 0;
+        // Chunks of --threads points: their tables and errors are made in
+        // parallel, then timed one after the other with nothing else running.
+        const size_t chunk = size_t(std::max(1, o.threads));
+        for (size_t first = 0; first < wants.size(); first += chunk) {
+            const size_t count = std::min(chunk, wants.size() - first);
+            std::vector<Made> made(count);
+            const auto t_make = std::chrono::steady_clock::now();
+            parallel_for(count, o.threads, [&](size_t k) {
+                const Want &w = wants[first + k];
+                const bool f16 = std::string(w.precision) == "f16";
+                fbsdf::TableData d = w.tolerance > 0 ? cut(ref, peaks, w.tolerance) : ref.data();
+                if (f16)
                     d = bench::round_to_half(std::move(d));
-                fbsdf::Table t = fbsdf::Table::from_data(std::move(d), s.name);
-                Point p;
+                Made &m = made[k];
+                m.table = w.tolerance > 0 || f16 ? fbsdf::Table::from_data(std::move(d), s.name)
+                                                 : ref;
+                const fbsdf::Table &t = m.table;
+                Point &p = m.point;
                 p.table = s.name;
-                p.precision = prec;
-                p.tolerance = tol;
+                p.precision = w.precision;
+                p.tolerance = w.tolerance;
                 p.coefficients = t.coeff_count();
                 p.bytes = double(fbsdf::fbsdf_bytes(
-                    t, p.precision == "f16" ? fbsdf::Precision::f16 : fbsdf::Precision::f32));
+                    t, f16 ? fbsdf::Precision::f16 : fbsdf::Precision::f32));
                 p.scatfun_bytes = double(fbsdf::scatfun_bytes(t));
                 p.max_s = t.max_order_s();
                 p.max_d = t.max_order_d();
@@ -475,18 +615,29 @@ int main(int argc, char **argv) {
                 p.has_model = model.exists();
                 if (p.has_model)
                     p.vs_model = compare(v, model_values);
-                time_table(t, o, q, p);
+            });
+            make_s += seconds_since(t_make);
+            for (Made &m : made) {
+                Point &p = m.point;
+                const auto t_time = std::chrono::steady_clock::now();
+                time_table(m.table, o, q, p);
+                time_s += seconds_since(t_time);
                 pts.push_back(p);
-                std::printf("%-26s tol %-9s %s  coeffs %9zu  K %2d md %4d  eval %7.0f ns (cpu %6.0f)"
-                            "  sample %7.0f ns (cpu %6.0f)  rms/ref %.2e  max/ref %.2e",
-                            s.name.c_str(), tol > 0 ? fmt("%g", tol).c_str() : "reference", prec,
-                            p.coefficients, p.max_s, p.max_d, p.ns_eval, p.cpu_eval, p.ns_sample,
-                            p.cpu_sample, p.vs_ref.rms, p.vs_ref.max);
+                std::printf("%-26s tol %-9s %s  coeffs %9zu  K %2d md %4d  eval %7.0f ns "
+                            "(cpu %6.0f)  sample %7.0f ns (cpu %6.0f)  rms/ref %.2e  max/ref %.2e",
+                            s.name.c_str(),
+                            p.tolerance > 0 ? fmt("%g", p.tolerance).c_str() : "reference",
+                            p.precision.c_str(), p.coefficients, p.max_s, p.max_d, p.ns_eval,
+                            p.cpu_eval, p.ns_sample, p.cpu_sample, p.vs_ref.rms, p.vs_ref.max);
                 if (p.has_model)
                     std::printf("  rms/model %.2e  max/model %.2e", p.vs_model.rms, p.vs_model.max);
                 std::printf("\n");
                 std::fflush(stdout);
             }
+        }
+        std::printf("%-26s time: reference and setup %.1f s, making %zu tables and their errors "
+                    "%.1f s (%d threads), timing %.1f s (wall)\n",
+                    s.name.c_str(), setup_s, wants.size() - 1, make_s, o.threads, time_s);
         write_results(o, pts, specs, notes);
     }
     write_plots(o, pts, specs);

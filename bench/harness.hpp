@@ -139,6 +139,7 @@ struct Timing {
     double ns_per_call = 0.0;  // median over runs of wall time / calls
     double min_ns = 0.0, max_ns = 0.0;
     double cpu_ns = 0.0;  // median over runs of CPU time (all threads) / calls
+    size_t queries = 0;   // queries per timed run
 };
 
 inline double median(std::vector<double> v) {
@@ -147,23 +148,57 @@ inline double median(std::vector<double> v) {
     return m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
 }
 
-// One warm-up pass over up to `warmup` queries, then `runs` timed passes over
-// all n; the median pass gives ns per call (wall time / n, so with several
-// threads it is the inverse of the combined throughput).
+// How long the timed runs of one measurement are. run_seconds = 0: every
+// run covers all n queries. Otherwise the warm-up pass estimates the time
+// per call and a run covers the first n' queries, n' = run_seconds / that
+// estimate clamped to [min(min_queries, n), n] and rounded down to whole
+// tiles of 256 (the coherent stream), so that a slow call does not cost
+// minutes and a fast one still runs long enough to time. The queries are
+// random, so any prefix is a sample of the same distribution.
+struct Budget {
+    double run_seconds = 0.0;
+    size_t min_queries = 20000;
+};
+
+// Warm-up pass: a tenth of the queries (at least 256). It faults in the
+// table and trains the caches and branch predictors; with a budget it also
+// gives the time per call that sizes the runs.
+inline size_t warmup_queries(size_t n) {
+    return std::min(n, std::max<size_t>(n / 10, 256));
+}
+
+inline size_t run_queries(size_t n, size_t warmed, double warm_seconds, const Budget &b) {
+    if (!(b.run_seconds > 0.0) || warmed == 0 || !(warm_seconds > 0.0))
+        return n;
+    const double per_call = warm_seconds / double(warmed);
+    const double want = b.run_seconds / per_call;
+    const size_t lo = std::min(b.min_queries, n);
+    size_t k = want >= double(n) ? n : std::max(lo, size_t(want));
+    if (k < n && k >= 256)
+        k -= k % 256;
+    return std::max<size_t>(k, 1);
+}
+
+// One warm-up pass, then `runs` timed passes; the median pass gives ns per
+// call (wall time / calls, so with several threads it is the inverse of the
+// combined throughput).
 template <typename F>
-Timing measure(size_t n, int threads, int runs, size_t warmup, const F &f) {
-    time_once(std::min(n, warmup), threads, f);
+Timing measure(size_t n, int threads, int runs, const Budget &budget, const F &f) {
+    const size_t w = warmup_queries(n);
+    const Elapsed warm = time_once(w, threads, f);
+    const size_t k = run_queries(n, w, warm.wall, budget);
     std::vector<double> ns, cpu;
     for (int r = 0; r < runs; ++r) {
-        Elapsed e = time_once(n, threads, f);
-        ns.push_back(e.wall * 1e9 / double(n));
-        cpu.push_back(e.cpu * 1e9 / double(n));
+        Elapsed e = time_once(k, threads, f);
+        ns.push_back(e.wall * 1e9 / double(k));
+        cpu.push_back(e.cpu * 1e9 / double(k));
     }
     Timing t;
     t.ns_per_call = median(ns);
     t.cpu_ns = median(cpu);
     t.min_ns = *std::min_element(ns.begin(), ns.end());
     t.max_ns = *std::max_element(ns.begin(), ns.end());
+    t.queries = k;
     return t;
 }
 
