@@ -393,8 +393,8 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
         const float *x = t.nodes();
         const int order = t.max_order_s() + t.max_order_d();
         const int nphi = 8 * order + 16;
-        const std::vector<double> phis_i = t.anisotropic() ? std::vector<double>{0, 0.4, 1.3, 2.2, 2.9}
-                                                            : std::vector<double>{0};
+        const std::vector<double> phis_i =
+            t.anisotropic() ? std::vector<double>{0, 0.4, 1.3, 2.2, 2.9} : std::vector<double>{0};
         long certified = 0, negative_uncertified = 0, marginal_certified = 0;
         double worst = 0, worst_marginal = 0;
         for (int ki = 0; ki < ns; ++ki)
@@ -417,7 +417,8 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
                         const Blend<TestType> bl = blend_at<TestType>(t, mu_i, mu_o);
                         for (double phi_i : phis_i) {
                             TestType mscale;
-                            const TestType g = blend_marginal<TestType>(t, mu_i, mu_o, phi_i, mscale);
+                            const TestType g =
+                                blend_marginal<TestType>(t, mu_i, mu_o, phi_i, mscale);
                             if (mg && g < -tol * mscale)
                                 worst_marginal = std::min(worst_marginal, double(g));
                             for (int k = 0; k < nphi && (az || !negative); ++k) {
@@ -432,8 +433,8 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
                     }
                 negative_uncertified += negative && !az;
             }
-        INFO(named.first << ": " << certified << " cells certified (azimuth), " << marginal_certified
-                         << " (marginal), " << negative_uncertified
+        INFO(named.first << ": " << certified << " cells certified (azimuth), "
+                         << marginal_certified << " (marginal), " << negative_uncertified
                          << " uncertified cells found negative; worst certified value "
                          << worst << " (relative), worst certified marginal " << worst_marginal);
         CHECK(worst == 0);

@@ -7,11 +7,14 @@
 // maximum per bin, over every phi_i for anisotropic pairs). Per spline cell
 // (mu_i segment x mu_o segment): whether the blended series is provably
 // non-negative over the whole cell (azimuth) and whether the marginal is
-// (zenith). The proof uses the Bernstein form of the Catmull-Rom weights: on
-// a segment the inner two weights are >= 0 and the outer two <= 0, so a lower
+// (zenith). Two proofs, cheap first. The envelope rule: on a segment the
+// inner two Catmull-Rom weights are >= 0 and the outer two <= 0, so a lower
 // bound of the blend over a bin is sum_{w>0} w min + sum_{w<0} w max, a
 // bicubic in the two segment parameters whose Bernstein control points bound
-// it from below.
+// it from below. Where that fails, the control series (CellProver): the
+// blend in the Bernstein basis of both segment parameters has one Fourier
+// series per control point, whose minimum is bounded rigorously
+// (SeriesMinimum).
 
 #include <algorithm>
 #include <cmath>
@@ -106,6 +109,39 @@ inline double cell_lower_bound(const double bi[4][4], const double bo[4][4],
     return lowest;
 }
 
+// Minimum of the lower and maximum of the upper samples per bin (bins share
+// their end samples), widened by `margin` and rounded outwards to float.
+inline void envelope_bins(const double *values_lo, const double *values_hi, int per_bin, int bins,
+                          double margin, float *lo, float *hi) {
+    for (int b = 0; b < bins; ++b) {
+        double mn = INFINITY, mx = -INFINITY;
+        for (int j = b * per_bin; j <= (b + 1) * per_bin; ++j) {
+            mn = std::min(mn, values_lo[j]);
+            mx = std::max(mx, values_hi[j]);
+        }
+        mn -= margin;
+        mx += margin;
+        lo[b] = float(mn);
+        hi[b] = float(mx);
+        // Round outwards so the float bounds still bound.
+        if (double(lo[b]) > mn)
+            lo[b] = std::nextafter(lo[b], -INFINITY);
+        if (double(hi[b]) < mx)
+            hi[b] = std::nextafter(hi[b], INFINITY);
+    }
+}
+
+// The curvature margin of pair_envelope: between samples delta apart a
+// function is at least the chord minus delta^2 / 8 max|f''|, and
+// |d^2 S / d phi_d^2| <= sum (s + d)^2 |A[s,d]| for every phi_i.
+inline double envelope_margin(const float *A, int K, int md, double delta) noexcept {
+    double d2 = 0;
+    for (int s = -K; s <= K; ++s)
+        for (int d = 0; d < md; ++d)
+            d2 += double(s + d) * double(s + d) * std::fabs(double(A[(K + s) * md + d]));
+    return delta * delta / 8.0 * d2;
+}
+
 // Envelope of one pair's luminance series over `bins` bins. Isotropic
 // (ms = 1): S(phi) = sum_d A[d] cos(d phi) on [0, pi]. Anisotropic: at fixed
 // phi_d, S = Re P_0 + sum_{s>=1} Re(e^{i s (2 phi_i + phi_d)} (P_s + conj P_{-s}))
@@ -119,14 +155,8 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
     const int nq = K + md;
     const int per_bin = std::max(1, int(std::ceil(16.0 * nq * span / kTwoPi / bins)));
     const int npts = bins * per_bin + 1;
-    // Between samples delta apart a function is at least the chord minus
-    // delta^2 / 8 max|f''|, and |d^2 S / d phi_d^2| <= sum (s + d)^2 |A[s,d]|
-    // for every phi_i: that margin makes the sampled bounds rigorous.
-    double d2 = 0;
-    for (int s = -K; s <= K; ++s)
-        for (int d = 0; d < md; ++d)
-            d2 += double(s + d) * double(s + d) * std::fabs(double(A[(K + s) * md + d]));
-    const double delta = span / (npts - 1), margin = delta * delta / 8.0 * d2;
+    // The curvature margin makes the sampled bounds rigorous.
+    const double delta = span / (npts - 1), margin = envelope_margin(A, K, md, delta);
     std::vector<double> values_lo(npts), values_hi(npts), cr(md), ci(md);
     for (int j = 0; j < npts; ++j) {
         const double phi = span * j / (npts - 1);
@@ -160,22 +190,7 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
         values_lo[j] = t0 - rest;
         values_hi[j] = t0 + rest;
     }
-    for (int b = 0; b < bins; ++b) {
-        double mn = INFINITY, mx = -INFINITY;
-        for (int j = b * per_bin; j <= (b + 1) * per_bin; ++j) {
-            mn = std::min(mn, values_lo[j]);
-            mx = std::max(mx, values_hi[j]);
-        }
-        mn -= margin;
-        mx += margin;
-        lo[b] = float(mn);
-        hi[b] = float(mx);
-        // Round outwards so the float bounds still bound.
-        if (double(lo[b]) > mn)
-            lo[b] = std::nextafter(lo[b], -INFINITY);
-        if (double(hi[b]) < mx)
-            hi[b] = std::nextafter(hi[b], INFINITY);
-    }
+    envelope_bins(values_lo.data(), values_hi.data(), per_bin, bins, margin, lo, hi);
 }
 
 // Lower bound of the minimum over the torus of
@@ -208,20 +223,63 @@ public:
         if (cheap >= 0 || md <= 1)
             return cheap;
         // A coarse grid proves most series; finer ones (tighter curvature
-        // terms) are tried only where the coarse bound fails although no
-        // sample is negative.
-        bool refuted = false;
+        // terms) are tried only where the coarse bound fails by its
+        // curvature terms alone: a negative sample of G_0 refutes, and a
+        // negative sample of B would stay negative on a finer grid.
+        bool final = false;
         double lowest = -INFINITY;
-        for (int per_order : {2, 8, 32}) {
-            lowest = bound(A, K, md, norm, per_order, refuted);
-            if (lowest >= 0 || refuted)
+        for (int per_order : {2, 4, 8, 32}) {
+            lowest = bound(A, K, md, norm, per_order, final);
+            if (lowest >= 0 || final)
                 break;
         }
         return lowest;
     }
 
+    // The samples of the last transform, at x_j = -2 pi j / M.
+    const std::complex<double> *samples() const noexcept { return w_.data(); }
+    // w_ = G_0^(ku) + i G_0^(kv) on the grid: two real functions in one
+    // transform through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
+    void even_transform(const FFT &fft, const double *c, int md, int ku, int kv) {
+        const size_t M = fft.size();
+        w_.assign(M, std::complex<double>(0.0, 0.0));
+        w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
+        const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
+        for (int d = 1; d < md; ++d) {
+            const std::complex<double> u = 0.5 * c[d] * power(d, ku) * iu,
+                                       v = 0.5 * c[d] * power(d, kv) * iv;
+            w_[size_t(d)] = u + i1 * v;
+            w_[M - size_t(d)] = std::conj(u) + i1 * std::conj(v);
+        }
+        fft.forward(w_.data());
+    }
+    // w_ = G_s^(k) on the grid.
+    void odd_transform(const FFT &fft, const double *ap, const double *am, int md, int k) {
+        const size_t M = fft.size();
+        w_.assign(M, std::complex<double>(0.0, 0.0));
+        const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
+        if (k == 0)
+            w_[0] = ap[0] + am[0];
+        for (int d = 1; d < md; ++d) {
+            const double dk = power(d, k);
+            w_[size_t(d)] = ap[d] * dk * ik;
+            w_[M - size_t(d)] = am[d] * dk * mik;
+        }
+        fft.forward(w_.data());
+    }
+    const FFT &plan(size_t m) {
+        size_t log = 0;
+        while ((size_t(1) << log) < m)
+            ++log;
+        if (plans_.size() <= log)
+            plans_.resize(log + 1);
+        if (plans_[log].size() != m)
+            plans_[log] = FFT(m);
+        return plans_[log];
+    }
+
 private:
-    double bound(const double *A, int K, int md, double norm, int per_order, bool &refuted) {
+    double bound(const double *A, int K, int md, double norm, int per_order, bool &final) {
         const double *c0 = A + size_t(K) * md;
         const size_t M = next_pow2(size_t(std::max(16, per_order * md)));
         const FFT &fft = plan(M);
@@ -237,7 +295,7 @@ private:
             lowest = std::min(lowest, value_[j]);
         }
         if (lowest < -slack) {
-            refuted = true;
+            final = true;
             return lowest;
         }
         even_transform(fft, c0, md, 3, 4);
@@ -253,8 +311,10 @@ private:
                 value_[j] -= std::abs(w_[j]);
                 lowest = std::min(lowest, value_[j]);
             }
-            if (lowest < -slack)  // later terms only lower the bound
+            if (lowest < -slack) {  // later terms only lower the bound
+                final = true;
                 return lowest;
+            }
             const double r4 = moment(ap, am, md, 4);
             odd_transform(fft, ap, am, md, 2);
             for (size_t j = 0; j < M; ++j)
@@ -276,7 +336,13 @@ private:
     static double moment(const double *x, const double *y, int md, int p) noexcept {
         double r = 0;
         for (int d = 1; d < md; ++d)
-            r += std::pow(double(d), p) * (std::fabs(x[d]) + (y ? std::fabs(y[d]) : 0.0));
+            r += power(d, p) * (std::fabs(x[d]) + (y ? std::fabs(y[d]) : 0.0));
+        return r;
+    }
+    static double power(int d, int k) noexcept {
+        double r = 1.0;
+        for (int j = 0; j < k; ++j)
+            r *= d;
         return r;
     }
     static std::complex<double> ipow(int k) noexcept {
@@ -287,49 +353,43 @@ private:
         default: return {0.0, -1.0};
         }
     }
-    // w_ = G_0^(ku) + i G_0^(kv) on the grid: two real functions in one
-    // transform through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
-    void even_transform(const FFT &fft, const double *c, int md, int ku, int kv) {
-        const size_t M = fft.size();
-        w_.assign(M, std::complex<double>(0.0, 0.0));
-        w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
-        const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
-        for (int d = 1; d < md; ++d) {
-            const std::complex<double> u = 0.5 * c[d] * std::pow(double(d), ku) * iu,
-                                       v = 0.5 * c[d] * std::pow(double(d), kv) * iv;
-            w_[size_t(d)] = u + i1 * v;
-            w_[M - size_t(d)] = std::conj(u) + i1 * std::conj(v);
-        }
-        fft.forward(w_.data());
-    }
-    // w_ = G_s^(k) on the grid.
-    void odd_transform(const FFT &fft, const double *ap, const double *am, int md, int k) {
-        const size_t M = fft.size();
-        w_.assign(M, std::complex<double>(0.0, 0.0));
-        const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
-        if (k == 0)
-            w_[0] = ap[0] + am[0];
-        for (int d = 1; d < md; ++d) {
-            const double dk = std::pow(double(d), k);
-            w_[size_t(d)] = ap[d] * dk * ik;
-            w_[M - size_t(d)] = am[d] * dk * mik;
-        }
-        fft.forward(w_.data());
-    }
-    const FFT &plan(size_t m) {
-        size_t log = 0;
-        while ((size_t(1) << log) < m)
-            ++log;
-        if (plans_.size() <= log)
-            plans_.resize(log + 1);
-        if (plans_[log].size() != m)
-            plans_[log] = FFT(m);
-        return plans_[log];
-    }
     std::vector<FFT> plans_;  // by log2 of the size
     std::vector<std::complex<double>> w_;
     std::vector<double> value_, curv_;
 };
+
+// pair_envelope on an FFT grid, for long series (direct sampling costs md
+// operations per sample): per_bin is rounded up to a power of two, so the
+// samples are an FFT grid over the circle.
+inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symmetric, float *lo,
+                              float *hi, SeriesMinimum &grid) {
+    const double span = symmetric ? kPi : kTwoPi;
+    const int nq = K + md;
+    const int need = std::max(1, int(std::ceil(16.0 * nq * span / kTwoPi / bins)));
+    int per_bin = 1;
+    while (per_bin < need)
+        per_bin *= 2;
+    const int npts = bins * per_bin + 1;
+    const size_t M = size_t(bins) * per_bin * (symmetric ? 2 : 1);
+    const double margin = envelope_margin(A, K, md, span / (npts - 1));
+    std::vector<double> a(A, A + size_t(2 * K + 1) * md), values_lo(npts), values_hi(npts);
+    const FFT &fft = grid.plan(M);
+    // Sample j (phi = 2 pi j / M) is the transform's entry M - j.
+    auto at = [M](int j) { return (M - size_t(j)) % M; };
+    grid.even_transform(fft, a.data() + size_t(K) * md, md, 0, 0);
+    for (int j = 0; j < npts; ++j)
+        values_lo[j] = values_hi[j] = grid.samples()[at(j)].real();
+    for (int s = 1; s <= K; ++s) {
+        grid.odd_transform(fft, a.data() + size_t(K + s) * md, a.data() + size_t(K - s) * md, md,
+                           0);
+        for (int j = 0; j < npts; ++j) {
+            const double r = std::abs(grid.samples()[at(j)]);
+            values_lo[j] -= r;
+            values_hi[j] += r;
+        }
+    }
+    envelope_bins(values_lo.data(), values_hi.data(), per_bin, bins, margin, lo, hi);
+}
 
 // The exact Bernstein form of the blend over one spline cell: with
 // w_a(t) = sum_l bi[a][l] B_l(t) (weight_bernstein), the blend
@@ -356,9 +416,91 @@ public:
     }
     // h >= 0 on cell (ki, ko) for every phi_d (and phi_i), resp. the marginal.
     bool azimuth(int ki, int ko) { return cell(ki, ko, kAzimuth); }
-    bool marginal(int ki, int ko) { return cell(ki, ko, kMarginal); }
+    bool marginal(int ki, int ko) {
+        if (cell(ki, ko, kMarginal))
+            return true;
+        // Control points can be negative where the marginal is not: halve
+        // the cell in t and u (de Casteljau) and prove the quarters. Cheap:
+        // the marginal has max_k + 1 coefficients.
+        std::vector<double> net(size_t(16) * nm_);
+        for (int l = 0; l < 4; ++l)
+            for (int m = 0; m < 4; ++m)
+                marginal_control(ki, ko, l, m, net.data() + size_t(l * 4 + m) * nm_);
+        return prove_subdivided(net.data(), kSubdivisions);
+    }
 
 private:
+    static constexpr int kSubdivisions = 4;
+
+    // net: 16 control series (l * 4 + m) of nm_ coefficients.
+    bool prove_subdivided(const double *net, int depth) {
+        bool all = true;
+        for (int lm = 0; lm < 16; ++lm) {
+            if (minimum_(net + size_t(lm) * nm_, 0, nm_) >= 0)
+                continue;
+            all = false;
+            const int l = lm / 4, m = lm % 4;
+            if ((l == 0 || l == 3) && (m == 0 || m == 3))
+                return false;  // a corner is the marginal itself there
+        }
+        if (all)
+            return true;
+        if (depth == 0)
+            return false;
+        // Halves of a cubic's control points p0..p3 at 1/2 (de Casteljau).
+        auto split = [](const double p[4], double lo[4], double hi[4]) {
+            const double p01 = 0.5 * (p[0] + p[1]), p12 = 0.5 * (p[1] + p[2]),
+                         p23 = 0.5 * (p[2] + p[3]), a = 0.5 * (p01 + p12), b = 0.5 * (p12 + p23),
+                         mid = 0.5 * (a + b);
+            lo[0] = p[0], lo[1] = p01, lo[2] = a, lo[3] = mid;
+            hi[0] = mid, hi[1] = b, hi[2] = p23, hi[3] = p[3];
+        };
+        const size_t L = size_t(nm_);
+        std::vector<double> quarters(4 * 16 * L);
+        for (size_t j = 0; j < L; ++j) {
+            double t_half[2][4][4];  // [half in t][l][m]
+            for (int m = 0; m < 4; ++m) {
+                double p[4], lo[4], hi[4];
+                for (int l = 0; l < 4; ++l)
+                    p[l] = net[size_t(l * 4 + m) * L + j];
+                split(p, lo, hi);
+                for (int l = 0; l < 4; ++l) {
+                    t_half[0][l][m] = lo[l];
+                    t_half[1][l][m] = hi[l];
+                }
+            }
+            for (int ht = 0; ht < 2; ++ht)
+                for (int l = 0; l < 4; ++l) {
+                    double lo[4], hi[4];
+                    split(t_half[ht][l], lo, hi);
+                    for (int m = 0; m < 4; ++m) {
+                        quarters[(size_t(ht * 2 + 0) * 16 + l * 4 + m) * L + j] = lo[m];
+                        quarters[(size_t(ht * 2 + 1) * 16 + l * 4 + m) * L + j] = hi[m];
+                    }
+                }
+        }
+        for (int q = 0; q < 4; ++q)
+            if (!prove_subdivided(quarters.data() + size_t(q) * 16 * L, depth - 1))
+                return false;
+        return true;
+    }
+
+    // Control series Q_lm of the marginal on cell (ki, ko): nm_ coefficients
+    // of the cosine series in 2 phi_i.
+    void marginal_control(int ki, int ko, int l, int m, double *out) const {
+        const double *bi = bseg_ + size_t(ki) * 16, *bo = bseg_ + size_t(ko) * 16;
+        std::fill(out, out + nm_, 0.0);
+        for (int a = 0; a < 4; ++a)
+            for (int b = 0; b < 4; ++b) {
+                const int i = ki - 1 + a, o = ko - 1 + b;
+                const double w = bi[a * 4 + l] * bo[b * 4 + m];
+                if (i < 0 || i >= n_ || o < 0 || o >= n_ || w == 0)
+                    continue;
+                const float *mg = marginal_(i, o);
+                for (int j = 0; j < nm_; ++j)
+                    out[j] += w * mg[j];
+            }
+    }
     enum : uint8_t { kUnknown = 0, kProved = 1, kRefuted = 2 };
     enum { kAzimuth = 0, kMarginal = 1 };
 
@@ -409,16 +551,8 @@ private:
                 md = std::max(md, int(p.md));
             }
         if (kind == kMarginal) {
-            q_.assign(size_t(nm_), 0.0);
-            for (int a = 0; a < 4; ++a)
-                for (int b = 0; b < 4; ++b) {
-                    const int i = ki - 1 + a, o = ko - 1 + b;
-                    if (i < 0 || i >= n_ || o < 0 || o >= n_ || wt[a][b] == 0)
-                        continue;
-                    const float *mg = marginal_(i, o);
-                    for (int j = 0; j < nm_; ++j)
-                        q_[size_t(j)] += wt[a][b] * mg[j];
-                }
+            q_.resize(size_t(nm_));
+            marginal_control(ki, ko, l, m, q_.data());
             return minimum_(q_.data(), 0, nm_);  // cosine series in 2 phi_i
         }
         if (md == 0)
@@ -473,14 +607,19 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     r.bins = int(span) * per_pi;
     const int bins = r.bins;
     r.env.assign(size_t(n) * n * 2 * bins, 0.0f);
+    detail::SeriesMinimum grid;
     for (int i = 0; i < n; ++i)
         for (int o = 0; o < n; ++o) {
             const auto &p = data.pairs[size_t(i) * n + o];
             if (p.ms == 0)
                 continue;
             float *e = r.env.data() + (size_t(i) * n + o) * 2 * bins;
-            detail::pair_envelope(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md), bins,
-                                  r.symmetric, e, e + bins);
+            if (p.md >= 32)
+                detail::pair_envelope_fft(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md),
+                                          bins, r.symmetric, e, e + bins, grid);
+            else
+                detail::pair_envelope(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md),
+                                      bins, r.symmetric, e, e + bins);
         }
     const int ns = n - 1;
     r.azimuth_ok.assign(size_t(ns) * ns, 0);
@@ -519,9 +658,10 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
                     hi[a][b] = m[0] + rest;
                 }
             // The envelope bound first (cheap); for an isotropic table it is
-            // already the exact Bernstein bound of the (constant) marginal.
+            // already the Bernstein bound of the (constant) marginal, which
+            // the prover then refines by subdivision.
             bool m_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
-            if (!m_ok && max_k > 0)
+            if (!m_ok)
                 m_ok = prover.marginal(ki, ko);
             r.marginal_ok[size_t(ki) * ns + ko] = m_ok;
             row_ok = row_ok && m_ok;
