@@ -40,6 +40,7 @@ struct Options {
     size_t check_queries = 5000;
     int runs = 5;
     int plain_runs = 0;      // 0: as many as --runs
+    int load_threads = 1;    // tables loaded at once (before any timing)
     bench::Budget budget;    // --run-time, --min-queries (library only)
     std::vector<int> threads = {1, 2};
     std::vector<std::string> types = {"f32", "f64"};
@@ -89,6 +90,7 @@ std::string table_label(const std::string &path) {
                  "  --plain-queries N    queries per run for the plain reference (default 20000)\n"
                  "  --runs N             timed runs, the median is reported (default 5)\n"
                  "  --plain-runs N       timed runs of the plain reference (default: --runs)\n"
+                 "  --load-threads N     load N tables at once before timing (default 1)\n"
                  "  --run-time S         library: each run covers the first queries that take\n"
                  "                       about S seconds by the warm-up's estimate, at least\n"
                  "                       --min-queries (default 20000) and at most --queries;\n"
@@ -129,6 +131,8 @@ Options parse(int argc, char **argv) {
             o.runs = int(count(i));
         else if (a == "--plain-runs")
             o.plain_runs = int(count(i));
+        else if (a == "--load-threads")
+            o.load_threads = int(count(i));
         else if (a == "--min-queries")
             o.budget.min_queries = count(i);
         else if (a == "--run-time")
@@ -679,26 +683,29 @@ int main(int argc, char **argv) {
         std::printf("library runs: the first queries that take about %g s (warm-up estimate), "
                     "at least %zu\n",
                     o.budget.run_seconds, o.budget.min_queries);
-    // Each table with its label and the wall time Table::load took (0 for
-    // tables made in memory).
+    // Each table with its label and the wall and CPU time Table::load took
+    // (0 for tables made in memory). Loading is not timed work: with
+    // --load-threads several tables load at once, before any measurement.
     struct Loaded {
         std::string label;
         fbsdf::Table table;
-        double load_ms;
+        double load_ms = 0, load_cpu_ms = 0;
     };
-    std::vector<Loaded> tables;
+    std::vector<Loaded> tables(o.tables.size());
     try {
-        for (const std::string &path : o.tables) {
-            auto t0 = std::chrono::steady_clock::now();
-            fbsdf::Table t = fbsdf::Table::load(path);
-            double ms = std::chrono::duration<double, std::milli>(
-                            std::chrono::steady_clock::now() - t0).count();
-            tables.push_back({table_label(path), std::move(t), ms});
-        }
+        bench::parallel_for(o.tables.size(), o.load_threads, [&](size_t k) {
+            const double c0 = bench::thread_cpu_seconds();
+            const auto t0 = std::chrono::steady_clock::now();
+            tables[k].table = fbsdf::Table::load(o.tables[k]);
+            tables[k].load_ms = std::chrono::duration<double, std::milli>(
+                                    std::chrono::steady_clock::now() - t0).count();
+            tables[k].load_cpu_ms = 1e3 * (bench::thread_cpu_seconds() - c0);
+            tables[k].label = table_label(o.tables[k]);
+        });
         if (o.selftest)
             for (const bench::TableSpec &s : selftest_specs())
                 tables.push_back(
-                    {s.name, fbsdf::Table::from_data(bench::Model(s).project(1e-3), s.name), 0.0});
+                    {s.name, fbsdf::Table::from_data(bench::Model(s).project(1e-3), s.name), 0, 0});
     } catch (const std::exception &e) {
         std::fprintf(stderr, "fbsdf_bench: %s\n", e.what());
         return 1;
@@ -710,10 +717,11 @@ int main(int argc, char **argv) {
         char head[320];
         std::snprintf(head, sizeof head,
                       "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients, "
-                      "Table::load %.0f ms (wall)",
+                      "Table::load %.0f ms (wall), %.0f ms (CPU)",
                       t.node_count(), t.channels(), t.channels() > 1 ? "s" : "", t.max_order_s(),
                       t.max_order_d(), double(t.eta()),
-                      double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0), entry.load_ms);
+                      double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0), entry.load_ms,
+                      entry.load_cpu_ms);
         headers.push_back(head);
         std::printf("\n== %s: %s\n", label.c_str(), head);
         for (const std::string &type : o.types) {

@@ -7,18 +7,15 @@
 // 1e-3) for fbsdf_bench. See docs/bench.md.
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <exception>
 #include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
-#include <thread>
 #include <vector>
 
 #include "cli.hpp"
@@ -439,31 +436,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Runs job(k) for k < count on up to `threads` threads (work done between
-// timings, never during one). The first exception is rethrown.
-template <typename Job>
-void parallel_for(size_t count, int threads, const Job &job) {
-    std::vector<std::thread> pool;
-    std::vector<std::exception_ptr> errors(count);
-    std::atomic<size_t> next{0};
-    const int n = std::max(1, std::min(threads, int(count)));
-    for (int t = 0; t < n; ++t)
-        pool.emplace_back([&] {
-            for (size_t k; (k = next++) < count;) {
-                try {
-                    job(k);
-                } catch (...) {
-                    errors[k] = std::current_exception();
-                }
-            }
-        });
-    for (auto &th : pool)
-        th.join();
-    for (auto &e : errors)
-        if (e)
-            std::rethrow_exception(e);
-}
-
 // --prepare: projects the reference tables missing from the cache, the
 // fixed set's and the image study's, --threads at a time (projection is
 // single-threaded and the biggest cost of a first run).
@@ -494,7 +466,7 @@ int prepare_references(const Options &o) {
     std::stable_sort(missing.begin(), missing.end(),
                      [&](const Job &a, const Job &b) { return cost(a) > cost(b); });
     const auto t0 = std::chrono::steady_clock::now();
-    parallel_for(missing.size(), o.threads, [&](size_t k) {
+    bench::parallel_for(missing.size(), o.threads, [&](size_t k) {
         std::string note;
         reference_table(missing[k].spec, o, missing[k].tolerance, note);
     });
@@ -590,7 +562,7 @@ int main(int argc, char **argv) {
             const size_t count = std::min(chunk, wants.size() - first);
             std::vector<Made> made(count);
             const auto t_make = std::chrono::steady_clock::now();
-            parallel_for(count, o.threads, [&](size_t k) {
+            bench::parallel_for(count, o.threads, [&](size_t k) {
                 const Want &w = wants[first + k];
                 const bool f16 = std::string(w.precision) == "f16";
                 fbsdf::TableData d = w.tolerance > 0 ? cut(ref, peaks, w.tolerance) : ref.data();

@@ -5,9 +5,11 @@
 // repeated runs after a warm-up pass.
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <random>
 #include <thread>
 #include <time.h>
@@ -200,6 +202,37 @@ Timing measure(size_t n, int threads, int runs, const Budget &budget, const F &f
     t.max_ns = *std::max_element(ns.begin(), ns.end());
     t.queries = k;
     return t;
+}
+
+inline double thread_cpu_seconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// Runs job(k) for k < count on up to `threads` threads (work that is not
+// timed, done between timings). The first exception is rethrown.
+template <typename Job>
+void parallel_for(size_t count, int threads, const Job &job) {
+    std::vector<std::thread> pool;
+    std::vector<std::exception_ptr> errors(count);
+    std::atomic<size_t> next{0};
+    const int n = std::max(1, std::min(threads, int(count)));
+    for (int t = 0; t < n; ++t)
+        pool.emplace_back([&] {
+            for (size_t k; (k = next++) < count;) {
+                try {
+                    job(k);
+                } catch (...) {
+                    errors[k] = std::current_exception();
+                }
+            }
+        });
+    for (auto &th : pool)
+        th.join();
+    for (auto &e : errors)
+        if (e)
+            std::rethrow_exception(e);
 }
 
 }  // namespace bench

@@ -72,7 +72,7 @@ if [ "$QUICK" = 1 ]; then
         --tolerances 1e-1,1e-3,1e-5)
     HEAD_ARGS=(--queries 200000 --runs 5 --plain-queries 5000)
     MICRO_ARGS=(--queries 20000 --runs 3 --run-time 0.01 --min-queries 2000
-        --plain-queries 500 --plain-runs 3)
+        --plain-queries 500 --plain-runs 3 --load-threads 2)
     IMG=(--width 160 --height 90)
     SPPS=(4)
     REF_SPP=64
@@ -81,7 +81,7 @@ else
         --tolerances 1e-1,1e-2,1e-3,1e-4,1e-5)
     HEAD_ARGS=(--queries 1000000 --runs 5 --plain-queries 20000)
     MICRO_ARGS=(--queries 100000 --runs 5 --run-time 0.05 --min-queries 20000
-        --plain-queries 2000 --plain-runs 3)
+        --plain-queries 2000 --plain-runs 3 --load-threads 2)
     IMG=(--width 320 --height 180)
     SPPS=(16 64)
     REF_SPP=256
