@@ -537,13 +537,19 @@ int main(int argc, char **argv) {
                 model_values.insert(model_values.end(), v, v + 3);
             }
         const std::vector<double> peaks = fbsdf::table_peaks(ref);
+        // --write-tables: the file as shipped, or the made table cut to
+        // 1e-3 (the f32 point at 1e-3 when the sweep has it, else made here).
+        const std::string fixed_path = o.write_tables + "/" + s.name + ".bsdf";
+        const bool made_kind = s.kind != bench::TableSpec::Kind::File;
+        const bool point_is_fixed =
+            std::find(o.tolerances.begin(), o.tolerances.end(), 1e-3) != o.tolerances.end();
         if (!o.write_tables.empty()) {
             make_dirs(o.write_tables);
-            fbsdf::Table t = fbsdf::Table::from_data(
-                s.kind == bench::TableSpec::Kind::File ? ref.data()
-                                                       : cut(ref, peaks, 1e-3),
-                s.name);
-            fbsdf::save_scatfun(t, o.write_tables + "/" + s.name + ".bsdf");
+            if (!made_kind)
+                fbsdf::save_scatfun(ref, fixed_path);
+            else if (!point_is_fixed)
+                fbsdf::save_scatfun(fbsdf::Table::from_data(cut(ref, peaks, 1e-3), s.name),
+                                    fixed_path);
         }
         const double setup_s = seconds_since(t_spec);
         struct Want {
@@ -582,6 +588,9 @@ int main(int argc, char **argv) {
                 p.scatfun_bytes = double(fbsdf::scatfun_bytes(t));
                 p.max_s = t.max_order_s();
                 p.max_d = t.max_order_d();
+                if (!o.write_tables.empty() && made_kind && point_is_fixed && !f16 &&
+                    w.tolerance == 1e-3)
+                    fbsdf::save_scatfun(t, fixed_path);
                 const std::vector<double> v = table_values(t, dirs);
                 p.vs_ref = compare(v, ref_values);
                 p.has_model = model.exists();
@@ -610,6 +619,7 @@ int main(int argc, char **argv) {
         std::printf("%-26s time: reference and setup %.1f s, making %zu tables and their errors "
                     "%.1f s (%d threads), timing %.1f s (wall)\n",
                     s.name.c_str(), setup_s, wants.size() - 1, make_s, o.threads, time_s);
+        std::fflush(stdout);
         write_results(o, pts, specs, notes);
     }
     write_plots(o, pts, specs);
