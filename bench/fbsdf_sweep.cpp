@@ -451,11 +451,14 @@ int prepare_references(const Options &o) {
     for (const auto &s : bench::image_materials())
         jobs.push_back({s, o.image_reference_tolerance});
     std::vector<Job> missing;
+    size_t selected = 0;
     for (const Job &j : jobs)
-        if ((o.only.empty() ||
-             std::find(o.only.begin(), o.only.end(), j.spec.name) != o.only.end()) &&
-            !file_exists(reference_path(j.spec, o, j.tolerance)))
-            missing.push_back(j);
+        if (o.only.empty() ||
+            std::find(o.only.begin(), o.only.end(), j.spec.name) != o.only.end()) {
+            ++selected;
+            if (!file_exists(reference_path(j.spec, o, j.tolerance)))
+                missing.push_back(j);
+        }
     // Narrowest lobes (the biggest tables) first, so the longest projection
     // does not start last; Lambert is the smallest.
     auto cost = [](const Job &j) {
@@ -472,7 +475,7 @@ int prepare_references(const Options &o) {
     });
     std::printf("fbsdf_sweep --prepare: %zu of %zu reference tables made (%.1f s wall, %d "
                 "threads)\n",
-                missing.size(), jobs.size(), seconds_since(t0), o.threads);
+                missing.size(), selected, seconds_since(t0), o.threads);
     return 0;
 }
 
