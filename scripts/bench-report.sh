@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates bench/results (docs/bench.md): the micro-benchmarks, the
 # speed-against-error sweep and the minipt image-error study. Prints the
-# elapsed time of every stage and the total at the end (also written to
-# bench/results/report_time.txt). Timing figures need a quiet machine: the
+# elapsed (wall) time of every stage and the total at the end, with the CPU
+# time of its processes (also written to bench/results/report_time.txt). Timing figures need a quiet machine: the
 # reports also give CPU time per call, which waiting for a core does not
 # inflate.
 #   FBSDF_BENCH_BUILD_DIR  build folder (default build-bench)
@@ -30,20 +30,37 @@ QUICK="${FBSDF_BENCH_QUICK:-0}"
 STEPS=" ${FBSDF_BENCH_STEPS:-tables image sweep headline micro} "
 want() { [[ "$STEPS" == *" $1 "* ]]; }
 
+mkdir -p "$OUT" "$WORK"
 start=$(date +%s)
 load_start=$(cut -d' ' -f1-3 /proc/loadavg)
 STAGES=()
 stage_name=""
 stage_t0=0
-# stage NAME: ends the running stage (recording its time) and starts NAME.
+stage_cpu0=0
+# CHILD_CPU = CPU seconds (user + system) of all finished child processes so
+# far. `times` must run in this shell: in a pipeline or $(...) it would run in
+# a subshell, which has no children.
+child_cpu() {
+    local u s
+    times >"$WORK/.times"
+    { read -r _ _ && read -r u s; } <"$WORK/.times"
+    CHILD_CPU=$(awk -v u="$u" -v s="$s" 'function sec(t, m) { m = t; sub(/m.*/, "", m);
+        sub(/^[0-9]+m/, "", t); sub(/s$/, "", t); return m * 60 + t }
+        BEGIN { printf "%.0f", sec(u) + sec(s) }')
+}
+# stage NAME: ends the running stage (recording its wall and CPU time) and starts NAME.
 stage() {
-    local now
+    local now cpu
     now=$(date +%s)
+    child_cpu
+    cpu=$CHILD_CPU
     if [ -n "$stage_name" ]; then
-        STAGES+=("$(printf '%-10s %5d s' "$stage_name" $((now - stage_t0)))")
+        STAGES+=("$(printf '%-11s %5d s wall %6d s CPU' "$stage_name" $((now - stage_t0)) \
+            $((cpu - stage_cpu0)))")
     fi
     stage_name="$1"
     stage_t0=$now
+    stage_cpu0=$cpu
     [ -n "$1" ] && echo "== [$((now - start)) s] $1: $2"
     return 0
 }
@@ -60,7 +77,6 @@ BENCH="$BUILD/bench/fbsdf_bench"
 SWEEP="$BUILD/bench/fbsdf_sweep"
 IMGERR="$BUILD/bench/fbsdf_imgerr"
 MINIPT="$BUILD/examples/minipt/minipt"
-mkdir -p "$OUT" "$WORK"
 
 # Library runs of the sweep and the micro-benchmarks are sized by time
 # (--run-time: each run covers the first queries that take about that long,
@@ -216,13 +232,14 @@ fi
 
 stage "" ""
 end=$(date +%s)
+child_cpu
 {
     echo "scripts/bench-report.sh on $(date -u '+%F %H:%M') UTC, stages ${STEPS# }"
     [ "$QUICK" = 1 ] && echo "FBSDF_BENCH_QUICK=1 (smoke run)"
     echo "load average at start $load_start, at end $(cut -d' ' -f1-3 /proc/loadavg)" \
         "($(nproc) hardware threads)"
     printf '%s\n' "${STAGES[@]}"
-    printf '%-10s %5d s\n' total $((end - start))
+    printf '%-11s %5d s wall %6d s CPU\n' total $((end - start)) "$CHILD_CPU"
 } >"$WORK/report_time.txt"
 cp "$WORK/report_time.txt" "$OUT/report_time.txt"
 echo "== elapsed time per stage (results in $OUT)"
