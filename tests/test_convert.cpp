@@ -82,8 +82,8 @@ TEST_CASE("the truncation bound holds at node pairs and between them", "[convert
             for (int k = 0; k < 3000; ++k) {
                 double mu_i = 2 * u(rng) - 1, mu_o = 2 * u(rng) - 1;
                 double pi_ = 2 * fbsdf::kPi * u(rng), po = 2 * fbsdf::kPi * u(rng);
-                int oi, oo;
-                double wi[4], wo[4];
+                int oi = 0, oo = 0;
+                double wi[4] = {0, 0, 0, 0}, wo[4] = {0, 0, 0, 0};
                 REQUIRE(fbsdf::catmull_rom_weights(in.nodes(), n, mu_i, oi, wi));
                 REQUIRE(fbsdf::catmull_rom_weights(in.nodes(), n, mu_o, oo, wo));
                 double bound = 0;

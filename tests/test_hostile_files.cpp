@@ -814,12 +814,8 @@ void hostile_fbsdf(int channels, bool aniso, const std::string &stem) {
     std::vector<Hostile> corpus;
     long long valid_peak = 0;
     int k = 0;
-    // (f16 with SAMP is left out: the writer's SAMP does not match its f16
-    // coefficients, reported to the format's owner.)
     for (fbsdf::Precision prec : {fbsdf::Precision::f32, fbsdf::Precision::f16})
         for (bool samp : {false, true}) {
-            if (samp && prec == fbsdf::Precision::f16)
-                continue;
             const Bytes base = valid_fbsdf(channels, aniso, prec, samp,
                                            stem + "_base" + std::to_string(k++) + ".fbsdf");
             valid_peak = std::max(valid_peak,

@@ -35,6 +35,7 @@
 #include "directions.hpp"
 #include "fourier.hpp"
 #include "sampling.hpp"
+#include "simd.hpp"
 #include "spline.hpp"
 #include "table.hpp"
 
@@ -69,10 +70,11 @@ namespace detail {
 // Catmull-Rom weights.
 template <typename T>
 struct PairRef {
-    const float *p;    // channel 0, row s = -K, column 0
-    const float *env;  // its envelope (sampling.hpp): bins minima, then maxima
-    int K, md, stride, index;  // index = i * n + o
+    const float *p;  // channel 0, row s = -K, column 0
+    int K, md;
+    int index;  // i * n + o: its envelope and marginal
     T w;
+    int stride() const noexcept { return (2 * K + 1) * md; }  // between channels
 };
 constexpr int kChunk = 256;  // orders in phi_d processed per block
 
@@ -98,6 +100,12 @@ struct Incident {
     T w[4] = {0, 0, 0, 0};
     T c2[kMaxOrderS + 1];  // cos(2 j phi_i)
     T s2[kMaxOrderS + 1];  // sin(2 j phi_i)
+    // The four incident nodes' CDF and marginal tables (index clamped into
+    // the table, weight zeroed where the node does not exist): blends
+    // without branches.
+    const double *cdf[4] = {nullptr, nullptr, nullptr, nullptr};
+    const float *marg[4] = {nullptr, nullptr, nullptr, nullptr};
+    T wz[4] = {0, 0, 0, 0};
     bool exact = true;     // marginal proved >= 0 on this mu_i segment
     T total = 0;           // integral of max(0, g) d mu_o / (2 pi)
     T eps = 0;             // defensive fraction
@@ -170,10 +178,11 @@ public:
     // (z > 0) and wo inside, eta^2 the other way round.
     template <typename V>
     T radiance_scale(const V &wi, const V &wo) const noexcept {
-        T zi = T(wi.z), zo = T(wo.z);
-        if (!(zi * zo < T(0)))
+        // Signs, not the product zi * zo: it underflows for tiny components.
+        const T zi = T(wi.z), zo = T(wo.z);
+        if (!((zi > T(0) && zo < T(0)) || (zi < T(0) && zo > T(0))))
             return T(1);
-        T eta = T(t_->eta());
+        const T eta = T(t_->eta());
         return zi > T(0) ? T(1) / (eta * eta) : eta * eta;
     }
 
@@ -193,32 +202,26 @@ public:
     // This is the signed integral; the sampling density uses the integral of
     // the positive part (docs/sampling.md), equal to it where no ringing is.
     T rho(T mu_i, T phi_i) const noexcept {
-        int off;
-        T w[4];
-        if (!catmull_rom_weights(t_->nodes(), t_->node_count(), mu_i, off, w))
+        detail::Incident<T> z;
+        if (!weights(mu_i, z.off, z.w))
             return T(0);
-        T c2[kMaxOrderS + 1], s2[kMaxOrderS + 1];
-        const int nm = marginal_cosines(std::cos(phi_i), std::sin(phi_i), c2, s2);
-        return T(kTwoPi) * blend_cdf(off, w, t_->node_count() - 1, c2, nm);
+        z.nm = marginal_cosines(std::cos(phi_i), std::sin(phi_i), z.c2, z.s2);
+        set_incident_rows(z);
+        return T(kTwoPi) * cdf_at(z, t_->node_count() - 1);
     }
 
 private:
     template <typename V>
     static detail::Frame<T> frame(const V &wi, const V &wo) noexcept {
         detail::Frame<T> f;
-        const T xi = T(wi.x), yi = T(wi.y), zi = T(wi.z), xo = T(wo.x), yo = T(wo.y),
-                zo = T(wo.z);
-        const T li = std::sqrt(xi * xi + yi * yi + zi * zi),
-                lo = std::sqrt(xo * xo + yo * yo + zo * zo);
-        if (!(li > T(0) && li <= std::numeric_limits<T>::max() && lo > T(0) &&
-              lo <= std::numeric_limits<T>::max()))
+        double dxi, dyi, dzi, dxo, dyo, dzo;
+        if (!unit(wi, dxi, dyi, dzi) || !unit(wo, dxo, dyo, dzo))
             return f;
-        f.mu_i = std::fmin(T(1), std::fmax(T(-1), zi / li));
-        f.mu_o = std::fmin(T(1), std::fmax(T(-1), -zo / lo));
+        f.mu_i = T(std::fmin(1.0, std::fmax(-1.0, dzi)));
+        f.mu_o = T(std::fmin(1.0, std::fmax(-1.0, -dzo)));
         // Azimuths of wi and of -wo; a direction on the pole gets phi = 0
         // (as atan2(0, 0)). In double: cos / sin of phi_d from float products
         // would lose digits that a high-order series amplifies.
-        const double dxi = xi, dyi = yi, dxo = xo, dyo = yo;
         const double ri = std::sqrt(dxi * dxi + dyi * dyi), ro = std::sqrt(dxo * dxo + dyo * dyo);
         const double ci = ri > 0 ? dxi / ri : 1.0, si = ri > 0 ? dyi / ri : 0.0;
         const double co = ro > 0 ? -dxo / ro : 1.0, so = ro > 0 ? -dyo / ro : 0.0;
@@ -230,6 +233,31 @@ private:
                   std::isfinite(f.sd) && std::isfinite(ci) && std::isfinite(si);
         return f;
     }
+    // v / |v| in double, false for a zero-length, NaN or infinite v. Scaled
+    // by its largest component first, so that tiny (1e-30) and huge (1e30)
+    // vectors neither underflow nor overflow the squares.
+    template <typename V>
+    static bool unit(const V &v, double &x, double &y, double &z) noexcept {
+        x = double(v.x);
+        y = double(v.y);
+        z = double(v.z);
+        // (fmax drops a NaN: test the components themselves.)
+        if (!(x == x && y == y && z == z))
+            return false;
+        const double m = std::fmax(std::fabs(x), std::fmax(std::fabs(y), std::fabs(z)));
+        if (!(m > 0.0 && m <= std::numeric_limits<double>::max()))
+            return false;
+        const double s = 1.0 / m;
+        x *= s;
+        y *= s;
+        z *= s;
+        const double r = 1.0 / std::sqrt(x * x + y * y + z * z);
+        x *= r;
+        y *= r;
+        z *= r;
+        return true;
+    }
+
     static detail::Frame<T> angle_frame(T mu_i, T phi_i, T mu_o, T phi_o) noexcept {
         detail::Frame<T> f;
         f.mu_i = mu_i;
@@ -255,21 +283,22 @@ private:
     T pdf_frame(const detail::Frame<T> &f) const noexcept {
         detail::PairRef<T> pr[16];
         int K, md, si, so;
-        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        detail::Incident<T> z;
+        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, &z) : 0;
         if (!np)
             return f.valid ? lobe_only(f) : T(0);
         T h = T(0);
         series_values<1>(pr, np, K, md, f, &h);
-        detail::Incident<T> z;
-        if (!incident(f.mu_i, f.ci, f.si, z))
+        if (!incident_weights(f.ci, f.si, z))
             return T(0);
-        return density(z, pr, np, so, f, h, nullptr);
+        return density(z, pr, np, so, f, h);
     }
     EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f) const noexcept {
         EvalPdf<T> r;
         detail::PairRef<T> pr[16];
         int K, md, si, so;
-        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        detail::Incident<T> z;
+        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, &z) : 0;
         if (!np) {
             r.pdf = f.valid ? lobe_only(f) : T(0);
             return r;
@@ -277,19 +306,26 @@ private:
         T raw[3] = {T(0), T(0), T(0)};
         series(pr, np, K, md, f, raw);
         r.value = to_rgb(raw);
-        detail::Incident<T> z;
-        if (incident(f.mu_i, f.ci, f.si, z))
-            r.pdf = density(z, pr, np, so, f, raw[0], nullptr);
+        if (incident_weights(f.ci, f.si, z))
+            r.pdf = density(z, pr, np, so, f, raw[0]);
         return r;
+    }
+
+    // Spline weights of x on the table's nodes (Table::segment finds the
+    // segment without a binary search).
+    bool weights(T x, int &off, T w[4]) const noexcept {
+        const int k = t_->segment(x);
+        if (k < 0)
+            return false;
+        catmull_rom_segment_weights(t_->nodes(), t_->node_count(), k, x, off, w);
+        return true;
     }
 
     // Where no pair is stored (F = 0) only the defensive lobe has density.
     T lobe_only(const detail::Frame<T> &f) const noexcept {
-        const int n = t_->node_count();
         int off;
         T w[4];
-        if (!catmull_rom_weights(t_->nodes(), n, f.mu_i, off, w) ||
-            t_->ringing().marginal_row_ok[size_t(off + 1)])
+        if (!weights(f.mu_i, off, w) || t_->ringing().marginal_row_ok[size_t(off + 1)])
             return T(0);
         detail::Incident<T> z;
         return incident(f.mu_i, f.ci, f.si, z) ? z.eps * T(1.0 / (4.0 * kPi)) : T(0);
@@ -319,18 +355,22 @@ private:
 
     // The non-zero weights and non-empty pairs around (mu_i, mu_o); seg_i,
     // seg_o receive the spline segments (the cell).
+    // z, when given, receives the incident weights (for incident_weights).
     int collect(T mu_i, T mu_o, detail::PairRef<T> *out, int &K, int &md, int &seg_i,
-                int &seg_o) const noexcept {
+                int &seg_o, detail::Incident<T> *z = nullptr) const noexcept {
         K = md = 0;
         const int n = t_->node_count();
         int oi, oo;
         T wi[4], wo[4];
-        if (!catmull_rom_weights(t_->nodes(), n, mu_i, oi, wi) ||
-            !catmull_rom_weights(t_->nodes(), n, mu_o, oo, wo))
+        if (!weights(mu_i, oi, wi) || !weights(mu_o, oo, wo))
             return 0;
+        if (z) {
+            z->off = oi;
+            for (int a = 0; a < 4; ++a)
+                z->w[a] = wi[a];
+        }
         seg_i = oi + 1;
         seg_o = oo + 1;
-        const RingingData &rd = t_->ringing();
         int np = 0;
         for (int a = 0; a < 4; ++a) {
             const int i = oi + a;
@@ -345,8 +385,7 @@ private:
                 if (p.ms == 0)
                     continue;
                 const int index = i * n + o;
-                out[np++] = {t_->coeffs(p), rd.envelope(size_t(index)), int(p.ms / 2), int(p.md),
-                             int(p.ms * p.md), index, w};
+                out[np++] = {t_->coeffs(p), int(p.ms / 2), int(p.md), index, w};
                 K = std::max(K, int(p.ms / 2));
                 md = std::max(md, int(p.md));
             }
@@ -377,62 +416,119 @@ private:
     // The first C channels of
     // F = sum_s sum_d A[s,d] cos(s phi_s + d phi_d)
     //   = sum_s [cos(s phi_s) sum_d A cos(d phi_d) - sin(s phi_s) sum_d A sin(d phi_d)].
-    // Blocks of kChunk orders keep the buffers on the stack; within a block
-    // the blend of the (up to 16) arrays is an axpy into a buffer as long as
-    // the longest of them (not the table's maximal order) and the series a
-    // dot product, both of which vectorize. cos / sin(d phi_d) come from the
-    // query's cos phi_d, sin phi_d by rotation: no trig call.
+    // Each stored row is dotted with cos / sin(d phi_d) into eight register
+    // lanes per channel and only the lanes are scaled by the pair's weight:
+    // no buffer of blended coefficients is written and re-read, and a row is
+    // read once for all channels. cos / sin(d phi_d) come from the query's
+    // cos phi_d, sin phi_d by rotation (no trig call), in blocks of kChunk
+    // orders so that the tables stay on the stack.
     template <int C>
     void series_values(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Frame<T> &f, T *out) const noexcept {
         using detail::kChunk;
-        alignas(64) T acc[C][kChunk];
+        using P = simd::pack8<T>;
         alignas(64) T cd[kChunk], sd[kChunk];
         T cs[kMaxOrderS + 1], ss[kMaxOrderS + 1];
+        P acc[C];
         for (int c = 0; c < C; ++c)
-            out[c] = T(0);
+            acc[c] = simd::zero8<T>();
         if (K > 0) {
             // phi_s = phi_d + 2 phi_i
             const double c2 = double(f.ci) * f.ci - double(f.si) * f.si,
                          s2 = 2.0 * double(f.si) * f.ci;
             multiples_cs(f.cd * c2 - f.sd * s2, f.sd * c2 + f.cd * s2, K, cs, ss);
         }
-        TrigLanesCS lanes(f.cd, f.sd);
+        // cos / sin(d phi_d) in eight double lanes rotated by 8 phi_d.
+        using PD = simd::pack8<double>;
+        const TrigLanesCS<> lanes(f.cd, f.sd);
+        PD lc = simd::load8t<double>(lanes.c), ls = simd::load8t<double>(lanes.s);
+        const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
         for (int d0 = 0; d0 < md; d0 += kChunk) {
             const int len = std::min(kChunk, md - d0), len8 = (len + 7) & ~7;
             for (int k = 0; k < len8; k += 8) {
-                for (int j = 0; j < 8; ++j)
-                    cd[k + j] = T(lanes.c[j]);
+                simd::store8_from<T>(cd + k, lc);
                 if (K > 0)
-                    for (int j = 0; j < 8; ++j)
-                        sd[k + j] = T(lanes.s[j]);
-                lanes.advance();
+                    simd::store8_from<T>(sd + k, ls);
+                const PD cn = lc * c8 - ls * s8;
+                ls = ls * c8 + lc * s8;
+                lc = cn;
             }
-            for (int s = -K; s <= K; ++s) {
-                for (int c = 0; c < C; ++c)
-                    std::fill(acc[c], acc[c] + len8, T(0));
-                bool any = false;
-                for (int k = 0; k < np; ++k) {
-                    const detail::PairRef<T> &p = pr[k];
-                    if (p.K < (s < 0 ? -s : s) || p.md <= d0)
-                        continue;
-                    const int m = std::min(p.md - d0, len);
-                    const float *row = p.p + (s + p.K) * p.md + d0;
-                    for (int c = 0; c < C; ++c)
-                        axpy(acc[c], row + c * p.stride, p.w, m);
-                    any = true;
-                }
-                if (!any)
+            for (int k = 0; k < np; ++k) {
+                const detail::PairRef<T> &p = pr[k];
+                if (p.md <= d0)
                     continue;
-                if (s == 0) {
+                const int m = std::min(p.md - d0, len);
+                if (p.K == 0) {
+                    P v[C];
+                    row_dot<C>(p.p + d0, p.stride(), m, cd, v);
+                    const P w = simd::splat8<T>(p.w);
                     for (int c = 0; c < C; ++c)
-                        out[c] += dot(acc[c], cd, len8);
-                } else {
-                    const T cos_s = cs[s < 0 ? -s : s], sin_s = s < 0 ? -ss[-s] : ss[s];
+                        acc[c] += w * v[c];
+                    continue;
+                }
+                for (int s = -p.K; s <= p.K; ++s) {
+                    const float *row = p.p + (s + p.K) * p.md + d0;
+                    P vc[C], vs[C];
+                    row_dot<C>(row, p.stride(), m, cd, vc);
+                    row_dot<C>(row, p.stride(), m, sd, vs);
+                    const P wc = simd::splat8<T>(p.w * cs[s < 0 ? -s : s]),
+                            ws = simd::splat8<T>(p.w * (s < 0 ? -ss[-s] : ss[s]));
                     for (int c = 0; c < C; ++c)
-                        out[c] += cos_s * dot(acc[c], cd, len8) - sin_s * dot(acc[c], sd, len8);
+                        acc[c] += wc * vc[c] - ws * vs[c];
                 }
             }
+        }
+        for (int c = 0; c < C; ++c)
+            out[c] = simd::hsum8<T>(acc[c]);
+    }
+
+    // v[c] = lane partial sums of sum_d row_c[d] t[d], d < m, for the C
+    // channel rows stride apart, all channels in one pass over t with one
+    // named accumulator each (an array of accumulators indexed in a loop the
+    // compiler keeps in memory). The last partial block is the window
+    // [m - 8, m) with the already summed entries masked out: every read stays
+    // inside the row.
+    template <int C>
+    static void row_dot(const float *row, int stride, int m, const T *t,
+                        simd::pack8<T> v[C]) noexcept {
+        static_assert(C == 1 || C == 3, "one or three channels");
+        using P = simd::pack8<T>;
+        alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
+                                                    1, 1, 1, 1, 1, 1, 1, 1};
+        if (m < 8) {
+            // Short rows (grazing pairs): lane j holds term j.
+            alignas(64) T x[C][8] = {};
+            for (int j = 0; j < m; ++j)
+                for (int c = 0; c < C; ++c)
+                    x[c][j] = T(row[c * stride + j]) * t[j];
+            for (int c = 0; c < C; ++c)
+                v[c] = simd::load8t<T>(x[c]);
+            return;
+        }
+        const float *r1 = row + stride, *r2 = row + 2 * stride;
+        P a0 = simd::zero8<T>(), a1 = a0, a2 = a0;
+        int d = 0;
+        for (; d + 8 <= m; d += 8) {
+            const P td = simd::load8t<T>(t + d);
+            a0 += simd::load8<T>(row + d) * td;
+            if (C == 3) {
+                a1 += simd::load8<T>(r1 + d) * td;
+                a2 += simd::load8<T>(r2 + d) * td;
+            }
+        }
+        if (d < m) {
+            const int w0 = m - 8;
+            const P tm = simd::load8t<T>(t + w0) * simd::load8t<T>(kMask + (m - d));
+            a0 += simd::load8<T>(row + w0) * tm;
+            if (C == 3) {
+                a1 += simd::load8<T>(r1 + w0) * tm;
+                a2 += simd::load8<T>(r2 + w0) * tm;
+            }
+        }
+        v[0] = a0;
+        if (C == 3) {
+            v[C - 2] = a1;
+            v[C - 1] = a2;
         }
     }
 
@@ -482,33 +578,24 @@ private:
             multiples_cs(double(ci) * ci - double(si) * si, 2.0 * double(si) * ci, nm - 1, c2, s2);
         return nm;
     }
-    T blend_cdf(int off, const T *w, int o, const T *c2, int nm) const noexcept {
+    // The signed CDF S(o) and the marginal g(o) / 2 pi at the incident
+    // direction z (incident_weights set its rows): sum_k w_k sum_j c2_j row_k[o][j].
+    template <typename R>
+    static T blend_rows(const detail::Incident<T> &z, const R *const rows[4], int o) noexcept {
+        const size_t at = size_t(o) * size_t(z.nm);
         T sum = T(0);
         for (int k = 0; k < 4; ++k) {
-            const int i = off + k;
-            if (w[k] == T(0) || i < 0 || i >= t_->node_count())
-                continue;
-            const double *c = t_->cdf(i, o);
-            T v = T(0);
-            for (int j = 0; j < nm; ++j)
-                v += T(c[j]) * c2[j];
-            sum += w[k] * v;
+            const R *c = rows[k] + at;
+            T v = T(c[0]);
+            for (int j = 1; j < z.nm; ++j)
+                v += T(c[j]) * z.c2[j];
+            sum += z.wz[k] * v;
         }
         return sum;
     }
-    T blend_marginal(int off, const T *w, int o, const T *c2, int nm) const noexcept {
-        T sum = T(0);
-        for (int k = 0; k < 4; ++k) {
-            const int i = off + k;
-            if (w[k] == T(0) || i < 0 || i >= t_->node_count())
-                continue;
-            const float *m = t_->marginal(i, o);
-            T v = T(0);
-            for (int j = 0; j < nm; ++j)
-                v += T(m[j]) * c2[j];
-            sum += w[k] * v;
-        }
-        return sum;
+    T cdf_at(const detail::Incident<T> &z, int o) const noexcept { return blend_rows(z, z.cdf, o); }
+    T marginal_at(const detail::Incident<T> &z, int o) const noexcept {
+        return blend_rows(z, z.marg, o);
     }
 
     // The zenith segment k of the marginal at the incident direction z:
@@ -521,7 +608,7 @@ private:
     Segment zenith_segment(const detail::Incident<T> &z, int k) const noexcept {
         const int n = t_->node_count();
         const float *nodes = t_->nodes();
-        auto g = [&](int o) { return blend_marginal(z.off, z.w, o, z.c2, z.nm); };
+        auto g = [&](int o) { return marginal_at(z, o); };
         Segment s;
         s.width = T(nodes[k + 1]) - T(nodes[k]);
         s.f0 = g(k);
@@ -530,10 +617,93 @@ private:
         s.proved = t_->ringing().marginal_ok[size_t(z.seg) * (n - 1) + k] != 0;
         return s;
     }
-    static T segment_mass(const Segment &s) noexcept {
-        if (s.proved)
-            return hermite_segment_integral(s.f0, s.f1, s.d0, s.d1, s.width);
-        return positive_cubic(s.f0, s.f1, s.d0, s.d1).total * s.width;
+    // A zenith cell not proved non-negative: the integral of max(0, g) over
+    // it (exact, cubic roots) and its difference to the signed integral that
+    // the CDF table holds.
+    struct UnprovedCell {
+        Segment s;
+        PositiveCubic<T> pc;
+        T pos, corr;
+    };
+    UnprovedCell unproved_cell(const detail::Incident<T> &z, int k) const noexcept {
+        UnprovedCell c;
+        c.s = zenith_segment(z, k);
+        c.pc = positive_cubic(c.s.f0, c.s.f1, c.s.d0, c.s.d1);
+        c.pos = c.pc.total * c.s.width;
+        c.corr = c.pos - hermite_segment_integral(c.s.f0, c.s.f1, c.s.d0, c.s.d1, c.s.width);
+        return c;
+    }
+
+    // Zenith step (DESIGN.md section 3, docs/sampling.md): the node segment
+    // and the parameter t in it where the CDF of max(0, g) reaches target.
+    // That CDF at node o is P(o) = S(o) + the corrections of the unproved
+    // cells before o (S: the signed table), so between unproved cells it is a
+    // binary search on the table, and inside one the inversion of its cubic.
+    bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t) const noexcept {
+        const int n = t_->node_count();
+        T corr = T(0), dens;
+        int start = 0;
+        if (!z.exact) {
+            const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
+            for (int k = 0; k + 1 < n; ++k) {
+                if (ok[k])
+                    continue;
+                const T pk = cdf_at(z, k) + corr;
+                if (target < pk && k > start)
+                    break;  // in the proved stretch [start, k]
+                const UnprovedCell c = unproved_cell(z, k);
+                // (target < pk with k == start: rounding between the two sums.)
+                if (target < pk + c.pos || k + 2 == n) {
+                    if (!(c.pos > T(0)))
+                        return false;
+                    seg = k;
+                    const T y = std::min(c.pc.total, std::max(T(0), (target - pk) / c.s.width));
+                    t = invert_positive_cubic(c.pc, y, dens);
+                    return true;
+                }
+                corr += c.corr;
+                start = k + 1;
+            }
+        }
+        // Invariant P(lo) <= target < P(hi): it holds without monotonicity,
+        // so the segment found carries the target.
+        const T y = target - corr;
+        int lo = start, hi = n - 1;
+        if (!(hi > lo))
+            return false;
+        // hi may stop short of n - 1 (the next unproved cell): find it again.
+        if (!z.exact) {
+            const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
+            for (int k = start; k + 1 < n; ++k)
+                if (!ok[k]) {
+                    hi = k;
+                    break;
+                }
+        }
+        while (hi - lo > 1) {
+            const int mid = (lo + hi) >> 1;
+            if (cdf_at(z, mid) > y)
+                hi = mid;
+            else
+                lo = mid;
+        }
+        const Segment s = zenith_segment(z, lo);
+        seg = lo;
+        t = s.width > T(0) ? invert_hermite_integral(
+                                 s.f0, s.f1, s.d0, s.d1,
+                                 (y - cdf_at(z, lo)) / s.width, dens)
+                           : T(0);
+        return true;
+    }
+
+    void set_incident_rows(detail::Incident<T> &z) const noexcept {
+        const int n = t_->node_count();
+        for (int k = 0; k < 4; ++k) {
+            const int i = std::min(n - 1, std::max(0, z.off + k));
+            z.cdf[k] = t_->cdf(i, 0);
+            z.marg[k] = t_->marginal(i, 0);
+            z.wz[k] = z.off + k == i ? z.w[k] : T(0);
+        }
     }
 
     // Incident-side data of the density. On a mu_i segment whose marginal is
@@ -541,21 +711,24 @@ private:
     // otherwise it is the sum over segments of the integral of max(0, g)
     // (exact per segment, cubic roots), and a defensive lobe is mixed in.
     bool incident(T mu_i, T ci, T si, detail::Incident<T> &z) const noexcept {
+        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z);
+    }
+    // The same with z.off, z.w already set (collect() found them).
+    bool incident_weights(T ci, T si, detail::Incident<T> &z) const noexcept {
         const int n = t_->node_count();
-        if (!catmull_rom_weights(t_->nodes(), n, mu_i, z.off, z.w))
-            return false;
         z.seg = z.off + 1;
         z.nm = marginal_cosines(ci, si, z.c2, z.s2);
         z.exact = t_->ringing().marginal_row_ok[size_t(z.seg)] != 0;
-        if (z.exact) {
-            z.total = blend_cdf(z.off, z.w, n - 1, z.c2, z.nm);
-            z.eps = T(0);
-        } else {
-            T sum = T(0);
+        // Signed CDF table, plus the positive-part correction of each cell
+        // not proved non-negative (few per row): O(unproved cells), not O(n).
+        set_incident_rows(z);
+        z.total = cdf_at(z, n - 1);
+        z.eps = T(0);
+        if (!z.exact) {
+            const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
             for (int k = 0; k + 1 < n; ++k)
-                if (t_->nodes()[k + 1] > t_->nodes()[k])
-                    sum += segment_mass(zenith_segment(z, k));
-            z.total = sum;
+                if (!ok[k])
+                    z.total += unproved_cell(z, k).corr;
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {
@@ -577,7 +750,8 @@ private:
         T L[2 * kEnvelopeBinsPerPi];
         std::fill(L, L + bins, T(0));
         for (int k = 0; k < np; ++k) {
-            const float *e = pr[k].w > T(0) ? pr[k].env : pr[k].env + bins;
+            const float *env = rd.envelope(size_t(pr[k].index));
+            const float *e = pr[k].w > T(0) ? env : env + bins;
             const T w = pr[k].w;
             for (int b = 0; b < bins; ++b)
                 L[b] += w * T(e[b]);
@@ -591,13 +765,35 @@ private:
         fl.active = fl.mass > T(0);
     }
 
+    // What pdf() needs of the floor: its value at phi and its mass (the same
+    // sums as azimuth_floor, without the running integral).
+    void floor_at(const detail::PairRef<T> *pr, int np, T phi, T &e, T &mass) const noexcept {
+        const RingingData &rd = t_->ringing();
+        const int bins = rd.bins;
+        const T width = T((rd.symmetric ? kPi : kTwoPi) / bins);
+        T L[2 * kEnvelopeBinsPerPi];
+        std::fill(L, L + bins, T(0));
+        for (int k = 0; k < np; ++k) {
+            const float *env = rd.envelope(size_t(pr[k].index)) + (pr[k].w > T(0) ? 0 : bins);
+            const T w = pr[k].w;
+            for (int b = 0; b < bins; ++b)
+                L[b] += w * T(env[b]);
+        }
+        T sum = T(0);
+        for (int b = 0; b < bins; ++b)
+            sum += L[b] < T(0) ? -L[b] : T(0);
+        mass = (rd.symmetric ? T(2) : T(1)) * sum * width;
+        const T x = rd.symmetric && phi > T(kPi) ? T(kTwoPi) - phi : phi;
+        const int b = std::min(bins - 1, std::max(0, int(x / width)));
+        e = mass > T(0) && L[b] < T(0) ? -L[b] : T(0);
+    }
+
     // a_0 = g(mu_o) / 2 pi: the constant term of the azimuthal series.
     T constant_term(const detail::PairRef<T> *pr, int np, const detail::Incident<T> &z) const
         noexcept {
-        const int n = t_->node_count();
         T a0 = T(0);
         for (int k = 0; k < np; ++k) {
-            const float *m = t_->marginal(pr[k].index / n, pr[k].index % n);
+            const float *m = t_->marginal(size_t(pr[k].index));
             T v = T(0);
             for (int j = 0; j < z.nm; ++j)
                 v += T(m[j]) * z.c2[j];
@@ -611,7 +807,7 @@ private:
     // Z = 2 pi a_0 + integral of e. Where both certificates hold (no ringing)
     // eps = 0, e = 0 and this is h / rho = F / rho, at the old cost.
     T density(const detail::Incident<T> &z, const detail::PairRef<T> *pr, int np, int seg_o,
-              const detail::Frame<T> &f, T h, const detail::Floor<T> *pre) const noexcept {
+              const detail::Frame<T> &f, T h) const noexcept {
         const int n = t_->node_count();
         const T hp = h > T(0) ? h : T(0);
         T main = T(0);
@@ -622,19 +818,12 @@ private:
             } else {
                 const T a0 = constant_term(pr, np, z);
                 if (a0 > T(0)) {
-                    detail::Floor<T> local;
-                    const detail::Floor<T> *fl = pre;
-                    if (!az_ok && !fl) {
-                        azimuth_floor(pr, np, local);
-                        fl = &local;
-                    }
                     T e = T(0), mass = T(0);
-                    if (!az_ok && fl->active) {
+                    if (!az_ok) {
                         T phi = std::atan2(f.sd, f.cd);
                         if (phi < T(0))
                             phi += T(kTwoPi);
-                        e = fl->at(phi);
-                        mass = fl->mass;
+                        floor_at(pr, np, phi, e, mass);
                     }
                     // The sampler inverts the CDF of h + e (>= 0: e covers h's dips).
                     const T he = h + e;
@@ -652,18 +841,17 @@ template <typename T>
 template <typename V>
 BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     BSDFSample<T, V> r;
-    const T x = T(wi.x), y = T(wi.y), z = T(wi.z);
-    const T len = std::sqrt(x * x + y * y + z * z);
-    if (!(len > T(0) && len <= std::numeric_limits<T>::max()) || !(u1 == u1) || !(u2 == u2))
+    double x, y, z;
+    if (!unit(wi, x, y, z) || !(u1 == u1) || !(u2 == u2))
         return r;
     const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
     u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
     u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
     detail::Frame<T> f;
-    f.mu_i = std::fmin(T(1), std::fmax(T(-1), z / len));
-    const T ri = std::sqrt(x * x + y * y);
-    f.ci = ri > T(0) ? x / ri : T(1);
-    f.si = ri > T(0) ? y / ri : T(0);
+    f.mu_i = T(std::fmin(1.0, std::fmax(-1.0, z)));
+    const double ri = std::sqrt(x * x + y * y);
+    f.ci = ri > 0.0 ? T(x / ri) : T(1);
+    f.si = ri > 0.0 ? T(y / ri) : T(0);
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
@@ -701,57 +889,10 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // Zenith: invert the CDF of max(0, g) along mu_o.
     const int n = t_->node_count();
     const float *nodes = t_->nodes();
-    const T target = u1 * zi.total;
-    T tt = T(0), dens;
     int lo = 0;
-    if (zi.exact) {
-        // Signed CDF table (g proved >= 0). Invariant cdf(lo) <= target <
-        // cdf(hi): holds without monotonicity, so the segment found carries
-        // the target.
-        int hi = n - 1;
-        while (hi - lo > 1) {
-            const int mid = (lo + hi) >> 1;
-            if (blend_cdf(zi.off, zi.w, mid, zi.c2, zi.nm) > target)
-                hi = mid;
-            else
-                lo = mid;
-        }
-        const Segment s = zenith_segment(zi, lo);
-        if (s.width > T(0))
-            tt = invert_hermite_integral(
-                s.f0, s.f1, s.d0, s.d1,
-                (target - blend_cdf(zi.off, zi.w, lo, zi.c2, zi.nm)) / s.width, dens);
-    } else {
-        // Walk the segments, summing exactly what incident() summed.
-        T cum = T(0);
-        int last = -1;
-        Segment chosen{};
-        bool found = false;
-        for (int k = 0; k + 1 < n && !found; ++k) {
-            if (!(nodes[k + 1] > nodes[k]))
-                continue;
-            const Segment s = zenith_segment(zi, k);
-            const T m = segment_mass(s);
-            if (!(m > T(0)))
-                continue;
-            last = k;
-            chosen = s;
-            if (cum + m > target)
-                found = true;
-            else
-                cum += m;
-        }
-        if (last < 0)
-            return r;
-        lo = last;
-        const T y = std::fmax(T(0), target - cum) / chosen.width;
-        if (chosen.proved) {
-            tt = invert_hermite_integral(chosen.f0, chosen.f1, chosen.d0, chosen.d1, y, dens);
-        } else {
-            const PositiveCubic<T> pc = positive_cubic(chosen.f0, chosen.f1, chosen.d0, chosen.d1);
-            tt = invert_positive_cubic(pc, std::fmin(y, pc.total), dens);
-        }
-    }
+    T tt = T(0);
+    if (!sample_zenith(zi, u1 * zi.total, lo, tt))
+        return r;
     const T x0 = T(nodes[lo]), width = T(nodes[lo + 1]) - x0;
     f.mu_o = std::fmin(T(1), std::fmax(T(-1), x0 + tt * width));
 
@@ -783,7 +924,20 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     const T yt = u * total;
     const T tol = (sizeof(T) == 4 ? T(1e-6) : T(1e-11)) * total;
     const T *recip = t_->reciprocals<T>();
-    T a = T(0), b = span, phi = u * span, h = a0;
+    // Bracket the root between two of 17 grid points (exact values of the
+    // CDF there, see series_integral_grid) and start Newton from the chord.
+    constexpr int G = SeriesGrid<T>::kPoints;
+    T Hg[G + 1];
+    series_integral_grid(re, sym ? nullptr : im, recip, nq8, sym ? 1 : 2, Hg);
+    const T step = span / T(G);
+    int g = 0;
+    while (g + 1 < G && Hg[g + 1] + fl.integral(T(g + 1) * step) <= yt)
+        ++g;
+    const T ca = Hg[g] + fl.integral(T(g) * step),
+            cb = g + 1 < G ? Hg[g + 1] + fl.integral(T(g + 1) * step) : total;
+    T a = T(g) * step, b = g + 1 < G ? T(g + 1) * step : span, h = a0;
+    T phi = cb > ca ? a + (b - a) * std::min(T(1), std::max(T(0), (yt - ca) / (cb - ca)))
+                    : T(0.5) * (a + b);
     double cph = 1.0, sph = 0.0;
     for (int it = 0;; ++it) {
         if (!(phi > a && phi < b))
@@ -804,23 +958,22 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     }
     f.cd = T(cph);
     f.sd = mirror ? T(-sph) : T(sph);
-    f.valid = true;
 
-    T raw[3] = {T(0), T(0), T(0)};
-    series(pr, np, K, md, f, raw);
-    const T p = density(zi, pr, np, seg_o, f, raw[0], &fl);
-    if (!(p > T(0)))
-        return r;
-    const Spectrum<T> value = to_rgb(raw);
     // phi_o = phi_i + phi_d; wo is minus the table's outgoing direction.
     const T co = f.ci * f.cd - f.si * f.sd, so_ = f.si * f.cd + f.ci * f.sd;
     const T sin_o = std::sqrt(std::fmax(T(0), T(1) - f.mu_o * f.mu_o));
     r.wo.x = -sin_o * co;
     r.wo.y = -sin_o * so_;
     r.wo.z = -f.mu_o;
-    r.pdf = p;
+    // Value and density of the direction as returned (rounded to V's type):
+    // exactly what eval(wi, wo) and pdf(wi, wo) give, so that MIS weights
+    // computed either way agree.
+    const EvalPdf<T> ep = eval_pdf(wi, r.wo);
+    if (!(ep.pdf > T(0)))
+        return BSDFSample<T, V>();
+    r.pdf = ep.pdf;
     for (int c = 0; c < 3; ++c) {
-        r.weight.v[c] = value.v[c] / p;
+        r.weight.v[c] = ep.value.v[c] / ep.pdf;
         if (!std::isfinite(r.weight.v[c]))
             return BSDFSample<T, V>();  // value / pdf overflows T: no usable sample
     }

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <limits>
 
+#include "simd.hpp"
+
 namespace fbsdf {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -47,28 +49,42 @@ struct TrigLanes {
 // The same lanes from cos x and sin x alone (no trig call at all): lanes by
 // rotation, the step cos 8x, sin 8x by three doublings. Used where the
 // query already has the cosine and sine of the angle from the direction
-// vectors.
+// vectors. L is the lane type: double keeps the error ~n/8 ulp of double;
+// float (twice the lanes per instruction) drifts by ~n/8 ulp of float, which
+// the sampler's CDF inversion tolerates (its result is checked by pdf()).
+template <typename L = double>
 struct TrigLanesCS {
-    double c[8], s[8];
-    double c8, s8;
+    L c[8], s[8];
+    L c8, s8;
 
     TrigLanesCS(double cx, double sx) noexcept {
-        double ck = 1.0, sk = 0.0;
-        for (int j = 0; j < 8; ++j) {
-            c[j] = ck;
-            s[j] = sk;
-            double cn = ck * cx - sk * sx;
-            sk = sk * cx + ck * sx;
-            ck = cn;
+        // Multiples 0..8 by products of the powers 1, 2, 4: a dependency
+        // chain of three complex products instead of eight.
+        double cs[9], sn[9];
+        cs[0] = 1.0;
+        sn[0] = 0.0;
+        cs[1] = cx;
+        sn[1] = sx;
+        cs[2] = cx * cx - sx * sx;
+        sn[2] = 2.0 * sx * cx;
+        cs[3] = cs[2] * cx - sn[2] * sx;
+        sn[3] = sn[2] * cx + cs[2] * sx;
+        cs[4] = cs[2] * cs[2] - sn[2] * sn[2];
+        sn[4] = 2.0 * sn[2] * cs[2];
+        for (int j = 1; j <= 4; ++j) {
+            cs[4 + j] = cs[4] * cs[j] - sn[4] * sn[j];
+            sn[4 + j] = sn[4] * cs[j] + cs[4] * sn[j];
         }
-        double c2 = cx * cx - sx * sx, s2 = 2.0 * sx * cx;
-        double c4 = c2 * c2 - s2 * s2, s4 = 2.0 * s2 * c2;
-        c8 = c4 * c4 - s4 * s4;
-        s8 = 2.0 * s4 * c4;
+        for (int j = 0; j < 8; ++j) {
+            c[j] = L(cs[j]);
+            s[j] = L(sn[j]);
+        }
+        c8 = L(cs[8]);
+        s8 = L(sn[8]);
     }
     void advance() noexcept {
         for (int j = 0; j < 8; ++j) {
-            double cn = c[j] * c8 - s[j] * s8;
+            L cn = c[j] * c8 - s[j] * s8;
             s[j] = s[j] * c8 + c[j] * s8;
             c[j] = cn;
         }
@@ -79,7 +95,7 @@ struct TrigLanesCS {
 // sin x; n rounded up to a multiple of 8 is written.
 template <typename T>
 inline void trig_table_cs(double cx, double sx, int n, T *c, T *s) noexcept {
-    TrigLanesCS lanes(cx, sx);
+    TrigLanesCS<> lanes(cx, sx);
     for (int k = 0; k < n; k += 8) {
         for (int j = 0; j < 8; ++j)
             c[k + j] = T(lanes.c[j]);
@@ -97,25 +113,97 @@ inline void trig_table_cs(double cx, double sx, int n, T *c, T *s) noexcept {
 template <typename T>
 inline void series_eval_cs(const T *re, const T *im, const T *recip, int n, T phi, double cx,
                            double sx, T &h, T &H) noexcept {
-    TrigLanesCS lanes(cx, sx);
-    T hv[8] = {0, 0, 0, 0, 0, 0, 0, 0}, Hv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    for (int k = 0; k < n; k += 8) {
-        if (im) {
-            for (int j = 0; j < 8; ++j) {
-                T c = T(lanes.c[j]), s = T(lanes.s[j]);
-                hv[j] += re[k + j] * c - im[k + j] * s;
-                Hv[j] += (re[k + j] * s + im[k + j] * (c - T(1))) * recip[k + j];
-            }
-        } else {
-            for (int j = 0; j < 8; ++j) {
-                hv[j] += re[k + j] * T(lanes.c[j]);
-                Hv[j] += re[k + j] * T(lanes.s[j]) * recip[k + j];
-            }
+    using P = simd::pack8<T>;
+    const TrigLanesCS<T> lanes(cx, sx);
+    P c = simd::load8t<T>(lanes.c), s = simd::load8t<T>(lanes.s);
+    const P c8 = simd::splat8<T>(lanes.c8), s8 = simd::splat8<T>(lanes.s8),
+            one = simd::splat8<T>(T(1));
+    P hv = simd::zero8<T>(), Hv = simd::zero8<T>();
+    if (im) {
+        for (int k = 0; k < n; k += 8) {
+            const P r = simd::load8t<T>(re + k), i = simd::load8t<T>(im + k);
+            hv += r * c - i * s;
+            Hv += (r * s + i * (c - one)) * simd::load8t<T>(recip + k);
+            const P cn = c * c8 - s * s8;
+            s = s * c8 + c * s8;
+            c = cn;
         }
-        lanes.advance();
+    } else {
+        for (int k = 0; k < n; k += 8) {
+            const P r = simd::load8t<T>(re + k);
+            hv += r * c;
+            Hv += r * s * simd::load8t<T>(recip + k);
+            const P cn = c * c8 - s * s8;
+            s = s * c8 + c * s8;
+            c = cn;
+        }
     }
-    h = ((hv[0] + hv[4]) + (hv[1] + hv[5])) + ((hv[2] + hv[6]) + (hv[3] + hv[7]));
-    H = re[0] * phi + (((Hv[0] + Hv[4]) + (Hv[1] + Hv[5])) + ((Hv[2] + Hv[6]) + (Hv[3] + Hv[7])));
+    h = simd::hsum8<T>(hv);
+    H = re[0] * phi + simd::hsum8<T>(Hv);
+}
+
+// The integral H of a series (as in series_eval_cs) at the grid points
+// phi_g = g * step * pi / 16, g = 0..16 (step 1: [0, pi]; step 2: [0, 2 pi]).
+// sin(q phi_g) and cos(q phi_g) depend on q only modulo 32, so the terms
+// re_q / q, im_q / q are first summed per residue and the 17 values cost
+// n + 17 * 32 multiply-adds, whatever the order (the sampler brackets its
+// Newton iteration with them).
+template <typename T>
+struct SeriesGrid {
+    static constexpr int kPoints = 16, kResidues = 32;
+    T sin_[2 * kPoints + 1][kResidues], cosm1[2 * kPoints + 1][kResidues];
+    SeriesGrid() noexcept {
+        for (int h = 0; h <= 2 * kPoints; ++h)
+            for (int r = 0; r < kResidues; ++r) {
+                const double x = kPi * double((r * h) % kResidues) / kPoints;
+                sin_[h][r] = T(std::sin(x));
+                cosm1[h][r] = T(std::cos(x) - 1.0);
+            }
+    }
+    static const SeriesGrid &get() noexcept {
+        static const SeriesGrid grid;  // thread-safe one-time initialisation
+        return grid;
+    }
+};
+
+template <typename T>
+inline void series_integral_grid(const T *re, const T *im, const T *recip, int n, int step,
+                                 T H[SeriesGrid<T>::kPoints + 1]) noexcept {
+    constexpr int R = SeriesGrid<T>::kResidues;
+    const SeriesGrid<T> &grid = SeriesGrid<T>::get();
+    T br[R], bi[R];
+    for (int r = 0; r < R; ++r)
+        br[r] = bi[r] = T(0);
+    int q = 0;
+    for (; q + R <= n; q += R) {
+        for (int r = 0; r < R; ++r)
+            br[r] += re[q + r] * recip[q + r];
+        if (im)
+            for (int r = 0; r < R; ++r)
+                bi[r] += im[q + r] * recip[q + r];
+    }
+    for (int r = 0; q + r < n; ++r) {
+        br[r] += re[q + r] * recip[q + r];
+        if (im)
+            bi[r] += im[q + r] * recip[q + r];
+    }
+    using P = simd::pack8<T>;
+    P b[R / 8], c[R / 8];
+    for (int r = 0; r < R / 8; ++r) {
+        b[r] = simd::load8t<T>(br + 8 * r);
+        c[r] = simd::load8t<T>(bi + 8 * r);
+    }
+    for (int g = 0; g <= SeriesGrid<T>::kPoints; ++g) {
+        const int h = g * step;
+        const T *sg = grid.sin_[h], *cg = grid.cosm1[h];
+        P acc = simd::zero8<T>();
+        for (int r = 0; r < R / 8; ++r)
+            acc += b[r] * simd::load8t<T>(sg + 8 * r);
+        if (im)
+            for (int r = 0; r < R / 8; ++r)
+                acc += c[r] * simd::load8t<T>(cg + 8 * r);
+        H[g] = re[0] * T(kPi * h / SeriesGrid<T>::kPoints) + simd::hsum8<T>(acc);
+    }
 }
 
 // cos(k x), sin(k x) for k = k0 .. k0 + n - 1 (n rounded up to a multiple of 8
@@ -149,7 +237,11 @@ inline T dot(const T *a, const T *b, int n) noexcept {
 // y[k] += w x[k]: the interpolation of stored (float) coefficient arrays.
 template <typename T>
 inline void axpy(T *y, const float *x, T w, int n) noexcept {
-    for (int k = 0; k < n; ++k)
+    const simd::pack8<T> wv = simd::splat8<T>(w);
+    int k = 0;
+    for (; k + 8 <= n; k += 8)
+        simd::store8<T>(y + k, simd::load8t<T>(y + k) + wv * simd::load8<T>(x + k));
+    for (; k < n; ++k)
         y[k] += w * T(x[k]);
 }
 

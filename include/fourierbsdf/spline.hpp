@@ -20,6 +20,10 @@ namespace fbsdf {
 // second zero with t = 0 and never on the zero-width segment. End derivatives
 // are the finite differences of pbrt-v3 / layerlab, one-sided at the ends.
 template <typename T>
+inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, int &offset,
+                                        T w[4]) noexcept;
+
+template <typename T>
 inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w[4]) noexcept {
     if (!(n >= 2) || !(x >= T(nodes[0]) && x <= T(nodes[n - 1])))
         return false;
@@ -31,7 +35,15 @@ inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w
         base = T(nodes[base + half]) <= x ? base + half : base;
         len -= half;
     }
-    int k = std::min(base, n - 2);
+    catmull_rom_segment_weights(nodes, n, std::min(base, n - 2), x, offset, w);
+    return true;
+}
+
+// The weights of catmull_rom_weights once the segment k (the last node <= x,
+// at most n - 2) is known, e.g. from Table::segment.
+template <typename T>
+inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, int &offset,
+                                        T w[4]) noexcept {
     T x0 = T(nodes[k]), x1 = T(nodes[k + 1]), width = x1 - x0;
     T t = width > T(0) ? (x - x0) / width : T(0);
     T t2 = t * t, t3 = t2 * t;
@@ -60,7 +72,6 @@ inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w
         w[1] -= h11;
         w[2] += h11;
     }
-    return true;
 }
 
 // End derivatives of segment k of the spline through values f (scaled to the

@@ -76,6 +76,9 @@ public:
     const float *marginal(int i, int o) const noexcept {
         return marg_.data() + (size_t(i) * n_ + o) * (max_k_ + 1);
     }
+    const float *marginal(size_t pair_index) const noexcept {
+        return marg_.data() + pair_index * (max_k_ + 1);
+    }
     const double *cdf(int i, int o) const noexcept {
         return cdf_.data() + (size_t(i) * n_ + o) * (max_k_ + 1);
     }
@@ -85,12 +88,31 @@ public:
     // Envelopes and cell certificates for sampling ringing series (sampling.hpp).
     const RingingData &ringing() const noexcept { return ring_; }
 
+    // The spline segment of x as catmull_rom_weights finds it (the last
+    // node <= x, at most n - 2), or -1 when x is NaN or outside the nodes:
+    // from a uniform bucket grid over [-1, 1] (one bucket back against
+    // rounding) and a short forward scan instead of a binary search.
+    template <typename T>
+    int segment(T x) const noexcept {
+        const float *nd = nodes();
+        if (!(x >= T(nd[0]) && x <= T(nd[n_ - 1])))
+            return -1;
+        const int nb = int(bucket_.size());
+        int b = int((x + T(1)) * T(0.5 * nb)) - 1;
+        b = b < 0 ? 0 : (b >= nb ? nb - 1 : b);
+        int k = bucket_[size_t(b)];
+        while (k + 1 < n_ - 1 && T(nd[k + 1]) <= x)
+            ++k;
+        return k;
+    }
+
     // Bytes held in memory by this table.
     size_t memory_bytes() const noexcept {
         return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
                d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
                cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
                ring_.env.size() * sizeof(float) + ring_.azimuth_ok.size() * 2 +
+               bucket_.size() * sizeof(int) +
                d_.metadata.size();
     }
 
@@ -105,6 +127,7 @@ private:
     std::vector<double> recip_;
     std::vector<float> recip_f_;
     RingingData ring_;
+    std::vector<int> bucket_;  // per bucket: last node <= its lower edge
 };
 
 template <>
@@ -214,6 +237,17 @@ inline void Table::build_sampling_tables() {
     for (int q = 1; q < nq; ++q)
         recip_[q] = 1.0 / q;
     recip_f_.assign(recip_.begin(), recip_.end());
+    // Segment lookup: 4 buckets per node (at least 64), power of two.
+    size_t nb = 64;
+    while (nb < size_t(4) * size_t(n_))
+        nb *= 2;
+    bucket_.assign(nb, 0);
+    for (size_t b = 0, k = 0; b < nb; ++b) {
+        const double edge = -1.0 + 2.0 * double(b) / double(nb);
+        while (k + 1 < size_t(n_ - 1) && double(d_.nodes[k + 1]) <= edge)
+            ++k;
+        bucket_[b] = int(k);
+    }
     ring_ = build_ringing_data(d_, max_k_, [this](int i, int o) { return marginal(i, o); });
 }
 

@@ -1,0 +1,214 @@
+#pragma once
+
+// Eight lanes of float or double for the hot loops of bsdf.hpp (the dot
+// products of coefficient rows with cos / sin(d phi_d)). With GCC and Clang
+// these are the compilers' vector types, which they lower to whatever width
+// the target has (two SSE registers, one AVX register, ...): written as plain
+// loops, GCC 12 vectorizes such a kernel across the wrong loop and shuffles,
+// or keeps the lanes in memory. Other compilers get a plain array with the
+// same interface. No intrinsics, no dependency.
+
+#include <cstring>
+#include <type_traits>
+
+namespace fbsdf {
+namespace simd {
+
+#if defined(__GNUC__) || defined(__clang__)
+
+// 16-byte vectors (the x86-64 and AArch64 baseline): wider ones would change
+// the calling convention with the target flags (GCC's -Wpsabi).
+template <typename T>
+struct Vec16;
+template <>
+struct Vec16<float> {
+    typedef float type __attribute__((vector_size(16)));
+};
+template <>
+struct Vec16<double> {
+    typedef double type __attribute__((vector_size(16)));
+};
+
+template <typename T>
+struct pack8 {
+    typedef typename Vec16<T>::type V;
+    static constexpr int N = int(8 * sizeof(T) / 16);
+    V v[N];
+    T operator[](int j) const noexcept { return v[j / (8 / N)][j % (8 / N)]; }
+};
+template <typename T>
+inline pack8<T> operator+(pack8<T> a, const pack8<T> &b) noexcept {
+    for (int k = 0; k < pack8<T>::N; ++k)
+        a.v[k] += b.v[k];
+    return a;
+}
+template <typename T>
+inline pack8<T> operator-(pack8<T> a, const pack8<T> &b) noexcept {
+    for (int k = 0; k < pack8<T>::N; ++k)
+        a.v[k] -= b.v[k];
+    return a;
+}
+template <typename T>
+inline pack8<T> operator*(pack8<T> a, const pack8<T> &b) noexcept {
+    for (int k = 0; k < pack8<T>::N; ++k)
+        a.v[k] *= b.v[k];
+    return a;
+}
+template <typename T>
+inline pack8<T> &operator+=(pack8<T> &a, const pack8<T> &b) noexcept {
+    for (int k = 0; k < pack8<T>::N; ++k)
+        a.v[k] += b.v[k];
+    return a;
+}
+template <typename T>
+inline pack8<T> zero8() noexcept {
+    pack8<T> r;
+    for (int k = 0; k < pack8<T>::N; ++k)
+        r.v[k] = typename pack8<T>::V{};
+    return r;
+}
+template <typename T>
+inline pack8<T> splat8(T x) noexcept {
+    pack8<T> r;
+    for (int k = 0; k < pack8<T>::N; ++k)
+        r.v[k] = typename pack8<T>::V{} + x;
+    return r;
+}
+// Unaligned loads in GCC's idiom (a may_alias vector type of element
+// alignment): memcpy into the pack leaves dead stack stores behind.
+typedef float f32x4u __attribute__((vector_size(16), aligned(4), may_alias));
+typedef float f32x2u __attribute__((vector_size(8), aligned(4), may_alias));
+typedef double f64x2u __attribute__((vector_size(16), aligned(8), may_alias));
+
+// Eight floats from p (any alignment), converted to T.
+template <typename T>
+inline pack8<T> load8(const float *p) noexcept {
+    pack8<T> r;
+    if constexpr (std::is_same<T, float>::value) {
+        r.v[0] = *reinterpret_cast<const f32x4u *>(p);
+        r.v[1] = *reinterpret_cast<const f32x4u *>(p + 4);
+    } else {
+        // Two halves of four: cvtps2pd on SSE2, one vcvtps2pd each on AVX.
+        typedef double D4 __attribute__((vector_size(32)));
+        for (int k = 0; k < 2; ++k) {
+            const D4 d = __builtin_convertvector(*reinterpret_cast<const f32x4u *>(p + 4 * k), D4);
+            r.v[2 * k] = typename pack8<T>::V{d[0], d[1]};
+            r.v[2 * k + 1] = typename pack8<T>::V{d[2], d[3]};
+        }
+    }
+    return r;
+}
+template <typename T>
+inline pack8<T> load8t(const T *p) noexcept {
+    pack8<T> r;
+    if constexpr (std::is_same<T, float>::value) {
+        r.v[0] = *reinterpret_cast<const f32x4u *>(p);
+        r.v[1] = *reinterpret_cast<const f32x4u *>(p + 4);
+    } else {
+        for (int k = 0; k < 4; ++k)
+            r.v[k] = *reinterpret_cast<const f64x2u *>(p + 2 * k);
+    }
+    return r;
+}
+template <typename T>
+inline void store8(T *p, const pack8<T> &x) noexcept {
+    std::memcpy(p, &x.v, sizeof x.v);
+}
+template <typename T>
+inline T lane(const pack8<T> &x, int j) noexcept {
+    return x[j];
+}
+// Eight doubles stored as T (rounded when T is float).
+template <typename T>
+inline void store8_from(T *p, const pack8<double> &x) noexcept {
+    if constexpr (std::is_same<T, double>::value) {
+        store8<double>(p, x);
+    } else {
+        typedef float F2 __attribute__((vector_size(8)));
+        for (int k = 0; k < 4; ++k) {
+            const F2 y = __builtin_convertvector(x.v[k], F2);
+            std::memcpy(p + 2 * k, &y, sizeof y);
+        }
+    }
+}
+
+#else
+
+template <typename T>
+struct pack8 {
+    T v[8];
+    T operator[](int j) const noexcept { return v[j]; }
+};
+template <typename T>
+inline pack8<T> operator+(pack8<T> a, const pack8<T> &b) noexcept {
+    for (int j = 0; j < 8; ++j)
+        a.v[j] += b.v[j];
+    return a;
+}
+template <typename T>
+inline pack8<T> operator-(pack8<T> a, const pack8<T> &b) noexcept {
+    for (int j = 0; j < 8; ++j)
+        a.v[j] -= b.v[j];
+    return a;
+}
+template <typename T>
+inline pack8<T> operator*(pack8<T> a, const pack8<T> &b) noexcept {
+    for (int j = 0; j < 8; ++j)
+        a.v[j] *= b.v[j];
+    return a;
+}
+template <typename T>
+inline pack8<T> &operator+=(pack8<T> &a, const pack8<T> &b) noexcept {
+    return a = a + b;
+}
+template <typename T>
+inline pack8<T> zero8() noexcept {
+    return pack8<T>{};
+}
+template <typename T>
+inline pack8<T> splat8(T x) noexcept {
+    pack8<T> r;
+    for (int j = 0; j < 8; ++j)
+        r.v[j] = x;
+    return r;
+}
+template <typename T>
+inline pack8<T> load8(const float *p) noexcept {
+    pack8<T> r;
+    for (int j = 0; j < 8; ++j)
+        r.v[j] = T(p[j]);
+    return r;
+}
+template <typename T>
+inline pack8<T> load8t(const T *p) noexcept {
+    pack8<T> r;
+    for (int j = 0; j < 8; ++j)
+        r.v[j] = p[j];
+    return r;
+}
+template <typename T>
+inline void store8(T *p, const pack8<T> &x) noexcept {
+    for (int j = 0; j < 8; ++j)
+        p[j] = x.v[j];
+}
+template <typename T>
+inline T lane(const pack8<T> &x, int j) noexcept {
+    return x.v[j];
+}
+template <typename T>
+inline void store8_from(T *p, const pack8<double> &x) noexcept {
+    for (int j = 0; j < 8; ++j)
+        p[j] = T(x.v[j]);
+}
+
+#endif
+
+// Sum of the lanes in a fixed order (no reassociation asked of the compiler).
+template <typename T>
+inline T hsum8(const pack8<T> &x) noexcept {
+    return ((lane(x, 0) + lane(x, 4)) + (lane(x, 1) + lane(x, 5))) +
+           ((lane(x, 2) + lane(x, 6)) + (lane(x, 3) + lane(x, 7)));
+}
+
+}  // namespace simd
+}  // namespace fbsdf
