@@ -176,8 +176,11 @@ inline size_t run_queries(size_t n, size_t warmed, double warm_seconds, const Bu
     const double want = b.run_seconds / per_call;
     const size_t lo = std::min(b.min_queries, n);
     size_t k = want >= double(n) ? n : std::max(lo, size_t(want));
-    if (k < n && k >= 256)
-        k -= k % 256;
+    if (k < n && k % 256) {
+        // Whole tiles, but never below the minimum.
+        const size_t down = k - k % 256;
+        k = down >= lo && down > 0 ? down : std::min(n, down + 256);
+    }
     return std::max<size_t>(k, 1);
 }
 
