@@ -6,7 +6,7 @@
 // BSDF<T> is a light view of a Table (which must outlive it); T is the
 // floating-point type of the queries (float or double). Every query is const,
 // thread-safe, allocates nothing, calls no virtual function and no trig
-// function per coefficient. Stack use per call stays below ~16 KiB for eval /
+// function per coefficient. Stack use per call stays below ~32 KiB for eval /
 // pdf and ~2 * (kMaxOrderD + kMaxOrderS) * sizeof(T) more for sample.
 //
 // Radiance across an interface: eval() returns the table's own value
@@ -77,6 +77,7 @@ struct PairRef {
     int stride() const noexcept { return (2 * K + 1) * md; }  // between channels
 };
 constexpr int kChunk = 256;  // orders in phi_d processed per block
+constexpr int kTrigTable = 2048;  // entries of the per-s trig block (anisotropic tables)
 
 // A query in the table convention with the cosine and sine of phi_i and of
 // phi_d = phi_o - phi_i, taken straight from the direction vectors: no
@@ -438,13 +439,19 @@ private:
                          s2 = 2.0 * double(f.si) * f.ci;
             multiples_cs(f.cd * c2 - f.sd * s2, f.sd * c2 + f.cd * s2, K, cs, ss);
         }
-        // cos / sin(d phi_d) in eight double lanes rotated by 8 phi_d.
+        // cos / sin(d phi_d) in eight double lanes rotated by 8 phi_d. For an
+        // anisotropic table, the block of cos(s phi_s + d phi_d) for every s
+        // (shared by the 16 pairs: each stored row is then one dot product);
+        // its length shrinks with K so that it stays on the stack.
         using PD = simd::pack8<double>;
         const TrigLanesCS<> lanes(f.cd, f.sd);
         PD lc = simd::load8t<double>(lanes.c), ls = simd::load8t<double>(lanes.s);
         const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
-        for (int d0 = 0; d0 < md; d0 += kChunk) {
-            const int len = std::min(kChunk, md - d0), len8 = (len + 7) & ~7;
+        alignas(64) T tab[detail::kTrigTable];
+        const int chunk = K == 0 ? kChunk
+                                 : std::max(8, std::min(kChunk, detail::kTrigTable / (2 * K + 1)) & ~7);
+        for (int d0 = 0; d0 < md; d0 += chunk) {
+            const int len = std::min(chunk, md - d0), len8 = (len + 7) & ~7;
             for (int k = 0; k < len8; k += 8) {
                 simd::store8_from<T>(cd + k, lc);
                 if (K > 0)
@@ -453,28 +460,34 @@ private:
                 ls = ls * c8 + lc * s8;
                 lc = cn;
             }
+            if (K > 0)
+                for (int s = -K; s <= K; ++s) {
+                    // cos(s phi_s + d phi_d) = cos(s phi_s) cos(d phi_d) - sin(s phi_s) sin(d phi_d)
+                    const P cv = simd::splat8<T>(cs[s < 0 ? -s : s]),
+                            sv = simd::splat8<T>(s < 0 ? -ss[-s] : ss[s]);
+                    T *row = tab + (s + K) * len8;
+                    for (int k = 0; k < len8; k += 8)
+                        simd::store8<T>(row + k, cv * simd::load8t<T>(cd + k) -
+                                                     sv * simd::load8t<T>(sd + k));
+                }
             for (int k = 0; k < np; ++k) {
                 const detail::PairRef<T> &p = pr[k];
                 if (p.md <= d0)
                     continue;
                 const int m = std::min(p.md - d0, len);
+                const P w = simd::splat8<T>(p.w);
                 if (p.K == 0) {
                     P v[C];
-                    row_dot<C>(p.p + d0, p.stride(), m, cd, v);
-                    const P w = simd::splat8<T>(p.w);
+                    row_dot<C>(p.p + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
                     for (int c = 0; c < C; ++c)
                         acc[c] += w * v[c];
                     continue;
                 }
                 for (int s = -p.K; s <= p.K; ++s) {
-                    const float *row = p.p + (s + p.K) * p.md + d0;
-                    P vc[C], vs[C];
-                    row_dot<C>(row, p.stride(), m, cd, vc);
-                    row_dot<C>(row, p.stride(), m, sd, vs);
-                    const P wc = simd::splat8<T>(p.w * cs[s < 0 ? -s : s]),
-                            ws = simd::splat8<T>(p.w * (s < 0 ? -ss[-s] : ss[s]));
+                    P v[C];
+                    row_dot<C>(p.p + (s + p.K) * p.md + d0, p.stride(), m, tab + (s + K) * len8, v);
                     for (int c = 0; c < C; ++c)
-                        acc[c] += wc * vc[c] - ws * vs[c];
+                        acc[c] += w * v[c];
                 }
             }
         }

@@ -97,13 +97,14 @@ void channel_series(const fbsdf::Table &t, const Vec &wi, const Vec &wo, double 
 // carries the azimuthal certificate and the mu_i segment the marginal one.
 // Elsewhere the table rings and our pdf is, by design (issue 7), the density
 // our sampler really has, which the makers' pdf is not.
+// The cosines as BSDF<T> has them: normalized in double, then rounded to T.
 template <typename T>
 bool certified(const fbsdf::Table &t, const Vec &wi, const Vec &wo) {
-    fbsdf::TableAngles<T> a = fbsdf::to_table<T>(wi, wo);
+    fbsdf::TableAngles<double> a = fbsdf::to_table<double>(wi, wo);
     int oi, oo;
     T w[4];
-    if (!a.valid || !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), a.mu_i, oi, w) ||
-        !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), a.mu_o, oo, w))
+    if (!a.valid || !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), T(a.mu_i), oi, w) ||
+        !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), T(a.mu_o), oo, w))
         return true;
     const auto &r = t.ringing();
     const size_t ns = size_t(t.node_count() - 1), ki = size_t(oi + 1), ko = size_t(oo + 1);
