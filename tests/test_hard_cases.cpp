@@ -485,6 +485,10 @@ TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard
     const fbsdf::Table t = fbsdf_test::aniso_reflection_table(3, 12).table();
     fbsdf::BSDF<double> b(t);
     fbsdf::BSDF<float> bf(t);
+    fbsdf::TableData with_eta = t.data();
+    with_eta.eta = 1.5f;
+    const fbsdf::Table t_eta = fbsdf::Table::from_data(with_eta);
+    fbsdf::BSDF<float> bf_eta(t_eta);
     const Vec3 wi = dir<Vec3>(0.6, 0.4), wo = dir<Vec3>(0.5, 2.0);
     const fbsdf::Spectrum<double> ref = b.eval(wi, wo);
     const double ref_pdf = b.pdf(wi, wo);
@@ -495,12 +499,20 @@ TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard
         CHECK(b.pdf(a, c) == Approx(ref_pdf).epsilon(1e-9));
         CHECK(b.eval(a, c)[1] == Approx(ref[1]).epsilon(1e-9));
     }
-    for (float s : {1e-15f, 1e-3f, 7.0f, 1e18f}) {
+    // Float directions whose squared length underflows or overflows float
+    // (1e-30, 1e25) still normalize (issue 6: below ~1e-19 they were zero).
+    for (float s : {1e-30f, 1e-22f, 1e-15f, 1e-3f, 7.0f, 1e18f, 1e25f}) {
         const Vec3f a{float(wi.x) * s, float(wi.y) * s, float(wi.z) * s};
         const Vec3f c{float(wo.x), float(wo.y), float(wo.z)};
+        INFO("scale " << s);
         CHECK(bf.pdf(a, c) == Approx(ref_pdf).epsilon(1e-3));
+        CHECK(bf.eval(c, a)[1] == Approx(b.eval(wo, wi)[1]).epsilon(1e-3));
         const auto smp = bf.sample(a, 0.25f, 0.75f);
         CHECK(smp.valid);
+        // Tiny components must not change the side (the product of the two
+        // z underflows in float): wi outside, wo inside gives 1 / eta^2.
+        CHECK(bf_eta.radiance_scale(a, Vec3f{c.x, c.y, -c.z * 1e-30f}) ==
+              Approx(1.0 / (1.5 * 1.5)).epsilon(1e-6));
     }
     // Invalid directions: zeros and invalid samples, never NaN.
     const std::vector<Vec3> bad = {{0, 0, 0},           {kNaN, 0, 1},       {0, kNaN, 0.5},

@@ -294,12 +294,15 @@ private:
             return T(0);
         return density(z, pr, np, so, f, h);
     }
-    EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f) const noexcept {
+    // `known`: the incident data of the same wi, already computed (sample()).
+    EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f,
+                              const detail::Incident<T> *known = nullptr) const noexcept {
         EvalPdf<T> r;
         detail::PairRef<T> pr[16];
         int K, md, si, so;
         detail::Incident<T> z;
-        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, &z) : 0;
+        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, known ? nullptr : &z)
+                               : 0;
         if (!np) {
             r.pdf = f.valid ? lobe_only(f) : T(0);
             return r;
@@ -307,7 +310,9 @@ private:
         T raw[3] = {T(0), T(0), T(0)};
         series(pr, np, K, md, f, raw);
         r.value = to_rgb(raw);
-        if (incident_weights(f.ci, f.si, z))
+        if (known)
+            r.pdf = density(*known, pr, np, so, f, raw[0]);
+        else if (incident_weights(f.ci, f.si, z))
             r.pdf = density(z, pr, np, so, f, raw[0]);
         return r;
     }
@@ -981,7 +986,9 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // Value and density of the direction as returned (rounded to V's type):
     // exactly what eval(wi, wo) and pdf(wi, wo) give, so that MIS weights
     // computed either way agree.
-    const EvalPdf<T> ep = eval_pdf(wi, r.wo);
+    // (The incident side is that of the same wi: frame(wi, .) normalizes it
+    // exactly as above, so zi is reused.)
+    const EvalPdf<T> ep = eval_pdf_frame(frame(wi, r.wo), &zi);
     if (!(ep.pdf > T(0)))
         return BSDFSample<T, V>();
     r.pdf = ep.pdf;
