@@ -112,6 +112,13 @@ struct Incident {
     T eps = 0;             // defensive fraction
 };
 
+// The envelope bin of phi in [0, 2 pi) (an even series folds (pi, 2 pi) back).
+template <typename T>
+inline int floor_bin(T phi, bool symmetric, int bins, T width) noexcept {
+    const T x = symmetric && phi > T(kPi) ? T(kTwoPi) - phi : phi;
+    return std::min(bins - 1, std::max(0, int(x / width)));
+}
+
 // Piecewise-constant floor e(phi_d) >= max(0, -h) of a series that may ring.
 template <typename T>
 struct Floor {
@@ -123,13 +130,7 @@ struct Floor {
     T e[2 * kEnvelopeBinsPerPi];
     T cum[2 * kEnvelopeBinsPerPi + 1];
 
-    T at(T phi) const noexcept {
-        if (!active)
-            return T(0);
-        const T x = symmetric && phi > T(kPi) ? T(kTwoPi) - phi : phi;
-        const int b = std::min(bins - 1, std::max(0, int(x / width)));
-        return e[b];
-    }
+    T at(T phi) const noexcept { return active ? e[floor_bin(phi, symmetric, bins, width)] : T(0); }
     // Integral of e from 0 to phi, phi in [0, span] (span = pi if symmetric).
     T integral(T phi) const noexcept {
         if (!active)
@@ -660,15 +661,17 @@ private:
     bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t) const noexcept {
         const int n = t_->node_count();
         T corr = T(0), dens;
-        int start = 0;
+        int start = 0, stop = n - 1;  // the proved stretch [start, stop] holding target
         if (!z.exact) {
             const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
             for (int k = 0; k + 1 < n; ++k) {
                 if (ok[k])
                     continue;
                 const T pk = cdf_at(z, k) + corr;
-                if (target < pk && k > start)
-                    break;  // in the proved stretch [start, k]
+                if (target < pk && k > start) {
+                    stop = k;  // in the proved stretch [start, k]
+                    break;
+                }
                 const UnprovedCell c = unproved_cell(z, k);
                 // (target < pk with k == start: rounding between the two sums.)
                 if (target < pk + c.pos || k + 2 == n) {
@@ -686,18 +689,9 @@ private:
         // Invariant P(lo) <= target < P(hi): it holds without monotonicity,
         // so the segment found carries the target.
         const T y = target - corr;
-        int lo = start, hi = n - 1;
+        int lo = start, hi = stop;
         if (!(hi > lo))
             return false;
-        // hi may stop short of n - 1 (the next unproved cell): find it again.
-        if (!z.exact) {
-            const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
-            for (int k = start; k + 1 < n; ++k)
-                if (!ok[k]) {
-                    hi = k;
-                    break;
-                }
-        }
         while (hi - lo > 1) {
             const int mid = (lo + hi) >> 1;
             if (cdf_at(z, mid) > y)
@@ -757,39 +751,11 @@ private:
         return z.total > T(0) || z.eps > T(0);
     }
 
-    // The floor e_b = max(0, -L_b), L_b = sum_{w>0} w min_b + sum_{w<0} w max_b
-    // over the envelopes of the blended pairs: a lower bound of h on bin b.
-    void azimuth_floor(const detail::PairRef<T> *pr, int np, detail::Floor<T> &fl) const noexcept {
+    // L_b = sum_{w>0} w min_b + sum_{w<0} w max_b over the envelopes of the
+    // blended pairs: a lower bound of h on bin b. Returns the bin count.
+    int floor_lower_bounds(const detail::PairRef<T> *pr, int np, T *L) const noexcept {
         const RingingData &rd = t_->ringing();
         const int bins = rd.bins;
-        fl.bins = bins;
-        fl.symmetric = rd.symmetric;
-        fl.width = T((rd.symmetric ? kPi : kTwoPi) / bins);
-        T L[2 * kEnvelopeBinsPerPi];
-        std::fill(L, L + bins, T(0));
-        for (int k = 0; k < np; ++k) {
-            const float *env = rd.envelope(size_t(pr[k].index));
-            const float *e = pr[k].w > T(0) ? env : env + bins;
-            const T w = pr[k].w;
-            for (int b = 0; b < bins; ++b)
-                L[b] += w * T(e[b]);
-        }
-        fl.cum[0] = T(0);
-        for (int b = 0; b < bins; ++b) {
-            fl.e[b] = L[b] < T(0) ? -L[b] : T(0);
-            fl.cum[b + 1] = fl.cum[b] + fl.e[b] * fl.width;
-        }
-        fl.mass = rd.symmetric ? T(2) * fl.cum[bins] : fl.cum[bins];
-        fl.active = fl.mass > T(0);
-    }
-
-    // What pdf() needs of the floor: its value at phi and its mass (the same
-    // sums as azimuth_floor, without the running integral).
-    void floor_at(const detail::PairRef<T> *pr, int np, T phi, T &e, T &mass) const noexcept {
-        const RingingData &rd = t_->ringing();
-        const int bins = rd.bins;
-        const T width = T((rd.symmetric ? kPi : kTwoPi) / bins);
-        T L[2 * kEnvelopeBinsPerPi];
         std::fill(L, L + bins, T(0));
         for (int k = 0; k < np; ++k) {
             const float *env = rd.envelope(size_t(pr[k].index)) + (pr[k].w > T(0) ? 0 : bins);
@@ -797,12 +763,41 @@ private:
             for (int b = 0; b < bins; ++b)
                 L[b] += w * T(env[b]);
         }
+        return bins;
+    }
+    T floor_width() const noexcept {
+        const RingingData &rd = t_->ringing();
+        return T((rd.symmetric ? kPi : kTwoPi) / rd.bins);
+    }
+
+    // The floor e_b = max(0, -L_b) and its running integral (the sampler).
+    void azimuth_floor(const detail::PairRef<T> *pr, int np, detail::Floor<T> &fl) const noexcept {
+        T L[2 * kEnvelopeBinsPerPi];
+        const int bins = floor_lower_bounds(pr, np, L);
+        fl.bins = bins;
+        fl.symmetric = t_->ringing().symmetric;
+        fl.width = floor_width();
+        fl.cum[0] = T(0);
+        for (int b = 0; b < bins; ++b) {
+            fl.e[b] = L[b] < T(0) ? -L[b] : T(0);
+            fl.cum[b + 1] = fl.cum[b] + fl.e[b] * fl.width;
+        }
+        fl.mass = fl.symmetric ? T(2) * fl.cum[bins] : fl.cum[bins];
+        fl.active = fl.mass > T(0);
+    }
+
+    // What pdf() needs of the floor: its value at phi and its mass (the same
+    // sums as azimuth_floor, without the running integral).
+    void floor_at(const detail::PairRef<T> *pr, int np, T phi, T &e, T &mass) const noexcept {
+        T L[2 * kEnvelopeBinsPerPi];
+        const int bins = floor_lower_bounds(pr, np, L);
+        const bool sym = t_->ringing().symmetric;
+        const T width = floor_width();
         T sum = T(0);
         for (int b = 0; b < bins; ++b)
             sum += L[b] < T(0) ? -L[b] : T(0);
-        mass = (rd.symmetric ? T(2) : T(1)) * sum * width;
-        const T x = rd.symmetric && phi > T(kPi) ? T(kTwoPi) - phi : phi;
-        const int b = std::min(bins - 1, std::max(0, int(x / width)));
+        mass = (sym ? T(2) : T(1)) * sum * width;
+        const int b = detail::floor_bin(phi, sym, bins, width);
         e = mass > T(0) && L[b] < T(0) ? -L[b] : T(0);
     }
 

@@ -82,11 +82,12 @@ typedef double f64x2u __attribute__((vector_size(16), aligned(8), may_alias));
 
 // Eight floats from p (any alignment), converted to T.
 template <typename T>
+inline pack8<T> load8t(const T *p) noexcept;
+template <typename T>
 inline pack8<T> load8(const float *p) noexcept {
     pack8<T> r;
     if constexpr (std::is_same<T, float>::value) {
-        r.v[0] = *reinterpret_cast<const f32x4u *>(p);
-        r.v[1] = *reinterpret_cast<const f32x4u *>(p + 4);
+        r = load8t<float>(p);
     } else {
         // Two halves of four: cvtps2pd on SSE2, one vcvtps2pd each on AVX.
         typedef double D4 __attribute__((vector_size(32)));
