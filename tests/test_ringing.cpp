@@ -15,6 +15,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -325,9 +327,7 @@ bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
                     lo[a][b] = m[0] - rest;
                     hi[a][b] = m[0] + rest;
                 } else {
-                    const float *e = rd.envelope(size_t(i) * n + o);
-                    lo[a][b] = e[bin];
-                    hi[a][b] = e[rd.bins + bin];
+                    rd.envelope_bounds(size_t(i) * n + o, bin, lo[a][b], hi[a][b]);
                 }
             }
         if (fbsdf::detail::cell_lower_bound(bi, bo, lo, hi) < 0)
@@ -479,5 +479,56 @@ TEST_CASE("the control-series certificates prove more cells than the envelope ru
         if (aniso)
             CHECK(mg_old < mg_new);
         CHECK(rd.all_marginal_ok);
+    }
+}
+
+TEST_CASE("envelope codes bound their values and decode alike in every path", "[ringing]") {
+    // quantize_envelope: code c stands for c |c| scale; decoded minima must
+    // not exceed the minima, decoded maxima not fall below the maxima, and
+    // each within one code step of the value (the step at code c is
+    // (2 |c| + 1) scale).
+    std::mt19937 rng(1234);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const double mags[] = {1.0, 3e-5, 1e-30, 1e15, 0.0};
+    for (double mag : mags)
+        for (int bins : {1, 2, 8, 16}) {
+            std::vector<float> lo(bins), hi(bins);
+            for (int b = 0; b < bins; ++b) {
+                // Values of very different sizes in one pair: the companding
+                // must keep the small ones.
+                const double x = mag * u(rng) * std::pow(10.0, -6.0 * std::fabs(u(rng)));
+                const double y = x + mag * std::fabs(u(rng)) * 1e-3;
+                lo[b] = float(x);
+                hi[b] = float(std::max(x, y));
+            }
+            std::vector<int8_t> block(fbsdf::RingingData::kHeader + 2 * bins);
+            fbsdf::detail::quantize_envelope(lo.data(), hi.data(), bins, 0, block.data());
+            float scale;
+            std::memcpy(&scale, block.data(), sizeof scale);
+            for (int b = 0; b < bins; ++b) {
+                const int cl = block[fbsdf::RingingData::kHeader + b];
+                const int ch = block[fbsdf::RingingData::kHeader + bins + b];
+                const double dl = fbsdf::RingingData::decode(cl) * scale;
+                const double dh = fbsdf::RingingData::decode(ch) * scale;
+                INFO("mag " << mag << " bin " << b << " lo " << lo[b] << " -> " << dl << ", hi "
+                            << hi[b] << " -> " << dh);
+                CHECK(dl <= double(lo[b]));
+                CHECK(dh >= double(hi[b]));
+                CHECK(double(lo[b]) - dl <= (2.0 * std::abs(cl) + 2.0) * scale);
+                CHECK(dh - double(hi[b]) <= (2.0 * std::abs(ch) + 2.0) * scale);
+            }
+        }
+    // simd::load8_squares (the floor's decoder) against the scalar decode,
+    // for every code.
+    std::vector<int8_t> codes(256);
+    for (int c = 0; c < 256; ++c)
+        codes[size_t(c)] = int8_t(c - 128);
+    for (int k = 0; k < 256; k += 8) {
+        const auto f = fbsdf::simd::load8_squares<float>(codes.data() + k);
+        const auto d = fbsdf::simd::load8_squares<double>(codes.data() + k);
+        for (int j = 0; j < 8; ++j) {
+            CHECK(fbsdf::simd::lane(f, j) == float(fbsdf::RingingData::decode(codes[size_t(k + j)])));
+            CHECK(fbsdf::simd::lane(d, j) == fbsdf::RingingData::decode(codes[size_t(k + j)]));
+        }
     }
 }

@@ -758,10 +758,24 @@ private:
         const int bins = rd.bins;
         std::fill(L, L + bins, T(0));
         for (int k = 0; k < np; ++k) {
-            const float *env = rd.envelope(size_t(pr[k].index)) + (pr[k].w > T(0) ? 0 : bins);
-            const T w = pr[k].w;
-            for (int b = 0; b < bins; ++b)
-                L[b] += w * T(env[b]);
+            EnvelopeView v;
+            if (!rd.envelope(size_t(pr[k].index), v))
+                continue;
+            const int8_t *env = pr[k].w > T(0) ? v.lo : v.hi;
+            const T w = pr[k].w * T(v.scale);
+            // Code q stands for q |q| scale (RingingData).
+            if (v.shift == 0 && bins % 8 == 0) {
+                const simd::pack8<T> w8 = simd::splat8(w);
+                for (int b = 0; b < bins; b += 8)
+                    simd::store8(L + b, simd::load8t(L + b) + w8 * simd::load8_squares<T>(env + b));
+                continue;
+            }
+            for (int j = 0; j < (bins >> v.shift); ++j) {
+                const int q = env[j];
+                const T x = w * T(q * (q < 0 ? -q : q));
+                for (int b = j << v.shift; b < (j + 1) << v.shift; ++b)
+                    L[b] += x;
+            }
         }
         return bins;
     }

@@ -20,6 +20,8 @@
 #include <cmath>
 #include <complex>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <vector>
 
 #include "fft.hpp"
@@ -30,19 +32,67 @@ namespace fbsdf {
 // Envelope bins per pi of phi_d: an isotropic series is even, so its
 // envelope covers [0, pi]; an anisotropic one covers [0, 2 pi) with twice as
 // many bins.
-constexpr int kEnvelopeBinsPerPi = 64;
+constexpr int kEnvelopeBinsPerPi = 16;
+// Envelope bytes allowed per byte of coefficients (issue 6: a loaded table
+// stays near its file's size).
+constexpr double kEnvelopeBudget = 0.35;
+
+// One pair's envelope as the queries read it: bins >> shift minima and
+// maxima, code q standing for q |q| scale (rounded outwards, so the decoded
+// values still bound the series: a square-root companding keeps the small
+// values of a lobe's tail, where the floor is decided, to 1 / 127^2 of the
+// pair's largest bound). Common bin b is the pair's bin b >> shift.
+struct EnvelopeView {
+    float scale = 0;
+    int shift = 0;
+    const int8_t *lo = nullptr, *hi = nullptr;
+};
 
 struct RingingData {
-    int bins = 0;                       // envelope bins per pair
+    static constexpr uint32_t kNoEnvelope = 0xffffffffu;
+    static constexpr int kHeader = 5;  // scale (float), shift
+
+    int bins = 0;                       // common envelope bins over [0, pi] or [0, 2 pi)
     bool symmetric = true;              // bins cover [0, pi] (even series)
-    std::vector<float> env;             // per pair: bins minima, then bins maxima
+    // Per pair: where its envelope block starts in env (kNoEnvelope for an
+    // empty pair). A block is the scale, the shift, then the codes of the
+    // minima and of the maxima. A pair gets fewer bins than `bins` where its
+    // highest harmonic is low (a coarse bin loses little on a slow series),
+    // and a byte per bound instead of a float: the envelopes must not make a
+    // table far larger than its file (issue 6).
+    std::vector<uint32_t> env_at;
+    std::vector<int8_t> env;
     std::vector<uint8_t> azimuth_ok;    // per cell ki * (n-1) + ko: h >= 0 proved
     std::vector<uint8_t> marginal_ok;   // per cell: marginal >= 0 proved
     std::vector<uint8_t> marginal_row_ok;  // per mu_i segment: every cell proved
     bool all_marginal_ok = true;
 
-    const float *envelope(size_t pair_index) const noexcept {
-        return env.data() + pair_index * size_t(2 * bins);
+    // False for an empty pair (no envelope: it contributes nothing).
+    bool envelope(size_t pair_index, EnvelopeView &v) const noexcept {
+        const uint32_t at = env_at[pair_index];
+        if (at == kNoEnvelope)
+            return false;
+        const int8_t *b = env.data() + at;
+        std::memcpy(&v.scale, b, sizeof(float));
+        v.shift = b[4];
+        v.lo = b + kHeader;
+        v.hi = v.lo + (bins >> v.shift);
+        return true;
+    }
+    static double decode(int q) noexcept { return double(q * (q < 0 ? -q : q)); }
+    // Decoded bounds of common bin `bin` (zero for an empty pair), in double
+    // as the load-time proofs use them.
+    void envelope_bounds(size_t pair_index, int bin, double &lo, double &hi) const noexcept {
+        EnvelopeView v;
+        lo = hi = 0;
+        if (!envelope(pair_index, v))
+            return;
+        lo = decode(v.lo[bin >> v.shift]) * double(v.scale);
+        hi = decode(v.hi[bin >> v.shift]) * double(v.scale);
+    }
+    size_t memory_bytes() const noexcept {
+        return env_at.size() * sizeof(uint32_t) + env.size() + azimuth_ok.size() +
+               marginal_ok.size() + marginal_row_ok.size();
     }
 };
 
@@ -128,6 +178,43 @@ inline void envelope_bins(const double *values_lo, const double *values_hi, int 
             lo[b] = std::nextafter(lo[b], -INFINITY);
         if (double(hi[b]) < mx)
             hi[b] = std::nextafter(hi[b], INFINITY);
+    }
+}
+
+// Writes an envelope block of RingingData: bounds lo / hi of `bins` bins as
+// codes q standing for q |q| scale, minima rounded down and maxima up (in
+// double, where the products are exact), so the decoded values still bound.
+inline void quantize_envelope(const float *lo, const float *hi, int bins, int shift,
+                              int8_t *out) noexcept {
+    constexpr int kCode = 127;
+    constexpr double kTop = double(kCode) * kCode;
+    double m = 0;
+    for (int b = 0; b < bins; ++b)
+        m = std::max(m, std::max(std::fabs(double(lo[b])), std::fabs(double(hi[b]))));
+    float scale = float(m / kTop);
+    if (m > 0)
+        scale = std::max(scale, std::numeric_limits<float>::denorm_min());
+    while (double(scale) * kTop < m)
+        scale = std::nextafter(scale, INFINITY);
+    std::memcpy(out, &scale, sizeof(float));
+    out[4] = int8_t(shift);
+    int8_t *ql = out + RingingData::kHeader, *qh = ql + bins;
+    auto code = [&](double x) {  // nearest code, before the outward correction
+        const double r = std::sqrt(std::fabs(x) / double(scale));
+        return int(std::lround(x < 0 ? -r : r));
+    };
+    for (int b = 0; b < bins; ++b) {
+        int l = 0, h = 0;
+        if (scale > 0) {
+            l = std::max(-kCode, std::min(kCode, code(double(lo[b]))));
+            while (l > -kCode && RingingData::decode(l) * double(scale) > double(lo[b]))
+                --l;
+            h = std::max(-kCode, std::min(kCode, code(double(hi[b]))));
+            while (h < kCode && RingingData::decode(h) * double(scale) < double(hi[b]))
+                ++h;
+        }
+        ql[b] = int8_t(l);
+        qh[b] = int8_t(h);
     }
 }
 
@@ -596,31 +683,55 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     const int n = int(data.nodes.size());
     const float *nodes = data.nodes.data();
     r.symmetric = max_k == 0;
-    // Envelopes take at most 4 times the coefficients. memory (a table
-    // must not grow far beyond its file): fewer bins only loosen the floor,
-    // the density stays exact.
-    const size_t stored = data.pairs.size();
-    int per_pi = kEnvelopeBinsPerPi;
-    const size_t span = r.symmetric ? 1 : 2;
-    while (per_pi > 1 && stored * 2 * span * size_t(per_pi) > data.coeffs.size() * 4)
-        per_pi >>= 1;
-    r.bins = int(span) * per_pi;
-    const int bins = r.bins;
-    r.env.assign(size_t(n) * n * 2 * bins, 0.0f);
+    const size_t npairs = data.pairs.size();
+    // Bins per pair: about 2 per period of its highest harmonic q, a power of
+    // two up to the common count. The common count is the largest that keeps
+    // the envelopes within kEnvelopeBudget of the coefficients' bytes (at
+    // least one bin): fewer bins only loosen the floor, the density stays
+    // exact.
+    const int span = r.symmetric ? 1 : 2;
+    auto pair_bins = [&](const auto &p, int common) {
+        int b = span;
+        while (b < common && b < 2 * span * int(p.ms / 2 + p.md))
+            b *= 2;
+        return b;
+    };
+    auto entries = [&](int common) {
+        size_t e = 0;
+        for (const auto &p : data.pairs)
+            if (p.ms != 0)
+                e += RingingData::kHeader + 2 * size_t(pair_bins(p, common));
+        return e;
+    };
+    const double budget = kEnvelopeBudget * double(data.coeffs.size()) * sizeof(float);
+    int bins = span * kEnvelopeBinsPerPi;
+    size_t total = entries(bins);
+    while (bins > span && double(total + npairs * sizeof(uint32_t)) > budget)
+        total = entries(bins /= 2);
+    r.bins = bins;
+    r.env_at.assign(npairs, RingingData::kNoEnvelope);
+    r.env.assign(total, 0);
     detail::SeriesMinimum grid;
-    for (int i = 0; i < n; ++i)
-        for (int o = 0; o < n; ++o) {
-            const auto &p = data.pairs[size_t(i) * n + o];
-            if (p.ms == 0)
-                continue;
-            float *e = r.env.data() + (size_t(i) * n + o) * 2 * bins;
-            if (p.md >= 32)
-                detail::pair_envelope_fft(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md),
-                                          bins, r.symmetric, e, e + bins, grid);
-            else
-                detail::pair_envelope(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md),
-                                      bins, r.symmetric, e, e + bins);
-        }
+    std::vector<float> elo(static_cast<size_t>(bins)), ehi(static_cast<size_t>(bins));
+    size_t at = 0;
+    for (size_t k = 0; k < npairs; ++k) {
+        const auto &p = data.pairs[k];
+        if (p.ms == 0)
+            continue;
+        const int pb = pair_bins(p, bins);
+        if (p.md >= 32)
+            detail::pair_envelope_fft(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md), pb,
+                                      r.symmetric, elo.data(), ehi.data(), grid);
+        else
+            detail::pair_envelope(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md), pb,
+                                  r.symmetric, elo.data(), ehi.data());
+        int shift = 0;
+        while ((bins >> shift) > pb)
+            ++shift;
+        r.env_at[k] = uint32_t(at);
+        detail::quantize_envelope(elo.data(), ehi.data(), pb, shift, r.env.data() + at);
+        at += RingingData::kHeader + 2 * size_t(pb);
+    }
     const int ns = n - 1;
     r.azimuth_ok.assign(size_t(ns) * ns, 0);
     r.marginal_ok.assign(size_t(ns) * ns, 0);
@@ -673,9 +784,7 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
                         lo[a][b] = hi[a][b] = 0;
                         if (i < 0 || i >= n || o < 0 || o >= n)
                             continue;
-                        const float *e = r.envelope(size_t(i) * n + o);
-                        lo[a][b] = e[bin];
-                        hi[a][b] = e[bins + bin];
+                        r.envelope_bounds(size_t(i) * n + o, bin, lo[a][b], hi[a][b]);
                     }
                 a_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
             }

@@ -8,6 +8,7 @@
 // or keeps the lanes in memory. Other compilers get a plain array with the
 // same interface. No intrinsics, no dependency.
 
+#include <cstdint>
 #include <cstring>
 #include <type_traits>
 
@@ -133,6 +134,40 @@ inline void store8_from(T *p, const pack8<double> &x) noexcept {
     }
 }
 
+// Eight codes q (int8, any alignment) as q |q| in T: the square-root
+// companded envelopes of sampling.hpp.
+template <typename T>
+inline pack8<T> load8_squares(const int8_t *p) noexcept {
+    // Sign extension by interleaving and arithmetic shifts (SSE2 has no
+    // pmovsx; the compilers' own int8 -> int32 conversion goes through the
+    // stack), then q |q| in float, where abs and multiply are one
+    // instruction each.
+    typedef int8_t I8 __attribute__((vector_size(16)));
+    typedef int16_t I16 __attribute__((vector_size(16)));
+    typedef int32_t I32 __attribute__((vector_size(16)));
+    typedef int64_t I64 __attribute__((vector_size(16)));
+    typedef float F4 __attribute__((vector_size(16)));
+    typedef double D2 __attribute__((vector_size(16)));
+    int64_t bytes;
+    std::memcpy(&bytes, p, 8);
+    const I8 v = (I8)(I64{bytes, 0});
+    const I16 h = (I16)__builtin_shufflevector(v, v, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7) >> 8;
+    pack8<T> r;
+    for (int k = 0; k < 2; ++k) {
+        const I32 q = k == 0 ? (I32)__builtin_shufflevector(h, h, 0, 0, 1, 1, 2, 2, 3, 3) >> 16
+                             : (I32)__builtin_shufflevector(h, h, 4, 4, 5, 5, 6, 6, 7, 7) >> 16;
+        const F4 f = __builtin_convertvector(q, F4);
+        const F4 sq = f * (F4)((I32)f & 0x7fffffff);  // f |f|
+        if constexpr (std::is_same<T, float>::value) {
+            r.v[k] = sq;
+        } else {
+            r.v[2 * k] = D2{double(sq[0]), double(sq[1])};
+            r.v[2 * k + 1] = D2{double(sq[2]), double(sq[3])};
+        }
+    }
+    return r;
+}
+
 #else
 
 template <typename T>
@@ -200,6 +235,14 @@ template <typename T>
 inline void store8_from(T *p, const pack8<double> &x) noexcept {
     for (int j = 0; j < 8; ++j)
         p[j] = T(x.v[j]);
+}
+
+template <typename T>
+inline pack8<T> load8_squares(const int8_t *p) noexcept {
+    pack8<T> r;
+    for (int j = 0; j < 8; ++j)
+        r.v[j] = T(int(p[j]) * (p[j] < 0 ? -int(p[j]) : int(p[j])));
+    return r;
 }
 
 #endif

@@ -111,8 +111,7 @@ public:
         return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
                d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
                cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
-               ring_.env.size() * sizeof(float) + ring_.azimuth_ok.size() * 2 +
-               bucket_.size() * sizeof(int) +
+               ring_.memory_bytes() + bucket_.size() * sizeof(int) +
                d_.metadata.size();
     }
 
