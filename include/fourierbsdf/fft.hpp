@@ -33,7 +33,16 @@ public:
     // In place, forward: X_k = sum_j x_j exp(-2 pi i j k / n); `stride`
     // lets the 2D transform run over columns.
     void forward(std::complex<double> *x, size_t stride = 1) const noexcept {
-        const size_t n = n_;
+        transform(x, n_, stride);
+    }
+    // The same transform of size m (a power of two <= size()): its twiddles
+    // are every (size() / m)-th of this plan's, so one plan of the largest
+    // size serves every smaller one (sampling.hpp: load-time scratch).
+    void forward_sized(std::complex<double> *x, size_t m) const noexcept { transform(x, m, 1); }
+
+private:
+    void transform(std::complex<double> *x, size_t n, size_t stride) const noexcept {
+        const size_t scale = n_ / n;
         for (size_t i = 1, j = 0; i < n; ++i) {
             size_t bit = n >> 1;
             for (; j & bit; bit >>= 1)
@@ -45,7 +54,7 @@ public:
         // Butterflies in explicit real arithmetic: std::complex multiplication
         // goes through the NaN-checking __muldc3 unless -ffast-math.
         for (size_t len = 2; len <= n; len <<= 1) {
-            const size_t half = len / 2, step = n / len;
+            const size_t half = len / 2, step = n / len * scale;
             for (size_t i = 0; i < n; i += len)
                 for (size_t k = 0; k < half; ++k) {
                     double *a = reinterpret_cast<double *>(&x[(i + k) * stride]);
@@ -61,7 +70,6 @@ public:
         }
     }
 
-private:
     size_t n_ = 0;
     std::vector<std::complex<double>> tw_;
 };

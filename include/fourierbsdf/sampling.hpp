@@ -301,6 +301,15 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
 // sample of G_0 (the mean of F over phi_s) proves F < 0 somewhere.
 class SeriesMinimum {
 public:
+    // A transform of size m (a power of two). One plan of the largest size
+    // asked for so far serves all (FFT::forward_sized): the load-time scratch
+    // stays one twiddle table (issue 6).
+    struct Plan {
+        const FFT *fft;
+        size_t m;
+        size_t size() const noexcept { return m; }
+        void forward(std::complex<double> *x) const noexcept { fft->forward_sized(x, m); }
+    };
     double operator()(const double *A, int K, int md) {
         const double *c0 = A + size_t(K) * md;
         double norm = 0;
@@ -327,7 +336,7 @@ public:
     const std::complex<double> *samples() const noexcept { return w_.data(); }
     // w_ = G_0^(ku) + i G_0^(kv) on the grid: two real functions in one
     // transform through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
-    void even_transform(const FFT &fft, const double *c, int md, int ku, int kv) {
+    void even_transform(const Plan &fft, const double *c, int md, int ku, int kv) {
         const size_t M = fft.size();
         w_.assign(M, std::complex<double>(0.0, 0.0));
         w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
@@ -341,7 +350,7 @@ public:
         fft.forward(w_.data());
     }
     // w_ = G_s^(k) on the grid.
-    void odd_transform(const FFT &fft, const double *ap, const double *am, int md, int k) {
+    void odd_transform(const Plan &fft, const double *ap, const double *am, int md, int k) {
         const size_t M = fft.size();
         w_.assign(M, std::complex<double>(0.0, 0.0));
         const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
@@ -354,22 +363,17 @@ public:
         }
         fft.forward(w_.data());
     }
-    const FFT &plan(size_t m) {
-        size_t log = 0;
-        while ((size_t(1) << log) < m)
-            ++log;
-        if (plans_.size() <= log)
-            plans_.resize(log + 1);
-        if (plans_[log].size() != m)
-            plans_[log] = FFT(m);
-        return plans_[log];
+    Plan plan(size_t m) {
+        if (fft_.size() < m)
+            fft_ = FFT(m);
+        return Plan{&fft_, m};
     }
 
 private:
     double bound(const double *A, int K, int md, double norm, int per_order, bool &final) {
         const double *c0 = A + size_t(K) * md;
         const size_t M = next_pow2(size_t(std::max(16, per_order * md)));
-        const FFT &fft = plan(M);
+        const Plan fft = plan(M);
         const double delta = kTwoPi / double(M), a = 0.5 * delta;
         const double slack = 1e-12 * norm * (2 + 3 * K);
         value_.resize(M);
@@ -440,7 +444,7 @@ private:
         default: return {0.0, -1.0};
         }
     }
-    std::vector<FFT> plans_;  // by log2 of the size
+    FFT fft_;
     std::vector<std::complex<double>> w_;
     std::vector<double> value_, curv_;
 };
@@ -460,7 +464,7 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
     const size_t M = size_t(bins) * per_bin * (symmetric ? 2 : 1);
     const double margin = envelope_margin(A, K, md, span / (npts - 1));
     std::vector<double> a(A, A + size_t(2 * K + 1) * md), values_lo(npts), values_hi(npts);
-    const FFT &fft = grid.plan(M);
+    const SeriesMinimum::Plan fft = grid.plan(M);
     // Sample j (phi = 2 pi j / M) is the transform's entry M - j.
     auto at = [M](int j) { return (M - size_t(j)) % M; };
     grid.even_transform(fft, a.data() + size_t(K) * md, md, 0, 0);
@@ -491,14 +495,17 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
 template <typename Data, typename Marginal>
 class CellProver {
 public:
-    CellProver(const Data &data, int max_k, const Marginal &marginal, const double *bseg)
+    // `minimum`: the scratch of the envelopes, shared (its transforms are
+    // the largest buffers of a table's construction).
+    CellProver(const Data &data, int max_k, const Marginal &marginal, const double *bseg,
+               SeriesMinimum &minimum)
         : data_(data), marginal_(marginal), bseg_(bseg), n_(int(data.nodes.size())),
-          nm_(max_k + 1) {
+          nm_(max_k + 1), minimum_(minimum) {
         const size_t n = size_t(n_), ns = n - 1;
         for (int kind = 0; kind < 2; ++kind) {
-            corner_[kind].assign(n * n, kUnknown);
-            edge_u_[kind].assign(n * ns * 2, kUnknown);
-            edge_t_[kind].assign(ns * n * 2, kUnknown);
+            corner_[kind].init(n);
+            edge_u_[kind].init(ns * 2);
+            edge_t_[kind].init(n * 2);
         }
     }
     // h >= 0 on cell (ki, ko) for every phi_d (and phi_i), resp. the marginal.
@@ -592,7 +599,6 @@ private:
     enum { kAzimuth = 0, kMarginal = 1 };
 
     bool cell(int ki, int ko, int kind) {
-        const int ns = n_ - 1;
         // Corners, then edges, then the interior: the cheap cached verdicts first.
         static const int order[16][2] = {{0, 0}, {0, 3}, {3, 0}, {3, 3}, {0, 1}, {0, 2},
                                          {3, 1}, {3, 2}, {1, 0}, {2, 0}, {1, 3}, {2, 3},
@@ -602,11 +608,11 @@ private:
             const bool end_l = l == 0 || l == 3, end_m = m == 0 || m == 3;
             uint8_t *cache = nullptr;
             if (end_l && end_m)
-                cache = &corner_[kind][size_t(ki + l / 3) * n_ + ko + m / 3];
+                cache = corner_[kind].row(ki + l / 3) + ko + m / 3;
             else if (end_l)
-                cache = &edge_u_[kind][(size_t(ki + l / 3) * ns + ko) * 2 + (m - 1)];
+                cache = edge_u_[kind].row(ki + l / 3) + size_t(ko) * 2 + (m - 1);
             else if (end_m)
-                cache = &edge_t_[kind][(size_t(ki) * n_ + ko + m / 3) * 2 + (l - 1)];
+                cache = edge_t_[kind].row(ki) + size_t(ko + m / 3) * 2 + (l - 1);
             uint8_t verdict = cache ? *cache : uint8_t(kUnknown);
             if (verdict == kUnknown) {
                 verdict = control_series_min(ki, ko, l, m, kind) >= 0 ? kProved : kRefuted;
@@ -667,9 +673,34 @@ private:
     const Marginal &marginal_;
     const double *bseg_;
     int n_, nm_;
-    std::vector<uint8_t> corner_[2], edge_u_[2], edge_t_[2];
+    // Verdicts of control series shared between cells, by mu_i row (node
+    // row for corners and u-edges, segment row for t-edges). Cells are
+    // proved row after row, so two rows are live at a time: O(n) scratch
+    // instead of O(n^2) (issue 6: load-time allocation).
+    class RowCache {
+    public:
+        void init(size_t width) {
+            width_ = width;
+            v_.assign(2 * width, kUnknown);
+        }
+        uint8_t *row(int r) {
+            const int slot = r & 1;
+            if (tag_[slot] != r) {
+                std::fill(v_.begin() + slot * width_, v_.begin() + (slot + 1) * width_,
+                          uint8_t(kUnknown));
+                tag_[slot] = r;
+            }
+            return v_.data() + slot * width_;
+        }
+
+    private:
+        std::vector<uint8_t> v_;
+        size_t width_ = 0;
+        int tag_[2] = {-1, -1};
+    };
+    RowCache corner_[2], edge_u_[2], edge_t_[2];
     std::vector<double> q_;
-    SeriesMinimum minimum_;
+    SeriesMinimum &minimum_;
 };
 
 }  // namespace detail
@@ -740,7 +771,7 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     for (int k = 0; k < ns; ++k)
         detail::weight_bernstein(nodes, n, k, reinterpret_cast<double(*)[4]>(&bseg[size_t(k) * 16]));
     const int nm = max_k + 1;
-    detail::CellProver<Data, Marginal> prover(data, max_k, marginal, bseg.data());
+    detail::CellProver<Data, Marginal> prover(data, max_k, marginal, bseg.data(), grid);
     r.all_marginal_ok = true;
     for (int ki = 0; ki < ns; ++ki) {
         bool row_ok = true;
