@@ -90,6 +90,10 @@ struct Frame {
     bool valid = false;
 };
 
+// x clamped to [-1, 1] for a non-NaN x, as std::fmin(1, std::fmax(-1, x))
+// but without the library calls.
+inline double clamp1(double x) noexcept { return x < -1.0 ? -1.0 : (x > 1.0 ? 1.0 : x); }
+
 // Share of the defensive uniform-sphere lobe on incident segments whose
 // marginal is not proved non-negative (docs/sampling.md).
 constexpr double kDefensiveFraction = 0.01;
@@ -219,8 +223,8 @@ private:
         double dxi, dyi, dzi, dxo, dyo, dzo;
         if (!unit(wi, dxi, dyi, dzi) || !unit(wo, dxo, dyo, dzo))
             return f;
-        f.mu_i = T(std::fmin(1.0, std::fmax(-1.0, dzi)));
-        f.mu_o = T(std::fmin(1.0, std::fmax(-1.0, -dzo)));
+        f.mu_i = T(detail::clamp1(dzi));
+        f.mu_o = T(detail::clamp1(-dzo));
         // Azimuths of wi and of -wo; a direction on the pole gets phi = 0
         // (as atan2(0, 0)). In double: cos / sin of phi_d from float products
         // would lose digits that a high-order series amplifies.
@@ -243,10 +247,13 @@ private:
         x = double(v.x);
         y = double(v.y);
         z = double(v.z);
-        // (fmax drops a NaN: test the components themselves.)
+        // (NaN fails every comparison: test the components themselves.)
         if (!(x == x && y == y && z == z))
             return false;
-        const double m = std::fmax(std::fabs(x), std::fmax(std::fabs(y), std::fabs(z)));
+        // Plain comparisons, not std::fmax: without -ffinite-math-only that
+        // is a library call, and no NaN is left here.
+        const double ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
+        const double myz = ay > az ? ay : az, m = ax > myz ? ax : myz;
         if (!(m > 0.0 && m <= std::numeric_limits<double>::max()))
             return false;
         const double s = 1.0 / m;
@@ -875,7 +882,7 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
     u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
     detail::Frame<T> f;
-    f.mu_i = T(std::fmin(1.0, std::fmax(-1.0, z)));
+    f.mu_i = T(detail::clamp1(z));
     const double ri = std::sqrt(x * x + y * y);
     f.ci = ri > 0.0 ? T(x / ri) : T(1);
     f.si = ri > 0.0 ? T(y / ri) : T(0);

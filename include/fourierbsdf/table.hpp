@@ -101,6 +101,10 @@ public:
         int b = int((x + T(1)) * T(0.5 * nb)) - 1;
         b = b < 0 ? 0 : (b >= nb ? nb - 1 : b);
         int k = bucket_[size_t(b)];
+        // Buckets are fine enough that two steps nearly always suffice:
+        // taken without a branch, the loop only finishes rare cases.
+        k += k + 1 < n_ - 1 && T(nd[k + 1]) <= x ? 1 : 0;
+        k += k + 1 < n_ - 1 && T(nd[k + 1]) <= x ? 1 : 0;
         while (k + 1 < n_ - 1 && T(nd[k + 1]) <= x)
             ++k;
         return k;
@@ -111,7 +115,7 @@ public:
         return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
                d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
                cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
-               ring_.memory_bytes() + bucket_.size() * sizeof(int) +
+               ring_.memory_bytes() + bucket_.size() * sizeof(uint16_t) +
                d_.metadata.size();
     }
 
@@ -126,7 +130,7 @@ private:
     std::vector<double> recip_;
     std::vector<float> recip_f_;
     RingingData ring_;
-    std::vector<int> bucket_;  // per bucket: last node <= its lower edge
+    std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
 };
 
 template <>
@@ -236,16 +240,28 @@ inline void Table::build_sampling_tables() {
     for (int q = 1; q < nq; ++q)
         recip_[q] = 1.0 / q;
     recip_f_.assign(recip_.begin(), recip_.end());
-    // Segment lookup: 4 buckets per node (at least 64), power of two.
+    // Segment lookup: a power of two of buckets, at least 4 per node (and
+    // 64), doubled (up to 2^14) until no two neighbouring buckets hold more
+    // than two nodes, so that segment() finds the node in two steps.
     size_t nb = 64;
     while (nb < size_t(4) * size_t(n_))
         nb *= 2;
+    for (;; nb *= 2) {
+        std::vector<int> count(nb + 1, 0);
+        for (float x : d_.nodes)
+            ++count[std::min(nb - 1, size_t((double(x) + 1.0) * 0.5 * double(nb)))];
+        int most = 0;
+        for (size_t b = 0; b < nb; ++b)
+            most = std::max(most, count[b] + count[b + 1]);
+        if (most <= 2 || nb >= (size_t(1) << 14))
+            break;
+    }
     bucket_.assign(nb, 0);
     for (size_t b = 0, k = 0; b < nb; ++b) {
         const double edge = -1.0 + 2.0 * double(b) / double(nb);
         while (k + 1 < size_t(n_ - 1) && double(d_.nodes[k + 1]) <= edge)
             ++k;
-        bucket_[b] = int(k);
+        bucket_[b] = uint16_t(k);
     }
     ring_ = build_ringing_data(d_, max_k_, [this](int i, int o) { return marginal(i, o); });
 }
