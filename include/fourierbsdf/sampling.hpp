@@ -219,27 +219,30 @@ inline void quantize_envelope(const float *lo, const float *hi, int bins, int sh
 }
 
 // The curvature margin of pair_envelope: between samples delta apart a
-// function is at least the chord minus delta^2 / 8 max|f''|, and
-// |d^2 S / d phi_d^2| <= sum (s + d)^2 |A[s,d]| for every phi_i.
+// function is at least the chord minus delta^2 / 8 max|f''|. The chord is
+// taken at fixed phi_s (every phi_s: the samples bound S over all of them),
+// where |d^2 S / d phi_d^2| <= sum d^2 |A[s,d]|: the phi_d harmonics are
+// d < md whatever K (at fixed phi_i they would be s + d).
 inline double envelope_margin(const float *A, int K, int md, double delta) noexcept {
     double d2 = 0;
     for (int s = -K; s <= K; ++s)
         for (int d = 0; d < md; ++d)
-            d2 += double(s + d) * double(s + d) * std::fabs(double(A[(K + s) * md + d]));
+            d2 += double(d) * double(d) * std::fabs(double(A[(K + s) * md + d]));
     return delta * delta / 8.0 * d2;
 }
 
 // Envelope of one pair's luminance series over `bins` bins. Isotropic
 // (ms = 1): S(phi) = sum_d A[d] cos(d phi) on [0, pi]. Anisotropic: at fixed
-// phi_d, S = Re P_0 + sum_{s>=1} Re(e^{i s (2 phi_i + phi_d)} (P_s + conj P_{-s}))
-// with P_s = sum_d A[s,d] e^{i d phi_d}, so Re P_0 -+ sum_{s>=1} |P_s + conj P_{-s}|
-// bound S over every phi_i. phi_d is sampled at 16 points per period of the
-// highest harmonic (bins share their end points), widened by the curvature
-// margin below: the bounds hold everywhere, not only at the samples.
+// phi_d, S = Re P_0 + sum_{s>=1} Re(e^{i s phi_s} (P_s + conj P_{-s})) with
+// phi_s = 2 phi_i + phi_d and P_s = sum_d A[s,d] e^{i d phi_d}, so
+// Re P_0 -+ sum_{s>=1} |P_s + conj P_{-s}| bound S over every phi_s, i.e.
+// every phi_i. phi_d is sampled at 16 points per period of its highest
+// harmonic md - 1 (bins share their end points), widened by the curvature
+// margin: the bounds hold everywhere, not only at the samples.
 inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetric, float *lo,
                           float *hi) {
     const double span = symmetric ? kPi : kTwoPi;
-    const int nq = K + md;
+    const int nq = md;
     const int per_bin = std::max(1, int(std::ceil(16.0 * nq * span / kTwoPi / bins)));
     const int npts = bins * per_bin + 1;
     // The curvature margin makes the sampled bounds rigorous.
@@ -455,7 +458,7 @@ private:
 inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symmetric, float *lo,
                               float *hi, SeriesMinimum &grid) {
     const double span = symmetric ? kPi : kTwoPi;
-    const int nq = K + md;
+    const int nq = md;
     const int need = std::max(1, int(std::ceil(16.0 * nq * span / kTwoPi / bins)));
     int per_bin = 1;
     while (per_bin < need)
@@ -715,15 +718,15 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     const float *nodes = data.nodes.data();
     r.symmetric = max_k == 0;
     const size_t npairs = data.pairs.size();
-    // Bins per pair: about 2 per period of its highest harmonic q, a power of
-    // two up to the common count. The common count is the largest that keeps
-    // the envelopes within kEnvelopeBudget of the coefficients' bytes (at
-    // least one bin): fewer bins only loosen the floor, the density stays
-    // exact.
+    // Bins per pair: about 2 per period of its highest harmonic in phi_d (md;
+    // see pair_envelope), a power of two up to the common count. The common
+    // count is the largest that keeps the envelopes within kEnvelopeBudget of
+    // the coefficients' bytes (at least one bin): fewer bins only loosen the
+    // floor, the density stays exact.
     const int span = r.symmetric ? 1 : 2;
     auto pair_bins = [&](const auto &p, int common) {
         int b = span;
-        while (b < common && b < 2 * span * int(p.ms / 2 + p.md))
+        while (b < common && b < 2 * span * int(p.md))
             b *= 2;
         return b;
     };
