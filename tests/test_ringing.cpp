@@ -313,23 +313,12 @@ bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
     fbsdf::detail::weight_bernstein(t.nodes(), n, ki, bi);
     fbsdf::detail::weight_bernstein(t.nodes(), n, ko, bo);
     for (int bin = 0; bin < (marginal ? 1 : rd.bins); ++bin) {
-        for (int a = 0; a < 4; ++a)
-            for (int b = 0; b < 4; ++b) {
-                const int i = ki - 1 + a, o = ko - 1 + b;
-                lo[a][b] = hi[a][b] = 0;
-                if (i < 0 || i >= n || o < 0 || o >= n)
-                    continue;
-                if (marginal) {
-                    const float *m = t.marginal(i, o);
-                    double rest = 0;
-                    for (int j = 1; j < t.marginal_orders(); ++j)
-                        rest += std::fabs(double(m[j]));
-                    lo[a][b] = m[0] - rest;
-                    hi[a][b] = m[0] + rest;
-                } else {
-                    rd.envelope_bounds(size_t(i) * n + o, bin, lo[a][b], hi[a][b]);
-                }
-            }
+        fbsdf::detail::neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
+            if (marginal)
+                fbsdf::detail::marginal_bounds(t.marginal(i, o), t.marginal_orders(), l, h);
+            else
+                rd.envelope_bounds(size_t(i) * n + o, bin, l, h);
+        });
         if (fbsdf::detail::cell_lower_bound(bi, bo, lo, hi) < 0)
             return false;
     }

@@ -181,6 +181,30 @@ inline void envelope_bins(const double *values_lo, const double *values_hi, int 
     }
 }
 
+// lo / hi[a][b] = bound(i, o) for the 4 x 4 node pairs (ki - 1 + a,
+// ko - 1 + b) that a cell's Catmull-Rom weights blend; 0 outside the table
+// (those weights are 0).
+template <typename Bound>
+inline void neighbour_bounds(int ki, int ko, int n, double lo[4][4], double hi[4][4],
+                             const Bound &bound) {
+    for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) {
+            const int i = ki - 1 + a, o = ko - 1 + b;
+            lo[a][b] = hi[a][b] = 0;
+            if (i >= 0 && i < n && o >= 0 && o < n)
+                bound(i, o, lo[a][b], hi[a][b]);
+        }
+}
+
+// The marginal sum_j M_j cos(2 j phi_i) lies within M_0 -+ sum_{j>=1} |M_j|.
+inline void marginal_bounds(const float *m, int nm, double &lo, double &hi) noexcept {
+    double rest = 0;
+    for (int j = 1; j < nm; ++j)
+        rest += std::fabs(double(m[j]));
+    lo = m[0] - rest;
+    hi = m[0] + rest;
+}
+
 // Writes an envelope block of RingingData: bounds lo / hi of `bins` bins as
 // codes q standing for q |q| scale, minima rounded down and maxima up (in
 // double, where the products are exact), so the decoded values still bound.
@@ -788,20 +812,9 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
             }
             const auto *bo = reinterpret_cast<const double(*)[4]>(&bseg[size_t(ko) * 16]);
             double lo[4][4], hi[4][4];
-            // Marginal: M_0 -+ sum_{j>=1} |M_j| bounds it over phi_i.
-            for (int a = 0; a < 4; ++a)
-                for (int b = 0; b < 4; ++b) {
-                    const int i = ki - 1 + a, o = ko - 1 + b;
-                    lo[a][b] = hi[a][b] = 0;
-                    if (i < 0 || i >= n || o < 0 || o >= n)
-                        continue;
-                    const float *m = marginal(i, o);
-                    double rest = 0;
-                    for (int j = 1; j < nm; ++j)
-                        rest += std::fabs(double(m[j]));
-                    lo[a][b] = m[0] - rest;
-                    hi[a][b] = m[0] + rest;
-                }
+            detail::neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
+                detail::marginal_bounds(marginal(i, o), nm, l, h);
+            });
             // The envelope bound first (cheap); for an isotropic table it is
             // already the Bernstein bound of the (constant) marginal, which
             // the prover then refines by subdivision.
@@ -812,14 +825,9 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
             row_ok = row_ok && m_ok;
             bool a_ok = true;
             for (int bin = 0; bin < bins && a_ok; ++bin) {
-                for (int a = 0; a < 4; ++a)
-                    for (int b = 0; b < 4; ++b) {
-                        const int i = ki - 1 + a, o = ko - 1 + b;
-                        lo[a][b] = hi[a][b] = 0;
-                        if (i < 0 || i >= n || o < 0 || o >= n)
-                            continue;
-                        r.envelope_bounds(size_t(i) * n + o, bin, lo[a][b], hi[a][b]);
-                    }
+                detail::neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
+                    r.envelope_bounds(size_t(i) * n + o, bin, l, h);
+                });
                 a_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
             }
             if (!a_ok)
