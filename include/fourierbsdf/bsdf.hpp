@@ -219,18 +219,22 @@ public:
 private:
     template <typename V>
     static detail::Frame<T> frame(const V &wi, const V &wo) noexcept {
+        double zi, ci, si, zo, co, so;
+        if (!direction(wi, zi, ci, si) || !direction(wo, zo, co, so))
+            return detail::Frame<T>();
+        return direction_frame(zi, ci, si, zo, co, so);
+    }
+    // The frame of two directions given as direction() gives them.
+    static detail::Frame<T> direction_frame(double zi, double ci, double si, double zo, double co,
+                                            double so) noexcept {
         detail::Frame<T> f;
-        double dxi, dyi, dzi, dxo, dyo, dzo;
-        if (!unit(wi, dxi, dyi, dzi) || !unit(wo, dxo, dyo, dzo))
-            return f;
-        f.mu_i = T(detail::clamp1(dzi));
-        f.mu_o = T(detail::clamp1(-dzo));
-        // Azimuths of wi and of -wo; a direction on the pole gets phi = 0
-        // (as atan2(0, 0)). In double: cos / sin of phi_d from float products
-        // would lose digits that a high-order series amplifies.
-        const double ri = std::sqrt(dxi * dxi + dyi * dyi), ro = std::sqrt(dxo * dxo + dyo * dyo);
-        const double ci = ri > 0 ? dxi / ri : 1.0, si = ri > 0 ? dyi / ri : 0.0;
-        const double co = ro > 0 ? -dxo / ro : 1.0, so = ro > 0 ? -dyo / ro : 0.0;
+        f.mu_i = T(detail::clamp1(zi));
+        f.mu_o = T(detail::clamp1(-zo));
+        // phi_d = phi_o - phi_i with phi_o the azimuth of -wo. In double:
+        // cos / sin of phi_d from float products would lose digits that a
+        // high-order series amplifies.
+        co = -co;
+        so = -so;
         f.ci = T(ci);
         f.si = T(si);
         f.cd = T(co * ci + so * si);
@@ -239,31 +243,35 @@ private:
                   std::isfinite(f.sd) && std::isfinite(ci) && std::isfinite(si);
         return f;
     }
-    // v / |v| in double, false for a zero-length, NaN or infinite v. Scaled
-    // by its largest component first, so that tiny (1e-30) and huge (1e30)
-    // vectors neither underflow nor overflow the squares.
+    // The z component of v / |v| and the cosine and sine of v's azimuth (1
+    // and 0 on the pole, as atan2(0, 0)), in double; false for a
+    // zero-length, NaN or infinite v. The three come from the components by
+    // independent square roots and divisions (short dependency chains).
+    // Vectors of very small (< 2^-500) or large (> 2^500) components are
+    // scaled by their largest first, so that the squares neither underflow
+    // nor overflow.
     template <typename V>
-    static bool unit(const V &v, double &x, double &y, double &z) noexcept {
-        x = double(v.x);
-        y = double(v.y);
-        z = double(v.z);
+    static bool direction(const V &v, double &z, double &c, double &s) noexcept {
+        double x = double(v.x), y = double(v.y), w = double(v.z);
         // (NaN fails every comparison: test the components themselves.)
-        if (!(x == x && y == y && z == z))
+        if (!(x == x && y == y && w == w))
             return false;
         // Plain comparisons, not std::fmax: without -ffinite-math-only that
         // is a library call, and no NaN is left here.
-        const double ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(z);
+        const double ax = std::fabs(x), ay = std::fabs(y), az = std::fabs(w);
         const double myz = ay > az ? ay : az, m = ax > myz ? ax : myz;
         if (!(m > 0.0 && m <= std::numeric_limits<double>::max()))
             return false;
-        const double s = 1.0 / m;
-        x *= s;
-        y *= s;
-        z *= s;
-        const double r = 1.0 / std::sqrt(x * x + y * y + z * z);
-        x *= r;
-        y *= r;
-        z *= r;
+        if (!(m >= 0x1p-500 && m <= 0x1p500)) {
+            const double k = 1.0 / m;
+            x *= k;
+            y *= k;
+            w *= k;
+        }
+        const double q = x * x + y * y, r = std::sqrt(q);
+        z = w / std::sqrt(q + w * w);
+        c = r > 0 ? x / r : 1.0;
+        s = r > 0 ? y / r : 0.0;
         return true;
     }
 
@@ -309,8 +317,8 @@ private:
         detail::PairRef<T> pr[16];
         int K, md, si, so;
         detail::Incident<T> z;
-        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, known ? nullptr : &z)
-                               : 0;
+        const int np =
+            f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, known ? nullptr : &z, known) : 0;
         if (!np) {
             r.pdf = f.valid ? lobe_only(f) : T(0);
             return r;
@@ -370,13 +378,22 @@ private:
     // The non-zero weights and non-empty pairs around (mu_i, mu_o); seg_i,
     // seg_o receive the spline segments (the cell).
     // z, when given, receives the incident weights (for incident_weights).
+    // `known`: the incident weights of mu_i, already computed (sample()).
     int collect(T mu_i, T mu_o, detail::PairRef<T> *out, int &K, int &md, int &seg_i,
-                int &seg_o, detail::Incident<T> *z = nullptr) const noexcept {
+                int &seg_o, detail::Incident<T> *z = nullptr,
+                const detail::Incident<T> *known = nullptr) const noexcept {
         K = md = 0;
         const int n = t_->node_count();
         int oi, oo;
         T wi[4], wo[4];
-        if (!weights(mu_i, oi, wi) || !weights(mu_o, oo, wo))
+        if (known) {
+            oi = known->off;
+            for (int a = 0; a < 4; ++a)
+                wi[a] = known->w[a];
+        } else if (!weights(mu_i, oi, wi)) {
+            return 0;
+        }
+        if (!weights(mu_o, oo, wo))
             return 0;
         if (z) {
             z->off = oi;
@@ -875,17 +892,16 @@ template <typename T>
 template <typename V>
 BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     BSDFSample<T, V> r;
-    double x, y, z;
-    if (!unit(wi, x, y, z) || !(u1 == u1) || !(u2 == u2))
+    double z, cz, sz;
+    if (!direction(wi, z, cz, sz) || !(u1 == u1) || !(u2 == u2))
         return r;
     const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
     u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
     u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
     detail::Frame<T> f;
     f.mu_i = T(detail::clamp1(z));
-    const double ri = std::sqrt(x * x + y * y);
-    f.ci = ri > 0.0 ? T(x / ri) : T(1);
-    f.si = ri > 0.0 ? T(y / ri) : T(0);
+    f.ci = T(cz);
+    f.si = T(sz);
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
@@ -934,7 +950,7 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // floor where the cell is not proved non-negative.
     detail::PairRef<T> pr[16];
     int K, md, seg_i, seg_o;
-    const int np = collect(f.mu_i, f.mu_o, pr, K, md, seg_i, seg_o);
+    const int np = collect(f.mu_i, f.mu_o, pr, K, md, seg_i, seg_o, nullptr, &zi);
     if (!np)
         return r;
     alignas(64) T re[kMaxOrderD + kMaxOrderS + 8], im[kMaxOrderD + kMaxOrderS + 8];
@@ -1002,9 +1018,13 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // Value and density of the direction as returned (rounded to V's type):
     // exactly what eval(wi, wo) and pdf(wi, wo) give, so that MIS weights
     // computed either way agree.
-    // (The incident side is that of the same wi: frame(wi, .) normalizes it
-    // exactly as above, so zi is reused.)
-    const EvalPdf<T> ep = eval_pdf_frame(frame(wi, r.wo), &zi);
+    // (The incident side is that of the same wi: frame(wi, .) would
+    // normalize it exactly as above, so its unit vector, spline weights and
+    // zi are reused.)
+    double zw, cw, sw;
+    const EvalPdf<T> ep = direction(r.wo, zw, cw, sw)
+                              ? eval_pdf_frame(direction_frame(z, cz, sz, zw, cw, sw), &zi)
+                              : EvalPdf<T>();
     if (!(ep.pdf > T(0)))
         return BSDFSample<T, V>();
     r.pdf = ep.pdf;
