@@ -471,7 +471,7 @@ TEST_CASE("the control-series certificates prove more cells than the envelope ru
     }
 }
 
-TEST_CASE("envelope codes bound their values and decode alike in every path", "[ringing]") {
+TEST_CASE("envelope codes bound their values and decode alike in every path", "[ringing][robust]") {
     // quantize_envelope: code c stands for c |c| scale; decoded minima must
     // not exceed the minima, decoded maxima not fall below the maxima, and
     // each within one code step of the value (the step at code c is
