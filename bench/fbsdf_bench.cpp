@@ -690,6 +690,7 @@ int main(int argc, char **argv) {
         std::string label;
         fbsdf::Table table;
         double load_ms = 0, load_cpu_ms = 0;
+        long long file_bytes = 0;  // 0 for tables made in memory
     };
     std::vector<Loaded> tables(o.tables.size());
     try {
@@ -701,11 +702,13 @@ int main(int argc, char **argv) {
                                     std::chrono::steady_clock::now() - t0).count();
             tables[k].load_cpu_ms = 1e3 * (bench::thread_cpu_seconds() - c0);
             tables[k].label = table_label(o.tables[k]);
+            std::ifstream f(o.tables[k], std::ios::binary | std::ios::ate);
+            tables[k].file_bytes = f ? (long long)f.tellg() : 0;
         });
         if (o.selftest)
             for (const bench::TableSpec &s : selftest_specs())
                 tables.push_back(
-                    {s.name, fbsdf::Table::from_data(bench::Model(s).project(1e-3), s.name), 0, 0});
+                    {s.name, fbsdf::Table::from_data(bench::Model(s).project(1e-3), s.name), 0, 0, 0});
     } catch (const std::exception &e) {
         std::fprintf(stderr, "fbsdf_bench: %s\n", e.what());
         return 1;
@@ -714,14 +717,19 @@ int main(int argc, char **argv) {
     for (const Loaded &entry : tables) {
         const std::string &label = entry.label;
         const fbsdf::Table &t = entry.table;
-        char head[320];
+        char head[400], kept[96] = "";
+        // What the loaded table keeps (issue 6: near its file's size).
+        if (entry.file_bytes > 0)
+            std::snprintf(kept, sizeof kept, ", keeps %.2f MiB (%.2f x the file)",
+                          double(t.memory_bytes()) / (1024.0 * 1024.0),
+                          double(t.memory_bytes()) / double(entry.file_bytes));
         std::snprintf(head, sizeof head,
                       "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients, "
-                      "Table::load %.0f ms (wall), %.0f ms (CPU)",
+                      "Table::load %.0f ms (wall), %.0f ms (CPU)%s",
                       t.node_count(), t.channels(), t.channels() > 1 ? "s" : "", t.max_order_s(),
                       t.max_order_d(), double(t.eta()),
                       double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0), entry.load_ms,
-                      entry.load_cpu_ms);
+                      entry.load_cpu_ms, kept);
         headers.push_back(head);
         std::printf("\n== %s: %s\n", label.c_str(), head);
         for (const std::string &type : o.types) {
