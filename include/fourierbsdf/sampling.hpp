@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <stdexcept>
 #include <vector>
 
 #include "fft.hpp"
@@ -767,6 +768,10 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     while (bins > span && double(total + npairs * sizeof(uint32_t)) > budget)
         total = entries(bins /= 2);
     r.bins = bins;
+    // 32-bit block offsets: 7 bytes per pair at least, so only a table of
+    // over 600 million stored pairs (7 GB of pair entries) could overflow.
+    if (total >= RingingData::kNoEnvelope)
+        throw std::length_error("fbsdf: sampling envelopes exceed 4 GiB");
     r.env_at.assign(npairs, RingingData::kNoEnvelope);
     r.env.assign(total, 0);
     detail::SeriesMinimum grid;
