@@ -780,6 +780,12 @@ private:
     int floor_lower_bounds(const detail::PairRef<T> *pr, int np, T *L) const noexcept {
         const RingingData &rd = t_->ringing();
         const int bins = rd.bins;
+        if (bins == 16)
+            return floor_lower_bounds_packs<2>(pr, np, L);
+        if (bins == 32)
+            return floor_lower_bounds_packs<4>(pr, np, L);
+        if (bins == 8)
+            return floor_lower_bounds_packs<1>(pr, np, L);
         std::fill(L, L + bins, T(0));
         for (int k = 0; k < np; ++k) {
             EnvelopeView v;
@@ -801,6 +807,42 @@ private:
                     L[b] += x;
             }
         }
+        return bins;
+    }
+    // The same sums for 8 NB bins, held in registers across the pairs (a
+    // running sum in memory makes each pair wait on the previous one's
+    // store). Same additions in the same order.
+    template <int NB>
+    int floor_lower_bounds_packs(const detail::PairRef<T> *pr, int np, T *L) const noexcept {
+        using P = simd::pack8<T>;
+        constexpr int bins = 8 * NB;
+        const RingingData &rd = t_->ringing();
+        P acc[NB];
+        for (int j = 0; j < NB; ++j)
+            acc[j] = simd::zero8<T>();
+        for (int k = 0; k < np; ++k) {
+            EnvelopeView v;
+            if (!rd.envelope(size_t(pr[k].index), v))
+                continue;
+            const int8_t *env = pr[k].w > T(0) ? v.lo : v.hi;
+            const T w = pr[k].w * T(v.scale);
+            // Code q stands for q |q| scale (RingingData).
+            if (v.shift == 0) {
+                const P w8 = simd::splat8(w);
+                for (int j = 0; j < NB; ++j)
+                    acc[j] += w8 * simd::load8_squares<T>(env + 8 * j);
+                continue;
+            }
+            alignas(64) T x[bins];
+            for (int b = 0; b < bins; ++b) {
+                const int q = env[b >> v.shift];
+                x[b] = w * T(q * (q < 0 ? -q : q));
+            }
+            for (int j = 0; j < NB; ++j)
+                acc[j] += simd::load8t<T>(x + 8 * j);
+        }
+        for (int j = 0; j < NB; ++j)
+            simd::store8(L + 8 * j, acc[j]);
         return bins;
     }
     T floor_width() const noexcept {
@@ -826,7 +868,24 @@ private:
 
     // What pdf() needs of the floor: its value at phi and its mass (the same
     // sums as azimuth_floor, without the running integral).
-    void floor_at(const detail::PairRef<T> *pr, int np, T phi, T &e, T &mass) const noexcept {
+    // The envelope bin of phi_d. An even (isotropic) series folds phi_d into
+    // [0, pi], where cos decreases: the bin is the number of inner bin edges
+    // whose cosine is >= cos phi_d, no atan2 needed (Table::floor_edges).
+    int floor_bin_of(const detail::Frame<T> &f) const noexcept {
+        const RingingData &rd = t_->ringing();
+        if (rd.symmetric) {
+            const T *edge = t_->floor_edges<T>();
+            int b = 0;
+            for (int k = 0; k + 1 < rd.bins; ++k)
+                b += f.cd <= edge[k] ? 1 : 0;
+            return b;
+        }
+        T phi = std::atan2(f.sd, f.cd);
+        if (phi < T(0))
+            phi += T(kTwoPi);
+        return detail::floor_bin(phi, false, rd.bins, floor_width());
+    }
+    void floor_at(const detail::PairRef<T> *pr, int np, int b, T &e, T &mass) const noexcept {
         T L[2 * kEnvelopeBinsPerPi];
         const int bins = floor_lower_bounds(pr, np, L);
         const bool sym = t_->ringing().symmetric;
@@ -835,20 +894,23 @@ private:
         for (int b = 0; b < bins; ++b)
             sum += L[b] < T(0) ? -L[b] : T(0);
         mass = (sym ? T(2) : T(1)) * sum * width;
-        const int b = detail::floor_bin(phi, sym, bins, width);
         e = mass > T(0) && L[b] < T(0) ? -L[b] : T(0);
     }
 
     // a_0 = g(mu_o) / 2 pi: the constant term of the azimuthal series.
     T constant_term(const detail::PairRef<T> *pr, int np, const detail::Incident<T> &z) const
         noexcept {
+        // M_j = A[-j, j] (Table's marginal), read from the pair's own rows,
+        // which the series has just brought into the cache; the marginal
+        // table's further entries (j > K or j >= md) are zeros.
         T a0 = T(0);
         for (int k = 0; k < np; ++k) {
-            const float *m = t_->marginal(size_t(pr[k].index));
+            const detail::PairRef<T> &p = pr[k];
+            const int nj = std::min(p.K + 1, p.md);
             T v = T(0);
-            for (int j = 0; j < z.nm; ++j)
-                v += T(m[j]) * z.c2[j];
-            a0 += pr[k].w * v;
+            for (int j = 0; j < nj; ++j)
+                v += T(p.p[(p.K - j) * p.md + j]) * z.c2[j];
+            a0 += p.w * v;
         }
         return a0;
     }
@@ -871,10 +933,7 @@ private:
                 if (a0 > T(0)) {
                     T e = T(0), mass = T(0);
                     if (!az_ok) {
-                        T phi = std::atan2(f.sd, f.cd);
-                        if (phi < T(0))
-                            phi += T(kTwoPi);
-                        floor_at(pr, np, phi, e, mass);
+                        floor_at(pr, np, floor_bin_of(f), e, mass);
                     }
                     // The sampler inverts the CDF of h + e (>= 0: e covers h's dips).
                     const T he = h + e;

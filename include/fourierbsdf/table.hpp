@@ -85,6 +85,10 @@ public:
     // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
     template <typename T>
     const T *reciprocals() const noexcept;
+    // cos(k pi / bins), k = 1 .. bins - 1, for a symmetric table's envelope
+    // bins (bsdf.hpp finds the bin of phi_d from its cosine).
+    template <typename T>
+    const T *floor_edges() const noexcept;
     // Envelopes and cell certificates for sampling ringing series (sampling.hpp).
     const RingingData &ringing() const noexcept { return ring_; }
 
@@ -115,6 +119,7 @@ public:
         return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
                d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
                cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
+               edges_.size() * (sizeof(double) + sizeof(float)) +
                ring_.memory_bytes() + bucket_.size() * sizeof(uint16_t) +
                d_.metadata.size();
     }
@@ -130,6 +135,8 @@ private:
     std::vector<double> recip_;
     std::vector<float> recip_f_;
     RingingData ring_;
+    std::vector<double> edges_;
+    std::vector<float> edges_f_;
     std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
 };
 
@@ -140,6 +147,14 @@ inline const double *Table::reciprocals<double>() const noexcept {
 template <>
 inline const float *Table::reciprocals<float>() const noexcept {
     return recip_f_.data();
+}
+template <>
+inline const double *Table::floor_edges<double>() const noexcept {
+    return edges_.data();
+}
+template <>
+inline const float *Table::floor_edges<float>() const noexcept {
+    return edges_f_.data();
 }
 
 inline Table Table::from_data(TableData data, const std::string &name) {
@@ -264,6 +279,10 @@ inline void Table::build_sampling_tables() {
         bucket_[b] = uint16_t(k);
     }
     ring_ = build_ringing_data(d_, max_k_, [this](int i, int o) { return marginal(i, o); });
+    edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
+    for (int k = 1; k < ring_.bins; ++k)
+        edges_[size_t(k - 1)] = std::cos(kPi * k / ring_.bins);
+    edges_f_.assign(edges_.begin(), edges_.end());
 }
 
 // Defined in scatfun.hpp (included below) so that including this header is
