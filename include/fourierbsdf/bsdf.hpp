@@ -788,26 +788,33 @@ private:
             return floor_lower_bounds_packs<1>(pr, np, L);
         std::fill(L, L + bins, T(0));
         for (int k = 0; k < np; ++k) {
-            EnvelopeView v;
-            if (!rd.envelope(size_t(pr[k].index), v))
+            const int8_t *env;
+            T w;
+            int shift;
+            if (!weighted_envelope(pr[k], env, w, shift))
                 continue;
-            const int8_t *env = pr[k].w > T(0) ? v.lo : v.hi;
-            const T w = pr[k].w * T(v.scale);
-            // Code q stands for q |q| scale (RingingData).
-            if (v.shift == 0 && bins % 8 == 0) {
-                const simd::pack8<T> w8 = simd::splat8(w);
-                for (int b = 0; b < bins; b += 8)
-                    simd::store8(L + b, simd::load8t(L + b) + w8 * simd::load8_squares<T>(env + b));
-                continue;
-            }
-            for (int j = 0; j < (bins >> v.shift); ++j) {
+            for (int j = 0; j < (bins >> shift); ++j) {
                 const int q = env[j];
                 const T x = w * T(q * (q < 0 ? -q : q));
-                for (int b = j << v.shift; b < (j + 1) << v.shift; ++b)
+                for (int b = j << shift; b < (j + 1) << shift; ++b)
                     L[b] += x;
             }
         }
         return bins;
+    }
+    // The codes of the envelope a pair's weight picks (its minima where the
+    // weight is positive, its maxima where negative) and the weight times
+    // the pair's scale: code q stands for q |q| scale (RingingData). False
+    // for an empty pair.
+    bool weighted_envelope(const detail::PairRef<T> &p, const int8_t *&env, T &w,
+                           int &shift) const noexcept {
+        EnvelopeView v;
+        if (!t_->ringing().envelope(size_t(p.index), v))
+            return false;
+        env = p.w > T(0) ? v.lo : v.hi;
+        w = p.w * T(v.scale);
+        shift = v.shift;
+        return true;
     }
     // The same sums for 8 NB bins, held in registers across the pairs (a
     // running sum in memory makes each pair wait on the previous one's
@@ -816,18 +823,16 @@ private:
     int floor_lower_bounds_packs(const detail::PairRef<T> *pr, int np, T *L) const noexcept {
         using P = simd::pack8<T>;
         constexpr int bins = 8 * NB;
-        const RingingData &rd = t_->ringing();
         P acc[NB];
         for (int j = 0; j < NB; ++j)
             acc[j] = simd::zero8<T>();
         for (int k = 0; k < np; ++k) {
-            EnvelopeView v;
-            if (!rd.envelope(size_t(pr[k].index), v))
+            const int8_t *env;
+            T w;
+            int shift;
+            if (!weighted_envelope(pr[k], env, w, shift))
                 continue;
-            const int8_t *env = pr[k].w > T(0) ? v.lo : v.hi;
-            const T w = pr[k].w * T(v.scale);
-            // Code q stands for q |q| scale (RingingData).
-            if (v.shift == 0) {
+            if (shift == 0) {
                 const P w8 = simd::splat8(w);
                 for (int j = 0; j < NB; ++j)
                     acc[j] += w8 * simd::load8_squares<T>(env + 8 * j);
@@ -835,7 +840,7 @@ private:
             }
             alignas(64) T x[bins];
             for (int b = 0; b < bins; ++b) {
-                const int q = env[b >> v.shift];
+                const int q = env[b >> shift];
                 x[b] = w * T(q * (q < 0 ? -q : q));
             }
             for (int j = 0; j < NB; ++j)
