@@ -793,14 +793,17 @@ private:
             int shift;
             if (!weighted_envelope(pr[k], env, w, shift))
                 continue;
-            for (int j = 0; j < (bins >> shift); ++j) {
-                const int q = env[j];
-                const T x = w * T(q * (q < 0 ? -q : q));
-                for (int b = j << shift; b < (j + 1) << shift; ++b)
-                    L[b] += x;
-            }
+            T x[2 * kEnvelopeBinsPerPi];
+            weighted_bounds(env, w, shift, bins, x);
+            for (int b = 0; b < bins; ++b)
+                L[b] += x[b];
         }
         return bins;
+    }
+    // x[b] = w times the decoded code of common bin b (the pair's bin b >> shift).
+    static void weighted_bounds(const int8_t *env, T w, int shift, int bins, T *x) noexcept {
+        for (int b = 0; b < bins; ++b)
+            x[b] = w * T(RingingData::square(env[b >> shift]));
     }
     // The codes of the envelope a pair's weight picks (its minima where the
     // weight is positive, its maxima where negative) and the weight times
@@ -839,10 +842,7 @@ private:
                 continue;
             }
             alignas(64) T x[bins];
-            for (int b = 0; b < bins; ++b) {
-                const int q = env[b >> shift];
-                x[b] = w * T(q * (q < 0 ? -q : q));
-            }
+            weighted_bounds(env, w, shift, bins, x);
             for (int j = 0; j < NB; ++j)
                 acc[j] += simd::load8t<T>(x + 8 * j);
         }

@@ -80,7 +80,9 @@ struct RingingData {
         v.hi = v.lo + (bins >> v.shift);
         return true;
     }
-    static double decode(int q) noexcept { return double(q * (q < 0 ? -q : q)); }
+    // Code q stands for square(q) x scale.
+    static constexpr int square(int q) noexcept { return q * (q < 0 ? -q : q); }
+    static double decode(int q) noexcept { return double(square(q)); }
     // Decoded bounds of common bin `bin` (zero for an empty pair), in double
     // as the load-time proofs use them.
     void envelope_bounds(size_t pair_index, int bin, double &lo, double &hi) const noexcept {
