@@ -617,7 +617,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name) {
                 if (running > h.coefficients)
                     throw fail(where, "coefficients run past the header's count " +
                                           std::to_string(h.coefficients));
-                d.pairs[size_t(i * n + o)] = {off, ms, md};
+                d.pairs[size_t(i * n + o)] = {off, uint16_t(ms), uint16_t(md)};
                 seen_ms = std::max(seen_ms, ms);
                 seen_md = std::max(seen_md, md);
             }

@@ -162,6 +162,19 @@ inline double cell_lower_bound(const double bi[4][4], const double bo[4][4],
     return lowest;
 }
 
+// lo = mn - margin and hi = mx + margin rounded outwards to float, so that
+// the float bounds still bound.
+inline void outward_bounds(double mn, double mx, double margin, float &lo, float &hi) noexcept {
+    mn -= margin;
+    mx += margin;
+    lo = float(mn);
+    hi = float(mx);
+    if (double(lo) > mn)
+        lo = std::nextafter(lo, -INFINITY);
+    if (double(hi) < mx)
+        hi = std::nextafter(hi, INFINITY);
+}
+
 // Minimum of the lower and maximum of the upper samples per bin (bins share
 // their end samples), widened by `margin` and rounded outwards to float.
 inline void envelope_bins(const double *values_lo, const double *values_hi, int per_bin, int bins,
@@ -172,15 +185,7 @@ inline void envelope_bins(const double *values_lo, const double *values_hi, int 
             mn = std::min(mn, values_lo[j]);
             mx = std::max(mx, values_hi[j]);
         }
-        mn -= margin;
-        mx += margin;
-        lo[b] = float(mn);
-        hi[b] = float(mx);
-        // Round outwards so the float bounds still bound.
-        if (double(lo[b]) > mn)
-            lo[b] = std::nextafter(lo[b], -INFINITY);
-        if (double(hi[b]) < mx)
-            hi[b] = std::nextafter(hi[b], INFINITY);
+        outward_bounds(mn, mx, margin, lo[b], hi[b]);
     }
 }
 
@@ -329,17 +334,17 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
 // derivative. The bound is local, so a lobe's tail near zero stays provable,
 // and no first derivative enters (a steep flank costs nothing). A negative
 // sample of G_0 (the mean of F over phi_s) proves F < 0 somewhere.
+//
+// The grid of M points x_e = -2 pi e / M is sampled one residue class
+// e = Q p + r (p < P = M / Q) at a time: multiplying coefficient d by
+// t_d = e^{-2 pi i d r / M} shifts the function so that the class is a
+// P-point transform, and P = next_pow2(2 md) holds the harmonics |d| < md
+// without aliasing. The scratch is O(md) however fine the grid (issue 6:
+// the load-time allocation), and the Q small transforms cost less than one
+// of size M. The rotated twists and the smaller transforms round
+// differently from one large transform, by far less than the slack.
 class SeriesMinimum {
 public:
-    // A transform of size m (a power of two). One plan of the largest size
-    // asked for so far serves all (FFT::forward_sized): the load-time scratch
-    // stays one twiddle table (issue 6).
-    struct Plan {
-        const FFT *fft;
-        size_t m;
-        size_t size() const noexcept { return m; }
-        void forward(std::complex<double> *x) const noexcept { fft->forward_sized(x, m); }
-    };
     double operator()(const double *A, int K, int md) {
         const double *c0 = A + size_t(K) * md;
         double norm = 0;
@@ -362,94 +367,154 @@ public:
         return lowest;
     }
 
-    // The samples of the last transform, at x_j = -2 pi j / M.
-    const std::complex<double> *samples() const noexcept { return w_.data(); }
-    // w_ = G_0^(ku) + i G_0^(kv) on the grid: two real functions in one
-    // transform through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
-    void even_transform(const Plan &fft, const double *c, int md, int ku, int kv) {
-        const size_t M = fft.size();
-        w_.assign(M, std::complex<double>(0.0, 0.0));
-        w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
-        const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
-        for (int d = 1; d < md; ++d) {
-            const std::complex<double> u = 0.5 * c[d] * power(d, ku) * iu,
-                                       v = 0.5 * c[d] * power(d, kv) * iv;
-            w_[size_t(d)] = u + i1 * v;
-            w_[M - size_t(d)] = std::conj(u) + i1 * std::conj(v);
-        }
-        fft.forward(w_.data());
+    // Prepares sampling on the grid of M points (a power of two >= 2 md) of
+    // series with harmonics d < md; returns P, the samples per residue class.
+    size_t grid(size_t M, int md) {
+        M_ = M;
+        md_ = md;
+        P_ = std::min(M, next_pow2(size_t(2 * std::max(md, 1))));
+        // One plan of the largest size asked for so far serves all
+        // (FFT::forward_sized).
+        if (fft_.size() < P_)
+            fft_ = FFT(P_);
+        return P_;
     }
-    // w_ = G_s^(k) on the grid.
-    void odd_transform(const Plan &fft, const double *ap, const double *am, int md, int k) {
-        const size_t M = fft.size();
-        w_.assign(M, std::complex<double>(0.0, 0.0));
+    // Selects residue class r of the grid (and r + 1 for even_pair).
+    void residue(size_t r) {
+        twist(r, t_[0]);
+        twist(r + 1, t_[1]);
+    }
+    // Samples of the last transform: entry p is grid point e = Q p + r.
+    const std::complex<double> *samples() const noexcept { return w_.data(); }
+    // Samples of G_0^(ku) + i G_0^(kv): two real functions in one transform
+    // through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
+    void even_transform(const double *c, int ku, int kv) { even(c, ku, t_[0], kv, t_[0]); }
+    // Samples of G_0 at class r (real part) and at class r + 1 (imaginary).
+    void even_pair(const double *c) { even(c, 0, t_[0], 0, t_[1]); }
+    // Samples of G_s^(k).
+    void odd_transform(const double *ap, const double *am, int k) {
+        const size_t P = P_;
+        const std::vector<std::complex<double>> &t = t_[0];
+        w_.assign(P, std::complex<double>(0.0, 0.0));
         const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
         if (k == 0)
             w_[0] = ap[0] + am[0];
-        for (int d = 1; d < md; ++d) {
+        for (int d = 1; d < md_; ++d) {
             const double dk = power(d, k);
-            w_[size_t(d)] = ap[d] * dk * ik;
-            w_[M - size_t(d)] = am[d] * dk * mik;
+            w_[size_t(d)] = rotate(ap[d] * dk * ik, t[size_t(d)], false);
+            w_[P - size_t(d)] = rotate(am[d] * dk * mik, t[size_t(d)], true);
         }
-        fft.forward(w_.data());
-    }
-    Plan plan(size_t m) {
-        if (fft_.size() < m)
-            fft_ = FFT(m);
-        return Plan{&fft_, m};
+        fft_.forward_sized(w_.data(), P);
     }
 
 private:
+    // x t, or x conj(t) (harmonic -d), in real arithmetic (std::complex
+    // multiplication goes through the NaN-checking __muldc3).
+    static std::complex<double> rotate(std::complex<double> x, std::complex<double> t,
+                                       bool conj) noexcept {
+        const double ti = conj ? -t.imag() : t.imag();
+        return {x.real() * t.real() - x.imag() * ti, x.real() * ti + x.imag() * t.real()};
+    }
+    // t_d = e^{-2 pi i d r / M}, d < md: exact every 64 steps, a rotation
+    // recurrence between (as FFT's twiddles).
+    void twist(size_t r, std::vector<std::complex<double>> &t) const {
+        t.resize(size_t(std::max(md_, 1)));
+        const double step = -kTwoPi * double(r % M_) / double(M_);
+        const std::complex<double> rot(std::cos(step), std::sin(step));
+        for (size_t d0 = 0; d0 < size_t(md_); d0 += 64) {
+            const double a = -kTwoPi * double(d0 * r % M_) / double(M_);
+            std::complex<double> w(std::cos(a), std::sin(a));
+            for (size_t d = d0; d < d0 + 64 && d < size_t(md_); ++d) {
+                t[d] = w;
+                w = rotate(w, rot, false);
+            }
+        }
+    }
+    void even(const double *c, int ku, const std::vector<std::complex<double>> &tu, int kv,
+              const std::vector<std::complex<double>> &tv) {
+        const size_t P = P_;
+        w_.assign(P, std::complex<double>(0.0, 0.0));
+        w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
+        const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
+        for (int d = 1; d < md_; ++d) {
+            const std::complex<double> u = 0.5 * c[d] * power(d, ku) * iu,
+                                       v = 0.5 * c[d] * power(d, kv) * iv;
+            const std::complex<double> ut = rotate(u, tu[size_t(d)], false),
+                                       vt = rotate(v, tv[size_t(d)], false);
+            w_[size_t(d)] = ut + i1 * vt;
+            w_[P - size_t(d)] = std::conj(ut) + i1 * std::conj(vt);
+        }
+        fft_.forward_sized(w_.data(), P);
+    }
+
     double bound(const double *A, int K, int md, double norm, int per_order, bool &final) {
         const double *c0 = A + size_t(K) * md;
         const size_t M = next_pow2(size_t(std::max(16, per_order * md)));
-        const Plan fft = plan(M);
+        const size_t P = grid(M, md), Q = M / P;
         const double delta = kTwoPi / double(M), a = 0.5 * delta;
         const double slack = 1e-12 * norm * (2 + 3 * K);
-        value_.resize(M);
-        curv_.resize(M);
-        even_transform(fft, c0, md, 0, 2);
-        double lowest = INFINITY;
-        for (size_t j = 0; j < M; ++j) {
-            value_[j] = w_[j].real();
-            curv_[j] = w_[j].imag();
-            lowest = std::min(lowest, value_[j]);
-        }
-        if (lowest < -slack) {
-            final = true;
-            return lowest;
-        }
-        even_transform(fft, c0, md, 3, 4);
         const double r5 = moment(c0, nullptr, md, 5);
-        for (size_t j = 0; j < M; ++j)
-            curv_[j] += -std::fabs(w_[j].real()) * a + std::min(0.0, w_[j].imag()) * a * a / 2 -
-                        r5 * a * a * a / 6;
-        for (int s = 1; s <= K; ++s) {
-            const double *ap = A + size_t(K + s) * md, *am = A + size_t(K - s) * md;
-            odd_transform(fft, ap, am, md, 0);
-            lowest = INFINITY;
-            for (size_t j = 0; j < M; ++j) {
-                value_[j] -= std::abs(w_[j]);
-                lowest = std::min(lowest, value_[j]);
+        r4_.resize(size_t(K) + 1);
+        for (int s = 1; s <= K; ++s)
+            r4_[size_t(s)] = moment(A + size_t(K + s) * md, A + size_t(K - s) * md, md, 4);
+        // Value and curvature bounds of class 0 (the last class's right
+        // neighbours), of the previous class and of this one.
+        values_.resize(6 * P);
+        double *const first_v = values_.data(), *const first_c = first_v + P;
+        const double *prev_v = first_v, *prev_c = first_c;
+        double lowest = INFINITY;
+        auto chords = [&](const double *vj, const double *cj, const double *vk, const double *ck,
+                          size_t shift) {
+            for (size_t p = 0; p < P; ++p) {
+                const size_t k = p + shift < P ? p + shift : 0;
+                const double c = std::min(0.0, std::min(cj[p], ck[k]));
+                lowest = std::min(lowest, std::min(vj[p], vk[k]) + delta * delta / 8 * c);
             }
-            if (lowest < -slack) {  // later terms only lower the bound
+        };
+        for (size_t r = 0; r < Q; ++r) {
+            double *v = r == 0 ? first_v : values_.data() + (r & 1 ? 2 : 4) * P, *cv = v + P;
+            residue(r);
+            even_transform(c0, 0, 2);
+            double low = INFINITY;
+            for (size_t p = 0; p < P; ++p) {
+                v[p] = w_[p].real();
+                cv[p] = w_[p].imag();
+                low = std::min(low, v[p]);
+            }
+            if (low < -slack) {
                 final = true;
-                return lowest;
+                return low;
             }
-            const double r4 = moment(ap, am, md, 4);
-            odd_transform(fft, ap, am, md, 2);
-            for (size_t j = 0; j < M; ++j)
-                curv_[j] -= std::abs(w_[j]) + r4 * a * a / 2;
-            odd_transform(fft, ap, am, md, 3);
-            for (size_t j = 0; j < M; ++j)
-                curv_[j] -= std::abs(w_[j]) * a;
+            even_transform(c0, 3, 4);
+            for (size_t p = 0; p < P; ++p)
+                cv[p] += -std::fabs(w_[p].real()) * a + std::min(0.0, w_[p].imag()) * a * a / 2 -
+                         r5 * a * a * a / 6;
+            for (int s = 1; s <= K; ++s) {
+                const double *ap = A + size_t(K + s) * md, *am = A + size_t(K - s) * md;
+                odd_transform(ap, am, 0);
+                low = INFINITY;
+                for (size_t p = 0; p < P; ++p) {
+                    v[p] -= std::abs(w_[p]);
+                    low = std::min(low, v[p]);
+                }
+                if (low < -slack) {  // later terms only lower the bound
+                    final = true;
+                    return low;
+                }
+                const double r4 = r4_[size_t(s)];
+                odd_transform(ap, am, 2);
+                for (size_t p = 0; p < P; ++p)
+                    cv[p] -= std::abs(w_[p]) + r4 * a * a / 2;
+                odd_transform(ap, am, 3);
+                for (size_t p = 0; p < P; ++p)
+                    cv[p] -= std::abs(w_[p]) * a;
+            }
+            if (r > 0)
+                chords(prev_v, prev_c, v, cv, 0);  // points Q p + r - 1, Q p + r
+            prev_v = v;
+            prev_c = cv;
         }
-        lowest = INFINITY;
-        for (size_t j = 0; j < M; ++j) {
-            const size_t k = j + 1 < M ? j + 1 : 0;
-            const double c = std::min(0.0, std::min(curv_[j], curv_[k]));
-            lowest = std::min(lowest, std::min(value_[j], value_[k]) + delta * delta / 8 * c);
-        }
+        chords(prev_v, prev_c, first_v, first_c, 1);  // Q p + Q - 1, Q (p + 1)
         return lowest - slack;
     }
 
@@ -475,13 +540,16 @@ private:
         }
     }
     FFT fft_;
-    std::vector<std::complex<double>> w_;
-    std::vector<double> value_, curv_;
+    size_t M_ = 1, P_ = 1;
+    int md_ = 0;
+    std::vector<std::complex<double>> t_[2], w_;
+    std::vector<double> values_, r4_;
 };
 
 // pair_envelope on an FFT grid, for long series (direct sampling costs md
 // operations per sample): per_bin is rounded up to a power of two, so the
-// samples are an FFT grid over the circle.
+// samples are an FFT grid over the circle, taken class by class
+// (SeriesMinimum) and folded into the bins as they come.
 inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symmetric, float *lo,
                               float *hi, SeriesMinimum &grid) {
     const double span = symmetric ? kPi : kTwoPi;
@@ -490,26 +558,68 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
     int per_bin = 1;
     while (per_bin < need)
         per_bin *= 2;
-    const int npts = bins * per_bin + 1;
+    const size_t npts = size_t(bins) * per_bin + 1;
     const size_t M = size_t(bins) * per_bin * (symmetric ? 2 : 1);
-    const double margin = envelope_margin(A, K, md, span / (npts - 1));
-    std::vector<double> a(A, A + size_t(2 * K + 1) * md), values_lo(npts), values_hi(npts);
-    const SeriesMinimum::Plan fft = grid.plan(M);
-    // Sample j (phi = 2 pi j / M) is the transform's entry M - j.
-    auto at = [M](int j) { return (M - size_t(j)) % M; };
-    grid.even_transform(fft, a.data() + size_t(K) * md, md, 0, 0);
-    for (int j = 0; j < npts; ++j)
-        values_lo[j] = values_hi[j] = grid.samples()[at(j)].real();
-    for (int s = 1; s <= K; ++s) {
-        grid.odd_transform(fft, a.data() + size_t(K + s) * md, a.data() + size_t(K - s) * md, md,
-                           0);
-        for (int j = 0; j < npts; ++j) {
-            const double r = std::abs(grid.samples()[at(j)]);
-            values_lo[j] -= r;
-            values_hi[j] += r;
+    const double margin = envelope_margin(A, K, md, span / double(npts - 1));
+    std::vector<double> a(A, A + size_t(2 * K + 1) * md), mn(size_t(bins), INFINITY),
+        mx(size_t(bins), -INFINITY);
+    const size_t P = grid.grid(M, md), Q = M / P;
+    // Grid point e is phi = 2 pi j / M with j = M - e (mod M); sample j
+    // bounds bin j / per_bin and, at a bin's start, the bin before.
+    auto put = [&](size_t j, double vlo, double vhi) {
+        if (j >= npts)
+            return;
+        const size_t b = j / size_t(per_bin);
+        if (b < size_t(bins)) {
+            mn[b] = std::min(mn[b], vlo);
+            mx[b] = std::max(mx[b], vhi);
+        }
+        if (b > 0 && j % size_t(per_bin) == 0) {
+            mn[b - 1] = std::min(mn[b - 1], vlo);
+            mx[b - 1] = std::max(mx[b - 1], vhi);
+        }
+    };
+    auto fold = [&](size_t e, double vlo, double vhi) {
+        const size_t j = (M - e) % M;
+        put(j, vlo, vhi);
+        if (j == 0)
+            put(M, vlo, vhi);  // phi = 2 pi, the last sample of [0, 2 pi]
+    };
+    const double *c0 = a.data() + size_t(K) * md;
+    if (K == 0) {
+        // Real samples: two classes per transform.
+        for (size_t r = 0; r < Q; r += 2) {
+            grid.residue(r);
+            grid.even_pair(c0);
+            const std::complex<double> *w = grid.samples();
+            for (size_t p = 0; p < P; ++p) {
+                fold(Q * p + r, w[p].real(), w[p].real());
+                if (r + 1 < Q)
+                    fold(Q * p + r + 1, w[p].imag(), w[p].imag());
+            }
+        }
+    } else {
+        std::vector<double> vlo(P), vhi(P);
+        for (size_t r = 0; r < Q; ++r) {
+            grid.residue(r);
+            grid.even_transform(c0, 0, 0);
+            for (size_t p = 0; p < P; ++p)
+                vlo[p] = vhi[p] = grid.samples()[p].real();
+            for (int s = 1; s <= K; ++s) {
+                grid.odd_transform(a.data() + size_t(K + s) * md, a.data() + size_t(K - s) * md,
+                                   0);
+                for (size_t p = 0; p < P; ++p) {
+                    const double x = std::abs(grid.samples()[p]);
+                    vlo[p] -= x;
+                    vhi[p] += x;
+                }
+            }
+            for (size_t p = 0; p < P; ++p)
+                fold(Q * p + r, vlo[p], vhi[p]);
         }
     }
-    envelope_bins(values_lo.data(), values_hi.data(), per_bin, bins, margin, lo, hi);
+    for (int b = 0; b < bins; ++b)
+        outward_bounds(mn[size_t(b)], mx[size_t(b)], margin, lo[b], hi[b]);
 }
 
 // The exact Bernstein form of the blend over one spline cell: with

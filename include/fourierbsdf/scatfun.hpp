@@ -180,56 +180,60 @@ inline Table read_scatfun(const std::string &path) {
                                 std::to_string(zeros) + " zeros");
     in.skip(4ull * n_params + 4ull * n_param_values, "parameters");
     in.skip(4 * cdf_words, "CDF table");
-    // The offset table is read straight into the pairs (a v1 entry of two
-    // words is widened in place, last entry first) so that loading holds no
-    // second copy of it: the peak allocation stays near the file's size.
-    static_assert(sizeof(TableData::Pair) == 12, "Pair is three uint32 words");
+    // The offset table is read a chunk at a time straight into the pairs,
+    // whose 8-byte entries are narrower than a v2 entry (three words): no
+    // copy of the table is held, so the peak allocation stays near the
+    // file's size (issue 6). Orders are checked against the header's maxima
+    // (at most kMaxOrderS, kMaxOrderD) before they are narrowed to 16 bits.
+    auto where = [&](uint64_t p) {
+        return "offset table entry (" + std::to_string(p / n) + ", " + std::to_string(p % n) + ")";
+    };
     d.pairs.resize(size_t(nn));
-    unsigned char *raw = reinterpret_cast<unsigned char *>(d.pairs.data());
-    in.read_bytes(raw, 4 * offset_words, "offset table");
-    if (!detail::host_is_little_endian())
-        detail::byteswap4(raw, size_t(offset_words));
+    {
+        const size_t words = version == 1 ? 2 : 3, chunk = 1024;
+        std::vector<uint32_t> w(words * chunk);
+        for (uint64_t first = 0; first < nn; first += chunk) {
+            const size_t count = size_t(std::min<uint64_t>(chunk, nn - first));
+            in.read_words(w.data(), words * count, "offset table");
+            for (size_t e = 0; e < count; ++e) {
+                const uint64_t p = first + e;
+                const uint32_t *x = w.data() + words * e;
+                uint32_t offset = x[0], ms, md;
+                if (version == 1) {
+                    md = x[1];
+                    ms = md ? 1 : 0;
+                    if (md > max_order_d)
+                        throw fail(where(p), "length " + std::to_string(md) +
+                                                 " exceeds nMaxOrder " +
+                                                 std::to_string(max_order_d));
+                } else {
+                    ms = x[1];
+                    md = x[2];
+                    if (ms == 0 || md == 0)
+                        ms = md = 0;
+                    else if (ms % 2 != 1 || ms > max_order_s || md > max_order_d)
+                        throw fail(where(p), "orders " + std::to_string(ms) + " x " +
+                                                 std::to_string(md) + " exceed the header's " +
+                                                 std::to_string(max_order_s) + " x " +
+                                                 std::to_string(max_order_d) + " or ms is even");
+                }
+                const uint64_t end = uint64_t(offset) + uint64_t(n_channels) * ms * md;
+                if (ms && end > n_coeffs)
+                    throw fail(where(p), "coefficients [" + std::to_string(offset) + ", " +
+                                             std::to_string(end) + ") run past nCoeffs = " +
+                                             std::to_string(n_coeffs));
+                TableData::Pair &q = d.pairs[size_t(p)];
+                q.offset = ms ? offset : 0;
+                q.ms = uint16_t(ms);
+                q.md = uint16_t(md);
+            }
+        }
+    }
     d.coeffs.resize(n_coeffs);
     in.read_words(d.coeffs.data(), n_coeffs, "coefficients");
     d.metadata.resize(n_meta);
     in.read_bytes(&d.metadata[0], n_meta, "metadata");
 
-    auto where = [&](uint64_t p) {
-        return "offset table entry (" + std::to_string(p / n) + ", " + std::to_string(p % n) + ")";
-    };
-    for (uint64_t p = nn; p-- > 0;) {
-        uint32_t w[3];
-        uint32_t offset, ms, md;
-        if (version == 1) {
-            std::memcpy(w, raw + 8 * p, 8);
-            offset = w[0];
-            md = w[1];
-            ms = md ? 1 : 0;
-            if (md > max_order_d)
-                throw fail(where(p), "length " + std::to_string(md) + " exceeds nMaxOrder " +
-                                         std::to_string(max_order_d));
-        } else {
-            std::memcpy(w, raw + 12 * p, 12);
-            offset = w[0];
-            ms = w[1];
-            md = w[2];
-            if (ms == 0 || md == 0)
-                ms = md = 0;
-            else if (ms % 2 != 1 || ms > max_order_s || md > max_order_d)
-                throw fail(where(p), "orders " + std::to_string(ms) + " x " + std::to_string(md) +
-                                         " exceed the header's " + std::to_string(max_order_s) +
-                                         " x " + std::to_string(max_order_d) + " or ms is even");
-        }
-        uint64_t end = uint64_t(offset) + uint64_t(n_channels) * ms * md;
-        if (ms && end > n_coeffs)
-            throw fail(where(p), "coefficients [" + std::to_string(offset) + ", " +
-                                     std::to_string(end) + ") run past nCoeffs = " +
-                                     std::to_string(n_coeffs));
-        TableData::Pair &q = d.pairs[size_t(p)];
-        q.offset = ms ? offset : 0;
-        q.ms = ms;
-        q.md = md;
-    }
     for (uint64_t c = 0; c < n_coeffs; ++c)
         if (!std::isfinite(d.coeffs[size_t(c)]))
             throw fail("coefficients", "entry " + std::to_string(c) + " is not a finite number");
@@ -266,8 +270,8 @@ inline void save_scatfun(const Table &t, const std::string &path) {
         for (int o = 0; o < n; ++o) {
             const auto &p = t.pair(i, o);
             total += uint64_t(C) * p.ms * p.md;
-            max_ms = std::max(max_ms, p.ms);
-            max_md = std::max(max_md, p.md);
+            max_ms = std::max<uint32_t>(max_ms, p.ms);
+            max_md = std::max<uint32_t>(max_md, p.md);
         }
     if (total > UINT32_MAX)
         throw Error(path + ": table has too many coefficients for SCATFUN (" +

@@ -25,14 +25,20 @@ constexpr int kMaxOrderS = 255;
 // 1 / (pi alpha^2) (about 3e5 at alpha 0.001); the bound keeps a blend of 16
 // arrays summed over 511 x 4096 orders (< 1e23) far from float overflow.
 constexpr float kMaxCoefficient = 1e15f;
+static_assert(2 * kMaxOrderS + 1 <= 0xffff && kMaxOrderD <= 0xffff,
+              "TableData::Pair holds the orders in 16 bits");
 
 // A table as plain arrays, in the table convention of docs/api.md:
 //   F(mu_i, phi_i, mu_o, phi_o) = sum_{s=-K..K} sum_{d=0..md-1} A[s,d] cos(s phi_s + d phi_d)
 struct TableData {
+    // 8 bytes: on tables of a few orders per pair the pair entries weigh as
+    // much as the coefficients (issue 6). The orders' limits (kMaxOrderS,
+    // kMaxOrderD) fit 16 bits; the readers check a file's orders before
+    // they are narrowed.
     struct Pair {
         uint32_t offset = 0;  // index into coeffs of channel 0, row s = -K, column 0
-        uint32_t ms = 0;      // rows: 2K + 1 (odd), or 0 for an empty pair
-        uint32_t md = 0;      // columns d = 0 .. md-1, or 0 for an empty pair
+        uint16_t ms = 0;      // rows: 2K + 1 (odd), or 0 for an empty pair
+        uint16_t md = 0;      // columns d = 0 .. md-1, or 0 for an empty pair
     };
     std::vector<float> nodes;    // ascending in [-1, 1]; only 0 may appear twice
     int channels = 1;            // 1 (Y) or 3 (Y, R, B)
