@@ -402,25 +402,32 @@ private:
         }
         seg_i = oi + 1;
         seg_o = oo + 1;
-        int np = 0;
-        for (int a = 0; a < 4; ++a) {
-            const int i = oi + a;
-            if (wi[a] == T(0) || i < 0 || i >= n)
+        // The neighbours in range: [a0, a1) x [b0, b1) (edge segments have
+        // fewer than four). The maxima stay in locals: K and md are
+        // references that the stores to `out` could alias.
+        const int a0 = std::max(0, -oi), a1 = std::min(4, n - oi);
+        const int b0 = std::max(0, -oo), b1 = std::min(4, n - oo);
+        const TableData &d = t_->data();
+        const float *coeffs = d.coeffs.data();
+        const TableData::Pair *pairs = d.pairs.data();
+        int np = 0, kmax = 0, mdmax = 0;
+        for (int a = a0; a < a1; ++a) {
+            if (wi[a] == T(0))
                 continue;
-            for (int b = 0; b < 4; ++b) {
-                const int o = oo + b;
+            const int row = (oi + a) * n + oo;
+            for (int b = b0; b < b1; ++b) {
+                const TableData::Pair &p = pairs[row + b];
                 const T w = wi[a] * wo[b];
-                if (w == T(0) || o < 0 || o >= n)
+                if (p.ms == 0 || w == T(0))
                     continue;
-                const TableData::Pair &p = t_->pair(i, o);
-                if (p.ms == 0)
-                    continue;
-                const int index = i * n + o;
-                out[np++] = {t_->coeffs(p), int(p.ms / 2), int(p.md), index, w};
-                K = std::max(K, int(p.ms / 2));
-                md = std::max(md, int(p.md));
+                const int k = int(p.ms / 2), m = int(p.md);
+                out[np++] = {coeffs + p.offset, k, m, row + b, w};
+                kmax = k > kmax ? k : kmax;
+                mdmax = m > mdmax ? m : mdmax;
             }
         }
+        K = kmax;
+        md = mdmax;
         return np;
     }
 
@@ -532,8 +539,8 @@ private:
     // [m - 8, m) with the already summed entries masked out: every read stays
     // inside the row.
     template <int C>
-    static void row_dot(const float *row, int stride, int m, const T *t,
-                        simd::pack8<T> v[C]) noexcept {
+    FBSDF_INLINE static void row_dot(const float *row, int stride, int m, const T *t,
+                                     simd::pack8<T> v[C]) noexcept {
         static_assert(C == 1 || C == 3, "one or three channels");
         using P = simd::pack8<T>;
         alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,

@@ -12,30 +12,51 @@
 #include <cstring>
 #include <type_traits>
 
+// Inlining of the small kernels of the hot loops, which GCC's size
+// heuristics otherwise leave as calls (their pack8 results then go through
+// memory).
+#if defined(__GNUC__) || defined(__clang__)
+#define FBSDF_INLINE inline __attribute__((always_inline))
+#else
+#define FBSDF_INLINE inline
+#endif
+
 namespace fbsdf {
 namespace simd {
 
 #if defined(__GNUC__) || defined(__clang__)
 
-// 16-byte vectors (the x86-64 and AArch64 baseline): wider ones would change
-// the calling convention with the target flags (GCC's -Wpsabi).
+// 16-byte vectors (the x86-64 and AArch64 baseline), or 32-byte ones when
+// the translation unit is compiled for AVX (-mavx2, -march=native...): a
+// pack of eight floats is then one register. Never wider than the target:
+// a 32-byte vector argument without AVX changes the calling convention
+// (GCC's -Wpsabi). The lanes and their arithmetic are the same either way.
+#if defined(__AVX__)
+constexpr int kVectorBytes = 32;
+#else
+constexpr int kVectorBytes = 16;
+#endif
+
 template <typename T>
-struct Vec16;
+struct Vec;
 template <>
-struct Vec16<float> {
-    typedef float type __attribute__((vector_size(16)));
+struct Vec<float> {
+    typedef float type __attribute__((vector_size(kVectorBytes)));
+    typedef float unaligned __attribute__((vector_size(kVectorBytes), aligned(4), may_alias));
 };
 template <>
-struct Vec16<double> {
-    typedef double type __attribute__((vector_size(16)));
+struct Vec<double> {
+    typedef double type __attribute__((vector_size(kVectorBytes)));
+    typedef double unaligned __attribute__((vector_size(kVectorBytes), aligned(8), may_alias));
 };
 
 template <typename T>
 struct pack8 {
-    typedef typename Vec16<T>::type V;
-    static constexpr int N = int(8 * sizeof(T) / 16);
+    typedef typename Vec<T>::type V;
+    static constexpr int N = int(8 * sizeof(T) / kVectorBytes);  // vectors
+    static constexpr int L = 8 / N;                              // lanes per vector
     V v[N];
-    T operator[](int j) const noexcept { return v[j / (8 / N)][j % (8 / N)]; }
+    T operator[](int j) const noexcept { return v[j / L][j % L]; }
 };
 template <typename T>
 inline pack8<T> operator+(pack8<T> a, const pack8<T> &b) noexcept {
@@ -78,8 +99,6 @@ inline pack8<T> splat8(T x) noexcept {
 // Unaligned loads in GCC's idiom (a may_alias vector type of element
 // alignment): memcpy into the pack leaves dead stack stores behind.
 typedef float f32x4u __attribute__((vector_size(16), aligned(4), may_alias));
-typedef float f32x2u __attribute__((vector_size(8), aligned(4), may_alias));
-typedef double f64x2u __attribute__((vector_size(16), aligned(8), may_alias));
 
 // Eight floats from p (any alignment), converted to T.
 template <typename T>
@@ -94,22 +113,22 @@ inline pack8<T> load8(const float *p) noexcept {
         typedef double D4 __attribute__((vector_size(32)));
         for (int k = 0; k < 2; ++k) {
             const D4 d = __builtin_convertvector(*reinterpret_cast<const f32x4u *>(p + 4 * k), D4);
-            r.v[2 * k] = typename pack8<T>::V{d[0], d[1]};
-            r.v[2 * k + 1] = typename pack8<T>::V{d[2], d[3]};
+            if constexpr (pack8<T>::L == 4) {
+                r.v[k] = d;
+            } else {
+                r.v[2 * k] = typename pack8<T>::V{d[0], d[1]};
+                r.v[2 * k + 1] = typename pack8<T>::V{d[2], d[3]};
+            }
         }
     }
     return r;
 }
 template <typename T>
 inline pack8<T> load8t(const T *p) noexcept {
+    typedef typename Vec<T>::unaligned U;
     pack8<T> r;
-    if constexpr (std::is_same<T, float>::value) {
-        r.v[0] = *reinterpret_cast<const f32x4u *>(p);
-        r.v[1] = *reinterpret_cast<const f32x4u *>(p + 4);
-    } else {
-        for (int k = 0; k < 4; ++k)
-            r.v[k] = *reinterpret_cast<const f64x2u *>(p + 2 * k);
-    }
+    for (int k = 0; k < pack8<T>::N; ++k)
+        r.v[k] = *reinterpret_cast<const U *>(p + pack8<T>::L * k);
     return r;
 }
 template <typename T>
@@ -126,10 +145,11 @@ inline void store8_from(T *p, const pack8<double> &x) noexcept {
     if constexpr (std::is_same<T, double>::value) {
         store8<double>(p, x);
     } else {
-        typedef float F2 __attribute__((vector_size(8)));
-        for (int k = 0; k < 4; ++k) {
-            const F2 y = __builtin_convertvector(x.v[k], F2);
-            std::memcpy(p + 2 * k, &y, sizeof y);
+        constexpr int L = pack8<double>::L;
+        typedef float F __attribute__((vector_size(4 * L)));
+        for (int k = 0; k < pack8<double>::N; ++k) {
+            const F y = __builtin_convertvector(x.v[k], F);
+            std::memcpy(p + L * k, &y, sizeof y);
         }
     }
 }
@@ -147,24 +167,33 @@ inline pack8<T> load8_squares(const int8_t *p) noexcept {
     typedef int32_t I32 __attribute__((vector_size(16)));
     typedef int64_t I64 __attribute__((vector_size(16)));
     typedef float F4 __attribute__((vector_size(16)));
-    typedef double D2 __attribute__((vector_size(16)));
     int64_t bytes;
     std::memcpy(&bytes, p, 8);
     const I8 v = (I8)(I64{bytes, 0});
     const I16 h = (I16)__builtin_shufflevector(v, v, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7) >> 8;
     pack8<T> r;
+    F4 half[2];  // the two halves of an eight-float vector
     for (int k = 0; k < 2; ++k) {
         const I32 q = k == 0 ? (I32)__builtin_shufflevector(h, h, 0, 0, 1, 1, 2, 2, 3, 3) >> 16
                              : (I32)__builtin_shufflevector(h, h, 4, 4, 5, 5, 6, 6, 7, 7) >> 16;
         const F4 f = __builtin_convertvector(q, F4);
         const F4 sq = f * (F4)((I32)f & 0x7fffffff);  // f |f|
-        if constexpr (std::is_same<T, float>::value) {
+        // Lanes 4 k .. 4 k + 3 of the pack, whatever its vector width.
+        constexpr int L = pack8<T>::L;
+        if constexpr (std::is_same<T, float>::value && L == 4) {
             r.v[k] = sq;
+        } else if constexpr (std::is_same<T, float>::value) {
+            half[k] = sq;
+        } else if constexpr (L == 4) {
+            typedef double D4 __attribute__((vector_size(32)));
+            r.v[k] = __builtin_convertvector(sq, D4);
         } else {
-            r.v[2 * k] = D2{double(sq[0]), double(sq[1])};
-            r.v[2 * k + 1] = D2{double(sq[2]), double(sq[3])};
+            r.v[2 * k] = typename pack8<T>::V{double(sq[0]), double(sq[1])};
+            r.v[2 * k + 1] = typename pack8<T>::V{double(sq[2]), double(sq[3])};
         }
     }
+    if constexpr (std::is_same<T, float>::value && pack8<T>::L == 8)
+        r.v[0] = __builtin_shufflevector(half[0], half[1], 0, 1, 2, 3, 4, 5, 6, 7);
     return r;
 }
 
