@@ -463,6 +463,8 @@ private:
     template <int C>
     void series_values(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Frame<T> &f, T *out) const noexcept {
+        if (K == 0 && md <= detail::kChunk)
+            return cosine_values<C>(pr, np, md, f, out);
         using detail::kChunk;
         using P = simd::pack8<T>;
         alignas(64) T cd[kChunk], sd[kChunk];
@@ -527,6 +529,45 @@ private:
                         acc[c] += w * v[c];
                 }
             }
+        }
+        for (int c = 0; c < C; ++c)
+            out[c] = simd::hsum8<T>(acc[c]);
+    }
+
+    // series_values where every pair is a cosine series (K = 0: isotropic
+    // tables) of at most kChunk orders: one table of cos(d phi_d), then one
+    // dot product per stored row. The table comes from the three-term
+    // recurrence cos((d + 8) x) = 2 cos(8 x) cos(d x) - cos((d - 8) x) in
+    // eight double lanes, two operations per lane where the rotation takes
+    // six (it also needs the sines); its error grows like (d / 8)^2 ulp of
+    // double, below 1e-12 for d < kChunk.
+    template <int C>
+    void cosine_values(const detail::PairRef<T> *pr, int np, int md, const detail::Frame<T> &f,
+                       T *out) const noexcept {
+        using P = simd::pack8<T>;
+        using PD = simd::pack8<double>;
+        alignas(64) T cd[detail::kChunk];
+        const TrigLanesCS<> lanes(f.cd, f.sd);
+        alignas(64) const double back[8] = {lanes.c8,   lanes.c[7], lanes.c[6], lanes.c[5],
+                                            lanes.c[4], lanes.c[3], lanes.c[2], lanes.c[1]};
+        PD cur = simd::load8t<double>(lanes.c), prev = simd::load8t<double>(back);
+        const PD two_c8 = simd::splat8<double>(2.0 * lanes.c8);
+        for (int k = 0; k < md; k += 8) {
+            simd::store8_from<T>(cd + k, cur);
+            const PD next = two_c8 * cur - prev;
+            prev = cur;
+            cur = next;
+        }
+        P acc[C];
+        for (int c = 0; c < C; ++c)
+            acc[c] = simd::zero8<T>();
+        for (int k = 0; k < np; ++k) {
+            const detail::PairRef<T> &p = pr[k];
+            P v[C];
+            row_dot<C>(p.p, p.md, p.md, cd, v);
+            const P w = simd::splat8<T>(p.w);
+            for (int c = 0; c < C; ++c)
+                acc[c] += w * v[c];
         }
         for (int c = 0; c < C; ++c)
             out[c] = simd::hsum8<T>(acc[c]);
