@@ -350,12 +350,16 @@ std::vector<Hostile> hostile_corpus(const Bytes &good) {
         set_u32(e + "md", md_at, get_u32(good, L.f_max_d()) + 1);
         set_u32(e + "md", md_at, 0x80000000u);
         set_u32(e + "md", md_at, 0xFFFFFFFFu);
+        // TableData::Pair holds the orders in 16 bits: 2^16 + md would read
+        // as md itself (a valid file) if the reader narrowed before checking.
+        set_u32(e + "md", md_at, 0x10000u + get_u32(good, md_at));
         if (L.version == 2) {
             const size_t ms_at = at + 4;
             set_u32(e + "ms", ms_at, 2u);
             set_u32(e + "ms", ms_at, get_u32(good, L.f_max_s()) + 2);
             set_u32(e + "ms", ms_at, 0xFFFFFFFFu);
             set_u32(e + "ms", ms_at, 0x55555555u);
+            set_u32(e + "ms", ms_at, 0x10000u + get_u32(good, ms_at));
         }
     }
     // Two pairs whose coefficient ranges overlap without being the same
@@ -497,16 +501,14 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
 }
 
 // Prints the peak of heap allocation while loading `path` and what the table
-// keeps, and asserts issue 6's bound: peak <= factor x the file size (the
-// float32 size for an f16 file: its coefficients are decoded to float), plus
-// the construction's scratch, which depends on the largest order only (the
-// certificates' transforms, at most 1 kB per order: 176 kB at order 172),
-// plus 64 KiB for stream buffers. factor is 1.5, except for tables of a few
-// orders per pair, where the per-pair bookkeeping (a 12-byte pair entry,
-// 12 bytes of marginal and CDF, 4 + 7 bytes of envelope) outweighs 16 to 28
-// bytes of file per pair: 2.
-void report_load_peak(const std::string &label, const std::string &path, double float_size = 0,
-                      double factor = 1.5) {
+// keeps, and asserts issue 6's bound: peak <= 1.5 x the file size (the
+// float32 size for an f16 file: its coefficients are decoded to float) plus
+// 64 KiB for stream buffers and the construction's scratch, on every table,
+// including those of a few orders per pair (whose bookkeeping per pair, 8
+// bytes of pair entry, marginal, CDF and envelope, weighs as much as their
+// coefficients) and those of a few hundred orders (the certificates'
+// transforms). No allowance grows with the orders.
+void report_load_peak(const std::string &label, const std::string &path, double float_size = 0) {
     const long long size = (long long)read_file(path).size();
     long long peak = 0, kept = 0;
     int orders = 0;
@@ -524,7 +526,7 @@ void report_load_peak(const std::string &label, const std::string &path, double 
     const double reference = float_size > 0 ? float_size : double(size);
     INFO(label << ": peak " << peak << " B, kept " << kept << " B, reference size " << reference
                 << " B, orders " << orders);
-    CHECK(double(peak) <= factor * reference + 1024.0 * orders + 65536.0);
+    CHECK(double(peak) <= 1.5 * reference + 65536.0);
 }
 }  // namespace
 
@@ -550,7 +552,7 @@ TEST_CASE("loading a file allocates at most about 1.5 times its size", "[hostile
         fbsdf::save_scatfun(
             fbsdf::Table::from_data(sized_table(c.n_half, c.channels, c.K, c.md, c.sparse)),
             path);
-        report_load_peak(c.label, path, 0, c.K + c.md < 8 ? 2.0 : 1.5);
+        report_load_peak(c.label, path);
     }
     const std::string shared = FBSDF_SHARED_DATA_DIR;
     for (const char *f : {"roughgold_alpha_0.2.bsdf", "coated_gold.bsdf", "rough_dielectric.bsdf",

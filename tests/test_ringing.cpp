@@ -308,7 +308,8 @@ T blend_marginal(const fbsdf::Table &t, double mu_i, double mu_o, double phi_i, 
 // M_0 -+ sum |M_j|.
 bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
     const int n = t.node_count();
-    const fbsdf::RingingData &rd = t.ringing();
+    // Every pair's envelope (the table keeps only those a query reads).
+    const fbsdf::RingingData rd = fbsdf::ringing_envelopes(t.data(), t.max_order_s());
     double bi[4][4], bo[4][4], lo[4][4], hi[4][4];
     fbsdf::detail::weight_bernstein(t.nodes(), n, ki, bi);
     fbsdf::detail::weight_bernstein(t.nodes(), n, ko, bo);

@@ -50,30 +50,34 @@ struct EnvelopeView {
 };
 
 struct RingingData {
-    static constexpr uint32_t kNoEnvelope = 0xffffffffu;
+    static constexpr uint16_t kNoEnvelope = 0xffff;
     static constexpr int kHeader = 5;  // scale (float), shift
+    static constexpr size_t kGroup = 64;  // pairs per entry of env_base
 
     int bins = 0;                       // common envelope bins over [0, pi] or [0, 2 pi)
     bool symmetric = true;              // bins cover [0, pi] (even series)
-    // Per pair: where its envelope block starts in env (kNoEnvelope for an
-    // empty pair). A block is the scale, the shift, then the codes of the
-    // minima and of the maxima. A pair gets fewer bins than `bins` where its
-    // highest harmonic is low (a coarse bin loses little on a slow series),
-    // and a byte per bound instead of a float: the envelopes must not make a
-    // table far larger than its file (issue 6).
-    std::vector<uint32_t> env_at;
+    // Per pair k: its envelope block starts at env_base[k / kGroup] +
+    // env_at[k] in env (kNoEnvelope: none, for an empty pair or one that no
+    // query reads, see build_ringing_data). A block is the scale, the shift,
+    // then the codes of the minima and of the maxima. A pair gets fewer bins
+    // than `bins` where its highest harmonic is low (a coarse bin loses
+    // little on a slow series), a byte per bound instead of a float, and two
+    // bytes of offset: the envelopes must not make a table far larger than
+    // its file (issue 6).
+    std::vector<uint16_t> env_at;
+    std::vector<uint32_t> env_base;
     std::vector<int8_t> env;
     std::vector<uint8_t> azimuth_ok;    // per cell ki * (n-1) + ko: h >= 0 proved
     std::vector<uint8_t> marginal_ok;   // per cell: marginal >= 0 proved
     std::vector<uint8_t> marginal_row_ok;  // per mu_i segment: every cell proved
     bool all_marginal_ok = true;
 
-    // False for an empty pair (no envelope: it contributes nothing).
+    // False for a pair without an envelope (it contributes nothing).
     bool envelope(size_t pair_index, EnvelopeView &v) const noexcept {
-        const uint32_t at = env_at[pair_index];
+        const uint16_t at = env_at[pair_index];
         if (at == kNoEnvelope)
             return false;
-        const int8_t *b = env.data() + at;
+        const int8_t *b = env.data() + env_base[pair_index / kGroup] + at;
         std::memcpy(&v.scale, b, sizeof(float));
         v.shift = b[4];
         v.lo = b + kHeader;
@@ -83,8 +87,8 @@ struct RingingData {
     // Code q stands for square(q) x scale.
     static constexpr int square(int q) noexcept { return q * (q < 0 ? -q : q); }
     static double decode(int q) noexcept { return double(square(q)); }
-    // Decoded bounds of common bin `bin` (zero for an empty pair), in double
-    // as the load-time proofs use them.
+    // Decoded bounds of common bin `bin` (zero for a pair without an
+    // envelope), in double as the load-time proofs use them.
     void envelope_bounds(size_t pair_index, int bin, double &lo, double &hi) const noexcept {
         EnvelopeView v;
         lo = hi = 0;
@@ -94,10 +98,14 @@ struct RingingData {
         hi = decode(v.hi[bin >> v.shift]) * double(v.scale);
     }
     size_t memory_bytes() const noexcept {
-        return env_at.size() * sizeof(uint32_t) + env.size() + azimuth_ok.size() +
-               marginal_ok.size() + marginal_row_ok.size();
+        return env_at.size() * sizeof(uint16_t) + env_base.size() * sizeof(uint32_t) +
+               env.size() + azimuth_ok.size() + marginal_ok.size() + marginal_row_ok.size();
     }
 };
+// A group's blocks must stay within reach of 16-bit offsets.
+static_assert(RingingData::kGroup * (RingingData::kHeader + 2 * 2 * kEnvelopeBinsPerPi) <
+                  RingingData::kNoEnvelope,
+              "envelope offsets overflow 16 bits");
 
 namespace detail {
 
@@ -637,10 +645,9 @@ class CellProver {
 public:
     // `minimum`: the scratch of the envelopes, shared (its transforms are
     // the largest buffers of a table's construction).
-    CellProver(const Data &data, int max_k, const Marginal &marginal, const double *bseg,
-               SeriesMinimum &minimum)
-        : data_(data), marginal_(marginal), bseg_(bseg), n_(int(data.nodes.size())),
-          nm_(max_k + 1), minimum_(minimum) {
+    CellProver(const Data &data, int max_k, const Marginal &marginal, SeriesMinimum &minimum)
+        : data_(data), marginal_(marginal), n_(int(data.nodes.size())), nm_(max_k + 1),
+          minimum_(minimum) {
         const size_t n = size_t(n_), ns = n - 1;
         for (int kind = 0; kind < 2; ++kind) {
             corner_[kind].init(n);
@@ -648,9 +655,16 @@ public:
             edge_t_[kind].init(n * 2);
         }
     }
-    // h >= 0 on cell (ki, ko) for every phi_d (and phi_i), resp. the marginal.
-    bool azimuth(int ki, int ko) { return cell(ki, ko, kAzimuth); }
-    bool marginal(int ki, int ko) {
+    // h >= 0 on cell (ki, ko) for every phi_d (and phi_i), resp. the marginal;
+    // bi, bo: the weight_bernstein of segments ki and ko.
+    bool azimuth(int ki, int ko, const double (*bi)[4], const double (*bo)[4]) {
+        bi_ = bi[0];
+        bo_ = bo[0];
+        return cell(ki, ko, kAzimuth);
+    }
+    bool marginal(int ki, int ko, const double (*bi)[4], const double (*bo)[4]) {
+        bi_ = bi[0];
+        bo_ = bo[0];
         if (cell(ki, ko, kMarginal))
             return true;
         // Control points can be negative where the marginal is not: halve
@@ -722,7 +736,7 @@ private:
     // Control series Q_lm of the marginal on cell (ki, ko): nm_ coefficients
     // of the cosine series in 2 phi_i.
     void marginal_control(int ki, int ko, int l, int m, double *out) const {
-        const double *bi = bseg_ + size_t(ki) * 16, *bo = bseg_ + size_t(ko) * 16;
+        const double *bi = bi_, *bo = bo_;
         std::fill(out, out + nm_, 0.0);
         for (int a = 0; a < 4; ++a)
             for (int b = 0; b < 4; ++b) {
@@ -767,7 +781,7 @@ private:
 
     // Lower bound of min Q_lm over phi (and phi_i) on cell (ki, ko).
     double control_series_min(int ki, int ko, int l, int m, int kind) {
-        const double *bi = bseg_ + size_t(ki) * 16, *bo = bseg_ + size_t(ko) * 16;
+        const double *bi = bi_, *bo = bo_;
         double wt[4][4];
         int K = 0, md = 0;
         for (int a = 0; a < 4; ++a)
@@ -811,7 +825,7 @@ private:
 
     const Data &data_;
     const Marginal &marginal_;
-    const double *bseg_;
+    const double *bi_ = nullptr, *bo_ = nullptr;  // the cell's weights (row-major 4 x 4)
     int n_, nm_;
     // Verdicts of control series shared between cells, by mu_i row (node
     // row for corners and u-edges, segment row for t-edges). Cells are
@@ -845,21 +859,21 @@ private:
 
 }  // namespace detail
 
-// Builds the envelopes and cell certificates of a table. `Data` is TableData
-// (templated so this header need not include table.hpp); `marginal(i, o)`
-// gives the max_k + 1 marginal coefficients of pair (i, o).
-template <typename Data, typename Marginal>
-inline RingingData build_ringing_data(const Data &data, int max_k, const Marginal &marginal) {
+// The envelopes of every non-empty pair of a table (bins, symmetric, env_at,
+// env_base, env of RingingData; no certificates). `Data` is TableData
+// (templated so this header need not include table.hpp).
+template <typename Data>
+inline RingingData ringing_envelopes(const Data &data, int max_k) {
     RingingData r;
-    const int n = int(data.nodes.size());
-    const float *nodes = data.nodes.data();
     r.symmetric = max_k == 0;
     const size_t npairs = data.pairs.size();
     // Bins per pair: about 2 per period of its highest harmonic in phi_d (md;
     // see pair_envelope), a power of two up to the common count. The common
     // count is the largest that keeps the envelopes within kEnvelopeBudget of
     // the coefficients' bytes (at least one bin): fewer bins only loosen the
-    // floor, the density stays exact.
+    // floor, the density stays exact. The budget counts 4 bytes of offset
+    // per pair (the offsets take about 2 now: the spare keeps the bin counts,
+    // and so the floors, that tables had with 32-bit offsets).
     const int span = r.symmetric ? 1 : 2;
     auto pair_bins = [&](const auto &p, int common) {
         int b = span;
@@ -880,16 +894,19 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
     while (bins > span && double(total + npairs * sizeof(uint32_t)) > budget)
         total = entries(bins /= 2);
     r.bins = bins;
-    // 32-bit block offsets: 7 bytes per pair at least, so only a table of
+    // 32-bit group offsets: 7 bytes per pair at least, so only a table of
     // over 600 million stored pairs (7 GB of pair entries) could overflow.
-    if (total >= RingingData::kNoEnvelope)
+    if (total >= 0xffffffffu)
         throw std::length_error("fbsdf: sampling envelopes exceed 4 GiB");
     r.env_at.assign(npairs, RingingData::kNoEnvelope);
+    r.env_base.assign((npairs + RingingData::kGroup - 1) / RingingData::kGroup, 0);
     r.env.assign(total, 0);
     detail::SeriesMinimum grid;
     std::vector<float> elo(static_cast<size_t>(bins)), ehi(static_cast<size_t>(bins));
     size_t at = 0;
     for (size_t k = 0; k < npairs; ++k) {
+        if (k % RingingData::kGroup == 0)
+            r.env_base[k / RingingData::kGroup] = uint32_t(at);
         const auto &p = data.pairs[k];
         if (p.ms == 0)
             continue;
@@ -903,23 +920,30 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
         int shift = 0;
         while ((bins >> shift) > pb)
             ++shift;
-        r.env_at[k] = uint32_t(at);
+        r.env_at[k] = uint16_t(at - r.env_base[k / RingingData::kGroup]);
         detail::quantize_envelope(elo.data(), ehi.data(), pb, shift, r.env.data() + at);
         at += RingingData::kHeader + 2 * size_t(pb);
     }
-    const int ns = n - 1;
+    return r;
+}
+
+namespace detail {
+
+// The cell certificates of RingingData from its envelopes.
+template <typename Data, typename Marginal>
+inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, RingingData &r) {
+    const int n = int(data.nodes.size()), ns = n - 1, nm = max_k + 1;
+    const float *nodes = data.nodes.data();
     r.azimuth_ok.assign(size_t(ns) * ns, 0);
     r.marginal_ok.assign(size_t(ns) * ns, 0);
     r.marginal_row_ok.assign(size_t(ns), 0);
-    std::vector<double> bseg(size_t(ns) * 16);
-    for (int k = 0; k < ns; ++k)
-        detail::weight_bernstein(nodes, n, k, reinterpret_cast<double(*)[4]>(&bseg[size_t(k) * 16]));
-    const int nm = max_k + 1;
-    detail::CellProver<Data, Marginal> prover(data, max_k, marginal, bseg.data(), grid);
+    SeriesMinimum grid;
+    CellProver<Data, Marginal> prover(data, max_k, marginal, grid);
     r.all_marginal_ok = true;
     for (int ki = 0; ki < ns; ++ki) {
         bool row_ok = true;
-        const auto *bi = reinterpret_cast<const double(*)[4]>(&bseg[size_t(ki) * 16]);
+        double bi[4][4], bo[4][4];
+        weight_bernstein(nodes, n, ki, bi);
         for (int ko = 0; ko < ns; ++ko) {
             if (nodes[ki + 1] == nodes[ki] || nodes[ko + 1] == nodes[ko]) {
                 // Zero-width segments are never interpolated on.
@@ -927,33 +951,96 @@ inline RingingData build_ringing_data(const Data &data, int max_k, const Margina
                 r.marginal_ok[size_t(ki) * ns + ko] = 1;
                 continue;
             }
-            const auto *bo = reinterpret_cast<const double(*)[4]>(&bseg[size_t(ko) * 16]);
+            weight_bernstein(nodes, n, ko, bo);
             double lo[4][4], hi[4][4];
-            detail::neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
-                detail::marginal_bounds(marginal(i, o), nm, l, h);
+            neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
+                marginal_bounds(marginal(i, o), nm, l, h);
             });
             // The envelope bound first (cheap); for an isotropic table it is
             // already the Bernstein bound of the (constant) marginal, which
             // the prover then refines by subdivision.
-            bool m_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
+            bool m_ok = cell_lower_bound(bi, bo, lo, hi) >= 0;
             if (!m_ok)
-                m_ok = prover.marginal(ki, ko);
+                m_ok = prover.marginal(ki, ko, bi, bo);
             r.marginal_ok[size_t(ki) * ns + ko] = m_ok;
             row_ok = row_ok && m_ok;
             bool a_ok = true;
-            for (int bin = 0; bin < bins && a_ok; ++bin) {
-                detail::neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
+            for (int bin = 0; bin < r.bins && a_ok; ++bin) {
+                neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
                     r.envelope_bounds(size_t(i) * n + o, bin, l, h);
                 });
-                a_ok = detail::cell_lower_bound(bi, bo, lo, hi) >= 0;
+                a_ok = cell_lower_bound(bi, bo, lo, hi) >= 0;
             }
             if (!a_ok)
-                a_ok = prover.azimuth(ki, ko);
+                a_ok = prover.azimuth(ki, ko, bi, bo);
             r.azimuth_ok[size_t(ki) * ns + ko] = a_ok;
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
     }
+}
+
+// Drops the envelopes that no query reads. The floor is built only on cells
+// not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so the
+// envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
+// [i - 2, i + 1], ko in [o - 2, o + 1] is not proved. Compacting copies the
+// kept blocks while the old ones are still held, at the peak of the load, so
+// it is done only where it frees at least half of the bytes: tables of a few
+// orders per pair whose cells are proved, whose envelopes (7 bytes a pair)
+// weigh as much as their coefficients (issue 6).
+inline void drop_unread_envelopes(RingingData &r, int n) {
+    const int ns = n - 1;
+    constexpr size_t G = RingingData::kGroup;
+    auto read = [&](size_t k) {
+        const int i = int(k / size_t(n)), o = int(k % size_t(n));
+        for (int ki = std::max(0, i - 2); ki <= std::min(ns - 1, i + 1); ++ki)
+            for (int ko = std::max(0, o - 2); ko <= std::min(ns - 1, o + 1); ++ko)
+                if (!r.azimuth_ok[size_t(ki) * ns + ko])
+                    return true;
+        return false;
+    };
+    auto block = [&](size_t k) -> size_t { return r.env_base[k / G] + r.env_at[k]; };
+    auto bytes = [&](size_t at) {
+        return RingingData::kHeader + 2 * size_t(r.bins >> r.env[at + 4]);
+    };
+    size_t kept = 0;
+    for (size_t k = 0; k < r.env_at.size(); ++k)
+        if (r.env_at[k] != RingingData::kNoEnvelope && read(k))
+            kept += bytes(block(k));
+    if (2 * kept > r.env.size())
+        return;
+    std::vector<int8_t> env(kept);
+    size_t at = 0;
+    for (size_t g = 0; g < r.env_base.size(); ++g) {
+        const size_t old_base = r.env_base[g];
+        r.env_base[g] = uint32_t(at);
+        for (size_t k = g * G; k < std::min(r.env_at.size(), (g + 1) * G); ++k) {
+            if (r.env_at[k] == RingingData::kNoEnvelope)
+                continue;
+            const size_t from = old_base + r.env_at[k];
+            if (!read(k)) {
+                r.env_at[k] = RingingData::kNoEnvelope;
+                continue;
+            }
+            const size_t len = bytes(from);
+            std::memcpy(env.data() + at, r.env.data() + from, len);
+            r.env_at[k] = uint16_t(at - r.env_base[g]);
+            at += len;
+        }
+    }
+    r.env.swap(env);
+}
+
+}  // namespace detail
+
+// Builds the envelopes and cell certificates of a table. `Data` is TableData
+// (templated so this header need not include table.hpp); `marginal(i, o)`
+// gives the max_k + 1 marginal coefficients of pair (i, o).
+template <typename Data, typename Marginal>
+inline RingingData build_ringing_data(const Data &data, int max_k, const Marginal &marginal) {
+    RingingData r = ringing_envelopes(data, max_k);
+    detail::prove_cells(data, max_k, marginal, r);
+    detail::drop_unread_envelopes(r, int(data.nodes.size()));
     return r;
 }
 

@@ -237,7 +237,6 @@ inline Table Table::from_data(TableData data, const std::string &name) {
 inline void Table::build_sampling_tables() {
     const int nm = max_k_ + 1;
     marg_.assign(size_t(n_) * n_ * nm, 0.0f);
-    cdf_.assign(size_t(n_) * n_ * nm, 0.0);
     for (int i = 0; i < n_; ++i)
         for (int o = 0; o < n_; ++o) {
             const auto &p = pair(i, o);
@@ -246,15 +245,6 @@ inline void Table::build_sampling_tables() {
             // Integrating over phi_d keeps the terms with s + d = 0: A[-j, j].
             for (int j = 0; j <= K && j < md; ++j)
                 m[j] = coeffs(p)[(K - j) * md + j];
-        }
-    std::vector<double> values(n_), cum(n_);
-    for (int i = 0; i < n_; ++i)
-        for (int j = 0; j < nm; ++j) {
-            for (int o = 0; o < n_; ++o)
-                values[o] = marginal(i, o)[j];
-            integrate_catmull_rom(nodes(), n_, values.data(), cum.data());
-            for (int o = 0; o < n_; ++o)
-                cdf_[(size_t(i) * n_ + o) * nm + j] = cum[o];
         }
     int nq = max_k_ + max_md_;
     recip_.assign(size_t((nq + 7) / 8 * 8 + 8), 0.0);
@@ -285,6 +275,20 @@ inline void Table::build_sampling_tables() {
         bucket_[b] = uint16_t(k);
     }
     ring_ = build_ringing_data(d_, max_k_, [this](int i, int o) { return marginal(i, o); });
+    // The CDF comes after the certificates: while they are proved the table
+    // holds every pair's envelope and the provers' scratch, afterwards only
+    // the envelopes a query reads (build_ringing_data), so the CDF is not
+    // part of the load's peak (issue 6).
+    cdf_.assign(size_t(n_) * n_ * nm, 0.0);
+    std::vector<double> values(n_), cum(n_);
+    for (int i = 0; i < n_; ++i)
+        for (int j = 0; j < nm; ++j) {
+            for (int o = 0; o < n_; ++o)
+                values[o] = marginal(i, o)[j];
+            integrate_catmull_rom(nodes(), n_, values.data(), cum.data());
+            for (int o = 0; o < n_; ++o)
+                cdf_[(size_t(i) * n_ + o) * nm + j] = cum[o];
+        }
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
     for (int k = 1; k < ring_.bins; ++k)
         edges_[size_t(k - 1)] = std::cos(kPi * k / ring_.bins);
