@@ -268,10 +268,10 @@ private:
             y *= k;
             w *= k;
         }
-        const double q = x * x + y * y, r = std::sqrt(q);
+        const double q = x * x + y * y, r = std::sqrt(q), inv_r = r > 0 ? 1.0 / r : 0.0;
         z = w / std::sqrt(q + w * w);
-        c = r > 0 ? x / r : 1.0;
-        s = r > 0 ? y / r : 0.0;
+        c = r > 0 ? x * inv_r : 1.0;
+        s = y * inv_r;
         return true;
     }
 
@@ -416,10 +416,12 @@ private:
                 continue;
             const int row = (oi + a) * n + oo;
             for (int b = b0; b < b1; ++b) {
+                // (A zero weight wo[b], at a node, is kept: it adds zeros,
+                // and testing it costs every pair a float compare.)
                 const TableData::Pair &p = pairs[row + b];
-                const T w = wi[a] * wo[b];
-                if (p.ms == 0 || w == T(0))
+                if (p.ms == 0)
                     continue;
+                const T w = wi[a] * wo[b];
                 const int k = int(p.ms / 2), m = int(p.md);
                 out[np++] = {coeffs + p.offset, k, m, row + b, w};
                 kmax = k > kmax ? k : kmax;
