@@ -670,15 +670,41 @@ void write_markdown(const std::string &path, const std::vector<Row> &rows, const
 
 }  // namespace
 
+// The instruction set the library was compiled for: the figures depend on
+// it (simd.hpp uses 32-byte vectors under AVX; FMA lets the compiler fuse).
+std::string target_isa() {
+    std::string isa =
+#if defined(__AVX512F__)
+        "AVX-512";
+#elif defined(__AVX2__)
+        "AVX2";
+#elif defined(__AVX__)
+        "AVX";
+#elif defined(__SSE2__) || defined(_M_X64)
+        "SSE2";
+#elif defined(__aarch64__)
+        "AArch64";
+#else
+        "generic";
+#endif
+#if defined(__FMA__)
+    isa += "+FMA";
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+    isa += ", " + std::to_string(fbsdf::simd::kVectorBytes) + "-byte vectors";
+#endif
+    return isa;
+}
+
 int main(int argc, char **argv) {
     Options o = parse(argc, argv);
     std::vector<Row> rows;
     std::vector<std::string> headers;
     std::printf("fbsdf_bench: %zu queries per run (plain reference: %zu), median of %d runs "
-                "(plain: %d), hardware threads %u, load average %s\n",
+                "(plain: %d), hardware threads %u, load average %s, compiled for %s\n",
                 o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
                 o.plain_runs > 0 ? o.plain_runs : o.runs, std::thread::hardware_concurrency(),
-                load_average().c_str());
+                load_average().c_str(), target_isa().c_str());
     if (o.budget.run_seconds > 0)
         std::printf("library runs: the first queries that take about %g s (warm-up estimate), "
                     "at least %zu\n",
