@@ -1,0 +1,17 @@
+// The library compiled for AVX2 + FMA (tests/avx/test_avx_paths.cpp is built
+// with -mavx2 -mfma, this file without): on a CPU without them the process
+// exits with 77, which ctest reports as skipped, before any AVX instruction.
+
+#define CATCH_CONFIG_RUNNER
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+
+int main(int argc, char **argv) {
+    __builtin_cpu_init();
+    if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
+        std::printf("SKIPPED: this CPU has no AVX2 + FMA\n");
+        return 77;
+    }
+    return Catch::Session().run(argc, argv);
+}
