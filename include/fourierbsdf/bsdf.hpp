@@ -737,10 +737,11 @@ private:
         T corr = T(0), dens;
         int start = 0, stop = n - 1;  // the proved stretch [start, stop] holding target
         if (!z.exact) {
-            const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
-            for (int k = 0; k + 1 < n; ++k) {
-                if (ok[k])
-                    continue;
+            const RingingData &rd = t_->ringing();
+            const uint16_t *cell = rd.unproved_ko.data();
+            for (uint32_t u = rd.unproved_at[size_t(z.seg)]; u < rd.unproved_at[size_t(z.seg) + 1];
+                 ++u) {
+                const int k = cell[u];
                 const T pk = cdf_at(z, k) + corr;
                 if (target < pk && k > start) {
                     stop = k;  // in the proved stretch [start, k]
@@ -811,10 +812,10 @@ private:
         z.total = cdf_at(z, n - 1);
         z.eps = T(0);
         if (!z.exact) {
-            const uint8_t *ok = t_->ringing().marginal_ok.data() + size_t(z.seg) * (n - 1);
-            for (int k = 0; k + 1 < n; ++k)
-                if (!ok[k])
-                    z.total += unproved_cell(z, k).corr;
+            const RingingData &rd = t_->ringing();
+            for (uint32_t u = rd.unproved_at[size_t(z.seg)]; u < rd.unproved_at[size_t(z.seg) + 1];
+                 ++u)
+                z.total += unproved_cell(z, rd.unproved_ko[u]).corr;
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {

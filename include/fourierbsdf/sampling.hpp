@@ -71,6 +71,12 @@ struct RingingData {
     std::vector<uint8_t> marginal_ok;   // per cell: marginal >= 0 proved
     std::vector<uint8_t> marginal_row_ok;  // per mu_i segment: every cell proved
     bool all_marginal_ok = true;
+    // The cells of marginal_ok == 0, row by row: row ki's are the ko in
+    // unproved_ko[unproved_at[ki] .. unproved_at[ki + 1]), ascending. The
+    // incident normaliser and the zenith search visit only these (a scan of
+    // the row's bytes cost every query O(n)).
+    std::vector<uint32_t> unproved_at;
+    std::vector<uint16_t> unproved_ko;
 
     // False for a pair without an envelope (it contributes nothing).
     bool envelope(size_t pair_index, EnvelopeView &v) const noexcept {
@@ -99,7 +105,8 @@ struct RingingData {
     }
     size_t memory_bytes() const noexcept {
         return env_at.size() * sizeof(uint16_t) + env_base.size() * sizeof(uint32_t) +
-               env.size() + azimuth_ok.size() + marginal_ok.size() + marginal_row_ok.size();
+               env.size() + azimuth_ok.size() + marginal_ok.size() + marginal_row_ok.size() +
+               unproved_at.size() * sizeof(uint32_t) + unproved_ko.size() * sizeof(uint16_t);
     }
 };
 // A group's blocks must stay within reach of 16-bit offsets.
@@ -978,6 +985,16 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
         r.marginal_row_ok[size_t(ki)] = row_ok;
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
     }
+    // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
+    r.unproved_at.assign(size_t(ns) + 1, 0);
+    r.unproved_ko.clear();
+    for (int ki = 0; ki < ns; ++ki) {
+        r.unproved_at[size_t(ki)] = uint32_t(r.unproved_ko.size());
+        for (int ko = 0; ko < ns; ++ko)
+            if (!r.marginal_ok[size_t(ki) * ns + ko])
+                r.unproved_ko.push_back(uint16_t(ko));
+    }
+    r.unproved_at[size_t(ns)] = uint32_t(r.unproved_ko.size());
 }
 
 // Drops the envelopes that no query reads. The floor is built only on cells

@@ -225,22 +225,45 @@ inline PositiveCubic<T> positive_cubic(T f0, T f1, T d0, T d1) noexcept {
                 cuts[nc++] = r[k];
         cuts[nc] = T(1);
     }
-    // Roots of p: bisection on each monotone piece with a sign change.
+    // Roots of p: on each monotone piece with a sign change, Newton steps
+    // kept inside the bracket [lo, hi] that holds the piece's one root
+    // (bisection where a step would leave it). A handful of iterations where
+    // plain bisection takes one per mantissa bit, each a branch the predictor
+    // cannot learn: on a table whose marginal rings (a rough dielectric) this
+    // was most of every query's incident normaliser.
+    constexpr T eps = std::numeric_limits<T>::epsilon();
     T roots[3];
     int nroot = 0;
     for (int k = 0; k < nc; ++k) {
         T lo = cuts[k], hi = cuts[k + 1];
-        T plo = pc.value(lo), phi = pc.value(hi);
-        if ((plo < T(0)) == (phi < T(0)))
+        const T plo = pc.value(lo), phi = pc.value(hi);
+        const bool neg_lo = plo < T(0);
+        if (neg_lo == (phi < T(0)))
             continue;
-        for (int it = 0; it < 100 && hi - lo > std::numeric_limits<T>::epsilon(); ++it) {
-            const T mid = T(0.5) * (lo + hi);
-            if ((pc.value(mid) < T(0)) == (plo < T(0)))
-                lo = mid;
+        T x = lo + (hi - lo) * (plo / (plo - phi));  // regula falsi start
+        for (int it = 0; it < 100; ++it) {
+            if (!(x > lo && x < hi))
+                x = T(0.5) * (lo + hi);
+            const T px = pc.value(x);
+            if (px == T(0))
+                break;
+            if ((px < T(0)) == neg_lo)
+                lo = x;
             else
-                hi = mid;
+                hi = x;
+            if (hi - lo <= eps) {
+                x = T(0.5) * (lo + hi);
+                break;
+            }
+            const T dp = pc.d0 + x * (T(2) * pc.c2 + x * (T(3) * pc.c3));
+            const T step = dp != T(0) ? px / dp : T(0);
+            if (!(std::abs(step) > eps * T(0.5))) {
+                x = x - step;
+                break;
+            }
+            x -= step;
         }
-        roots[nroot++] = T(0.5) * (lo + hi);
+        roots[nroot++] = std::min(cuts[k + 1], std::max(cuts[k], x));
     }
     // Positive intervals between consecutive roots.
     T start = T(0);
