@@ -257,7 +257,9 @@ inline PositiveCubic<T> positive_cubic(T f0, T f1, T d0, T d1) noexcept {
             }
             const T dp = pc.d0 + x * (T(2) * pc.c2 + x * (T(3) * pc.c3));
             const T step = dp != T(0) ? px / dp : T(0);
-            if (!(std::abs(step) > eps * T(0.5))) {
+            // Converged: Newton's next step would be far smaller still (near the
+            // root rounding noise in p, not the root, sets the steps).
+            if (!(std::abs(step) > T(16) * eps)) {
                 x = x - step;
                 break;
             }
