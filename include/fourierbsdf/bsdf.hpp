@@ -737,11 +737,10 @@ private:
         T corr = T(0), dens;
         int start = 0, stop = n - 1;  // the proved stretch [start, stop] holding target
         if (!z.exact) {
-            const RingingData &rd = t_->ringing();
-            const uint16_t *cell = rd.unproved_ko.data();
-            for (uint32_t u = rd.unproved_at[size_t(z.seg)]; u < rd.unproved_at[size_t(z.seg) + 1];
-                 ++u) {
-                const int k = cell[u];
+            const uint16_t *cell, *last;
+            t_->ringing().unproved(z.seg, cell, last);
+            for (; cell != last; ++cell) {
+                const int k = *cell;
                 const T pk = cdf_at(z, k) + corr;
                 if (target < pk && k > start) {
                     stop = k;  // in the proved stretch [start, k]
@@ -812,10 +811,10 @@ private:
         z.total = cdf_at(z, n - 1);
         z.eps = T(0);
         if (!z.exact) {
-            const RingingData &rd = t_->ringing();
-            for (uint32_t u = rd.unproved_at[size_t(z.seg)]; u < rd.unproved_at[size_t(z.seg) + 1];
-                 ++u)
-                z.total += unproved_cell(z, rd.unproved_ko[u]).corr;
+            const uint16_t *cell, *last;
+            t_->ringing().unproved(z.seg, cell, last);
+            for (; cell != last; ++cell)
+                z.total += unproved_cell(z, *cell).corr;
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {
@@ -922,8 +921,6 @@ private:
         fl.active = fl.mass > T(0);
     }
 
-    // What pdf() needs of the floor: its value at phi and its mass (the same
-    // sums as azimuth_floor, without the running integral).
     // The envelope bin of phi_d. An even (isotropic) series folds phi_d into
     // [0, pi], where cos decreases: the bin is the number of inner bin edges
     // whose cosine is >= cos phi_d, no atan2 needed (Table::floor_edges).
@@ -941,7 +938,9 @@ private:
             phi += T(kTwoPi);
         return detail::floor_bin(phi, false, rd.bins, floor_width());
     }
-    void floor_at(const detail::PairRef<T> *pr, int np, int b, T &e, T &mass) const noexcept {
+    // What pdf() needs of the floor: its value in bin `bin` and its mass (the
+    // same sums as azimuth_floor, without the running integral).
+    void floor_at(const detail::PairRef<T> *pr, int np, int bin, T &e, T &mass) const noexcept {
         T L[2 * kEnvelopeBinsPerPi];
         const int bins = floor_lower_bounds(pr, np, L);
         const bool sym = t_->ringing().symmetric;
@@ -950,7 +949,7 @@ private:
         for (int b = 0; b < bins; ++b)
             sum += L[b] < T(0) ? -L[b] : T(0);
         mass = (sym ? T(2) : T(1)) * sum * width;
-        e = mass > T(0) && L[b] < T(0) ? -L[b] : T(0);
+        e = mass > T(0) && L[bin] < T(0) ? -L[bin] : T(0);
     }
 
     // a_0 = g(mu_o) / 2 pi: the constant term of the azimuthal series.

@@ -14,19 +14,32 @@
 
 namespace fbsdf {
 
+// out[d] = e^{-2 pi i d r / m} for d < count: exact values every 64 steps,
+// a rotation recurrence between (no trig call per term). FFT's twiddles
+// (r = 1) and SeriesMinimum's twists (sampling.hpp).
+inline void unit_root_powers(size_t r, size_t m, size_t count, std::complex<double> *out) {
+    const double step = -kTwoPi * double(r % m) / double(m);
+    const double sc = std::cos(step), ss = std::sin(step);
+    for (size_t d0 = 0; d0 < count; d0 += 64) {
+        const double a = -kTwoPi * double(d0 * r % m) / double(m);
+        double wc = std::cos(a), ws = std::sin(a);
+        for (size_t d = d0; d < d0 + 64 && d < count; ++d) {
+            out[d] = std::complex<double>(wc, ws);
+            // In real arithmetic: std::complex multiplication goes through
+            // the NaN-checking __muldc3 unless -ffast-math.
+            const double c = wc * sc - ws * ss;
+            ws = wc * ss + ws * sc;
+            wc = c;
+        }
+    }
+}
+
 class FFT {
 public:
     FFT() = default;
     // n: a power of two >= 1.
     explicit FFT(size_t n) : n_(n), tw_(n / 2 > 0 ? n / 2 : 1) {
-        for (size_t k = 0; k < n / 2; k += 64) {
-            double a = -kTwoPi * double(k) / double(n);
-            std::complex<double> w(std::cos(a), std::sin(a));
-            const std::complex<double> step(std::cos(-kTwoPi / double(n)),
-                                            std::sin(-kTwoPi / double(n)));
-            for (size_t j = k; j < k + 64 && j < n / 2; ++j, w *= step)
-                tw_[j] = w;
-        }
+        unit_root_powers(1, n, n / 2, tw_.data());
     }
     size_t size() const noexcept { return n_; }
 

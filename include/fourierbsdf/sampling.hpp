@@ -77,6 +77,11 @@ struct RingingData {
     // the row's bytes cost every query O(n)).
     std::vector<uint32_t> unproved_at;
     std::vector<uint16_t> unproved_ko;
+    // Row ki's unproved cells as [first, last).
+    void unproved(int ki, const uint16_t *&first, const uint16_t *&last) const noexcept {
+        first = unproved_ko.data() + unproved_at[size_t(ki)];
+        last = unproved_ko.data() + unproved_at[size_t(ki) + 1];
+    }
 
     // False for a pair without an envelope (it contributes nothing).
     bool envelope(size_t pair_index, EnvelopeView &v) const noexcept {
@@ -430,20 +435,10 @@ private:
         const double ti = conj ? -t.imag() : t.imag();
         return {x.real() * t.real() - x.imag() * ti, x.real() * ti + x.imag() * t.real()};
     }
-    // t_d = e^{-2 pi i d r / M}, d < md: exact every 64 steps, a rotation
-    // recurrence between (as FFT's twiddles).
+    // t_d = e^{-2 pi i d r / M}, d < md.
     void twist(size_t r, std::vector<std::complex<double>> &t) const {
         t.resize(size_t(std::max(md_, 1)));
-        const double step = -kTwoPi * double(r % M_) / double(M_);
-        const std::complex<double> rot(std::cos(step), std::sin(step));
-        for (size_t d0 = 0; d0 < size_t(md_); d0 += 64) {
-            const double a = -kTwoPi * double(d0 * r % M_) / double(M_);
-            std::complex<double> w(std::cos(a), std::sin(a));
-            for (size_t d = d0; d < d0 + 64 && d < size_t(md_); ++d) {
-                t[d] = w;
-                w = rotate(w, rot, false);
-            }
-        }
+        unit_root_powers(r, M_, size_t(md_), t.data());
     }
     void even(const double *c, int ku, const std::vector<std::complex<double>> &tu, int kv,
               const std::vector<std::complex<double>> &tv) {
@@ -947,7 +942,11 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
     SeriesMinimum grid;
     CellProver<Data, Marginal> prover(data, max_k, marginal, grid);
     r.all_marginal_ok = true;
+    // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
+    r.unproved_at.assign(size_t(ns) + 1, 0);
+    r.unproved_ko.clear();
     for (int ki = 0; ki < ns; ++ki) {
+        r.unproved_at[size_t(ki)] = uint32_t(r.unproved_ko.size());
         bool row_ok = true;
         double bi[4][4], bo[4][4];
         weight_bernstein(nodes, n, ki, bi);
@@ -970,6 +969,8 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
             if (!m_ok)
                 m_ok = prover.marginal(ki, ko, bi, bo);
             r.marginal_ok[size_t(ki) * ns + ko] = m_ok;
+            if (!m_ok)
+                r.unproved_ko.push_back(uint16_t(ko));
             row_ok = row_ok && m_ok;
             bool a_ok = true;
             for (int bin = 0; bin < r.bins && a_ok; ++bin) {
@@ -984,15 +985,6 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
-    }
-    // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
-    r.unproved_at.assign(size_t(ns) + 1, 0);
-    r.unproved_ko.clear();
-    for (int ki = 0; ki < ns; ++ki) {
-        r.unproved_at[size_t(ki)] = uint32_t(r.unproved_ko.size());
-        for (int ko = 0; ko < ns; ++ko)
-            if (!r.marginal_ok[size_t(ki) * ns + ko])
-                r.unproved_ko.push_back(uint16_t(ko));
     }
     r.unproved_at[size_t(ns)] = uint32_t(r.unproved_ko.size());
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -144,23 +145,26 @@ private:
     std::vector<double> edges_;
     std::vector<float> edges_f_;
     std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
+
+    // The double or the float copy of a table kept in both types.
+    template <typename T>
+    static const T *in_type(const std::vector<double> &d, const std::vector<float> &f) noexcept {
+        static_assert(std::is_same<T, double>::value || std::is_same<T, float>::value,
+                      "float or double");
+        if constexpr (std::is_same<T, double>::value)
+            return d.data();
+        else
+            return f.data();
+    }
 };
 
-template <>
-inline const double *Table::reciprocals<double>() const noexcept {
-    return recip_.data();
+template <typename T>
+inline const T *Table::reciprocals() const noexcept {
+    return in_type<T>(recip_, recip_f_);
 }
-template <>
-inline const float *Table::reciprocals<float>() const noexcept {
-    return recip_f_.data();
-}
-template <>
-inline const double *Table::floor_edges<double>() const noexcept {
-    return edges_.data();
-}
-template <>
-inline const float *Table::floor_edges<float>() const noexcept {
-    return edges_f_.data();
+template <typename T>
+inline const T *Table::floor_edges() const noexcept {
+    return in_type<T>(edges_, edges_f_);
 }
 
 inline Table Table::from_data(TableData data, const std::string &name) {
