@@ -34,7 +34,12 @@ struct PlainSample {
 template <typename T>
 class PlainBSDF {
 public:
-    explicit PlainBSDF(const fbsdf::Table &table) : d_(table.data()), n_(table.node_count()) {
+    PlainBSDF(const PlainBSDF &) = delete;  // d_ may refer to own_
+    PlainBSDF &operator=(const PlainBSDF &) = delete;
+    // (An f16 table's coefficients are widened into a copy of its arrays.)
+    explicit PlainBSDF(const fbsdf::Table &table)
+        : own_(table.f16() ? table.float_data() : fbsdf::TableData()),
+          d_(table.f16() ? own_ : table.data()), n_(table.node_count()) {
         for (const auto &p : d_.pairs) {
             kmax_ = std::max(kmax_, int(p.ms / 2));
             mdmax_ = std::max(mdmax_, int(p.md));
@@ -375,6 +380,7 @@ private:
         return s;
     }
 
+    fbsdf::TableData own_;
     const fbsdf::TableData &d_;
     int n_, kmax_ = 0, mdmax_ = 0, nm_ = 1;
     std::vector<double> marg_, cdf_;

@@ -84,14 +84,14 @@ if(TARGET fbsdf)
     add_dependencies(fbsdf_tests fbsdf)
 endif()
 
-# The query paths compiled for AVX2 + FMA (simd.hpp's 32-byte vectors, fused
-# multiply-adds), which the default flags never build: only the test file gets
+# The query paths compiled for AVX2 + FMA + F16C (simd.hpp's 32-byte vectors,
+# fused multiply-adds, binary16 conversions), which the default flags never build: only the test file gets
 # the flags, so that main can skip (exit 77) on a CPU without them.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     add_executable(fbsdf_avx_tests ${CMAKE_CURRENT_SOURCE_DIR}/avx/main.cpp
         ${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp)
     set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp PROPERTIES
-        COMPILE_OPTIONS "-mavx2;-mfma")
+        COMPILE_OPTIONS "-mavx2;-mfma;-mf16c")
     target_include_directories(fbsdf_avx_tests PRIVATE ${fourierbsdf_SOURCE_DIR}/bench)
     target_link_libraries(fbsdf_avx_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings
         Catch2::Catch2)

@@ -142,8 +142,10 @@ TEST_CASE("fbsdf f16 round trip is stable and within the stated error", "[format
     REQUIRE(fbsdf::encode_fbsdf(r, o) == bytes);  // f16 -> float -> f16 is exact
     // Per coefficient: |a - h(a)| <= 2^-11 |a| + 2^-25 (docs/format.md 5.4).
     REQUIRE(r.coeff_count() == t.coeff_count());
+    REQUIRE(r.f16());  // kept as binary16 (LoadOptions::keep_f16)
+    const std::vector<float> rc = r.float_data().coeffs;
     for (size_t k = 0; k < t.coeff_count(); ++k) {
-        double a = t.data().coeffs[k], h = r.data().coeffs[k];
+        double a = t.data().coeffs[k], h = rc[k];
         REQUIRE(std::abs(a - h) <= std::ldexp(std::abs(a), -11) + std::ldexp(1.0, -25));
     }
     // Per node pair and azimuth: |F16 - F32| <= 2^-11 sum|A| + 2^-25 N.

@@ -145,13 +145,19 @@ TEST_CASE("fbsdf round trips for every precision x sampling tables x shape", "[f
                         REQUIRE(bytes.size() == fbsdf::fbsdf_bytes(t, prec, samp));
                         const std::string path = out_path("reader_rt.fbsdf");
                         fbsdf::save_fbsdf(t, path, o);
-                        for (const fbsdf::Table &r : {decode(bytes), fbsdf::Table::load(path)}) {
-                            // Coefficients bit-exact: those of the table, or their f16 roundings.
+                        fbsdf::LoadOptions widen;
+                        widen.keep_f16 = false;
+                        for (const fbsdf::Table &r :
+                             {decode(bytes), fbsdf::Table::load(path),
+                              fbsdf::decode_fbsdf(bytes.data(), bytes.size(), "mem", widen)}) {
+                            // Coefficients bit-exact: those of the table, or their f16
+                            // roundings (held as binary16 unless widened).
                             const std::vector<float> want = as_stored(t, prec);
                             REQUIRE(r.coeff_count() == want.size());
+                            const std::vector<float> rc = r.float_data().coeffs;
                             size_t differ = 0;
                             for (size_t k = 0; k < want.size(); ++k)
-                                differ += bits(r.data().coeffs[k]) != bits(want[k]);
+                                differ += bits(rc[k]) != bits(want[k]);
                             REQUIRE(differ == 0);
                             if (prec == fbsdf::Precision::f32)
                                 REQUIRE(r.data().coeffs == t.data().coeffs);

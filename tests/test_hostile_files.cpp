@@ -508,13 +508,19 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
 // bytes of pair entry, marginal, CDF and envelope, weighs as much as their
 // coefficients) and those of a few hundred orders (the certificates'
 // transforms). No allowance grows with the orders.
-void report_load_peak(const std::string &label, const std::string &path, double float_size = 0) {
+// `float_size` > 0: the file is f16 and loaded widened to float (keep_f16
+// false), so the bound is that of the f32 file. `grid` > 0 adds that many
+// bytes to the bound (see the .fbsdf cases).
+void report_load_peak(const std::string &label, const std::string &path, double float_size = 0,
+                      double grid = 0) {
     const long long size = (long long)read_file(path).size();
     long long peak = 0, kept = 0;
     int orders = 0;
     {
+        fbsdf::LoadOptions options;
+        options.keep_f16 = !(float_size > 0);
         PeakMeter meter;
-        fbsdf::Table t = fbsdf::Table::load(path);
+        fbsdf::Table t = fbsdf::Table::load(path, options);
         peak = meter.peak();
         kept = (long long)t.memory_bytes();
         orders = t.max_order_s() + t.max_order_d();
@@ -526,7 +532,7 @@ void report_load_peak(const std::string &label, const std::string &path, double 
     const double reference = float_size > 0 ? float_size : double(size);
     INFO(label << ": peak " << peak << " B, kept " << kept << " B, reference size " << reference
                 << " B, orders " << orders);
-    CHECK(double(peak) <= 1.5 * reference + 65536.0);
+    CHECK(double(peak) <= 1.5 * reference + 65536.0 + grid);
 }
 }  // namespace
 
@@ -860,25 +866,59 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
         {"fbsdf iso RGB 58 x 170 f32", 29, 3, 0, 170, false, fbsdf::Precision::f32},
         {"fbsdf iso RGB 58 x 170 f16", 29, 3, 0, 170, false, fbsdf::Precision::f16},
         {"fbsdf iso Y 114 x 92 sparse f32", 57, 1, 0, 92, true, fbsdf::Precision::f32},
+        {"fbsdf iso Y 114 x 92 sparse f16", 57, 1, 0, 92, true, fbsdf::Precision::f16},
         {"fbsdf aniso RGB 58, 9 x 172 f16", 29, 3, 4, 172, false, fbsdf::Precision::f16},
+        {"fbsdf iso Y 200 x 4 f16", 100, 1, 0, 4, false, fbsdf::Precision::f16},
+        {"fbsdf aniso Y 100, 5 x 2 sparse f16", 50, 1, 2, 2, true, fbsdf::Precision::f16},
     };
-    for (const Case &c : cases) {
+    // The last two have a few orders per pair. A table holds, per node pair
+    // and whatever the file stores, its 8-byte entry, the marginal (K + 1
+    // floats) and its CDF (K + 1 doubles); SCATFUN files store a dense CDF
+    // too, .fbsdf files store only the non-empty row ranges and
+    // coefficients. There the bound allows for those dense tables.
+    const size_t tiny_from = 5;
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+        const Case &c = cases[k];
         const std::string path = out_dir() + "/load_peak.fbsdf";
         fbsdf::FbsdfOptions opt;
         opt.precision = c.prec;
         const fbsdf::Table t =
             fbsdf::Table::from_data(sized_table(c.n_half, c.channels, c.K, c.md, c.sparse));
         fbsdf::save_fbsdf(t, path, opt);
-        // An f16 file is held as float: its bound is that of the f32 file.
-        double float_size = 0;
+        const double n = t.node_count(),
+                     grid = k >= tiny_from ? n * n * (8.0 + 12.0 * (c.K + 1)) : 0.0;
+        // Kept as binary16 (the default): bounded by the file's own size.
+        report_load_peak(c.label, path, 0, grid);
         if (c.prec == fbsdf::Precision::f16) {
+            // Widened to float: bounded by the size of the f32 file.
             fbsdf::FbsdfOptions f32 = opt;
             f32.precision = fbsdf::Precision::f32;
             const std::string p32 = out_dir() + "/load_peak_f32.fbsdf";
             fbsdf::save_fbsdf(t, p32, f32);
-            float_size = double(read_file(p32).size());
+            const double float_size = double(read_file(p32).size());
             std::remove(p32.c_str());
+            report_load_peak(std::string(c.label) + " widened", path, float_size, grid);
         }
-        report_load_peak(c.label, path, float_size);
+    }
+    // The reference files as .fbsdf: most of their pairs hold a few orders,
+    // so they get the allowance for the dense per-pair tables too.
+    const std::string shared = FBSDF_SHARED_DATA_DIR;
+    for (const char *f : {"roughgold_alpha_0.2", "coated_gold", "rough_dielectric",
+                          "aniso_gold_rgb_a0.2_0.4"}) {
+        const std::string source = shared + "/" + f + ".bsdf";
+        if (!std::ifstream(source).good()) {
+            WARN("shared data absent, not measured: " << source);
+            continue;
+        }
+        const fbsdf::Table t = fbsdf::Table::load(source);
+        const double n = t.node_count(), grid = n * n * (8.0 + 12.0 * (t.max_order_s() + 1));
+        for (fbsdf::Precision prec : {fbsdf::Precision::f32, fbsdf::Precision::f16}) {
+            const std::string path = out_dir() + "/load_peak_ref.fbsdf";
+            fbsdf::FbsdfOptions opt;
+            opt.precision = prec;
+            fbsdf::save_fbsdf(t, path, opt);
+            report_load_peak(std::string(f) + ".fbsdf " + fbsdf::precision_name(prec), path, 0,
+                             grid);
+        }
     }
 }

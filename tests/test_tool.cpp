@@ -129,6 +129,14 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     CHECK(out.find("\"channels\": 3") != std::string::npos);
     CHECK(out.find("\"max_order_s\": " + std::to_string(table.max_order_s())) != std::string::npos);
     CHECK(out.find("\"version\": 2") != std::string::npos);
+    CHECK(out.find("\"coefficient_storage\": \"f32\"") != std::string::npos);
+    // An f16 .fbsdf file is held as binary16.
+    const std::string f16_path = out_path("tool_aniso_f16.fbsdf");
+    fbsdf::FbsdfOptions f16;
+    f16.precision = fbsdf::Precision::f16;
+    fbsdf::save_fbsdf(table, f16_path, f16);
+    REQUIRE(run_tool("info", "info \"" + f16_path + "\" --json", "", out) == 0);
+    CHECK(out.find("\"coefficient_storage\": \"f16\"") != std::string::npos);
     CHECK(run_tool("info", "eval \"" + path + "\"", "1 2 3\n", out) != 0);
     CHECK(run_tool("info", "sample \"" + path + "\"", "1 2 3 x 5\n", out) != 0);
     CHECK(run_tool("info", "eval \"" + out_path("does_not_exist.bsdf") + "\"", "", out) != 0);

@@ -131,6 +131,7 @@ int cmd_info(int argc, char **argv) {
         std::printf("  \"pairs\": %zu,\n", d.pairs.size());
         std::printf("  \"nonempty_pairs\": %zu,\n", nonempty_pairs(t));
         std::printf("  \"coefficients\": %zu,\n", t.coeff_count());
+        std::printf("  \"coefficient_storage\": \"%s\",\n", t.f16() ? "f16" : "f32");
         std::printf("  \"bytes\": %llu,\n", k.bytes);
         std::printf("  \"memory_bytes\": %zu,\n", t.memory_bytes());
         std::printf("  \"scatfun_bytes\": %llu,\n",
@@ -152,6 +153,7 @@ int cmd_info(int argc, char **argv) {
         std::printf("alpha         %.9g %.9g\n", double(d.alpha[0]), double(d.alpha[1]));
         std::printf("pairs         %zu (%zu non-empty)\n", d.pairs.size(), nonempty_pairs(t));
         std::printf("coefficients  %zu\n", t.coeff_count());
+        std::printf("storage       %s in memory\n", t.f16() ? "f16 (binary16)" : "f32");
         std::printf("bytes         %llu (file), %zu (in memory)\n", k.bytes, t.memory_bytes());
         std::printf("same table    %llu as SCATFUN v%d, %llu as .fbsdf f32, %llu as .fbsdf f16\n",
                     static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)),

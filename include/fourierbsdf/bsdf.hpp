@@ -70,11 +70,18 @@ namespace detail {
 // Catmull-Rom weights.
 template <typename T>
 struct PairRef {
-    const float *p;  // channel 0, row s = -K, column 0
+    // Channel 0, row s = -K, column 0: float or binary16 (uint16_t) values,
+    // as the table holds them; the functions templated on the storage type
+    // S read them.
+    const void *p;
     int K, md;
     int index;  // i * n + o: its envelope and marginal
     T w;
     int stride() const noexcept { return (2 * K + 1) * md; }  // between channels
+    template <typename S>
+    const S *coeffs() const noexcept {
+        return static_cast<const S *>(p);
+    }
 };
 constexpr int kChunk = 256;  // orders in phi_d processed per block
 constexpr int kTrigTable = 2048;  // entries of the per-s trig block (anisotropic tables)
@@ -305,7 +312,7 @@ private:
         if (!np)
             return f.valid ? lobe_only(f) : T(0);
         T h = T(0);
-        series_values<1>(pr, np, K, md, f, &h);
+        series_channels<1>(pr, np, K, md, f, &h);
         if (!incident_weights(f.ci, f.si, z))
             return T(0);
         return density(z, pr, np, so, f, h);
@@ -408,7 +415,10 @@ private:
         const int a0 = std::max(0, -oi), a1 = std::min(4, n - oi);
         const int b0 = std::max(0, -oo), b1 = std::min(4, n - oo);
         const TableData &d = t_->data();
-        const float *coeffs = d.coeffs.data();
+        const bool f16 = d.f16();
+        const char *coeffs = f16 ? reinterpret_cast<const char *>(d.coeffs_f16.data())
+                                 : reinterpret_cast<const char *>(d.coeffs.data());
+        const size_t bytes = f16 ? sizeof(uint16_t) : sizeof(float);
         const TableData::Pair *pairs = d.pairs.data();
         int np = 0, kmax = 0, mdmax = 0;
         for (int a = a0; a < a1; ++a) {
@@ -423,7 +433,7 @@ private:
                     continue;
                 const T w = wi[a] * wo[b];
                 const int k = int(p.ms / 2), m = int(p.md);
-                out[np++] = {coeffs + p.offset, k, m, row + b, w};
+                out[np++] = {coeffs + p.offset * bytes, k, m, row + b, w};
                 kmax = k > kmax ? k : kmax;
                 mdmax = m > mdmax ? m : mdmax;
             }
@@ -436,9 +446,18 @@ private:
     void series(const detail::PairRef<T> *pr, int np, int K, int md, const detail::Frame<T> &f,
                 T *raw) const noexcept {
         if (t_->channels() == 3)
-            series_values<3>(pr, np, K, md, f, raw);
+            series_channels<3>(pr, np, K, md, f, raw);
         else
-            series_values<1>(pr, np, K, md, f, raw);
+            series_channels<1>(pr, np, K, md, f, raw);
+    }
+    // The first C channels, for the table's coefficient storage.
+    template <int C>
+    void series_channels(const detail::PairRef<T> *pr, int np, int K, int md,
+                         const detail::Frame<T> &f, T *raw) const noexcept {
+        if (t_->f16())
+            series_values<C, uint16_t>(pr, np, K, md, f, raw);
+        else
+            series_values<C, float>(pr, np, K, md, f, raw);
     }
 
     // cos(k x), sin(k x) for k = 0..K by rotation from cos x, sin x.
@@ -462,11 +481,11 @@ private:
     // read once for all channels. cos / sin(d phi_d) come from the query's
     // cos phi_d, sin phi_d by rotation (no trig call), in blocks of kChunk
     // orders so that the tables stay on the stack.
-    template <int C>
+    template <int C, typename S>
     void series_values(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Frame<T> &f, T *out) const noexcept {
         if (K == 0 && md <= detail::kChunk)
-            return cosine_values<C>(pr, np, md, f, out);
+            return cosine_values<C, S>(pr, np, md, f, out);
         using detail::kChunk;
         using P = simd::pack8<T>;
         alignas(64) T cd[kChunk], sd[kChunk];
@@ -519,14 +538,15 @@ private:
                 const P w = simd::splat8<T>(p.w);
                 if (p.K == 0) {
                     P v[C];
-                    row_dot<C>(p.p + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
+                    row_dot<C>(p.template coeffs<S>() + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
                     for (int c = 0; c < C; ++c)
                         acc[c] += w * v[c];
                     continue;
                 }
                 for (int s = -p.K; s <= p.K; ++s) {
                     P v[C];
-                    row_dot<C>(p.p + (s + p.K) * p.md + d0, p.stride(), m, tab + (s + K) * len8, v);
+                    row_dot<C>(p.template coeffs<S>() + (s + p.K) * p.md + d0, p.stride(), m,
+                               tab + (s + K) * len8, v);
                     for (int c = 0; c < C; ++c)
                         acc[c] += w * v[c];
                 }
@@ -543,7 +563,7 @@ private:
     // eight double lanes, two operations per lane where the rotation takes
     // six (it also needs the sines); its error grows like (d / 8)^2 ulp of
     // double, below 1e-12 for d < kChunk.
-    template <int C>
+    template <int C, typename S>
     void cosine_values(const detail::PairRef<T> *pr, int np, int md, const detail::Frame<T> &f,
                        T *out) const noexcept {
         using P = simd::pack8<T>;
@@ -566,7 +586,7 @@ private:
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
             P v[C];
-            row_dot<C>(p.p, p.md, p.md, cd, v);
+            row_dot<C>(p.template coeffs<S>(), p.md, p.md, cd, v);
             const P w = simd::splat8<T>(p.w);
             for (int c = 0; c < C; ++c)
                 acc[c] += w * v[c];
@@ -581,8 +601,8 @@ private:
     // compiler keeps in memory). The last partial block is the window
     // [m - 8, m) with the already summed entries masked out: every read stays
     // inside the row.
-    template <int C>
-    FBSDF_INLINE static void row_dot(const float *row, int stride, int m, const T *t,
+    template <int C, typename S>
+    FBSDF_INLINE static void row_dot(const S *row, int stride, int m, const T *t,
                                      simd::pack8<T> v[C]) noexcept {
         static_assert(C == 1 || C == 3, "one or three channels");
         using P = simd::pack8<T>;
@@ -593,12 +613,12 @@ private:
             alignas(64) T x[C][8] = {};
             for (int j = 0; j < m; ++j)
                 for (int c = 0; c < C; ++c)
-                    x[c][j] = T(row[c * stride + j]) * t[j];
+                    x[c][j] = T(as_float(row[c * stride + j])) * t[j];
             for (int c = 0; c < C; ++c)
                 v[c] = simd::load8t<T>(x[c]);
             return;
         }
-        const float *r1 = row + stride, *r2 = row + 2 * stride;
+        const S *r1 = row + stride, *r2 = row + 2 * stride;
         P a0 = simd::zero8<T>(), a1 = a0, a2 = a0;
         int d = 0;
         for (; d + 8 <= m; d += 8) {
@@ -632,30 +652,45 @@ private:
     // Returns the number of coefficients (zero padded to a multiple of 8).
     int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Incident<T> &z, T *re, T *im) const noexcept {
+        return t_->f16() ? azimuth_series<uint16_t>(pr, np, K, md, z, re, im)
+                         : azimuth_series<float>(pr, np, K, md, z, re, im);
+    }
+    template <typename S>
+    int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
+                       const detail::Incident<T> &z, T *re, T *im) const noexcept {
+        using P = simd::pack8<T>;
         const int nq = K + md, nq8 = (nq + 7) & ~7;
         std::fill(re, re + nq8, T(0));
         if (K == 0) {
             for (int k = 0; k < np; ++k)
-                axpy(re, pr[k].p, pr[k].w, pr[k].md);
+                axpy(re, pr[k].template coeffs<S>(), pr[k].w, pr[k].md);
             return nq8;
         }
         std::fill(im, im + nq8, T(0));
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
             for (int s = -p.K; s <= p.K; ++s) {
-                const float *row = p.p + (s + p.K) * p.md;
+                const S *row = p.template coeffs<S>() + (s + p.K) * p.md;
                 const T ca = p.w * z.c2[s < 0 ? -s : s];
                 const T sa = p.w * (s < 0 ? -z.s2[-s] : z.s2[s]);
                 int j = 0;
                 // q = s + j < 0 only for the first -s columns.
                 for (; j < p.md && s + j < 0; ++j) {
-                    re[-(s + j)] += T(row[j]) * ca;
-                    im[-(s + j)] -= T(row[j]) * sa;
+                    const T x = T(as_float(row[j]));
+                    re[-(s + j)] += x * ca;
+                    im[-(s + j)] -= x * sa;
                 }
                 T *rq = re + s, *iq = im + s;
+                const P c8 = simd::splat8<T>(ca), s8 = simd::splat8<T>(sa);
+                for (; j + 8 <= p.md; j += 8) {
+                    const P x = simd::load8<T>(row + j);
+                    simd::store8<T>(rq + j, simd::load8t<T>(rq + j) + x * c8);
+                    simd::store8<T>(iq + j, simd::load8t<T>(iq + j) + x * s8);
+                }
                 for (; j < p.md; ++j) {
-                    rq[j] += T(row[j]) * ca;
-                    iq[j] += T(row[j]) * sa;
+                    const T x = T(as_float(row[j]));
+                    rq[j] += x * ca;
+                    iq[j] += x * sa;
                 }
             }
         }
@@ -955,6 +990,11 @@ private:
     // a_0 = g(mu_o) / 2 pi: the constant term of the azimuthal series.
     T constant_term(const detail::PairRef<T> *pr, int np, const detail::Incident<T> &z) const
         noexcept {
+        return t_->f16() ? constant_term<uint16_t>(pr, np, z) : constant_term<float>(pr, np, z);
+    }
+    template <typename S>
+    T constant_term(const detail::PairRef<T> *pr, int np, const detail::Incident<T> &z) const
+        noexcept {
         // M_j = A[-j, j] (Table's marginal), read from the pair's own rows,
         // which the series has just brought into the cache; the marginal
         // table's further entries (j > K or j >= md) are zeros.
@@ -964,7 +1004,7 @@ private:
             const int nj = std::min(p.K + 1, p.md);
             T v = T(0);
             for (int j = 0; j < nj; ++j)
-                v += T(p.p[(p.K - j) * p.md + j]) * z.c2[j];
+                v += T(as_float(p.template coeffs<S>()[(p.K - j) * p.md + j])) * z.c2[j];
             a0 += p.w * v;
         }
         return a0;

@@ -206,6 +206,7 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
     sec.push_back({kTagPair, {}});
     sec.push_back({kTagCoef, {}});
     ByteWriter &pw = sec[2].w, &cw = sec[3].w;
+    std::vector<float> scratch;
     uint32_t offset = 0;
     for (int i = 0; i < n; ++i)
         for (int o = rows.begin[i]; o < rows.end[i]; ++o) {
@@ -213,7 +214,7 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
             pw.u32(p.md ? offset : 0);
             pw.u16(uint16_t(p.ms));
             pw.u16(uint16_t(p.md));
-            const float *c = t.coeffs(p);
+            const float *c = t.pair_coeffs(p, scratch);
             const uint32_t count = uint32_t(C) * p.ms * p.md;
             for (uint32_t k = 0; k < count; ++k) {
                 if (f16) {
@@ -466,7 +467,7 @@ FbsdfHeader read_header(Source &src, const std::string &name, std::vector<unsign
 }
 
 template <typename Source>
-Table decode_fbsdf_from(Source &src, const std::string &name) {
+Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions &options) {
     auto fail = [&](const std::string &field, const std::string &msg) {
         return Error(name + ": " + field + ": " + msg);
     };
@@ -631,8 +632,20 @@ Table decode_fbsdf_from(Source &src, const std::string &name) {
                                      std::to_string(h.max_order_d) + ", the pairs reach " +
                                      std::to_string(seen_ms / 2) + " x " + std::to_string(seen_md));
 
-    d.coeffs.resize(size_t(h.coefficients));
-    if (f16) {
+    if (f16 && options.keep_f16) {
+        // Kept as binary16 (LoadOptions): the table holds the file's bytes.
+        d.coeffs_f16.resize(size_t(h.coefficients));
+        uint16_t *out = d.coeffs_f16.data();
+        stream_section(src, coef, "COEF", name,
+                       [&](const unsigned char *p, uint64_t len, uint64_t) {
+                           for (uint64_t k = 0; k + 1 < len; k += 2)
+                               *out++ = get_u16(p + k);
+                       });
+        for (size_t k = 0; k < d.coeffs_f16.size(); ++k)
+            if ((d.coeffs_f16[k] & 0x7c00u) == 0x7c00u)  // exponent 31
+                throw fail("COEF[" + std::to_string(k) + "]", "not a finite number");
+    } else if (f16) {
+        d.coeffs.resize(size_t(h.coefficients));
         float *out = d.coeffs.data();
         stream_section(src, coef, "COEF", name,
                        [&](const unsigned char *p, uint64_t len, uint64_t) {
@@ -640,6 +653,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name) {
                                *out++ = half_to_float(get_u16(p + k));
                        });
     } else {
+        d.coeffs.resize(size_t(h.coefficients));
         read_section(src, coef, d.coeffs.data(), "COEF", name);
         if (!host_is_little_endian())
             byteswap4(d.coeffs.data(), d.coeffs.size());
@@ -709,9 +723,10 @@ Table decode_fbsdf_from(Source &src, const std::string &name) {
 }  // namespace detail
 
 // Decodes a whole .fbsdf file held in memory; `name` appears in errors.
-inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::string &name) {
+inline Table decode_fbsdf(const unsigned char *b, uint64_t size, const std::string &name,
+                          const LoadOptions &options = LoadOptions()) {
     detail::MemoryBytes src(b, size);
-    return detail::decode_fbsdf_from(src, name);
+    return detail::decode_fbsdf_from(src, name, options);
 }
 
 inline bool is_fbsdf_file(const std::string &path) {
@@ -730,9 +745,9 @@ inline std::vector<unsigned char> read_file_bytes(const std::string &path) {
 
 // Reads an .fbsdf file one section at a time (section 6): the transient
 // memory is one section (or a piece of kFbsdfChunk bytes), not the file.
-inline Table read_fbsdf(const std::string &path) {
+inline Table read_fbsdf(const std::string &path, const LoadOptions &options = LoadOptions()) {
     detail::FileBytes src(path);
-    return detail::decode_fbsdf_from(src, path);
+    return detail::decode_fbsdf_from(src, path, options);
 }
 
 // The checked header of an .fbsdf file (what `fbsdf info` reports); reads

@@ -234,15 +234,16 @@ inline T dot(const T *a, const T *b, int n) noexcept {
     return ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
 }
 
-// y[k] += w x[k]: the interpolation of stored (float) coefficient arrays.
-template <typename T>
-inline void axpy(T *y, const float *x, T w, int n) noexcept {
+// y[k] += w x[k]: the interpolation of stored coefficient arrays (S: float
+// or binary16, see TableData).
+template <typename T, typename S>
+inline void axpy(T *y, const S *x, T w, int n) noexcept {
     const simd::pack8<T> wv = simd::splat8<T>(w);
     int k = 0;
     for (; k + 8 <= n; k += 8)
         simd::store8<T>(y + k, simd::load8t<T>(y + k) + wv * simd::load8<T>(x + k));
     for (; k < n; ++k)
-        y[k] += w * T(x[k]);
+        y[k] += w * T(as_float(x[k]));
 }
 
 // sum_{k=0}^{n-1} a[k] cos(k x), by the three-term recurrence

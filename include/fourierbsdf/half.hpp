@@ -63,4 +63,29 @@ inline float half_to_float(uint16_t h) noexcept {
     return f;
 }
 
+// half_to_float for a finite half (not Inf / NaN), without branches and
+// without float operations on subnormals (the scalar form of simd.hpp's
+// load8 of halves, which explains it).
+inline float finite_half_to_float(uint16_t h) noexcept {
+    const uint32_t x = uint32_t(h) << 16, mag = (x >> 3) & 0x0fffe000u;
+    const uint32_t sub = mag < 0x00800000u ? 0xffffffffu : 0u;
+    uint32_t b = mag + 0x38000000u;
+    float f, fix;
+    std::memcpy(&f, &b, 4);
+    const float t = f - 0x1p-14f;
+    std::memcpy(&b, &t, 4);
+    b &= sub;
+    std::memcpy(&fix, &b, 4);
+    f += fix;
+    std::memcpy(&b, &f, 4);
+    b |= x & 0x80000000u;
+    std::memcpy(&f, &b, 4);
+    return f;
+}
+
+// A stored coefficient as float, whichever its storage (TableData); the
+// tables hold finite values only.
+inline float as_float(float x) noexcept { return x; }
+inline float as_float(uint16_t h) noexcept { return finite_half_to_float(h); }
+
 }  // namespace fbsdf

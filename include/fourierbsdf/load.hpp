@@ -15,10 +15,7 @@ namespace detail {
 constexpr char kFbsdfMagic[8] = {'\x89', 'F', 'B', 'S', 'D', 'F', '\r', '\n'};
 }  // namespace detail
 
-// Defined in fbsdf_file.hpp (included at the end of this file).
-inline Table read_fbsdf(const std::string &path);
-
-inline Table Table::load(const std::string &path) {
+inline Table Table::load(const std::string &path, const LoadOptions &options) {
     std::ifstream in(path, std::ios::binary);
     if (!in)
         throw Error(path + ": cannot open file");
@@ -27,7 +24,7 @@ inline Table Table::load(const std::string &path) {
     if (in.gcount() >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
         return read_scatfun(path);
     if (in.gcount() == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
-        return read_fbsdf(path);
+        return read_fbsdf(path, options);
     throw Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN "
                        "or .fbsdf)");
 }

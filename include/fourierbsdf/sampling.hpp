@@ -814,7 +814,7 @@ private:
                     continue;
                 const auto &p = data_.pairs[size_t(i) * n_ + o];
                 const int pk = int(p.ms / 2), pmd = int(p.md);
-                const float *c = data_.coeffs.data() + p.offset;
+                const float *c = data_.pair_coeffs(p, pair_scratch_);
                 for (int s = -pk; s <= pk; ++s) {
                     double *row = q_.data() + size_t(K + s) * md;
                     const float *src = c + size_t(pk + s) * pmd;
@@ -856,6 +856,7 @@ private:
     };
     RowCache corner_[2], edge_u_[2], edge_t_[2];
     std::vector<double> q_;
+    std::vector<float> pair_scratch_;  // a binary16 pair decoded (TableData::pair_coeffs)
     SeriesMinimum &minimum_;
 };
 
@@ -890,7 +891,7 @@ inline RingingData ringing_envelopes(const Data &data, int max_k) {
                 e += RingingData::kHeader + 2 * size_t(pair_bins(p, common));
         return e;
     };
-    const double budget = kEnvelopeBudget * double(data.coeffs.size()) * sizeof(float);
+    const double budget = kEnvelopeBudget * double(data.coeff_bytes());
     int bins = span * kEnvelopeBinsPerPi;
     size_t total = entries(bins);
     while (bins > span && double(total + npairs * sizeof(uint32_t)) > budget)
@@ -904,7 +905,7 @@ inline RingingData ringing_envelopes(const Data &data, int max_k) {
     r.env_base.assign((npairs + RingingData::kGroup - 1) / RingingData::kGroup, 0);
     r.env.assign(total, 0);
     detail::SeriesMinimum grid;
-    std::vector<float> elo(static_cast<size_t>(bins)), ehi(static_cast<size_t>(bins));
+    std::vector<float> elo(static_cast<size_t>(bins)), ehi(static_cast<size_t>(bins)), scratch;
     size_t at = 0;
     for (size_t k = 0; k < npairs; ++k) {
         if (k % RingingData::kGroup == 0)
@@ -913,12 +914,13 @@ inline RingingData ringing_envelopes(const Data &data, int max_k) {
         if (p.ms == 0)
             continue;
         const int pb = pair_bins(p, bins);
+        const float *c = data.pair_coeffs(p, scratch);
         if (p.md >= 32)
-            detail::pair_envelope_fft(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md), pb,
-                                      r.symmetric, elo.data(), ehi.data(), grid);
+            detail::pair_envelope_fft(c, int(p.ms / 2), int(p.md), pb, r.symmetric, elo.data(),
+                                      ehi.data(), grid);
         else
-            detail::pair_envelope(data.coeffs.data() + p.offset, int(p.ms / 2), int(p.md), pb,
-                                  r.symmetric, elo.data(), ehi.data());
+            detail::pair_envelope(c, int(p.ms / 2), int(p.md), pb, r.symmetric, elo.data(),
+                                  ehi.data());
         int shift = 0;
         while ((bins >> shift) > pb)
             ++shift;

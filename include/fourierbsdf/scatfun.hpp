@@ -317,10 +317,11 @@ inline void save_scatfun(const Table &t, const std::string &path) {
             w.u32(p.md);
             offset += uint32_t(C) * p.ms * p.md;
         }
+    std::vector<float> scratch;
     for (int i = 0; i < n; ++i)
         for (int o = 0; o < n; ++o) {
             const auto &p = t.pair(i, o);
-            const float *c = t.coeffs(p);
+            const float *c = t.pair_coeffs(p, scratch);
             for (uint32_t r = 0; r < uint32_t(C) * p.ms; ++r)
                 for (uint32_t j = 0; j < p.md; ++j)
                     w.f32(v2 && j > 0 ? c[r * p.md + j] * 0.5f : c[r * p.md + j]);

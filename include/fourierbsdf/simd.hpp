@@ -6,11 +6,18 @@
 // the target has (two SSE registers, one AVX register, ...): written as plain
 // loops, GCC 12 vectorizes such a kernel across the wrong loop and shuffles,
 // or keeps the lanes in memory. Other compilers get a plain array with the
-// same interface. No intrinsics, no dependency.
+// same interface. No dependency, and no intrinsics except F16C's conversion
+// (load8 of binary16), which the vector types cannot express.
 
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
+
+#include "half.hpp"
+
+#if defined(__F16C__)
+#include <immintrin.h>
+#endif
 
 // Inlining of the small kernels of the hot loops, which GCC's size
 // heuristics otherwise leave as calls (their pack8 results then go through
@@ -154,6 +161,81 @@ inline void store8_from(T *p, const pack8<double> &x) noexcept {
     }
 }
 
+typedef float f32x4 __attribute__((vector_size(16)));
+
+// The pack of lanes 0..3 = lo, 4..7 = hi, whatever T and the vector width.
+template <typename T>
+FBSDF_INLINE pack8<T> from_quads(const f32x4 &lo, const f32x4 &hi) noexcept {
+    pack8<T> r;
+    constexpr int L = pack8<T>::L;
+    if constexpr (std::is_same<T, float>::value && L == 4) {
+        r.v[0] = lo;
+        r.v[1] = hi;
+    } else if constexpr (std::is_same<T, float>::value) {
+        r.v[0] = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
+    } else if constexpr (L == 4) {
+        typedef double D4 __attribute__((vector_size(32)));
+        r.v[0] = __builtin_convertvector(lo, D4);
+        r.v[1] = __builtin_convertvector(hi, D4);
+    } else {
+        r.v[0] = typename pack8<T>::V{double(lo[0]), double(lo[1])};
+        r.v[1] = typename pack8<T>::V{double(lo[2]), double(lo[3])};
+        r.v[2] = typename pack8<T>::V{double(hi[0]), double(hi[1])};
+        r.v[3] = typename pack8<T>::V{double(hi[2]), double(hi[3])};
+    }
+    return r;
+}
+
+// Eight binary16 values (any alignment; half.hpp) as T, exactly. With the
+// half in the upper 16 bits of a lane, x >> 3 puts its exponent and
+// mantissa where a float's go, and adding 112 to the exponent rebiases a
+// normal half. A subnormal one (exponent 0) then reads 2^-15 (1 + m / 1024)
+// instead of 2^-14 m / 1024, which is f + (f - 2^-14), two exact float
+// operations on normal operands: no operation sees a subnormal (those take
+// microcode assists, and flush-to-zero / denormals-are-zero modes, which
+// renderers often set, would zero them). Inf and NaN do not occur (the
+// tables reject them). With F16C (-mf16c, or a -march that has it) one
+// conversion instruction.
+template <typename T>
+FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
+    typedef uint16_t U16 __attribute__((vector_size(16), aligned(2), may_alias));
+    const U16 h = *reinterpret_cast<const U16 *>(p);
+#if defined(__F16C__) && defined(__AVX__)
+    if constexpr (std::is_same<T, float>::value && pack8<T>::L == 8) {
+        pack8<T> r;
+        r.v[0] = (typename pack8<T>::V)_mm256_cvtph_ps((__m128i)h);  // all eight at once
+        return r;
+    }
+#endif
+    f32x4 q[2];
+#if defined(__F16C__)
+    const __m128i v = (__m128i)h;
+    q[0] = (f32x4)_mm_cvtph_ps(v);
+    q[1] = (f32x4)_mm_cvtph_ps(_mm_unpackhi_epi64(v, v));
+#else
+    typedef uint32_t U32 __attribute__((vector_size(16)));
+    typedef int32_t I32 __attribute__((vector_size(16)));
+    const U16 zero = {};
+    const I32 normal_min = I32{} + 0x00800000;  // the smallest exponent field of a normal
+    for (int k = 0; k < 2; ++k) {
+        // Lane j: half j << 16 (the interleave is punpcklwd / punpckhwd).
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+        const U32 x = k == 0 ? (U32)__builtin_shufflevector(h, zero, 0, 8, 1, 9, 2, 10, 3, 11)
+                             : (U32)__builtin_shufflevector(h, zero, 4, 12, 5, 13, 6, 14, 7, 15);
+#else
+        const U32 x = k == 0 ? (U32)__builtin_shufflevector(zero, h, 0, 8, 1, 9, 2, 10, 3, 11)
+                             : (U32)__builtin_shufflevector(zero, h, 4, 12, 5, 13, 6, 14, 7, 15);
+#endif
+        const U32 mag = (x >> 3) & 0x0fffe000u;                    // exponent, mantissa
+        const U32 sub = (U32)(normal_min > (I32)mag);              // exponent 0
+        const f32x4 f = (f32x4)(mag + 0x38000000u);
+        const f32x4 fix = (f32x4)((U32)(f - 0x1p-14f) & sub);
+        q[k] = (f32x4)((U32)(f + fix) | (x & 0x80000000u));
+    }
+#endif
+    return from_quads<T>(q[0], q[1]);
+}
+
 // Eight codes q (int8, any alignment) as q |q| in T: the square-root
 // companded envelopes of sampling.hpp.
 template <typename T>
@@ -166,35 +248,18 @@ inline pack8<T> load8_squares(const int8_t *p) noexcept {
     typedef int16_t I16 __attribute__((vector_size(16)));
     typedef int32_t I32 __attribute__((vector_size(16)));
     typedef int64_t I64 __attribute__((vector_size(16)));
-    typedef float F4 __attribute__((vector_size(16)));
     int64_t bytes;
     std::memcpy(&bytes, p, 8);
     const I8 v = (I8)(I64{bytes, 0});
     const I16 h = (I16)__builtin_shufflevector(v, v, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7) >> 8;
-    pack8<T> r;
-    F4 half[2];  // the two halves of an eight-float vector
+    f32x4 sq[2];  // lanes 0..3, 4..7
     for (int k = 0; k < 2; ++k) {
         const I32 q = k == 0 ? (I32)__builtin_shufflevector(h, h, 0, 0, 1, 1, 2, 2, 3, 3) >> 16
                              : (I32)__builtin_shufflevector(h, h, 4, 4, 5, 5, 6, 6, 7, 7) >> 16;
-        const F4 f = __builtin_convertvector(q, F4);
-        const F4 sq = f * (F4)((I32)f & 0x7fffffff);  // f |f|
-        // Lanes 4 k .. 4 k + 3 of the pack, whatever its vector width.
-        constexpr int L = pack8<T>::L;
-        if constexpr (std::is_same<T, float>::value && L == 4) {
-            r.v[k] = sq;
-        } else if constexpr (std::is_same<T, float>::value) {
-            half[k] = sq;
-        } else if constexpr (L == 4) {
-            typedef double D4 __attribute__((vector_size(32)));
-            r.v[k] = __builtin_convertvector(sq, D4);
-        } else {
-            r.v[2 * k] = typename pack8<T>::V{double(sq[0]), double(sq[1])};
-            r.v[2 * k + 1] = typename pack8<T>::V{double(sq[2]), double(sq[3])};
-        }
+        const f32x4 f = __builtin_convertvector(q, f32x4);
+        sq[k] = f * (f32x4)((I32)f & 0x7fffffff);  // f |f|
     }
-    if constexpr (std::is_same<T, float>::value && pack8<T>::L == 8)
-        r.v[0] = __builtin_shufflevector(half[0], half[1], 0, 1, 2, 3, 4, 5, 6, 7);
-    return r;
+    return from_quads<T>(sq[0], sq[1]);
 }
 
 #else
@@ -242,6 +307,13 @@ inline pack8<T> load8(const float *p) noexcept {
     pack8<T> r;
     for (int j = 0; j < 8; ++j)
         r.v[j] = T(p[j]);
+    return r;
+}
+template <typename T>
+inline pack8<T> load8(const uint16_t *p) noexcept {
+    pack8<T> r;
+    for (int j = 0; j < 8; ++j)
+        r.v[j] = T(half_to_float(p[j]));
     return r;
 }
 template <typename T>

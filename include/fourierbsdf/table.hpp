@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "error.hpp"
+#include "half.hpp"
 #include "sampling.hpp"
 #include "spline.hpp"
 
@@ -47,7 +48,38 @@ struct TableData {
     float alpha[2] = {0.0f, 0.0f};  // informative roughness (SCATFUN header)
     std::vector<Pair> pairs;     // n * n, index i * n + o
     std::vector<float> coeffs;   // per pair: [channel][s + K][d]
+    // The same coefficients as binary16 (half.hpp), for a table kept at the
+    // precision of an f16 file: half the bytes (issue 6), decoded by the
+    // queries as they read them. At most one of the two vectors is non-empty.
+    std::vector<uint16_t> coeffs_f16;
     std::string metadata;
+
+    bool f16() const noexcept { return !coeffs_f16.empty(); }
+    size_t coeff_count() const noexcept { return f16() ? coeffs_f16.size() : coeffs.size(); }
+    size_t coeff_bytes() const noexcept {
+        return coeffs.size() * sizeof(float) + coeffs_f16.size() * sizeof(uint16_t);
+    }
+    // Pair p's coefficients as floats: in place, or decoded into `scratch`
+    // (for code that reads a pair at a time: builders, writers, tools).
+    const float *pair_coeffs(const Pair &p, std::vector<float> &scratch) const {
+        if (!f16())
+            return coeffs.data() + p.offset;
+        const size_t count = size_t(channels) * p.ms * p.md;
+        scratch.resize(count);
+        const uint16_t *h = coeffs_f16.data() + p.offset;
+        for (size_t k = 0; k < count; ++k)
+            scratch[k] = half_to_float(h[k]);
+        return scratch.data();
+    }
+};
+
+// How Table::load keeps what it reads.
+struct LoadOptions {
+    // An f16 .fbsdf file's coefficients stay binary16 in memory (the table
+    // weighs about what the file does; each query converts the values it
+    // reads). false widens them to float at load: twice the bytes, the
+    // speed of an f32 table, the same values.
+    bool keep_f16 = true;
 };
 
 class Table {
@@ -59,7 +91,7 @@ public:
     static Table from_data(TableData data, const std::string &name = "<memory>");
 
     // Reads a SCATFUN v1 / v2 file (and .fbsdf), detected by its magic.
-    static Table load(const std::string &path);
+    static Table load(const std::string &path, const LoadOptions &options = LoadOptions());
 
     const TableData &data() const noexcept { return d_; }
     const std::string &name() const noexcept { return name_; }
@@ -70,11 +102,25 @@ public:
     bool anisotropic() const noexcept { return max_k_ > 0; }
     int max_order_s() const noexcept { return max_k_; }  // K: |s| <= K
     int max_order_d() const noexcept { return max_md_; }  // columns d < max_order_d
-    size_t coeff_count() const noexcept { return d_.coeffs.size(); }
+    size_t coeff_count() const noexcept { return d_.coeff_count(); }
+    bool f16() const noexcept { return d_.f16(); }  // coefficients held as binary16
     const std::string &metadata() const noexcept { return d_.metadata; }
 
     const TableData::Pair &pair(int i, int o) const noexcept { return d_.pairs[size_t(i) * n_ + o]; }
-    const float *coeffs(const TableData::Pair &p) const noexcept { return d_.coeffs.data() + p.offset; }
+    // Pair p's float coefficients; nullptr for a table held as binary16
+    // (f16()), whose values pair_coeffs decodes.
+    const float *coeffs(const TableData::Pair &p) const noexcept {
+        return f16() ? nullptr : d_.coeffs.data() + p.offset;
+    }
+    const float *pair_coeffs(const TableData::Pair &p, std::vector<float> &scratch) const {
+        return d_.pair_coeffs(p, scratch);
+    }
+    // The binary16 coefficients of pair p (f16() tables only, else nullptr).
+    const uint16_t *coeffs_f16(const TableData::Pair &p) const noexcept {
+        return f16() ? d_.coeffs_f16.data() + p.offset : nullptr;
+    }
+    // A copy of the arrays with float coefficients (f16 ones widened).
+    TableData float_data() const;
 
     // Marginal cosine series in 2 phi_i (DESIGN.md section 3, step 1):
     // g(mu_o) / 2 pi = sum_j M_j cos(2 j phi_i), M_j = A[-j, j]; and the
@@ -124,7 +170,7 @@ public:
     // Bytes held in memory by this table.
     size_t memory_bytes() const noexcept {
         return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
-               d_.coeffs.size() * sizeof(float) + marg_.size() * sizeof(float) +
+               d_.coeff_bytes() + marg_.size() * sizeof(float) +
                cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
                edges_.size() * (sizeof(double) + sizeof(float)) +
                ring_.memory_bytes() + bucket_.size() * sizeof(uint16_t) +
@@ -194,7 +240,9 @@ inline Table Table::from_data(TableData data, const std::string &name) {
     if (data.pairs.size() != n * n)
         throw fail("pairs", "expected " + std::to_string(n * n) + " entries (nodes^2), got " +
                                 std::to_string(data.pairs.size()));
-    const uint64_t ncoeffs = data.coeffs.size();
+    if (!data.coeffs.empty() && !data.coeffs_f16.empty())
+        throw fail("coeffs", "both the float and the binary16 arrays hold coefficients");
+    const uint64_t ncoeffs = data.coeff_count();
     for (size_t k = 0; k < data.pairs.size(); ++k) {
         const auto &p = data.pairs[k];
         auto where = [&] {
@@ -223,6 +271,9 @@ inline Table Table::from_data(TableData data, const std::string &name) {
                            ? "magnitude " + std::to_string(data.coeffs[k]) + " exceeds " +
                                  std::to_string(kMaxCoefficient)
                            : std::string("not a finite number"));
+    for (size_t k = 0; k < data.coeffs_f16.size(); ++k)
+        if ((data.coeffs_f16[k] & 0x7c00u) == 0x7c00u)  // exponent 31: Inf or NaN
+            throw fail("coeffs_f16[" + std::to_string(k) + "]", "not a finite number");
     if (!(std::isfinite(data.alpha[0]) && std::isfinite(data.alpha[1])))
         throw fail("alpha", "not a finite number");
 
@@ -238,6 +289,17 @@ inline Table Table::from_data(TableData data, const std::string &name) {
     return t;
 }
 
+inline TableData Table::float_data() const {
+    TableData d = d_;
+    if (d.f16()) {
+        d.coeffs.resize(d.coeffs_f16.size());
+        for (size_t k = 0; k < d.coeffs.size(); ++k)
+            d.coeffs[k] = half_to_float(d.coeffs_f16[k]);
+        d.coeffs_f16 = std::vector<uint16_t>();
+    }
+    return d;
+}
+
 inline void Table::build_sampling_tables() {
     const int nm = max_k_ + 1;
     marg_.assign(size_t(n_) * n_ * nm, 0.0f);
@@ -247,8 +309,10 @@ inline void Table::build_sampling_tables() {
             int K = int(p.ms / 2), md = int(p.md);
             float *m = marg_.data() + (size_t(i) * n_ + o) * nm;
             // Integrating over phi_d keeps the terms with s + d = 0: A[-j, j].
-            for (int j = 0; j <= K && j < md; ++j)
-                m[j] = coeffs(p)[(K - j) * md + j];
+            for (int j = 0; j <= K && j < md; ++j) {
+                const size_t at = p.offset + size_t(K - j) * md + j;
+                m[j] = d_.f16() ? half_to_float(d_.coeffs_f16[at]) : d_.coeffs[at];
+            }
         }
     int nq = max_k_ + max_md_;
     recip_.assign(size_t((nq + 7) / 8 * 8 + 8), 0.0);
@@ -302,6 +366,7 @@ inline void Table::build_sampling_tables() {
 // Defined in scatfun.hpp (included below) so that including this header is
 // enough to call Table::load.
 Table read_scatfun(const std::string &path);
+Table read_fbsdf(const std::string &path, const LoadOptions &options);
 bool is_scatfun_file(const std::string &path);
 
 }  // namespace fbsdf

@@ -181,11 +181,12 @@ struct RetruncateOptions {
 inline std::vector<double> table_peaks(const Table &t) {
     const int n = t.node_count(), C = t.channels();
     std::vector<double> peaks(size_t(n) * n * C, 0.0);
+    std::vector<float> scratch;
     for (int i = 0; i < n; ++i)
         for (int o = 0; o < n; ++o) {
             const auto &p = t.pair(i, o);
             if (p.md)
-                pair_peaks(t.coeffs(p), C, int(p.ms / 2), int(p.md),
+                pair_peaks(t.pair_coeffs(p, scratch), C, int(p.ms / 2), int(p.md),
                            peaks.data() + (size_t(i) * n + o) * C);
         }
     return peaks;
@@ -219,6 +220,7 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
     d.alpha[1] = t.data().alpha[1];
     d.metadata = t.metadata();
     d.pairs.resize(size_t(n) * n);
+    std::vector<float> scratch;
     for (int i = 0; i < n; ++i) {
         const std::vector<double> ref = row_references(peaks, n, C, i);
         for (int o = 0; o < n; ++o) {
@@ -229,7 +231,8 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
             const int capK = opt.max_order_s < 0 ? K : opt.max_order_s;
             const int capD = opt.max_order_d < 0 ? md : opt.max_order_d;
             // Channels beyond Cout are dropped, so only the first Cout decide.
-            PairTruncation keep = truncate_pair(t.coeffs(p), Cout, K, md, ref.data(),
+            const float *c = t.pair_coeffs(p, scratch);
+            PairTruncation keep = truncate_pair(c, Cout, K, md, ref.data(),
                                                 opt.tolerance, capK, capD);
             if (!keep.md)
                 continue;
@@ -237,7 +240,7 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
             q.offset = uint32_t(d.coeffs.size());
             q.ms = uint32_t(2 * keep.K + 1);
             q.md = uint32_t(keep.md);
-            append_block(t.coeffs(p), Cout, K, md, keep, d.coeffs);
+            append_block(c, Cout, K, md, keep, d.coeffs);
         }
     }
     return d;
@@ -258,20 +261,22 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
     const int n = in.node_count(), C = out.channels(), Cin = in.channels();
     if (out.node_count() != n || C > Cin)
         throw Error("conversion_error: tables do not correspond");
+    std::vector<float> scratch_in, scratch_out;
     for (int i = 0; i < n; ++i) {
         const std::vector<double> ref = row_references(peaks_in, n, Cin, i);
         for (int o = 0; o < n; ++o) {
             const auto &p = in.pair(i, o), &q = out.pair(i, o);
             const int K = int(p.ms / 2), md = int(p.md), Kq = int(q.ms / 2), mdq = int(q.md);
+            const float *cin = in.pair_coeffs(p, scratch_in), *cout = out.pair_coeffs(q, scratch_out);
             for (int c = 0; c < C; ++c) {
                 double sum = 0.0;
                 for (int s = -std::max(K, Kq); s <= std::max(K, Kq); ++s)
                     for (int dd = 0; dd < std::max(md, mdq); ++dd) {
                         double a = (std::abs(s) <= K && dd < md)
-                                       ? in.coeffs(p)[(size_t(c) * p.ms + (s + K)) * md + dd]
+                                       ? cin[(size_t(c) * p.ms + (s + K)) * md + dd]
                                        : 0.0;
                         double b = (std::abs(s) <= Kq && dd < mdq)
-                                       ? out.coeffs(q)[(size_t(c) * q.ms + (s + Kq)) * mdq + dd]
+                                       ? cout[(size_t(c) * q.ms + (s + Kq)) * mdq + dd]
                                        : 0.0;
                         sum += std::abs(a - b);
                     }

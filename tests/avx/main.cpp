@@ -1,6 +1,6 @@
-// The library compiled for AVX2 + FMA (tests/avx/test_avx_paths.cpp is built
-// with -mavx2 -mfma, this file without): on a CPU without them the process
-// exits with 77, which ctest reports as skipped, before any AVX instruction.
+// The library compiled for AVX2 + FMA + F16C (tests/avx/test_avx_paths.cpp
+// is built with -mavx2 -mfma -mf16c, this file without): on a CPU without
+// them the process exits with 77, which ctest reports as skipped, before any AVX instruction.
 
 #define CATCH_CONFIG_RUNNER
 #include <catch2/catch.hpp>
@@ -9,8 +9,9 @@
 
 int main(int argc, char **argv) {
     __builtin_cpu_init();
-    if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
-        std::printf("SKIPPED: this CPU has no AVX2 + FMA\n");
+    if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma") ||
+        !__builtin_cpu_supports("f16c")) {
+        std::printf("SKIPPED: this CPU has no AVX2 + FMA + F16C\n");
         return 77;
     }
     return Catch::Session().run(argc, argv);

@@ -1,7 +1,8 @@
-// The query paths as a renderer built with -mavx2 -mfma gets them: simd.hpp
-// then keeps a pack of eight floats in one 32-byte register (four doubles per
-// register) and the compiler fuses multiply-adds. The default build (the rest
-// of the tests) never compiles those branches.
+// The query paths as a renderer built with -mavx2 -mfma -mf16c gets them:
+// simd.hpp then keeps a pack of eight floats in one 32-byte register (four
+// doubles per register), the compiler fuses multiply-adds, and binary16
+// coefficients are converted by F16C. The default build (the rest of the
+// tests) never compiles those branches.
 
 #include <catch2/catch.hpp>
 
@@ -14,8 +15,8 @@
 #include "../support/test_tables.hpp"
 #include "plain_bsdf.hpp"
 
-#if !defined(__AVX2__) || !defined(__FMA__)
-#error "tests/avx is meant to be compiled with -mavx2 -mfma"
+#if !defined(__AVX2__) || !defined(__FMA__) || !defined(__F16C__)
+#error "tests/avx is meant to be compiled with -mavx2 -mfma -mf16c"
 #endif
 
 namespace {
@@ -63,6 +64,30 @@ void check_packs() {
                 REQUIRE(s::lane(v, j) == T(c * (c < 0 ? -c : c)));
             }
         }
+    // binary16 through F16C: every finite half, against half_to_float.
+    std::vector<uint16_t> h;
+    for (uint32_t v = 0; v < 65536; ++v)
+        if ((v & 0x7c00u) != 0x7c00u)
+            h.push_back(uint16_t(v));
+    long bad = 0;
+    for (size_t k = 0; k + 8 <= h.size(); k += 8) {
+        const s::pack8<T> v = s::load8<T>(h.data() + k);
+        for (int j = 0; j < 8; ++j)
+            bad += s::lane(v, j) == T(fbsdf::half_to_float(h[k + j])) ? 0 : 1;
+    }
+    CHECK(bad == 0);
+}
+
+// The table as an f16 file holds it, kept as binary16 (LoadOptions), and the
+// same values widened to float for the plain reference.
+std::pair<fbsdf::Table, fbsdf::Table> as_f16(const fbsdf::Table &t) {
+    fbsdf::FbsdfOptions o;
+    o.precision = fbsdf::Precision::f16;
+    const std::vector<unsigned char> b = fbsdf::encode_fbsdf(t, o);
+    fbsdf::LoadOptions widen;
+    widen.keep_f16 = false;
+    return {fbsdf::decode_fbsdf(b.data(), b.size(), "<f16>"),
+            fbsdf::decode_fbsdf(b.data(), b.size(), "<f16 widened>", widen)};
 }
 
 // The test table with each pair's columns cut to a pseudo-random count, so
@@ -94,10 +119,12 @@ Vec hemisphere(std::mt19937_64 &rng, double sign) {
 
 // eval against the plain reference (per-term cos, double), and the
 // sampler's own consistency: pdf(wi, wo) == sample's pdf, weight * pdf == eval.
+// `reference`: the table with float coefficients for the plain reference
+// (table itself unless it is held as binary16).
 template <typename T>
-void check_queries(const fbsdf::Table &table, double tol) {
+void check_queries(const fbsdf::Table &table, double tol, const fbsdf::Table *reference = nullptr) {
     const fbsdf::BSDF<T> b(table);
-    const bench::PlainBSDF<double> plain(table);
+    const bench::PlainBSDF<double> plain(reference ? *reference : table);
     std::mt19937_64 rng(20141215);
     std::uniform_real_distribution<double> U(0, 1);
     double peak = 0;
@@ -146,5 +173,9 @@ TEST_CASE("AVX build: eval equals the plain reference, sample is consistent with
     for (const fbsdf::Table *t : {&iso, &aniso, &trans}) {
         check_queries<float>(*t, 2e-4);
         check_queries<double>(*t, 1e-9);
+        const auto f16 = as_f16(*t);
+        REQUIRE(f16.first.f16());
+        check_queries<float>(f16.first, 2e-4, &f16.second);
+        check_queries<double>(f16.first, 1e-9, &f16.second);
     }
 }

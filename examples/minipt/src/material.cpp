@@ -1,6 +1,7 @@
 #include "material.hpp"
 
 #include <cstdio>
+#include <vector>
 
 namespace minipt {
 
@@ -74,12 +75,13 @@ MaterialSample Material::sample(const vec3 &wi, float u1, float u2) const {
 bool table_transmits(const fbsdf::Table &table) {
     const int n = table.node_count();
     const float *nodes = table.nodes();
+    std::vector<float> scratch;  // an f16 table's pair, decoded
     for (int i = 0; i < n; ++i)
         for (int o = 0; o < n; ++o) {
             if (!(nodes[i] * nodes[o] > 0.0f))
                 continue;
             const fbsdf::TableData::Pair &p = table.pair(i, o);
-            const float *c = table.coeffs(p);
+            const float *c = table.pair_coeffs(p, scratch);
             for (uint32_t k = 0; k < p.ms * p.md; ++k)  // channel 0 (Y)
                 if (c[k] != 0.0f)
                     return true;
