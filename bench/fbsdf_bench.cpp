@@ -47,6 +47,7 @@ struct Options {
     std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
+    bool widen_f16 = false;  // f16 .fbsdf files widened to float at load (LoadOptions)
     bool selftest = false;
     std::string csv, markdown;
     uint64_t seed = 20140701;
@@ -101,6 +102,8 @@ std::string table_label(const std::string &path) {
                  "                       (wo uniform over the lower hemisphere)\n"
                  "  --calls LIST         eval,pdf,eval_pdf,sample (default all)\n"
                  "  --no-plain           skip the plain reference\n"
+                 "  --widen-f16          hold f16 .fbsdf coefficients as float (default: as\n"
+                 "                       binary16, as Table::load does)\n"
                  "  --csv FILE           also write every measurement as CSV\n"
                  "  --markdown FILE      also write them as markdown tables\n"
                  "  --seed N             query seed (default 20140701)\n"
@@ -141,6 +144,8 @@ Options parse(int argc, char **argv) {
             o.seed = count(i);
         else if (a == "--no-plain")
             o.plain = false;
+        else if (a == "--widen-f16")
+            o.widen_f16 = true;
         else if (a == "--selftest") {
             o.selftest = true;
             o.queries = 2000;
@@ -723,7 +728,9 @@ int main(int argc, char **argv) {
         bench::parallel_for(o.tables.size(), o.load_threads, [&](size_t k) {
             const double c0 = bench::thread_cpu_seconds();
             const auto t0 = std::chrono::steady_clock::now();
-            tables[k].table = fbsdf::Table::load(o.tables[k]);
+            fbsdf::LoadOptions options;
+            options.keep_f16 = !o.widen_f16;
+            tables[k].table = fbsdf::Table::load(o.tables[k], options);
             tables[k].load_ms = std::chrono::duration<double, std::milli>(
                                     std::chrono::steady_clock::now() - t0).count();
             tables[k].load_cpu_ms = 1e3 * (bench::thread_cpu_seconds() - c0);
@@ -750,11 +757,12 @@ int main(int argc, char **argv) {
                           double(t.memory_bytes()) / (1024.0 * 1024.0),
                           double(t.memory_bytes()) / double(entry.file_bytes));
         std::snprintf(head, sizeof head,
-                      "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of coefficients, "
+                      "%d nodes, %d channel%s, K <= %d, md <= %d, eta %g, %.2f MiB of %s coefficients, "
                       "Table::load %.0f ms (wall), %.0f ms (CPU)%s",
                       t.node_count(), t.channels(), t.channels() > 1 ? "s" : "", t.max_order_s(),
                       t.max_order_d(), double(t.eta()),
-                      double(t.coeff_count()) * 4.0 / (1024.0 * 1024.0), entry.load_ms,
+                      double(t.coeff_count()) * (t.f16() ? 2.0 : 4.0) / (1024.0 * 1024.0),
+                      t.f16() ? "f16" : "f32", entry.load_ms,
                       entry.load_cpu_ms, kept);
         headers.push_back(head);
         std::printf("\n== %s: %s\n", label.c_str(), head);

@@ -102,12 +102,12 @@ Dir sphere(std::mt19937 &rng) {
 // Every query of `a` (binary16) and `b` (float) agrees bit for bit; returns
 // the number of queries with a non-zero pdf, so that callers see coverage.
 template <typename T>
-int compare_queries(const fbsdf::Table &a, const fbsdf::Table &b, unsigned seed) {
+int compare_queries(const fbsdf::Table &a, const fbsdf::Table &b, unsigned seed, int queries) {
     const fbsdf::BSDF<T> fa(a), fb(b);
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     int positive = 0;
-    for (int q = 0; q < 3000; ++q) {
+    for (int q = 0; q < queries; ++q) {
         const Dir wi = sphere(rng), wo = sphere(rng);
         const T u1 = T(u(rng)), u2 = T(u(rng));
         const auto ea = fa.eval(wi, wo), eb = fb.eval(wi, wo);
@@ -153,12 +153,14 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
         int channels, K, md_lo, md_hi;
     };
     // Short rows (below one pack), rows of a few packs, rows past kChunk
-    // (the blocked series), and anisotropic tables (the s rows).
+    // (the blocked series), anisotropic tables (the s rows), and pair
+    // blocks too large to be widened at once (converted row by row).
     const Case cases[] = {
         {"iso Y, 2 .. 12 orders", 1, 0, 2, 12},
         {"iso RGB, 20 .. 40 orders", 3, 0, 20, 40},
         {"iso Y, 250 .. 300 orders", 1, 0, 250, 300},
         {"aniso RGB, K 2, 5 .. 30 orders", 3, 2, 5, 30},
+        {"aniso RGB, K 2, 230 .. 300 orders", 3, 2, 230, 300},
     };
     unsigned seed = 11;
     for (const Case &c : cases) {
@@ -188,7 +190,20 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
         REQUIRE(h.ringing().bins == w.ringing().bins);
         REQUIRE(h.ringing().azimuth_ok == w.ringing().azimuth_ok);
         REQUIRE(h.ringing().marginal_ok == w.ringing().marginal_ok);
-        CHECK(compare_queries<float>(h, w, 5) > 300);
-        CHECK(compare_queries<double>(h, w, 6) > 300);
+        const int queries = c.md_hi > 200 ? 800 : 3000;
+        CHECK(compare_queries<float>(h, w, 5, queries) > queries / 10);
+        CHECK(compare_queries<double>(h, w, 6, queries) > queries / 10);
+#if FBSDF_F16C_AT_RUN_TIME
+        // The same without the run-time F16C conversion (the portable decode
+        // of every value as it is read), where the CPU has F16C.
+        struct Portable {  // restored even when a REQUIRE throws
+            bool &flag = fbsdf::simd::f16c_available();
+            const bool had = flag;
+            Portable() { flag = false; }
+            ~Portable() { flag = had; }
+        } portable;
+        CHECK(compare_queries<float>(h, w, 7, queries / 2) > queries / 20);
+        CHECK(compare_queries<double>(h, w, 8, queries / 2) > queries / 20);
+#endif
     }
 }

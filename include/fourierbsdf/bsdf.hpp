@@ -508,6 +508,7 @@ private:
         PD lc = simd::load8t<double>(lanes.c), ls = simd::load8t<double>(lanes.s);
         const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
         alignas(64) T tab[detail::kTrigTable];
+        alignas(64) float block[kWideBlock];
         const int chunk = K == 0 ? kChunk
                                  : std::max(8, std::min(kChunk, detail::kTrigTable / (2 * K + 1)) & ~7);
         for (int d0 = 0; d0 < md; d0 += chunk) {
@@ -536,20 +537,28 @@ private:
                     continue;
                 const int m = std::min(p.md - d0, len);
                 const P w = simd::splat8<T>(p.w);
-                if (p.K == 0) {
-                    P v[C];
-                    row_dot<C>(p.template coeffs<S>() + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
-                    for (int c = 0; c < C; ++c)
-                        acc[c] += w * v[c];
-                    continue;
-                }
-                for (int s = -p.K; s <= p.K; ++s) {
-                    P v[C];
-                    row_dot<C>(p.template coeffs<S>() + (s + p.K) * p.md + d0, p.stride(), m,
-                               tab + (s + K) * len8, v);
-                    for (int c = 0; c < C; ++c)
-                        acc[c] += w * v[c];
-                }
+                // Every row s of the pair, from its coefficients c (S, or
+                // the block widened to float).
+                auto rows = [&](const auto *c) {
+                    if (p.K == 0) {
+                        P v[C];
+                        row_dot<C>(c + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
+                        for (int ch = 0; ch < C; ++ch)
+                            acc[ch] += w * v[ch];
+                        return;
+                    }
+                    for (int s = -p.K; s <= p.K; ++s) {
+                        P v[C];
+                        row_dot<C>(c + (s + p.K) * p.md + d0, p.stride(), m, tab + (s + K) * len8,
+                                   v);
+                        for (int ch = 0; ch < C; ++ch)
+                            acc[ch] += w * v[ch];
+                    }
+                };
+                if (const float *wide = d0 == 0 ? widened<C, S>(p, block) : nullptr)
+                    rows(wide);
+                else
+                    rows(p.template coeffs<S>());
             }
         }
         for (int c = 0; c < C; ++c)
@@ -583,16 +592,43 @@ private:
         P acc[C];
         for (int c = 0; c < C; ++c)
             acc[c] = simd::zero8<T>();
+        alignas(64) float block[kWideBlock];
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
             P v[C];
-            row_dot<C>(p.template coeffs<S>(), p.md, p.md, cd, v);
+            if (const float *wide = widened<C, S>(p, block))
+                row_dot<C>(wide, p.md, p.md, cd, v);
+            else
+                row_dot<C>(p.template coeffs<S>(), p.md, p.md, cd, v);
             const P w = simd::splat8<T>(p.w);
             for (int c = 0; c < C; ++c)
                 acc[c] += w * v[c];
         }
         for (int c = 0; c < C; ++c)
             out[c] = simd::hsum8<T>(acc[c]);
+    }
+
+    // A binary16 pair's whole block (C channels x 2K + 1 rows x md) as floats
+    // in `block`, converted at once by F16C where the CPU has it and the
+    // block fits (kWideBlock floats); else nullptr, and the rows are decoded
+    // as they are read. One conversion of the contiguous block beats one per
+    // row: aniso gold has (2K + 1) = 9 rows of about 20 orders per pair.
+    static constexpr int kWideBlock = 3072;
+    template <int C, typename S>
+    static const float *widened(const detail::PairRef<T> &p, float *block) noexcept {
+#if FBSDF_F16C_AT_RUN_TIME
+        if constexpr (std::is_same<S, uint16_t>::value) {
+            const int n = C * p.stride();
+            if (n >= 8 && n <= kWideBlock && simd::f16c_available()) {
+                simd::halves_to_floats(p.template coeffs<uint16_t>(), 0, n, 1, block, 0);
+                return block;
+            }
+        }
+#else
+        (void)p;
+        (void)block;
+#endif
+        return nullptr;
     }
 
     // v[c] = lane partial sums of sum_d row_c[d] t[d], d < m, for the C
@@ -605,6 +641,17 @@ private:
     FBSDF_INLINE static void row_dot(const S *row, int stride, int m, const T *t,
                                      simd::pack8<T> v[C]) noexcept {
         static_assert(C == 1 || C == 3, "one or three channels");
+#if FBSDF_F16C_AT_RUN_TIME
+        if constexpr (std::is_same<S, uint16_t>::value) {
+            // F16C converts the rows into floats on the stack (m <= kChunk:
+            // the callers' blocks), read back as a float row.
+            if (m >= 8 && simd::f16c_available()) {
+                alignas(64) float buf[C * detail::kChunk];
+                simd::halves_to_floats(row, stride, m, C, buf, detail::kChunk);
+                return row_dot<C, float>(buf, detail::kChunk, m, t, v);
+            }
+        }
+#endif
         using P = simd::pack8<T>;
         alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
                                                     1, 1, 1, 1, 1, 1, 1, 1};

@@ -15,8 +15,21 @@
 
 #include "half.hpp"
 
-#if defined(__F16C__)
+// Builds without F16C (the x86-64 baseline) still convert binary16 with
+// F16C when the CPU has it (every x86-64 CPU since 2012): one function
+// compiled for it, chosen at run time (halves_to_floats).
+#if !defined(__F16C__) && (defined(__x86_64__) || defined(__i386__)) && \
+    (defined(__GNUC__) || defined(__clang__))
+#define FBSDF_F16C_AT_RUN_TIME 1
+#else
+#define FBSDF_F16C_AT_RUN_TIME 0
+#endif
+
+#if defined(__F16C__) || FBSDF_F16C_AT_RUN_TIME
 #include <immintrin.h>
+#endif
+#if FBSDF_F16C_AT_RUN_TIME
+#include <cpuid.h>
 #endif
 
 // Inlining of the small kernels of the hot loops, which GCC's size
@@ -235,6 +248,46 @@ FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
 #endif
     return from_quads<T>(q[0], q[1]);
 }
+
+#if FBSDF_F16C_AT_RUN_TIME
+// Whether halves_to_floats may run: the CPU has F16C. Decided once; tests
+// clear it to run the portable decode (load8) on a CPU that has F16C.
+inline bool &f16c_available() noexcept {
+    static bool has = [] {
+        // CPUID 1: ECX bit 29 F16C, 28 AVX, 27 OSXSAVE; XCR0 bits 1, 2: the
+        // OS saves the SSE and AVX registers (F16C code is VEX-encoded).
+        unsigned a = 0, b = 0, c = 0, d = 0;
+        if (!__get_cpuid(1, &a, &b, &c, &d))
+            return false;
+        const unsigned need = (1u << 29) | (1u << 28) | (1u << 27);
+        if ((c & need) != need)
+            return false;
+        unsigned lo = 0, hi = 0;
+        __asm__("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+        return (lo & 6u) == 6u;
+    }();
+    return has;
+}
+// dst[c * dst_stride + j] = src[c * src_stride + j] as float, j < n, c < rows,
+// for 8 <= n: eight at a time, the last eight ending at n (overlapping the
+// previous ones: every read stays inside the row). Compiled for F16C (and
+// so AVX: GCC leaves the upper halves of the registers clean on return).
+__attribute__((target("f16c"))) inline void halves_to_floats(const uint16_t *src, int src_stride,
+                                                              int n, int rows, float *dst,
+                                                              int dst_stride) noexcept {
+    for (int c = 0; c < rows; ++c) {
+        const uint16_t *h = src + size_t(c) * size_t(src_stride);
+        float *f = dst + size_t(c) * size_t(dst_stride);
+        typedef __m128i H8 __attribute__((aligned(2)));  // eight halves, any alignment
+        int j = 0;
+        for (; j + 8 <= n; j += 8)
+            _mm256_storeu_ps(f + j, _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + j)));
+        if (j < n)
+            _mm256_storeu_ps(f + n - 8,
+                             _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + n - 8)));
+    }
+}
+#endif
 
 // Eight codes q (int8, any alignment) as q |q| in T: the square-root
 // companded envelopes of sampling.hpp.
