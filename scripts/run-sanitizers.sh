@@ -18,7 +18,7 @@ ASAN_DIR="${FBSDF_ASAN_DIR:-build-asan}"
 TSAN_DIR="${FBSDF_TSAN_DIR:-build-tsan}"
 # Fast tests that exercise the readers and the numerics; the chi-square and
 # big-table tests run unsanitized under ctest (ASan makes them minutes long).
-SPEC="${FBSDF_ASAN_TESTS:-[hostile],[hard]~[chi2]~[big],[solver],[spline],[fourier],[eval],[threads],[format]~[shared],[robust]}"
+SPEC="${FBSDF_ASAN_TESTS:-[hostile],[hard]~[chi2]~[big],[solver],[spline],[fourier],[eval],[threads],[format]~[shared],[robust],[f16]}"
 JOBS="${FBSDF_JOBS:-2}"
 CLANG="${FBSDF_CLANG:-clang++}"
 
