@@ -7,8 +7,8 @@
 // floating-point type of the queries (float or double). Every query is const,
 // thread-safe, allocates nothing, calls no virtual function and no trig
 // function per coefficient. Stack use per call stays below ~40 KiB for eval /
-// pdf (12 KiB of it for binary16 blocks widened to float, widen_blocks) and
-// ~2 * (kMaxOrderD + kMaxOrderS) * sizeof(T) more for sample.
+// pdf (12 KiB of it for a binary16 pair block widened to float, widened())
+// and ~2 * (kMaxOrderD + kMaxOrderS) * sizeof(T) more for sample.
 //
 // Radiance across an interface: eval() returns the table's own value
 // f * |wo.z|. For transmission, radiance flowing from the side of wo to the
@@ -510,8 +510,6 @@ private:
         const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
         alignas(64) T tab[detail::kTrigTable];
         alignas(64) float block[kWideBlock];
-        const float *wide[16];
-        widen_blocks<C, S>(pr, np, block, wide);
         const int chunk = K == 0 ? kChunk
                                  : std::max(8, std::min(kChunk, detail::kTrigTable / (2 * K + 1)) & ~7);
         for (int d0 = 0; d0 < md; d0 += chunk) {
@@ -558,8 +556,8 @@ private:
                             acc[ch] += w * v[ch];
                     }
                 };
-                if (widened<S>(wide, k))
-                    rows(wide[k]);
+                if (const float *wide = d0 == 0 ? widened<C, S>(p, block) : nullptr)
+                    rows(wide);
                 else
                     rows(p.template coeffs<S>());
             }
@@ -596,13 +594,11 @@ private:
         for (int c = 0; c < C; ++c)
             acc[c] = simd::zero8<T>();
         alignas(64) float block[kWideBlock];
-        const float *wide[16];
-        widen_blocks<C, S>(pr, np, block, wide);
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
             P v[C];
-            if (widened<S>(wide, k))
-                row_dot<C>(wide[k], p.md, p.md, cd, v);
+            if (const float *wide = widened<C, S>(p, block))
+                row_dot<C>(wide, p.md, p.md, cd, v);
             else
                 row_dot<C>(p.template coeffs<S>(), p.md, p.md, cd, v);
             const P w = simd::splat8<T>(p.w);
@@ -613,54 +609,29 @@ private:
             out[c] = simd::hsum8<T>(acc[c]);
     }
 
-    // The blocks of binary16 pairs (their first C channels x 2K + 1 rows x
-    // md) as floats in `block`, as many as fit in kWideBlock floats, in one
-    // call of F16C's conversion where the CPU has it: wide[k] points to pair
-    // k's block or is nullptr (float storage, no F16C, no room), and then its
-    // rows are decoded as they are read. One call for all blocks: a call per
-    // pair (rough gold's average pair holds 3 x 25 values) costs as much as
-    // the conversion.
+    // A binary16 pair's whole block (C channels x 2K + 1 rows x md) as floats
+    // in `block`, converted at once by F16C where the CPU has it and the
+    // block fits (kWideBlock floats); else nullptr, and the rows are decoded
+    // as they are read. One conversion of the contiguous block beats one per
+    // row: aniso gold has (2K + 1) = 9 rows of about 20 orders per pair. (A
+    // single call converting all the pairs of a query into one buffer was
+    // no faster on rough gold and 6 % slower on aniso gold.)
     static constexpr int kWideBlock = 3072;
     template <int C, typename S>
-    static void widen_blocks(const detail::PairRef<T> *pr, int np, float *block,
-                             const float *wide[16]) noexcept {
+    static const float *widened(const detail::PairRef<T> &p, float *block) noexcept {
 #if FBSDF_F16C_AT_RUN_TIME
         if constexpr (std::is_same<S, uint16_t>::value) {
-            for (int k = 0; k < np; ++k)
-                wide[k] = nullptr;
-            if (!simd::f16c_available())
-                return;
-            const uint16_t *src[16] = {};
-            int count[16] = {}, nb = 0, used = 0;
-            for (int k = 0; k < np; ++k) {
-                const int n = C * pr[k].stride();
-                if (used + n > kWideBlock)
-                    continue;
-                src[nb] = pr[k].template coeffs<uint16_t>();
-                count[nb++] = n;
-                wide[k] = block + used;
-                used += n;
+            const int n = C * p.stride();
+            if (n >= 8 && n <= kWideBlock && simd::f16c_available()) {
+                simd::halves_to_floats(p.template coeffs<uint16_t>(), 0, n, 1, block, 0);
+                return block;
             }
-            simd::halves_to_floats(src, count, nb, block);
         }
 #else
-        (void)pr;
-        (void)np;
+        (void)p;
         (void)block;
-        (void)wide;
 #endif
-    }
-    // Whether widen_blocks widened pair k (never for float storage, where
-    // wide[] stays unset and the test folds away).
-    template <typename S>
-    static bool widened(const float *const wide[16], int k) noexcept {
-#if FBSDF_F16C_AT_RUN_TIME
-        if constexpr (std::is_same<S, uint16_t>::value)
-            return wide[k] != nullptr;
-#endif
-        (void)wide;
-        (void)k;
-        return false;
+        return nullptr;
     }
 
     // v[c] = lane partial sums of sum_d row_c[d] t[d], d < m, for the C
@@ -675,19 +646,12 @@ private:
         static_assert(C == 1 || C == 3, "one or three channels");
 #if FBSDF_F16C_AT_RUN_TIME
         if constexpr (std::is_same<S, uint16_t>::value) {
-            // A pair too large for widen_blocks: F16C converts the rows into
-            // floats on the stack (m <= kChunk: the callers' blocks), read
-            // back as float rows.
+            // F16C converts the rows into floats on the stack (m <= kChunk:
+            // the callers' blocks), read back as a float row.
             if (m >= 8 && simd::f16c_available()) {
                 alignas(64) float buf[C * detail::kChunk];
-                const uint16_t *src[C];
-                int count[C];
-                for (int c = 0; c < C; ++c) {
-                    src[c] = row + size_t(c) * size_t(stride);
-                    count[c] = m;
-                }
-                simd::halves_to_floats(src, count, C, buf);
-                return row_dot<C, float>(buf, m, m, t, v);
+                simd::halves_to_floats(row, stride, m, C, buf, detail::kChunk);
+                return row_dot<C, float>(buf, detail::kChunk, m, t, v);
             }
         }
 #endif

@@ -268,30 +268,23 @@ inline bool &f16c_available() noexcept {
     }();
     return has;
 }
-// The blocks src[b] (count[b] values each) as floats, one after the other
-// in dst: eight at a time, a block's last eight ending at its end
-// (overlapping the previous ones: every read stays inside the block), blocks
-// under eight values one by one. Compiled for F16C (and so AVX: GCC leaves
-// the upper halves of the registers clean on return).
-__attribute__((target("f16c"))) inline void halves_to_floats(const uint16_t *const *src,
-                                                              const int *count, int blocks,
-                                                              float *dst) noexcept {
-    typedef __m128i H8 __attribute__((aligned(2)));  // eight halves, any alignment
-    for (int b = 0; b < blocks; ++b) {
-        const uint16_t *h = src[b];
-        const int n = count[b];
-        if (n < 8) {
-            for (int j = 0; j < n; ++j)
-                dst[j] = finite_half_to_float(h[j]);
-        } else {
-            int j = 0;
-            for (; j + 8 <= n; j += 8)
-                _mm256_storeu_ps(dst + j, _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + j)));
-            if (j < n)
-                _mm256_storeu_ps(dst + n - 8,
-                                 _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + n - 8)));
-        }
-        dst += n;
+// dst[c * dst_stride + j] = src[c * src_stride + j] as float, j < n, c < rows,
+// for 8 <= n: eight at a time, the last eight ending at n (overlapping the
+// previous ones: every read stays inside the row). Compiled for F16C (and
+// so AVX: GCC leaves the upper halves of the registers clean on return).
+__attribute__((target("f16c"))) inline void halves_to_floats(const uint16_t *src, int src_stride,
+                                                              int n, int rows, float *dst,
+                                                              int dst_stride) noexcept {
+    for (int c = 0; c < rows; ++c) {
+        const uint16_t *h = src + size_t(c) * size_t(src_stride);
+        float *f = dst + size_t(c) * size_t(dst_stride);
+        typedef __m128i H8 __attribute__((aligned(2)));  // eight halves, any alignment
+        int j = 0;
+        for (; j + 8 <= n; j += 8)
+            _mm256_storeu_ps(f + j, _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + j)));
+        if (j < n)
+            _mm256_storeu_ps(f + n - 8,
+                             _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + n - 8)));
     }
 }
 #endif
