@@ -124,11 +124,13 @@ private:
     fbsdf::analytic::Lambert lambert_;
 };
 
-// The table as a float16 .fbsdf file holds it (fbsdf convert --precision
-// f16), expanded back to float as the reader does.
+// The table as Table::load holds a float16 .fbsdf file of it (fbsdf convert
+// --precision f16): its coefficients as binary16 (LoadOptions::keep_f16).
 inline fbsdf::TableData round_to_half(fbsdf::TableData d) {
-    for (float &c : d.coeffs)
-        c = fbsdf::half_to_float(fbsdf::float_to_half(c));
+    d.coeffs_f16.resize(d.coeffs.size());
+    for (size_t k = 0; k < d.coeffs.size(); ++k)
+        d.coeffs_f16[k] = fbsdf::float_to_half(d.coeffs[k]);
+    d.coeffs = std::vector<float>();
     return d;
 }
 
