@@ -27,21 +27,22 @@ bool same_bits(T a, T b) {
 }
 
 // Every half whose exponent is not 31 (the tables reject Inf and NaN), in
-// every lane position: returns the number of lanes that differ from
-// half_to_float.
+// every lane position and at every alignment: returns the number of lanes
+// that differ from half_to_float.
 template <typename T>
 long decode_mismatches() {
     std::vector<uint16_t> h;
     for (uint32_t v = 0; v < 65536; ++v)
         if ((v & 0x7c00u) != 0x7c00u)
             h.push_back(uint16_t(v));
-    h.push_back(0x8001);  // 63489 values: every offset modulo 8 occurs at the start of a pack
     long bad = 0;
-    for (size_t start = 0; start < 8; ++start)
+    for (size_t start = 0; start < 8; ++start)  // each value in each lane of a pack
         for (size_t k = start; k + 8 <= h.size(); k += 8) {
             const fbsdf::simd::pack8<T> p = fbsdf::simd::load8<T>(h.data() + k);
-            for (int j = 0; j < 8; ++j)
-                bad += same_bits(fbsdf::simd::lane(p, j), T(fbsdf::half_to_float(h[k + j]))) ? 0 : 1;
+            for (int j = 0; j < 8; ++j) {
+                const T want = T(fbsdf::half_to_float(h[k + j]));
+                bad += same_bits(fbsdf::simd::lane(p, j), want) ? 0 : 1;
+            }
         }
     return bad;
 }

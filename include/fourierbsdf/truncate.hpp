@@ -267,7 +267,8 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
         for (int o = 0; o < n; ++o) {
             const auto &p = in.pair(i, o), &q = out.pair(i, o);
             const int K = int(p.ms / 2), md = int(p.md), Kq = int(q.ms / 2), mdq = int(q.md);
-            const float *cin = in.pair_coeffs(p, scratch_in), *cout = out.pair_coeffs(q, scratch_out);
+            const float *cin = in.pair_coeffs(p, scratch_in);
+            const float *cout = out.pair_coeffs(q, scratch_out);
             for (int c = 0; c < C; ++c) {
                 double sum = 0.0;
                 for (int s = -std::max(K, Kq); s <= std::max(K, Kq); ++s)
