@@ -33,7 +33,7 @@ template <typename T>
 long decode_mismatches() {
     std::vector<uint16_t> h;
     for (uint32_t v = 0; v < 65536; ++v)
-        if ((v & 0x7c00u) != 0x7c00u)
+        if (fbsdf::is_finite_half(v))
             h.push_back(uint16_t(v));
     long bad = 0;
     for (size_t start = 0; start < 8; ++start)  // each value in each lane of a pack

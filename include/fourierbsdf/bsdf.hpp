@@ -705,46 +705,56 @@ private:
         return t_->f16() ? azimuth_series<uint16_t>(pr, np, K, md, z, re, im)
                          : azimuth_series<float>(pr, np, K, md, z, re, im);
     }
+    // Binary16 pairs are widened a luminance block at a time (widened<1>)
+    // where F16C converts them, as series_values does.
     template <typename S>
     int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Incident<T> &z, T *re, T *im) const noexcept {
-        using P = simd::pack8<T>;
         const int nq = K + md, nq8 = (nq + 7) & ~7;
         std::fill(re, re + nq8, T(0));
-        if (K == 0) {
-            for (int k = 0; k < np; ++k)
-                axpy(re, pr[k].template coeffs<S>(), pr[k].w, pr[k].md);
-            return nq8;
-        }
-        std::fill(im, im + nq8, T(0));
+        if (K > 0)
+            std::fill(im, im + nq8, T(0));
+        alignas(64) float block[kWideBlock];
         for (int k = 0; k < np; ++k) {
-            const detail::PairRef<T> &p = pr[k];
-            for (int s = -p.K; s <= p.K; ++s) {
-                const S *row = p.template coeffs<S>() + (s + p.K) * p.md;
-                const T ca = p.w * z.c2[s < 0 ? -s : s];
-                const T sa = p.w * (s < 0 ? -z.s2[-s] : z.s2[s]);
-                int j = 0;
-                // q = s + j < 0 only for the first -s columns.
-                for (; j < p.md && s + j < 0; ++j) {
-                    const T x = T(as_float(row[j]));
-                    re[-(s + j)] += x * ca;
-                    im[-(s + j)] -= x * sa;
-                }
-                T *rq = re + s, *iq = im + s;
-                const P c8 = simd::splat8<T>(ca), s8 = simd::splat8<T>(sa);
-                for (; j + 8 <= p.md; j += 8) {
-                    const P x = simd::load8<T>(row + j);
-                    simd::store8<T>(rq + j, simd::load8t<T>(rq + j) + x * c8);
-                    simd::store8<T>(iq + j, simd::load8t<T>(iq + j) + x * s8);
-                }
-                for (; j < p.md; ++j) {
-                    const T x = T(as_float(row[j]));
-                    rq[j] += x * ca;
-                    iq[j] += x * sa;
-                }
-            }
+            if (const float *wide = widened<1, S>(pr[k], block))
+                azimuth_pair(pr[k], wide, K, z, re, im);
+            else
+                azimuth_pair(pr[k], pr[k].template coeffs<S>(), K, z, re, im);
         }
         return nq8;
+    }
+    template <typename S>
+    static void azimuth_pair(const detail::PairRef<T> &p, const S *c, int K,
+                             const detail::Incident<T> &z, T *re, T *im) noexcept {
+        using P = simd::pack8<T>;
+        if (K == 0) {
+            axpy(re, c, p.w, p.md);
+            return;
+        }
+        for (int s = -p.K; s <= p.K; ++s) {
+            const S *row = c + (s + p.K) * p.md;
+            const T ca = p.w * z.c2[s < 0 ? -s : s];
+            const T sa = p.w * (s < 0 ? -z.s2[-s] : z.s2[s]);
+            int j = 0;
+            // q = s + j < 0 only for the first -s columns.
+            for (; j < p.md && s + j < 0; ++j) {
+                const T x = T(as_float(row[j]));
+                re[-(s + j)] += x * ca;
+                im[-(s + j)] -= x * sa;
+            }
+            T *rq = re + s, *iq = im + s;
+            const P c8 = simd::splat8<T>(ca), s8 = simd::splat8<T>(sa);
+            for (; j + 8 <= p.md; j += 8) {
+                const P x = simd::load8<T>(row + j);
+                simd::store8<T>(rq + j, simd::load8t<T>(rq + j) + x * c8);
+                simd::store8<T>(iq + j, simd::load8t<T>(iq + j) + x * s8);
+            }
+            for (; j < p.md; ++j) {
+                const T x = T(as_float(row[j]));
+                rq[j] += x * ca;
+                iq[j] += x * sa;
+            }
+        }
     }
 
     // cos, sin(2 j phi_i), j = 0..K: the marginal is a cosine series in 2 phi_i.

@@ -219,7 +219,7 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
             for (uint32_t k = 0; k < count; ++k) {
                 if (f16) {
                     uint16_t h = float_to_half(c[k]);
-                    if ((h & 0x7c00u) == 0x7c00u)
+                    if (!is_finite_half(h))
                         throw Error(t.name() + ": coefficient " + std::to_string(c[k]) +
                                     " of pair (" + std::to_string(i) + ", " + std::to_string(o) +
                                     ") exceeds the float16 range (65504); use f32");
@@ -642,7 +642,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
                                *out++ = get_u16(p + k);
                        });
         for (size_t k = 0; k < d.coeffs_f16.size(); ++k)
-            if ((d.coeffs_f16[k] & 0x7c00u) == 0x7c00u)  // exponent 31
+            if (!is_finite_half(d.coeffs_f16[k]))
                 throw fail("COEF[" + std::to_string(k) + "]", "not a finite number");
     } else if (f16) {
         d.coeffs.resize(size_t(h.coefficients));

@@ -41,6 +41,9 @@ inline uint16_t float_to_half(float f) noexcept {
     return uint16_t(sign | h);
 }
 
+// Exponent field 31: Inf or NaN, which the tables reject.
+inline bool is_finite_half(uint16_t h) noexcept { return (h & 0x7c00u) != 0x7c00u; }
+
 inline float half_to_float(uint16_t h) noexcept {
     const uint32_t sign = uint32_t(h & 0x8000u) << 16;
     const uint32_t e = (h >> 10) & 0x1fu, m = h & 0x3ffu;

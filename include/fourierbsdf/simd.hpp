@@ -118,30 +118,50 @@ inline pack8<T> splat8(T x) noexcept {
 }
 // Unaligned loads in GCC's idiom (a may_alias vector type of element
 // alignment): memcpy into the pack leaves dead stack stores behind.
+typedef float f32x4 __attribute__((vector_size(16)));
 typedef float f32x4u __attribute__((vector_size(16), aligned(4), may_alias));
 
-// Eight floats from p (any alignment), converted to T.
 template <typename T>
 inline pack8<T> load8t(const T *p) noexcept;
+
+// The pack of lanes 0..3 = lo, 4..7 = hi, whatever T and the vector width.
 template <typename T>
-inline pack8<T> load8(const float *p) noexcept {
+FBSDF_INLINE pack8<T> from_quads(const f32x4 &lo, const f32x4 &hi) noexcept {
     pack8<T> r;
-    if constexpr (std::is_same<T, float>::value) {
-        r = load8t<float>(p);
+    constexpr int L = pack8<T>::L;
+    if constexpr (std::is_same<T, float>::value && L == 4) {
+        r.v[0] = lo;
+        r.v[1] = hi;
+    } else if constexpr (std::is_same<T, float>::value) {
+        r.v[0] = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
     } else {
-        // Two halves of four: cvtps2pd on SSE2, one vcvtps2pd each on AVX.
+        // Doubles: cvtps2pd per pair on SSE2, one vcvtps2pd per quad on AVX.
         typedef double D4 __attribute__((vector_size(32)));
+        const D4 d[2] = {__builtin_convertvector(lo, D4), __builtin_convertvector(hi, D4)};
         for (int k = 0; k < 2; ++k) {
-            const D4 d = __builtin_convertvector(*reinterpret_cast<const f32x4u *>(p + 4 * k), D4);
-            if constexpr (pack8<T>::L == 4) {
-                r.v[k] = d;
+            if constexpr (L == 4) {
+                r.v[k] = d[k];
             } else {
-                r.v[2 * k] = typename pack8<T>::V{d[0], d[1]};
-                r.v[2 * k + 1] = typename pack8<T>::V{d[2], d[3]};
+                r.v[2 * k] = typename pack8<T>::V{d[k][0], d[k][1]};
+                r.v[2 * k + 1] = typename pack8<T>::V{d[k][2], d[k][3]};
             }
         }
     }
     return r;
+}
+
+// Eight floats from p (any alignment), converted to T.
+template <typename T>
+inline pack8<T> load8(const float *p) noexcept {
+    if constexpr (std::is_same<T, float>::value) {
+        return load8t<float>(p);
+    } else {
+        // Loaded as values: an f32x4 reference to unaligned data would be
+        // read with aligned instructions.
+        const f32x4 lo = *reinterpret_cast<const f32x4u *>(p),
+                    hi = *reinterpret_cast<const f32x4u *>(p + 4);
+        return from_quads<T>(lo, hi);
+    }
 }
 template <typename T>
 inline pack8<T> load8t(const T *p) noexcept {
@@ -172,31 +192,6 @@ inline void store8_from(T *p, const pack8<double> &x) noexcept {
             std::memcpy(p + L * k, &y, sizeof y);
         }
     }
-}
-
-typedef float f32x4 __attribute__((vector_size(16)));
-
-// The pack of lanes 0..3 = lo, 4..7 = hi, whatever T and the vector width.
-template <typename T>
-FBSDF_INLINE pack8<T> from_quads(const f32x4 &lo, const f32x4 &hi) noexcept {
-    pack8<T> r;
-    constexpr int L = pack8<T>::L;
-    if constexpr (std::is_same<T, float>::value && L == 4) {
-        r.v[0] = lo;
-        r.v[1] = hi;
-    } else if constexpr (std::is_same<T, float>::value) {
-        r.v[0] = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
-    } else if constexpr (L == 4) {
-        typedef double D4 __attribute__((vector_size(32)));
-        r.v[0] = __builtin_convertvector(lo, D4);
-        r.v[1] = __builtin_convertvector(hi, D4);
-    } else {
-        r.v[0] = typename pack8<T>::V{double(lo[0]), double(lo[1])};
-        r.v[1] = typename pack8<T>::V{double(lo[2]), double(lo[3])};
-        r.v[2] = typename pack8<T>::V{double(hi[0]), double(hi[1])};
-        r.v[3] = typename pack8<T>::V{double(hi[2]), double(hi[3])};
-    }
-    return r;
 }
 
 // Eight binary16 values (any alignment; half.hpp) as T, exactly. With the

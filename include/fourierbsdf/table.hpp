@@ -272,7 +272,7 @@ inline Table Table::from_data(TableData data, const std::string &name) {
                                  std::to_string(kMaxCoefficient)
                            : std::string("not a finite number"));
     for (size_t k = 0; k < data.coeffs_f16.size(); ++k)
-        if ((data.coeffs_f16[k] & 0x7c00u) == 0x7c00u)  // exponent 31: Inf or NaN
+        if (!is_finite_half(data.coeffs_f16[k]))
             throw fail("coeffs_f16[" + std::to_string(k) + "]", "not a finite number");
     if (!(std::isfinite(data.alpha[0]) && std::isfinite(data.alpha[1])))
         throw fail("alpha", "not a finite number");

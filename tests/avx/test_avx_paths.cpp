@@ -67,7 +67,7 @@ void check_packs() {
     // binary16 through F16C: every finite half, against half_to_float.
     std::vector<uint16_t> h;
     for (uint32_t v = 0; v < 65536; ++v)
-        if ((v & 0x7c00u) != 0x7c00u)
+        if (fbsdf::is_finite_half(v))
             h.push_back(uint16_t(v));
     long bad = 0;
     for (size_t k = 0; k + 8 <= h.size(); k += 8) {
