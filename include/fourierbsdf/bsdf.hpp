@@ -578,7 +578,10 @@ private:
                        T *out) const noexcept {
         using P = simd::pack8<T>;
         using PD = simd::pack8<double>;
-        alignas(64) T cd[detail::kChunk];
+        // Eight zeros below cd[0] and below the widened block: see short_row.
+        alignas(64) T cd_mem[8 + detail::kChunk];
+        T *const cd = cd_mem + 8;
+        std::fill(cd_mem, cd, T(0));
         const TrigLanesCS<> lanes(f.cd, f.sd);
         alignas(64) const double back[8] = {lanes.c8,   lanes.c[7], lanes.c[6], lanes.c[5],
                                             lanes.c[4], lanes.c[3], lanes.c[2], lanes.c[1]};
@@ -593,20 +596,53 @@ private:
         P acc[C];
         for (int c = 0; c < C; ++c)
             acc[c] = simd::zero8<T>();
-        alignas(64) float block[kWideBlock];
+        alignas(64) float block_mem[8 + kWideBlock];
+        float *const block = block_mem + 8;
+        std::fill(block_mem, block, 0.0f);
+        const S *base = coefficient_base<S>();
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
             P v[C];
-            if (const float *wide = widened<C, S>(p, block))
-                row_dot<C>(wide, p.md, p.md, cd, v);
-            else
-                row_dot<C>(p.template coeffs<S>(), p.md, p.md, cd, v);
+            if (const float *wide = widened<C, S>(p, block)) {
+                if (p.md < 8)
+                    short_row<C>(wide, p.md, p.md, cd, v);
+                else
+                    row_dot<C>(wide, p.md, p.md, cd, v);
+            } else {
+                const S *c = p.template coeffs<S>();
+                if (p.md < 8 && c - base >= 8)
+                    short_row<C>(c, p.md, p.md, cd, v);
+                else
+                    row_dot<C>(c, p.md, p.md, cd, v);
+            }
             const P w = simd::splat8<T>(p.w);
             for (int c = 0; c < C; ++c)
                 acc[c] += w * v[c];
         }
         for (int c = 0; c < C; ++c)
             out[c] = simd::hsum8<T>(acc[c]);
+    }
+
+    // row_dot of a row shorter than eight: one pack, the window [m - 8, m),
+    // whose first 8 - m lanes meet the zeros below t[0] (the caller puts
+    // them there, and at least 8 - m finite values below the row) instead of
+    // lanes filled one store at a time and read back as a pack, which
+    // store forwarding cannot serve. A third of rough gold's pairs have
+    // fewer than eight orders.
+    template <int C, typename S>
+    FBSDF_INLINE static void short_row(const S *row, int stride, int m, const T *t,
+                                       simd::pack8<T> v[C]) noexcept {
+        const simd::pack8<T> tm = simd::load8t<T>(t + m - 8);
+        for (int c = 0; c < C; ++c)
+            v[c] = simd::load8<T>(row + c * stride + m - 8) * tm;
+    }
+    // The start of the table's coefficients in storage type S.
+    template <typename S>
+    const S *coefficient_base() const noexcept {
+        if constexpr (std::is_same<S, uint16_t>::value)
+            return t_->data().coeffs_f16.data();
+        else
+            return t_->data().coeffs.data();
     }
 
     // A binary16 pair's whole block (C channels x 2K + 1 rows x md) as floats
