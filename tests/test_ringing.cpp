@@ -200,6 +200,12 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
             INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
             auto ep = bsdf.eval_pdf(wi, s.wo);
             REQUIRE(double(ep.pdf) == Approx(double(s.pdf)).epsilon(tol).margin(tol * 1e-2));
+            // sample() evaluates at the direction it returns: bit for bit what
+            // eval_pdf and pdf give there (bsdf.hpp), so MIS weights agree.
+            REQUIRE(ep.pdf == s.pdf);
+            REQUIRE(bsdf.pdf(wi, s.wo) == s.pdf);
+            for (int ch = 0; ch < 3; ++ch)
+                REQUIRE(s.weight[ch] == ep.value[ch] / ep.pdf);
             REQUIRE(double(s.pdf) > 0);
             zero_value += ep.value.is_black();
             for (int ch = 0; ch < 3; ++ch)

@@ -105,6 +105,12 @@ TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[s
             // Relative tolerance, with an absolute floor for values far below the
             // series' magnitude (where float cancellation sets the error).
             REQUIRE(double(ep.pdf) == Approx(double(s.pdf)).epsilon(tol).margin(tol * 1e-2));
+            // sample() evaluates at the direction it returns: bit for bit what
+            // eval_pdf and pdf give there (bsdf.hpp), so MIS weights agree.
+            REQUIRE(ep.pdf == s.pdf);
+            REQUIRE(bsdf.pdf(wi, s.wo) == s.pdf);
+            for (int ch = 0; ch < 3; ++ch)
+                REQUIRE(s.weight[ch] == ep.value[ch] / ep.pdf);
             REQUIRE(double(s.pdf) > 0);
             for (int ch = 0; ch < 3; ++ch)
                 REQUIRE(double(s.weight[ch]) * double(s.pdf) ==

@@ -1074,13 +1074,17 @@ private:
     void floor_at(const detail::PairRef<T> *pr, int np, int bin, T &e, T &mass) const noexcept {
         T L[2 * kEnvelopeBinsPerPi];
         const int bins = floor_lower_bounds(pr, np, L);
-        const bool sym = t_->ringing().symmetric;
-        const T width = floor_width();
+        for (int b = 0; b < bins; ++b)
+            L[b] = L[b] < T(0) ? -L[b] : T(0);
+        floor_of_bins(L, bins, bin, e, mass);
+    }
+    // The same from the bins e_b = max(0, -L_b) (azimuth_floor's Floor::e).
+    void floor_of_bins(const T *eb, int bins, int bin, T &e, T &mass) const noexcept {
         T sum = T(0);
         for (int b = 0; b < bins; ++b)
-            sum += L[b] < T(0) ? -L[b] : T(0);
-        mass = (sym ? T(2) : T(1)) * sum * width;
-        e = mass > T(0) && L[bin] < T(0) ? -L[bin] : T(0);
+            sum += eb[b];
+        mass = (t_->ringing().symmetric ? T(2) : T(1)) * sum * floor_width();
+        e = mass > T(0) ? eb[bin] : T(0);
     }
 
     // a_0 = g(mu_o) / 2 pi: the constant term of the azimuthal series.
@@ -1110,8 +1114,10 @@ private:
     //   p = (1 - eps) g+(mu_o) / rho+ * (h+(phi_d) + e(phi_d)) / Z(mu_o) + eps / (4 pi),
     // Z = 2 pi a_0 + integral of e. Where both certificates hold (no ringing)
     // eps = 0, e = 0 and this is h / rho = F / rho, at the old cost.
+    // `known_floor`: azimuth_floor of the same pairs and weights (sample()).
     T density(const detail::Incident<T> &z, const detail::PairRef<T> *pr, int np, int seg_o,
-              const detail::Frame<T> &f, T h) const noexcept {
+              const detail::Frame<T> &f, T h,
+              const detail::Floor<T> *known_floor = nullptr) const noexcept {
         const int n = t_->node_count();
         const T hp = h > T(0) ? h : T(0);
         T main = T(0);
@@ -1124,7 +1130,11 @@ private:
                 if (a0 > T(0)) {
                     T e = T(0), mass = T(0);
                     if (!az_ok) {
-                        floor_at(pr, np, floor_bin_of(f), e, mass);
+                        if (known_floor)
+                            floor_of_bins(known_floor->e, known_floor->bins, floor_bin_of(f), e,
+                                          mass);
+                        else
+                            floor_at(pr, np, floor_bin_of(f), e, mass);
                     }
                     // The sampler inverts the CDF of h + e (>= 0: e covers h's dips).
                     const T he = h + e;
@@ -1256,12 +1266,15 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
             b = phi;
         phi = val > T(0) ? phi - res / val : T(0.5) * (a + b);
     }
-    f.cd = T(cph);
-    f.sd = mirror ? T(-sph) : T(sph);
+    if (mirror)
+        sph = -sph;
 
-    // phi_o = phi_i + phi_d; wo is minus the table's outgoing direction.
-    const T co = f.ci * f.cd - f.si * f.sd, so_ = f.si * f.cd + f.ci * f.sd;
-    const T sin_o = std::sqrt(std::fmax(T(0), T(1) - f.mu_o * f.mu_o));
+    // phi_o = phi_i + phi_d; wo is minus the table's outgoing direction. In
+    // double, rounded once to V's type: |wo| is then 1 to within that
+    // rounding, so that normalizing wo (below, and in pdf(wi, wo)) keeps
+    // mu_o for most samples.
+    const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
+    const double mo = double(f.mu_o), sin_o = std::sqrt(std::fmax(0.0, 1.0 - mo * mo));
     r.wo.x = -sin_o * co;
     r.wo.y = -sin_o * so_;
     r.wo.z = -f.mu_o;
@@ -1271,10 +1284,23 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // (The incident side is that of the same wi: frame(wi, .) would
     // normalize it exactly as above, so its unit vector, spline weights and
     // zi are reused.)
+    // Where the returned direction keeps the sampled mu_o bit for bit (most
+    // samples, see above), collect would return the pairs and
+    // weights above again, and the floor is the one built above: only the
+    // series is evaluated anew, at the returned azimuth.
     double zw, cw, sw;
-    const EvalPdf<T> ep = direction(r.wo, zw, cw, sw)
-                              ? eval_pdf_frame(direction_frame(z, cz, sz, zw, cw, sw), &zi)
-                              : EvalPdf<T>();
+    EvalPdf<T> ep;
+    if (direction(r.wo, zw, cw, sw)) {
+        const detail::Frame<T> fo = direction_frame(z, cz, sz, zw, cw, sw);
+        if (fo.valid && fo.mu_i == f.mu_i && fo.mu_o == f.mu_o) {
+            T raw[3] = {T(0), T(0), T(0)};
+            series(pr, np, K, md, fo, raw);
+            ep.value = to_rgb(raw);
+            ep.pdf = density(zi, pr, np, seg_o, fo, raw[0], fl.bins > 0 ? &fl : nullptr);
+        } else {
+            ep = eval_pdf_frame(fo, &zi);
+        }
+    }
     if (!(ep.pdf > T(0)))
         return BSDFSample<T, V>();
     r.pdf = ep.pdf;
