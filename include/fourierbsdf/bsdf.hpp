@@ -321,23 +321,32 @@ private:
     // `known`: the incident data of the same wi, already computed (sample()).
     EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f,
                               const detail::Incident<T> *known = nullptr) const noexcept {
-        EvalPdf<T> r;
         detail::PairRef<T> pr[16];
         int K, md, si, so;
         detail::Incident<T> z;
         const int np =
             f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so, known ? nullptr : &z, known) : 0;
         if (!np) {
+            EvalPdf<T> r;
             r.pdf = f.valid ? lobe_only(f) : T(0);
             return r;
         }
+        const detail::Incident<T> *zi = known ? known
+                                        : incident_weights(f.ci, f.si, z) ? &z
+                                                                          : nullptr;
+        return eval_pdf_pairs(f, zi, pr, np, K, md, so);
+    }
+    // Value and density at f from the pairs collect() gave for it; no
+    // incident data (z = nullptr): density 0. `known_floor` as in density().
+    EvalPdf<T> eval_pdf_pairs(const detail::Frame<T> &f, const detail::Incident<T> *z,
+                              const detail::PairRef<T> *pr, int np, int K, int md, int so,
+                              const detail::Floor<T> *known_floor = nullptr) const noexcept {
+        EvalPdf<T> r;
         T raw[3] = {T(0), T(0), T(0)};
         series(pr, np, K, md, f, raw);
         r.value = to_rgb(raw);
-        if (known)
-            r.pdf = density(*known, pr, np, so, f, raw[0]);
-        else if (incident_weights(f.ci, f.si, z))
-            r.pdf = density(z, pr, np, so, f, raw[0]);
+        if (z)
+            r.pdf = density(*z, pr, np, so, f, raw[0], known_floor);
         return r;
     }
 
@@ -1038,16 +1047,13 @@ private:
 
     // The floor e_b = max(0, -L_b) and its running integral (the sampler).
     void azimuth_floor(const detail::PairRef<T> *pr, int np, detail::Floor<T> &fl) const noexcept {
-        T L[2 * kEnvelopeBinsPerPi];
-        const int bins = floor_lower_bounds(pr, np, L);
+        const int bins = floor_bins(pr, np, fl.e);
         fl.bins = bins;
         fl.symmetric = t_->ringing().symmetric;
         fl.width = floor_width();
         fl.cum[0] = T(0);
-        for (int b = 0; b < bins; ++b) {
-            fl.e[b] = L[b] < T(0) ? -L[b] : T(0);
+        for (int b = 0; b < bins; ++b)
             fl.cum[b + 1] = fl.cum[b] + fl.e[b] * fl.width;
-        }
         fl.mass = fl.symmetric ? T(2) * fl.cum[bins] : fl.cum[bins];
         fl.active = fl.mass > T(0);
     }
@@ -1072,13 +1078,17 @@ private:
     // What pdf() needs of the floor: its value in bin `bin` and its mass (the
     // same sums as azimuth_floor, without the running integral).
     void floor_at(const detail::PairRef<T> *pr, int np, int bin, T &e, T &mass) const noexcept {
-        T L[2 * kEnvelopeBinsPerPi];
-        const int bins = floor_lower_bounds(pr, np, L);
-        for (int b = 0; b < bins; ++b)
-            L[b] = L[b] < T(0) ? -L[b] : T(0);
-        floor_of_bins(L, bins, bin, e, mass);
+        T eb[2 * kEnvelopeBinsPerPi];
+        floor_of_bins(eb, floor_bins(pr, np, eb), bin, e, mass);
     }
-    // The same from the bins e_b = max(0, -L_b) (azimuth_floor's Floor::e).
+    // The floor's bins e_b = max(0, -L_b) (floor_lower_bounds); returns their count.
+    int floor_bins(const detail::PairRef<T> *pr, int np, T *eb) const noexcept {
+        const int bins = floor_lower_bounds(pr, np, eb);
+        for (int b = 0; b < bins; ++b)
+            eb[b] = eb[b] < T(0) ? -eb[b] : T(0);
+        return bins;
+    }
+    // floor_at from the bins (floor_bins, or azimuth_floor's Floor::e).
     void floor_of_bins(const T *eb, int bins, int bin, T &e, T &mass) const noexcept {
         T sum = T(0);
         for (int b = 0; b < bins; ++b)
@@ -1292,14 +1302,9 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     EvalPdf<T> ep;
     if (direction(r.wo, zw, cw, sw)) {
         const detail::Frame<T> fo = direction_frame(z, cz, sz, zw, cw, sw);
-        if (fo.valid && fo.mu_i == f.mu_i && fo.mu_o == f.mu_o) {
-            T raw[3] = {T(0), T(0), T(0)};
-            series(pr, np, K, md, fo, raw);
-            ep.value = to_rgb(raw);
-            ep.pdf = density(zi, pr, np, seg_o, fo, raw[0], fl.bins > 0 ? &fl : nullptr);
-        } else {
-            ep = eval_pdf_frame(fo, &zi);
-        }
+        ep = fo.valid && fo.mu_o == f.mu_o
+                 ? eval_pdf_pairs(fo, &zi, pr, np, K, md, seg_o, fl.bins > 0 ? &fl : nullptr)
+                 : eval_pdf_frame(fo, &zi);
     }
     if (!(ep.pdf > T(0)))
         return BSDFSample<T, V>();
