@@ -574,7 +574,7 @@ int main(int argc, char **argv) {
             bench::parallel_for(count, o.threads, [&](size_t k) {
                 const Want &w = wants[first + k];
                 const bool f16 = std::string(w.precision) == "f16";
-                fbsdf::TableData d = w.tolerance > 0 ? cut(ref, peaks, w.tolerance) : ref.data();
+                fbsdf::TableData d = w.tolerance > 0 ? cut(ref, peaks, w.tolerance) : ref.float_data();
                 if (f16)
                     d = bench::round_to_half(std::move(d));
                 Made &m = made[k];

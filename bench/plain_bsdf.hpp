@@ -34,12 +34,12 @@ struct PlainSample {
 template <typename T>
 class PlainBSDF {
 public:
-    PlainBSDF(const PlainBSDF &) = delete;  // d_ may refer to own_
+    PlainBSDF(const PlainBSDF &) = delete;  // d_ refers to own_
     PlainBSDF &operator=(const PlainBSDF &) = delete;
-    // (An f16 table's coefficients are widened into a copy of its arrays.)
+    // (A copy of the table's arrays, with the pair entries dense and an f16
+    // table's coefficients widened.)
     explicit PlainBSDF(const fbsdf::Table &table)
-        : own_(table.f16() ? table.float_data() : fbsdf::TableData()),
-          d_(table.f16() ? own_ : table.data()), n_(table.node_count()) {
+        : own_(table.float_data()), d_(own_), n_(table.node_count()) {
         for (const auto &p : d_.pairs) {
             kmax_ = std::max(kmax_, int(p.ms / 2));
             mdmax_ = std::max(mdmax_, int(p.md));

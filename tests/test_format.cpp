@@ -123,10 +123,13 @@ TEST_CASE("fbsdf f32 write / read is bit-exact", "[format]") {
             REQUIRE(r.data().alpha[0] == t->data().alpha[0]);
             REQUIRE(r.data().alpha[1] == t->data().alpha[1]);
             REQUIRE(r.metadata() == t->metadata());
-            for (size_t k = 0; k < t->data().pairs.size(); ++k) {
-                REQUIRE(r.data().pairs[k].ms == t->data().pairs[k].ms);
-                REQUIRE(r.data().pairs[k].md == t->data().pairs[k].md);
-            }
+            REQUIRE(r.node_count() == t->node_count());
+            size_t pairs_differ = 0;
+            for (int i = 0; i < t->node_count(); ++i)
+                for (int o = 0; o < t->node_count(); ++o)
+                    pairs_differ += r.pair(i, o).ms != t->pair(i, o).ms ||
+                                    r.pair(i, o).md != t->pair(i, o).md;
+            REQUIRE(pairs_differ == 0);
             REQUIRE(fbsdf::encode_fbsdf(r, o) == bytes);
         }
     }
@@ -254,7 +257,7 @@ TEST_CASE("Table::load tells the formats apart by their magic", "[format]") {
 }
 
 TEST_CASE("metadata is stored as a JSON object", "[format]") {
-    fbsdf::TableData d = gold_table().data();
+    fbsdf::TableData d = gold_table().copy_data();
     d.metadata = "free text from layerlab\nwith \"quotes\"";
     fbsdf::Table t = fbsdf::Table::from_data(d);
     fbsdf::Table r = decode(fbsdf::encode_fbsdf(t));

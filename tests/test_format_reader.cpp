@@ -162,11 +162,15 @@ TEST_CASE("fbsdf round trips for every precision x sampling tables x shape", "[f
                             if (prec == fbsdf::Precision::f32)
                                 REQUIRE(r.data().coeffs == t.data().coeffs);
                             REQUIRE(r.data().nodes == t.data().nodes);
-                            for (size_t k = 0; k < t.data().pairs.size(); ++k) {
-                                REQUIRE(r.data().pairs[k].ms == t.data().pairs[k].ms);
-                                REQUIRE(r.data().pairs[k].md == t.data().pairs[k].md);
-                                REQUIRE(r.data().pairs[k].offset == t.data().pairs[k].offset);
-                            }
+                            REQUIRE(r.node_count() == t.node_count());
+                            size_t pairs_differ = 0;
+                            for (int i = 0; i < t.node_count(); ++i)
+                                for (int o = 0; o < t.node_count(); ++o) {
+                                    const auto &a = r.pair(i, o), &b = t.pair(i, o);
+                                    pairs_differ += a.ms != b.ms || a.md != b.md ||
+                                                    a.offset != b.offset;
+                                }
+                            REQUIRE(pairs_differ == 0);
                             REQUIRE(r.channels() == channels);
                             REQUIRE(r.eta() == t.eta());
                             REQUIRE(r.data().alpha[1] == t.data().alpha[1]);
@@ -199,11 +203,12 @@ TEST_CASE("SAMP of an f16 file holds the tables of the stored coefficients", "[f
                 for (int j = 0; j < nm; ++j, ++k) {
                     const uint32_t m = rd32(b, size_t(samp.offset + 4 * k));
                     const uint64_t c = rd64(b, size_t(samp.offset + cdf_at + 8 * k));
-                    double cr = r.cdf(i, oo)[j];
-                    uint64_t cb;
-                    std::memcpy(&cb, &cr, 8);
-                    // Exactly what the reader of COEF computes (same spline, same order).
-                    differ += m != bits(r.marginal(i, oo)[j]) || c != cb;
+                    double cs;
+                    std::memcpy(&cs, &c, 8);
+                    // Exactly what the reader of COEF computes (same spline,
+                    // same order; the table keeps the CDF rounded to float).
+                    differ += m != bits(r.marginal(i, oo)[j]) ||
+                              bits(float(cs)) != bits(r.cdf(i, oo)[j]);
                     rounded += r.marginal(i, oo)[j] != t.marginal(i, oo)[j];
                 }
         REQUIRE(differ == 0);
@@ -392,7 +397,7 @@ TEST_CASE("the .fbsdf reader skips checked unknown sections and reads headers al
         wr64(moved, 64 + 24 * k + 8, rd64(moved, 64 + 24 * k + 8) + 64);
     moved.resize((moved.size() + 63) / 64 * 64, 0);
     const size_t extra_at = moved.size();
-    for (int k = 0; k < 300000; ++k)  // larger than one read piece (256 KiB)
+    for (int k = 0; k < 300000; ++k)  // many read pieces (16 KiB)
         moved.push_back(uint8_t(k * 7));
     std::memcpy(&moved[64 + 24 * count], "XTRA", 4);
     wr64(moved, 64 + 24 * count + 8, extra_at);

@@ -485,7 +485,7 @@ TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard
     const fbsdf::Table t = fbsdf_test::aniso_reflection_table(3, 12).table();
     fbsdf::BSDF<double> b(t);
     fbsdf::BSDF<float> bf(t);
-    fbsdf::TableData with_eta = t.data();
+    fbsdf::TableData with_eta = t.copy_data();
     with_eta.eta = 1.5f;
     const fbsdf::Table t_eta = fbsdf::Table::from_data(with_eta);
     fbsdf::BSDF<float> bf_eta(t_eta);

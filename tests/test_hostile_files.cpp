@@ -502,20 +502,23 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
 
 // Prints the peak of heap allocation while loading `path` and what the table
 // keeps, and asserts issue 6's bound: peak <= 1.5 x the file size (the
-// float32 size for an f16 file: its coefficients are decoded to float) plus
-// 64 KiB for stream buffers and the construction's scratch, on every table,
-// including those of a few orders per pair (whose bookkeeping per pair, 8
-// bytes of pair entry, marginal, CDF and envelope, weighs as much as their
-// coefficients) and those of a few hundred orders (the certificates'
-// transforms). No allowance grows with the orders.
+// float32 size for an f16 file loaded widened) plus 64 KiB for a stream
+// buffer and the construction's scratch (the certificates' transforms, O(the
+// largest order)), on every table, including those of a few orders per pair
+// (whose pair entry, marginal, CDF and envelope weighed as much as their
+// coefficients) and those of a few hundred orders. No allowance grows with
+// the orders.
 // `float_size` > 0: the file is f16 and loaded widened to float (keep_f16
-// false), so the bound is that of the f32 file. `grid` > 0 adds that many
-// bytes to the bound (see the .fbsdf cases).
+// false), so the bound is that of the f32 file. `omits_samp`: an .fbsdf
+// file without its SAMP section, so the bound adds what that section
+// would hold and the table rebuilds: the marginal and CDF, 8 (K + 1) bytes
+// per slot (a SCATFUN file stores them).
 void report_load_peak(const std::string &label, const std::string &path, double float_size = 0,
-                      double grid = 0) {
+                      bool omits_samp = false) {
     const long long size = (long long)read_file(path).size();
     long long peak = 0, kept = 0;
     int orders = 0;
+    double samp = 0;
     {
         fbsdf::LoadOptions options;
         options.keep_f16 = !(float_size > 0);
@@ -524,6 +527,7 @@ void report_load_peak(const std::string &label, const std::string &path, double 
         peak = meter.peak();
         kept = (long long)t.memory_bytes();
         orders = t.max_order_s() + t.max_order_d();
+        samp = omits_samp ? 8.0 * double(t.slot_count()) * t.marginal_orders() : 0.0;
     }
     std::printf("load peak %-34s file %10lld B, peak heap %10lld B (%.3f x), table keeps "
                 "%10lld B (%.3f x)\n",
@@ -532,7 +536,7 @@ void report_load_peak(const std::string &label, const std::string &path, double 
     const double reference = float_size > 0 ? float_size : double(size);
     INFO(label << ": peak " << peak << " B, kept " << kept << " B, reference size " << reference
                 << " B, orders " << orders);
-    CHECK(double(peak) <= 1.5 * reference + 65536.0 + grid);
+    CHECK(double(peak) <= 1.5 * reference + 65536.0 + samp);
 }
 }  // namespace
 
@@ -871,24 +875,19 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
         {"fbsdf iso Y 200 x 4 f16", 100, 1, 0, 4, false, fbsdf::Precision::f16},
         {"fbsdf aniso Y 100, 5 x 2 sparse f16", 50, 1, 2, 2, true, fbsdf::Precision::f16},
     };
-    // The last two have a few orders per pair. A table holds, per node pair
-    // and whatever the file stores, its 8-byte entry, the marginal (K + 1
-    // floats) and its CDF (K + 1 doubles); SCATFUN files store a dense CDF
-    // too, .fbsdf files store only the non-empty row ranges and
-    // coefficients. There the bound allows for those dense tables.
-    const size_t tiny_from = 5;
-    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
-        const Case &c = cases[k];
+    // The last two have a few orders per pair. A table holds the marginal
+    // and its CDF ((K + 1) floats each) per slot; SCATFUN files store them
+    // too, an .fbsdf file without SAMP (these) stores only the pairs and
+    // coefficients, so the bound allows for those tables.
+    for (const Case &c : cases) {
         const std::string path = out_dir() + "/load_peak.fbsdf";
         fbsdf::FbsdfOptions opt;
         opt.precision = c.prec;
         const fbsdf::Table t =
             fbsdf::Table::from_data(sized_table(c.n_half, c.channels, c.K, c.md, c.sparse));
         fbsdf::save_fbsdf(t, path, opt);
-        const double n = t.node_count(),
-                     grid = k >= tiny_from ? n * n * (8.0 + 12.0 * (c.K + 1)) : 0.0;
         // Kept as binary16 (the default): bounded by the file's own size.
-        report_load_peak(c.label, path, 0, grid);
+        report_load_peak(c.label, path, 0, true);
         if (c.prec == fbsdf::Precision::f16) {
             // Widened to float: bounded by the size of the f32 file.
             fbsdf::FbsdfOptions f32 = opt;
@@ -897,11 +896,10 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
             fbsdf::save_fbsdf(t, p32, f32);
             const double float_size = double(read_file(p32).size());
             std::remove(p32.c_str());
-            report_load_peak(std::string(c.label) + " widened", path, float_size, grid);
+            report_load_peak(std::string(c.label) + " widened", path, float_size, true);
         }
     }
-    // The reference files as .fbsdf: most of their pairs hold a few orders,
-    // so they get the allowance for the dense per-pair tables too.
+    // The reference files as .fbsdf (no SAMP either).
     const std::string shared = FBSDF_SHARED_DATA_DIR;
     for (const char *f : {"roughgold_alpha_0.2", "coated_gold", "rough_dielectric",
                           "aniso_gold_rgb_a0.2_0.4"}) {
@@ -911,14 +909,13 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
             continue;
         }
         const fbsdf::Table t = fbsdf::Table::load(source);
-        const double n = t.node_count(), grid = n * n * (8.0 + 12.0 * (t.max_order_s() + 1));
         for (fbsdf::Precision prec : {fbsdf::Precision::f32, fbsdf::Precision::f16}) {
             const std::string path = out_dir() + "/load_peak_ref.fbsdf";
             fbsdf::FbsdfOptions opt;
             opt.precision = prec;
             fbsdf::save_fbsdf(t, path, opt);
             report_load_peak(std::string(f) + ".fbsdf " + fbsdf::precision_name(prec), path, 0,
-                             grid);
+                             true);
         }
     }
 }

@@ -133,8 +133,8 @@ TEST_CASE("the ringing tables ring: series and marginal negative, F+ positive th
         CHECK(f_pos_where_g_neg > 0);
         // And the certificates notice it.
         size_t proved = 0;
-        for (auto v : table.ringing().azimuth_ok)
-            proved += v;
+        for (size_t k = 0; k < table.ringing().azimuth_ok.size(); ++k)
+            proved += table.ringing().azimuth_ok[k];
         CHECK(proved < table.ringing().azimuth_ok.size());
         CHECK_FALSE(table.ringing().all_marginal_ok);
     }
@@ -315,7 +315,7 @@ T blend_marginal(const fbsdf::Table &t, double mu_i, double mu_o, double phi_i, 
 bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
     const int n = t.node_count();
     // Every pair's envelope (the table keeps only those a query reads).
-    const fbsdf::RingingData rd = fbsdf::ringing_envelopes(t.data(), t.max_order_s());
+    const fbsdf::RingingData rd = fbsdf::ringing_envelopes(t, t.max_order_s());
     double bi[4][4], bo[4][4], lo[4][4], hi[4][4];
     fbsdf::detail::weight_bernstein(t.nodes(), n, ki, bi);
     fbsdf::detail::weight_bernstein(t.nodes(), n, ko, bo);
@@ -324,7 +324,7 @@ bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
             if (marginal)
                 fbsdf::detail::marginal_bounds(t.marginal(i, o), t.marginal_orders(), l, h);
             else
-                rd.envelope_bounds(size_t(i) * n + o, bin, l, h);
+                rd.envelope_bounds(t.slot(i, o), bin, l, h);
         });
         if (fbsdf::detail::cell_lower_bound(bi, bo, lo, hi) < 0)
             return false;

@@ -59,7 +59,7 @@ std::vector<std::vector<double>> parse_lines(const std::string &text) {
 TEST_CASE("fbsdf eval prints C values then the pdf, as the library computes them", "[tool]") {
     fbsdf::Table table = transmissive_table(3).table();
     std::string path = out_path("tool_trans.bsdf");
-    fbsdf::save_scatfun(fbsdf::Table::from_data(table.data()), path);
+    fbsdf::save_scatfun(fbsdf::Table::from_data(table.copy_data()), path);
     fbsdf::Table loaded = fbsdf::Table::load(path);
     fbsdf::BSDF<double> b(loaded);
     std::mt19937_64 rng(21);

@@ -93,8 +93,9 @@ std::string json_escape(const std::string &s) {
 // Number of (mu_i, mu_o) pairs that hold at least one coefficient.
 size_t nonempty_pairs(const fbsdf::Table &t) {
     size_t count = 0;
-    for (const auto &p : t.data().pairs)
-        count += p.ms > 0 && p.md > 0;
+    for (int i = 0; i < t.node_count(); ++i)
+        for (int o = 0; o < t.node_count(); ++o)
+            count += t.pair(i, o).ms > 0 && t.pair(i, o).md > 0;
     return count;
 }
 

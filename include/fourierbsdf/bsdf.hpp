@@ -76,7 +76,7 @@ struct PairRef {
     // S read them.
     const void *p;
     int K, md;
-    int index;  // i * n + o: its envelope and marginal
+    int index;  // its slot (Table::slot): envelope and marginal
     T w;
     int stride() const noexcept { return (2 * K + 1) * md; }  // between channels
     template <typename S>
@@ -113,11 +113,13 @@ struct Incident {
     T w[4] = {0, 0, 0, 0};
     T c2[kMaxOrderS + 1];  // cos(2 j phi_i)
     T s2[kMaxOrderS + 1];  // sin(2 j phi_i)
-    // The four incident nodes' CDF and marginal tables (index clamped into
+    // The four incident nodes' CDF and marginal rows (index clamped into
     // the table, weight zeroed where the node does not exist): blends
-    // without branches.
-    const double *cdf[4] = {nullptr, nullptr, nullptr, nullptr};
+    // without branches. Row k holds the o in [lo[k], hi[k]] from its slot
+    // lo[k] on; the o outside read as the end they clamp to (Table::slot).
+    const float *cdf[4] = {nullptr, nullptr, nullptr, nullptr};
     const float *marg[4] = {nullptr, nullptr, nullptr, nullptr};
+    int lo[4] = {0, 0, 0, 0}, hi[4] = {0, 0, 0, 0};
     T wz[4] = {0, 0, 0, 0};
     bool exact = true;     // marginal proved >= 0 on this mu_i segment
     T total = 0;           // integral of max(0, g) d mu_o / (2 pi)
@@ -429,21 +431,29 @@ private:
         const char *coeffs = f16 ? reinterpret_cast<const char *>(d.coeffs_f16.data())
                                  : reinterpret_cast<const char *>(d.coeffs.data());
         const size_t bytes = f16 ? sizeof(uint16_t) : sizeof(float);
-        const TableData::Pair *pairs = d.pairs.data();
+        // (Table pointers in locals too: the stores to `out` could alias
+        // the table's vectors, whose data would be reloaded per pair.)
+        const Table::RowSlots *rows = t_->row_slot_data();
+        const TableData::Pair *pairs = t_->pair_slot_data();
         int np = 0, kmax = 0, mdmax = 0;
         for (int a = a0; a < a1; ++a) {
             if (wi[a] == T(0))
                 continue;
-            const int row = (oi + a) * n + oo;
-            for (int b = b0; b < b1; ++b) {
+            // Row oi + a holds slots for o in [lo, hi] (an o outside is an
+            // empty pair): the columns b in [c0, c1).
+            const Table::RowSlots r = rows[oi + a];
+            const int c0 = std::max(b0, int(r.lo) - oo), c1 = std::min(b1, int(r.hi) - oo + 1);
+            const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));
+            for (int b = c0; b < c1; ++b) {
                 // (A zero weight wo[b], at a node, is kept: it adds zeros,
                 // and testing it costs every pair a float compare.)
-                const TableData::Pair &p = pairs[row + b];
+                const size_t slot = first + size_t(b - c0);
+                const TableData::Pair &p = pairs[slot];
                 if (p.ms == 0)
                     continue;
                 const T w = wi[a] * wo[b];
                 const int k = int(p.ms / 2), m = int(p.md);
-                out[np++] = {coeffs + p.offset * bytes, k, m, row + b, w};
+                out[np++] = {coeffs + p.offset * bytes, k, m, int(slot), w};
                 kmax = k > kmax ? k : kmax;
                 mdmax = m > mdmax ? m : mdmax;
             }
@@ -813,12 +823,11 @@ private:
     }
     // The signed CDF S(o) and the marginal g(o) / 2 pi at the incident
     // direction z (incident_weights set its rows): sum_k w_k sum_j c2_j row_k[o][j].
-    template <typename R>
-    static T blend_rows(const detail::Incident<T> &z, const R *const rows[4], int o) noexcept {
-        const size_t at = size_t(o) * size_t(z.nm);
+    static T blend_rows(const detail::Incident<T> &z, const float *const rows[4], int o) noexcept {
         T sum = T(0);
         for (int k = 0; k < 4; ++k) {
-            const R *c = rows[k] + at;
+            const int c_o = o < z.lo[k] ? z.lo[k] : (o > z.hi[k] ? z.hi[k] : o);
+            const float *c = rows[k] + size_t(c_o - z.lo[k]) * size_t(z.nm);
             T v = T(c[0]);
             for (int j = 1; j < z.nm; ++j)
                 v += T(c[j]) * z.c2[j];
@@ -926,8 +935,11 @@ private:
         const int n = t_->node_count();
         for (int k = 0; k < 4; ++k) {
             const int i = std::min(n - 1, std::max(0, z.off + k));
-            z.cdf[k] = t_->cdf(i, 0);
-            z.marg[k] = t_->marginal(i, 0);
+            const Table::RowSlots &r = t_->row_slots(i);
+            z.cdf[k] = t_->cdf(size_t(r.base));
+            z.marg[k] = t_->marginal(size_t(r.base));
+            z.lo[k] = r.lo;
+            z.hi[k] = r.hi;
             z.wz[k] = z.off + k == i ? z.w[k] : T(0);
         }
     }

@@ -342,11 +342,15 @@ private:
 
 // Large sections (COEF as f16, SAMP, unknown tags) are read in pieces of
 // this many bytes (a multiple of 8: no f16, f32 or f64 value straddles two).
-constexpr uint64_t kFbsdfChunk = uint64_t(1) << 18;
+// Small next to a table: a piece of 256 KiB was the largest transient of a
+// 90 kB file's load (issue 6).
+constexpr uint64_t kFbsdfChunk = uint64_t(1) << 14;
 
-// The reader's limit on the dense per-pair arrays (section 6): every one of
-// the n^2 pairs costs a 12-byte entry and its sampling tables (section 5.5,
-// 12 (maxK + 1) bytes) in memory, even where the sparse file stores nothing.
+// The reader's limit on the per-pair arrays (section 6): loading holds an
+// 8-byte entry for every one of the n^2 pairs, and the table the sampling
+// tables (section 5.5) of every slot, even where the sparse file stores
+// nothing; the bound is the dense one of before the slots, 12 (maxK + 2)
+// bytes a pair.
 constexpr uint64_t kGridBytesPerFileByte = 32, kGridBytesFloor = uint64_t(16) << 20;
 
 inline uint64_t grid_bytes(uint64_t nodes, uint64_t max_k) {
@@ -688,8 +692,9 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
             const uint64_t bits = get_u64(p);
             double c;
             std::memcpy(&c, &bits, 8);
+            // (The table keeps its CDF as float: relative to the entry too.)
             const double c0 = t.cdf(i, o)[j];
-            const double scale = std::abs(t.cdf(i, int(n) - 1)[0]) + 1e-30;
+            const double scale = std::abs(t.cdf(i, int(n) - 1)[0]) + std::abs(c0) + 1e-30;
             return std::abs(c - c0) <= 1e-5 * scale;
         };
         stream_section(src, samp, "SAMP", name,

@@ -16,14 +16,20 @@ constexpr char kFbsdfMagic[8] = {'\x89', 'F', 'B', 'S', 'D', 'F', '\r', '\n'};
 }  // namespace detail
 
 inline Table Table::load(const std::string &path, const LoadOptions &options) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in)
-        throw Error(path + ": cannot open file");
     char magic[8] = {};
-    in.read(magic, 8);
-    if (in.gcount() >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
+    std::streamsize got = 0;
+    {
+        // Closed before the reader opens the file again: its stream buffer
+        // would be held through the load.
+        std::ifstream in(path, std::ios::binary);
+        if (!in)
+            throw Error(path + ": cannot open file");
+        in.read(magic, 8);
+        got = in.gcount();
+    }
+    if (got >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
         return read_scatfun(path);
-    if (in.gcount() == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
+    if (got == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
         return read_fbsdf(path, options);
     throw Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN "
                        "or .fbsdf)");

@@ -49,6 +49,27 @@ struct EnvelopeView {
     const int8_t *lo = nullptr, *hi = nullptr;
 };
 
+// A bit per spline cell (a byte per cell weighed as much as the
+// coefficients of a table of a few orders, issue 6).
+struct CellBits {
+    std::vector<uint64_t> words;
+    size_t count = 0;
+    void assign(size_t n) {
+        count = n;
+        words.assign((n + 63) / 64, 0);
+    }
+    bool operator[](size_t k) const noexcept { return (words[k >> 6] >> (k & 63)) & 1u; }
+    void set(size_t k, bool v) noexcept {
+        const uint64_t m = uint64_t(1) << (k & 63);
+        words[k >> 6] = v ? words[k >> 6] | m : words[k >> 6] & ~m;
+    }
+    size_t size() const noexcept { return count; }
+    size_t bytes() const noexcept { return words.size() * sizeof(uint64_t); }
+    bool operator==(const CellBits &o) const noexcept {
+        return count == o.count && words == o.words;
+    }
+};
+
 struct RingingData {
     static constexpr uint16_t kNoEnvelope = 0xffff;
     static constexpr int kHeader = 5;  // scale (float), shift
@@ -56,9 +77,10 @@ struct RingingData {
 
     int bins = 0;                       // common envelope bins over [0, pi] or [0, 2 pi)
     bool symmetric = true;              // bins cover [0, pi] (even series)
-    // Per pair k: its envelope block starts at env_base[k / kGroup] +
-    // env_at[k] in env (kNoEnvelope: none, for an empty pair or one that no
-    // query reads, see build_ringing_data). A block is the scale, the shift,
+    // Per pair slot k (Table::slot): its envelope block starts at
+    // env_base[k / kGroup] + env_at[k] in env (kNoEnvelope: none, for an
+    // empty pair or one that no query reads, see build_ringing_data; all
+    // three are empty where no query reads any). A block is the scale, the shift,
     // then the codes of the minima and of the maxima. A pair gets fewer bins
     // than `bins` where its highest harmonic is low (a coarse bin loses
     // little on a slow series), a byte per bound instead of a float, and two
@@ -67,8 +89,8 @@ struct RingingData {
     std::vector<uint16_t> env_at;
     std::vector<uint32_t> env_base;
     std::vector<int8_t> env;
-    std::vector<uint8_t> azimuth_ok;    // per cell ki * (n-1) + ko: h >= 0 proved
-    std::vector<uint8_t> marginal_ok;   // per cell: marginal >= 0 proved
+    CellBits azimuth_ok;     // per cell ki * (n-1) + ko: h >= 0 proved
+    CellBits marginal_ok;    // per cell: marginal >= 0 proved
     std::vector<uint8_t> marginal_row_ok;  // per mu_i segment: every cell proved
     bool all_marginal_ok = true;
     // The cells of marginal_ok == 0, row by row: row ki's are the ko in
@@ -83,8 +105,11 @@ struct RingingData {
         last = unproved_ko.data() + unproved_at[size_t(ki) + 1];
     }
 
-    // False for a pair without an envelope (it contributes nothing).
+    // False for a pair without an envelope (it contributes nothing; env_at
+    // is empty where no query reads one).
     bool envelope(size_t pair_index, EnvelopeView &v) const noexcept {
+        if (pair_index >= env_at.size())
+            return false;
         const uint16_t at = env_at[pair_index];
         if (at == kNoEnvelope)
             return false;
@@ -101,16 +126,24 @@ struct RingingData {
     // Decoded bounds of common bin `bin` (zero for a pair without an
     // envelope), in double as the load-time proofs use them.
     void envelope_bounds(size_t pair_index, int bin, double &lo, double &hi) const noexcept {
-        EnvelopeView v;
         lo = hi = 0;
-        if (!envelope(pair_index, v))
-            return;
-        lo = decode(v.lo[bin >> v.shift]) * double(v.scale);
-        hi = decode(v.hi[bin >> v.shift]) * double(v.scale);
+        if (pair_index < env_at.size() && env_at[pair_index] != kNoEnvelope)
+            block_bounds(env.data() + env_base[pair_index / kGroup] + env_at[pair_index], bins,
+                         bin, lo, hi);
     }
+    // The same from block b.
+    static void block_bounds(const int8_t *b, int bins, int bin, double &lo, double &hi) noexcept {
+        float scale;
+        std::memcpy(&scale, b, sizeof(float));
+        const int shift = b[4];
+        lo = decode(b[kHeader + (bin >> shift)]) * double(scale);
+        hi = decode(b[kHeader + (bins >> shift) + (bin >> shift)]) * double(scale);
+    }
+    // Bytes of a block of pb bins.
+    static constexpr size_t block_bytes(int pb) noexcept { return kHeader + 2 * size_t(pb); }
     size_t memory_bytes() const noexcept {
         return env_at.size() * sizeof(uint16_t) + env_base.size() * sizeof(uint32_t) +
-               env.size() + azimuth_ok.size() + marginal_ok.size() + marginal_row_ok.size() +
+               env.size() + azimuth_ok.bytes() + marginal_ok.bytes() + marginal_row_ok.size() +
                unproved_at.size() * sizeof(uint32_t) + unproved_ko.size() * sizeof(uint16_t);
     }
 };
@@ -415,7 +448,7 @@ public:
     void odd_transform(const double *ap, const double *am, int k) {
         const size_t P = P_;
         const std::vector<std::complex<double>> &t = t_[0];
-        w_.assign(P, std::complex<double>(0.0, 0.0));
+        zeroed(w_, P);
         const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
         if (k == 0)
             w_[0] = ap[0] + am[0];
@@ -428,6 +461,14 @@ public:
     }
 
 private:
+    // v = n zeros; a buffer that grows is freed first, so that the old and
+    // the new one are not held together at the load's peak (issue 6).
+    template <typename V>
+    static void zeroed(V &v, size_t n) {
+        if (v.capacity() < n)
+            V().swap(v);
+        v.assign(n, typename V::value_type());
+    }
     // x t, or x conj(t) (harmonic -d), in real arithmetic (std::complex
     // multiplication goes through the NaN-checking __muldc3).
     static std::complex<double> rotate(std::complex<double> x, std::complex<double> t,
@@ -443,7 +484,7 @@ private:
     void even(const double *c, int ku, const std::vector<std::complex<double>> &tu, int kv,
               const std::vector<std::complex<double>> &tv) {
         const size_t P = P_;
-        w_.assign(P, std::complex<double>(0.0, 0.0));
+        zeroed(w_, P);
         w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
         const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
         for (int d = 1; d < md_; ++d) {
@@ -469,7 +510,7 @@ private:
             r4_[size_t(s)] = moment(A + size_t(K + s) * md, A + size_t(K - s) * md, md, 4);
         // Value and curvature bounds of class 0 (the last class's right
         // neighbours), of the previous class and of this one.
-        values_.resize(6 * P);
+        zeroed(values_, 6 * P);
         double *const first_v = values_.data(), *const first_c = first_v + P;
         const double *prev_v = first_v, *prev_c = first_c;
         double lowest = INFINITY;
@@ -642,14 +683,13 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
 // cell_lower_bound mix minima of some pairs with maxima of others). The
 // corner control series are node pairs and the edge ones are shared by two
 // cells, so their verdicts are cached.
-template <typename Data, typename Marginal>
+template <typename Tab>
 class CellProver {
 public:
     // `minimum`: the scratch of the envelopes, shared (its transforms are
     // the largest buffers of a table's construction).
-    CellProver(const Data &data, int max_k, const Marginal &marginal, SeriesMinimum &minimum)
-        : data_(data), marginal_(marginal), n_(int(data.nodes.size())), nm_(max_k + 1),
-          minimum_(minimum) {
+    CellProver(const Tab &table, int max_k, SeriesMinimum &minimum)
+        : t_(table), n_(table.node_count()), nm_(max_k + 1), minimum_(minimum) {
         const size_t n = size_t(n_), ns = n - 1;
         for (int kind = 0; kind < 2; ++kind) {
             corner_[kind].init(n);
@@ -746,7 +786,7 @@ private:
                 const double w = bi[a * 4 + l] * bo[b * 4 + m];
                 if (i < 0 || i >= n_ || o < 0 || o >= n_ || w == 0)
                     continue;
-                const float *mg = marginal_(i, o);
+                const float *mg = t_.marginal(i, o);
                 for (int j = 0; j < nm_; ++j)
                     out[j] += w * mg[j];
             }
@@ -792,7 +832,7 @@ private:
                 wt[a][b] = 0;
                 if (i < 0 || i >= n_ || o < 0 || o >= n_)
                     continue;
-                const auto &p = data_.pairs[size_t(i) * n_ + o];
+                const auto &p = t_.pair(i, o);
                 wt[a][b] = bi[a * 4 + l] * bo[b * 4 + m];
                 if (p.ms == 0 || wt[a][b] == 0)
                     continue;
@@ -812,9 +852,9 @@ private:
                 const int i = ki - 1 + a, o = ko - 1 + b;
                 if (i < 0 || i >= n_ || o < 0 || o >= n_ || wt[a][b] == 0)
                     continue;
-                const auto &p = data_.pairs[size_t(i) * n_ + o];
+                const auto &p = t_.pair(i, o);
                 const int pk = int(p.ms / 2), pmd = int(p.md);
-                const float *c = data_.pair_coeffs(p, pair_scratch_);
+                const float *c = t_.pair_coeffs(p, pair_scratch_);
                 for (int s = -pk; s <= pk; ++s) {
                     double *row = q_.data() + size_t(K + s) * md;
                     const float *src = c + size_t(pk + s) * pmd;
@@ -825,8 +865,7 @@ private:
         return minimum_(q_.data(), K, md);
     }
 
-    const Data &data_;
-    const Marginal &marginal_;
+    const Tab &t_;
     const double *bi_ = nullptr, *bo_ = nullptr;  // the cell's weights (row-major 4 x 4)
     int n_, nm_;
     // Verdicts of control series shared between cells, by mu_i row (node
@@ -862,87 +901,197 @@ private:
 
 }  // namespace detail
 
-// The envelopes of every non-empty pair of a table (bins, symmetric, env_at,
-// env_base, env of RingingData; no certificates). `Data` is TableData
-// (templated so this header need not include table.hpp).
-template <typename Data>
-inline RingingData ringing_envelopes(const Data &data, int max_k) {
-    RingingData r;
-    r.symmetric = max_k == 0;
-    const size_t npairs = data.pairs.size();
-    // Bins per pair: about 2 per period of its highest harmonic in phi_d (md;
-    // see pair_envelope), a power of two up to the common count. The common
-    // count is the largest that keeps the envelopes within kEnvelopeBudget of
-    // the coefficients' bytes (at least one bin): fewer bins only loosen the
-    // floor, the density stays exact. The budget counts 4 bytes of offset
-    // per pair (the offsets take about 2 now: the spare keeps the bin counts,
-    // and so the floors, that tables had with 32-bit offsets).
-    const int span = r.symmetric ? 1 : 2;
-    auto pair_bins = [&](const auto &p, int common) {
-        int b = span;
-        while (b < common && b < 2 * span * int(p.md))
-            b *= 2;
-        return b;
-    };
+namespace detail {
+
+// Envelope bins of a pair whose highest harmonic in phi_d is md: about 2
+// per period (see pair_envelope), a power of two from `span` (1 bin per pi)
+// up to the common count.
+inline int pair_envelope_bins(int md, int common, int span) noexcept {
+    int b = span;
+    while (b < common && b < 2 * span * md)
+        b *= 2;
+    return b;
+}
+
+// Writes the envelope block of pair p (RingingData, pb of the common `bins`)
+// at out. `elo`, `ehi`, `scratch`, `grid`: the caller's scratch.
+template <typename Tab, typename Pair>
+inline void envelope_block(const Tab &table, const Pair &p, int bins, bool symmetric, int8_t *out,
+                           std::vector<float> &elo, std::vector<float> &ehi,
+                           std::vector<float> &scratch, SeriesMinimum &grid) {
+    const int span = symmetric ? 1 : 2;
+    const int pb = pair_envelope_bins(int(p.md), bins, span);
+    elo.resize(size_t(bins));
+    ehi.resize(size_t(bins));
+    const float *c = table.pair_coeffs(p, scratch);
+    if (p.md >= 32)
+        pair_envelope_fft(c, int(p.ms / 2), int(p.md), pb, symmetric, elo.data(), ehi.data(), grid);
+    else
+        pair_envelope(c, int(p.ms / 2), int(p.md), pb, symmetric, elo.data(), ehi.data());
+    int shift = 0;
+    while ((bins >> shift) > pb)
+        ++shift;
+    quantize_envelope(elo.data(), ehi.data(), pb, shift, out);
+}
+
+// The common bin count: the largest that keeps the envelopes of all
+// non-empty pairs within kEnvelopeBudget of the coefficients' bytes (at
+// least one bin); fewer bins only loosen the floor, the density stays
+// exact. The budget counts 4 bytes of offset per pair (the offsets take
+// about 2: the spare keeps the bin counts, and so the floors, that tables
+// had with 32-bit offsets).
+template <typename Tab>
+inline int envelope_bins(const Tab &table, bool symmetric) {
+    const int span = symmetric ? 1 : 2;
+    const size_t npairs = table.slot_count();
     auto entries = [&](int common) {
         size_t e = 0;
-        for (const auto &p : data.pairs)
-            if (p.ms != 0)
-                e += RingingData::kHeader + 2 * size_t(pair_bins(p, common));
+        for (size_t k = 0; k < npairs; ++k)
+            if (table.pair_at(k).ms != 0)
+                e += RingingData::block_bytes(
+                    pair_envelope_bins(int(table.pair_at(k).md), common, span));
         return e;
     };
-    const double budget = kEnvelopeBudget * double(data.coeff_bytes());
+    const double budget = kEnvelopeBudget * double(table.data().coeff_bytes());
     int bins = span * kEnvelopeBinsPerPi;
-    size_t total = entries(bins);
-    while (bins > span && double(total + npairs * sizeof(uint32_t)) > budget)
-        total = entries(bins /= 2);
-    r.bins = bins;
+    while (bins > span && double(entries(bins) + npairs * sizeof(uint32_t)) > budget)
+        bins /= 2;
+    return bins;
+}
+
+// A RingingData with its symmetry and common bin count only.
+template <typename Tab>
+inline RingingData ringing_layout(const Tab &table, int max_k) {
+    RingingData r;
+    r.symmetric = max_k == 0;
+    r.bins = envelope_bins(table, r.symmetric);
+    return r;
+}
+
+// Stores the envelopes of the slots keep(k) holds (non-empty pairs only) in
+// r.env, env_at, env_base; none at all leaves the three empty.
+template <typename Tab, typename Keep>
+inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) {
+    const size_t npairs = table.slot_count();
+    constexpr size_t G = RingingData::kGroup;
+    const int span = r.symmetric ? 1 : 2;
+    size_t total = 0;
+    for (size_t k = 0; k < npairs; ++k)
+        if (table.pair_at(k).ms != 0 && keep(k))
+            total += RingingData::block_bytes(pair_envelope_bins(int(table.pair_at(k).md), r.bins, span));
+    r.env_at.clear();
+    r.env_base.clear();
+    r.env.clear();
+    if (total == 0)
+        return;
     // 32-bit group offsets: 7 bytes per pair at least, so only a table of
     // over 600 million stored pairs (7 GB of pair entries) could overflow.
     if (total >= 0xffffffffu)
         throw std::length_error("fbsdf: sampling envelopes exceed 4 GiB");
     r.env_at.assign(npairs, RingingData::kNoEnvelope);
-    r.env_base.assign((npairs + RingingData::kGroup - 1) / RingingData::kGroup, 0);
+    r.env_base.assign((npairs + G - 1) / G, 0);
     r.env.assign(total, 0);
-    detail::SeriesMinimum grid;
-    std::vector<float> elo(static_cast<size_t>(bins)), ehi(static_cast<size_t>(bins)), scratch;
+    SeriesMinimum grid;
+    std::vector<float> elo, ehi, scratch;
     size_t at = 0;
     for (size_t k = 0; k < npairs; ++k) {
-        if (k % RingingData::kGroup == 0)
-            r.env_base[k / RingingData::kGroup] = uint32_t(at);
-        const auto &p = data.pairs[k];
-        if (p.ms == 0)
+        if (k % G == 0)
+            r.env_base[k / G] = uint32_t(at);
+        const auto &p = table.pair_at(k);
+        if (p.ms == 0 || !keep(k))
             continue;
-        const int pb = pair_bins(p, bins);
-        const float *c = data.pair_coeffs(p, scratch);
-        if (p.md >= 32)
-            detail::pair_envelope_fft(c, int(p.ms / 2), int(p.md), pb, r.symmetric, elo.data(),
-                                      ehi.data(), grid);
-        else
-            detail::pair_envelope(c, int(p.ms / 2), int(p.md), pb, r.symmetric, elo.data(),
-                                  ehi.data());
-        int shift = 0;
-        while ((bins >> shift) > pb)
-            ++shift;
-        r.env_at[k] = uint16_t(at - r.env_base[k / RingingData::kGroup]);
-        detail::quantize_envelope(elo.data(), ehi.data(), pb, shift, r.env.data() + at);
-        at += RingingData::kHeader + 2 * size_t(pb);
+        r.env_at[k] = uint16_t(at - r.env_base[k / G]);
+        envelope_block(table, p, r.bins, r.symmetric, r.env.data() + at, elo, ehi, scratch, grid);
+        at += RingingData::block_bytes(pair_envelope_bins(int(p.md), r.bins, span));
     }
+}
+
+}  // namespace detail
+
+// The envelopes of every non-empty pair of a table (bins, symmetric, env_at,
+// env_base, env of RingingData; no certificates), by the table's pair slots.
+// `Tab` is Table (templated so this header need not include table.hpp).
+template <typename Tab>
+inline RingingData ringing_envelopes(const Tab &table, int max_k) {
+    RingingData r = detail::ringing_layout(table, max_k);
+    detail::store_envelopes(table, r, [](size_t) { return true; });
     return r;
 }
 
 namespace detail {
 
-// The cell certificates of RingingData from its envelopes.
-template <typename Data, typename Marginal>
-inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, RingingData &r) {
-    const int n = int(data.nodes.size()), ns = n - 1, nm = max_k + 1;
-    const float *nodes = data.nodes.data();
-    r.azimuth_ok.assign(size_t(ns) * ns, 0);
-    r.marginal_ok.assign(size_t(ns) * ns, 0);
+// The envelopes of four rows of pairs, for the cells of one row: cell row
+// ki blends pair rows ki - 1 .. ki + 2, so each row's envelopes are made
+// once, and the table's are never all held at once (issue 6: they weighed
+// as much as a few-order table's coefficients at the peak of its load).
+template <typename Tab>
+class EnvelopeWindow {
+public:
+    EnvelopeWindow(const Tab &table, int bins, bool symmetric, SeriesMinimum &grid)
+        : t_(table), bins_(bins), symmetric_(symmetric), grid_(grid) {}
+    // Holds rows ki - 1 .. ki + 2 (those that exist).
+    void rows_for(int ki) {
+        for (int i = std::max(0, ki - 1); i <= std::min(t_.node_count() - 1, ki + 2); ++i)
+            load(i);
+    }
+    void bounds(int i, int o, int bin, double &lo, double &hi) const noexcept {
+        lo = hi = 0;
+        const Row &w = rows_[i & 3];
+        const auto &rs = t_.row_slots(i);
+        if (o < rs.lo || o > rs.hi || w.at[size_t(o - rs.lo)] == kNone)
+            return;
+        RingingData::block_bounds(w.env.data() + w.at[size_t(o - rs.lo)], bins_, bin, lo, hi);
+    }
+
+private:
+    static constexpr uint32_t kNone = 0xffffffffu;
+    struct Row {
+        int row = -1;
+        std::vector<int8_t> env;
+        std::vector<uint32_t> at;  // per slot of the row: its block, or kNone
+    };
+    void load(int i) {
+        Row &w = rows_[i & 3];
+        if (w.row == i)
+            return;
+        w.row = i;
+        const auto &rs = t_.row_slots(i);
+        const int span = symmetric_ ? 1 : 2;
+        w.at.assign(size_t(rs.hi - rs.lo) + 1, kNone);
+        size_t total = 0;
+        for (int o = rs.lo; o <= rs.hi; ++o) {
+            const auto &p = t_.pair_at(size_t(rs.base) + size_t(o - rs.lo));
+            if (p.ms == 0)
+                continue;
+            w.at[size_t(o - rs.lo)] = uint32_t(total);
+            total += RingingData::block_bytes(pair_envelope_bins(int(p.md), bins_, span));
+        }
+        w.env.resize(total);
+        for (int o = rs.lo; o <= rs.hi; ++o)
+            if (w.at[size_t(o - rs.lo)] != kNone)
+                envelope_block(t_, t_.pair_at(size_t(rs.base) + size_t(o - rs.lo)), bins_,
+                               symmetric_, w.env.data() + w.at[size_t(o - rs.lo)], elo_, ehi_,
+                               scratch_, grid_);
+    }
+    const Tab &t_;
+    int bins_;
+    bool symmetric_;
+    SeriesMinimum &grid_;
+    Row rows_[4];
+    std::vector<float> elo_, ehi_, scratch_;
+};
+
+// The cell certificates of RingingData (r.bins and r.symmetric set).
+template <typename Tab>
+inline void prove_cells(const Tab &table, int max_k, RingingData &r) {
+    const int n = table.node_count(), ns = n - 1, nm = max_k + 1;
+    const float *nodes = table.nodes();
+    r.azimuth_ok.assign(size_t(ns) * ns);
+    r.marginal_ok.assign(size_t(ns) * ns);
     r.marginal_row_ok.assign(size_t(ns), 0);
     SeriesMinimum grid;
-    CellProver<Data, Marginal> prover(data, max_k, marginal, grid);
+    CellProver<Tab> prover(table, max_k, grid);
+    EnvelopeWindow<Tab> window(table, r.bins, r.symmetric, grid);
     r.all_marginal_ok = true;
     // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
     r.unproved_at.assign(size_t(ns) + 1, 0);
@@ -952,17 +1101,18 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
         bool row_ok = true;
         double bi[4][4], bo[4][4];
         weight_bernstein(nodes, n, ki, bi);
+        window.rows_for(ki);
         for (int ko = 0; ko < ns; ++ko) {
             if (nodes[ki + 1] == nodes[ki] || nodes[ko + 1] == nodes[ko]) {
                 // Zero-width segments are never interpolated on.
-                r.azimuth_ok[size_t(ki) * ns + ko] = 1;
-                r.marginal_ok[size_t(ki) * ns + ko] = 1;
+                r.azimuth_ok.set(size_t(ki) * ns + ko, true);
+                r.marginal_ok.set(size_t(ki) * ns + ko, true);
                 continue;
             }
             weight_bernstein(nodes, n, ko, bo);
             double lo[4][4], hi[4][4];
             neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
-                marginal_bounds(marginal(i, o), nm, l, h);
+                marginal_bounds(table.marginal(i, o), nm, l, h);
             });
             // The envelope bound first (cheap); for an isotropic table it is
             // already the Bernstein bound of the (constant) marginal, which
@@ -970,20 +1120,20 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
             bool m_ok = cell_lower_bound(bi, bo, lo, hi) >= 0;
             if (!m_ok)
                 m_ok = prover.marginal(ki, ko, bi, bo);
-            r.marginal_ok[size_t(ki) * ns + ko] = m_ok;
+            r.marginal_ok.set(size_t(ki) * ns + ko, m_ok);
             if (!m_ok)
                 r.unproved_ko.push_back(uint16_t(ko));
             row_ok = row_ok && m_ok;
             bool a_ok = true;
             for (int bin = 0; bin < r.bins && a_ok; ++bin) {
                 neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
-                    r.envelope_bounds(size_t(i) * n + o, bin, l, h);
+                    window.bounds(i, o, bin, l, h);
                 });
                 a_ok = cell_lower_bound(bi, bo, lo, hi) >= 0;
             }
             if (!a_ok)
                 a_ok = prover.azimuth(ki, ko, bi, bo);
-            r.azimuth_ok[size_t(ki) * ns + ko] = a_ok;
+            r.azimuth_ok.set(size_t(ki) * ns + ko, a_ok);
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
@@ -991,67 +1141,40 @@ inline void prove_cells(const Data &data, int max_k, const Marginal &marginal, R
     r.unproved_at[size_t(ns)] = uint32_t(r.unproved_ko.size());
 }
 
-// Drops the envelopes that no query reads. The floor is built only on cells
-// not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so the
-// envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
-// [i - 2, i + 1], ko in [o - 2, o + 1] is not proved. Compacting copies the
-// kept blocks while the old ones are still held, at the peak of the load, so
-// it is done only where it frees at least half of the bytes: tables of a few
-// orders per pair whose cells are proved, whose envelopes (7 bytes a pair)
-// weigh as much as their coefficients (issue 6).
-inline void drop_unread_envelopes(RingingData &r, int n) {
-    const int ns = n - 1;
-    constexpr size_t G = RingingData::kGroup;
-    auto read = [&](size_t k) {
-        const int i = int(k / size_t(n)), o = int(k % size_t(n));
-        for (int ki = std::max(0, i - 2); ki <= std::min(ns - 1, i + 1); ++ki)
-            for (int ko = std::max(0, o - 2); ko <= std::min(ns - 1, o + 1); ++ko)
-                if (!r.azimuth_ok[size_t(ki) * ns + ko])
-                    return true;
-        return false;
-    };
-    auto block = [&](size_t k) -> size_t { return r.env_base[k / G] + r.env_at[k]; };
-    auto bytes = [&](size_t at) {
-        return RingingData::kHeader + 2 * size_t(r.bins >> r.env[at + 4]);
-    };
-    size_t kept = 0;
-    for (size_t k = 0; k < r.env_at.size(); ++k)
-        if (r.env_at[k] != RingingData::kNoEnvelope && read(k))
-            kept += bytes(block(k));
-    if (2 * kept > r.env.size())
-        return;
-    std::vector<int8_t> env(kept);
-    size_t at = 0;
-    for (size_t g = 0; g < r.env_base.size(); ++g) {
-        const size_t old_base = r.env_base[g];
-        r.env_base[g] = uint32_t(at);
-        for (size_t k = g * G; k < std::min(r.env_at.size(), (g + 1) * G); ++k) {
-            if (r.env_at[k] == RingingData::kNoEnvelope)
-                continue;
-            const size_t from = old_base + r.env_at[k];
-            if (!read(k)) {
-                r.env_at[k] = RingingData::kNoEnvelope;
-                continue;
-            }
-            const size_t len = bytes(from);
-            std::memcpy(env.data() + at, r.env.data() + from, len);
-            r.env_at[k] = uint16_t(at - r.env_base[g]);
-            at += len;
+// Stores the envelopes that a query reads. The floor is built only on
+// cells not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so
+// the envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
+// [i - 2, i + 1], ko in [o - 2, o + 1] is not proved: tables of a few orders
+// per pair whose cells are proved keep none (their envelopes, 7 bytes a
+// pair, weighed as much as their coefficients, issue 6).
+template <typename Tab>
+inline void store_read_envelopes(const Tab &table, RingingData &r) {
+    const int n = table.node_count(), ns = n - 1;
+    // Slot k's (i, o): slots run row by row, row i holding o in [lo, hi].
+    std::vector<uint8_t> read(table.slot_count(), 0);
+    for (int i = 0, k = 0; i < n; ++i) {
+        const auto &rs = table.row_slots(i);
+        for (int o = rs.lo; o <= rs.hi; ++o, ++k) {
+            bool any = false;
+            for (int ki = std::max(0, i - 2); ki <= std::min(ns - 1, i + 1) && !any; ++ki)
+                for (int ko = std::max(0, o - 2); ko <= std::min(ns - 1, o + 1) && !any; ++ko)
+                    any = !r.azimuth_ok[size_t(ki) * ns + ko];
+            read[size_t(k)] = any;
         }
     }
-    r.env.swap(env);
+    store_envelopes(table, r, [&](size_t k) { return read[k] != 0; });
 }
 
 }  // namespace detail
 
-// Builds the envelopes and cell certificates of a table. `Data` is TableData
-// (templated so this header need not include table.hpp); `marginal(i, o)`
-// gives the max_k + 1 marginal coefficients of pair (i, o).
-template <typename Data, typename Marginal>
-inline RingingData build_ringing_data(const Data &data, int max_k, const Marginal &marginal) {
-    RingingData r = ringing_envelopes(data, max_k);
-    detail::prove_cells(data, max_k, marginal, r);
-    detail::drop_unread_envelopes(r, int(data.nodes.size()));
+// Builds the envelopes and cell certificates of a table. `Tab` is Table
+// (templated so this header need not include table.hpp): its pair slots,
+// pair(i, o), marginal(i, o) (max_k + 1 coefficients) and pair_coeffs.
+template <typename Tab>
+inline RingingData build_ringing_data(const Tab &table, int max_k) {
+    RingingData r = detail::ringing_layout(table, max_k);
+    detail::prove_cells(table, max_k, r);
+    detail::store_read_envelopes(table, r);
     return r;
 }
 

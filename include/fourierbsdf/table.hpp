@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -93,6 +95,8 @@ public:
     // Reads a SCATFUN v1 / v2 file (and .fbsdf), detected by its magic.
     static Table load(const std::string &path, const LoadOptions &options = LoadOptions());
 
+    // The arrays it was built from, but for the pair entries, which pair(i,
+    // o) gives (data().pairs is empty; copy_data() and float_data() fill it).
     const TableData &data() const noexcept { return d_; }
     const std::string &name() const noexcept { return name_; }
     int node_count() const noexcept { return n_; }
@@ -106,7 +110,27 @@ public:
     bool f16() const noexcept { return d_.f16(); }  // coefficients held as binary16
     const std::string &metadata() const noexcept { return d_.metadata; }
 
-    const TableData::Pair &pair(int i, int o) const noexcept { return d_.pairs[size_t(i) * n_ + o]; }
+    // Pair entries, marginals, CDFs and envelopes are kept per slot: row i
+    // holds the o in [lo, hi] only, and every o outside is bit for bit like
+    // the end slot it clamps to (an empty pair, the same marginal and CDF
+    // values), so a clamped o reads it. A table whose pairs are half empty
+    // (reflection only) or of a few orders kept them dense at twice the
+    // bytes of its file (issue 6).
+    struct RowSlots {
+        uint32_t base = 0;     // slot of (i, lo)
+        uint16_t lo = 0, hi = 0;
+    };
+    const RowSlots &row_slots(int i) const noexcept { return rows_[size_t(i)]; }
+    size_t slot(int i, int o) const noexcept {
+        const RowSlots &r = rows_[size_t(i)];
+        const int c = o < r.lo ? r.lo : (o > r.hi ? r.hi : o);
+        return r.base + size_t(c - r.lo);
+    }
+    size_t slot_count() const noexcept { return pairs_.size(); }
+    const RowSlots *row_slot_data() const noexcept { return rows_.data(); }
+    const TableData::Pair *pair_slot_data() const noexcept { return pairs_.data(); }
+    const TableData::Pair &pair_at(size_t slot) const noexcept { return pairs_[slot]; }
+    const TableData::Pair &pair(int i, int o) const noexcept { return pairs_[slot(i, o)]; }
     // Pair p's float coefficients; nullptr for a table held as binary16
     // (f16()), whose values pair_coeffs decodes.
     const float *coeffs(const TableData::Pair &p) const noexcept {
@@ -119,22 +143,25 @@ public:
     const uint16_t *coeffs_f16(const TableData::Pair &p) const noexcept {
         return f16() ? d_.coeffs_f16.data() + p.offset : nullptr;
     }
-    // A copy of the arrays with float coefficients (f16 ones widened).
+    // A copy of the arrays, pair entries included (from_data of it builds
+    // this table again); float_data() with float coefficients (f16 ones
+    // widened).
+    TableData copy_data() const;
     TableData float_data() const;
 
     // Marginal cosine series in 2 phi_i (DESIGN.md section 3, step 1):
     // g(mu_o) / 2 pi = sum_j M_j cos(2 j phi_i), M_j = A[-j, j]; and the
     // cumulative integral along mu_o of its spline, per incident node.
     int marginal_orders() const noexcept { return max_k_ + 1; }
-    const float *marginal(int i, int o) const noexcept {
-        return marg_.data() + (size_t(i) * n_ + o) * (max_k_ + 1);
+    // (Float, like the marginal it integrates: a float query read it as
+    // float already, a double one samples mu_o to float rounding of the
+    // CDF; the density it reports is pdf() all the same.)
+    const float *marginal(int i, int o) const noexcept { return marginal(slot(i, o)); }
+    const float *marginal(size_t slot) const noexcept {
+        return marg_.data() + slot * size_t(max_k_ + 1);
     }
-    const float *marginal(size_t pair_index) const noexcept {
-        return marg_.data() + pair_index * (max_k_ + 1);
-    }
-    const double *cdf(int i, int o) const noexcept {
-        return cdf_.data() + (size_t(i) * n_ + o) * (max_k_ + 1);
-    }
+    const float *cdf(int i, int o) const noexcept { return cdf(slot(i, o)); }
+    const float *cdf(size_t slot) const noexcept { return cdf_.data() + slot * size_t(max_k_ + 1); }
     // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
     template <typename T>
     const T *reciprocals() const noexcept;
@@ -169,9 +196,9 @@ public:
 
     // Bytes held in memory by this table.
     size_t memory_bytes() const noexcept {
-        return d_.nodes.size() * sizeof(float) + d_.pairs.size() * sizeof(TableData::Pair) +
-               d_.coeff_bytes() + marg_.size() * sizeof(float) +
-               cdf_.size() * sizeof(double) + recip_.size() * (sizeof(double) + sizeof(float)) +
+        return d_.nodes.size() * sizeof(float) + pairs_.size() * sizeof(TableData::Pair) +
+               rows_.size() * sizeof(RowSlots) + d_.coeff_bytes() + marg_.size() * sizeof(float) +
+               cdf_.size() * sizeof(float) + recip_.size() * (sizeof(double) + sizeof(float)) +
                edges_.size() * (sizeof(double) + sizeof(float)) +
                ring_.memory_bytes() + bucket_.size() * sizeof(uint16_t) +
                d_.metadata.size();
@@ -183,8 +210,10 @@ private:
     TableData d_;
     std::string name_;
     int n_ = 0, max_k_ = 0, max_md_ = 0;
+    std::vector<RowSlots> rows_;
+    std::vector<TableData::Pair> pairs_;  // per slot (d_.pairs is emptied)
     std::vector<float> marg_;
-    std::vector<double> cdf_;
+    std::vector<float> cdf_;
     std::vector<double> recip_;
     std::vector<float> recip_f_;
     RingingData ring_;
@@ -289,8 +318,17 @@ inline Table Table::from_data(TableData data, const std::string &name) {
     return t;
 }
 
-inline TableData Table::float_data() const {
+inline TableData Table::copy_data() const {
     TableData d = d_;
+    d.pairs.resize(size_t(n_) * size_t(n_));
+    for (int i = 0; i < n_; ++i)
+        for (int o = 0; o < n_; ++o)
+            d.pairs[size_t(i) * size_t(n_) + size_t(o)] = pair(i, o);
+    return d;
+}
+
+inline TableData Table::float_data() const {
+    TableData d = copy_data();
     if (d.f16()) {
         d.coeffs.resize(d.coeffs_f16.size());
         for (size_t k = 0; k < d.coeffs.size(); ++k)
@@ -302,18 +340,77 @@ inline TableData Table::float_data() const {
 
 inline void Table::build_sampling_tables() {
     const int nm = max_k_ + 1;
-    marg_.assign(size_t(n_) * n_ * nm, 0.0f);
-    for (int i = 0; i < n_; ++i)
-        for (int o = 0; o < n_; ++o) {
-            const auto &p = pair(i, o);
-            int K = int(p.ms / 2), md = int(p.md);
-            float *m = marg_.data() + (size_t(i) * n_ + o) * nm;
-            // Integrating over phi_d keeps the terms with s + d = 0: A[-j, j].
+    const size_t n = size_t(n_), w = size_t(nm);
+    // Row i's marginal (integrating over phi_d keeps the terms with s + d =
+    // 0: A[-j, j]) and its CDF along mu_o, dense, for the slots.
+    std::vector<float> mrow(n * w), crow(n * w);
+    std::vector<double> values(n), cum(n);
+    // (The dense entries in the first pass, the slots in the second.)
+    auto pair_of = [&](int i, size_t o) -> const TableData::Pair & {
+        return pairs_.empty() ? d_.pairs[size_t(i) * n + o] : pair(i, int(o));
+    };
+    auto row_tables = [&](int i) {
+        std::fill(mrow.begin(), mrow.end(), 0.0f);
+        for (size_t o = 0; o < n; ++o) {
+            const auto &p = pair_of(i, o);
+            const int K = int(p.ms / 2), md = int(p.md);
             for (int j = 0; j <= K && j < md; ++j) {
                 const size_t at = p.offset + size_t(K - j) * md + j;
-                m[j] = d_.f16() ? half_to_float(d_.coeffs_f16[at]) : d_.coeffs[at];
+                mrow[o * w + j] = d_.f16() ? half_to_float(d_.coeffs_f16[at]) : d_.coeffs[at];
             }
         }
+        for (size_t j = 0; j < w; ++j) {
+            for (size_t o = 0; o < n; ++o)
+                values[o] = mrow[o * w + j];
+            integrate_catmull_rom(nodes(), n_, values.data(), cum.data());
+            for (size_t o = 0; o < n; ++o)
+                crow[o * w + j] = float(cum[o]);
+        }
+    };
+    // Slots a and b of row i read alike (bit for bit).
+    auto same = [&](int i, size_t a, size_t b) {
+        return d_.pairs[size_t(i) * n + a].ms == 0 && d_.pairs[size_t(i) * n + b].ms == 0 &&
+               std::memcmp(&mrow[a * w], &mrow[b * w], w * sizeof(float)) == 0 &&
+               std::memcmp(&crow[a * w], &crow[b * w], w * sizeof(float)) == 0;
+    };
+    // First pass: the row ranges; then the entries move to their slots, in
+    // place (slot (i, o) <= i n + o); second pass: the marginals and CDFs,
+    // sized exactly (growing vectors would copy at the load's peak).
+    rows_.assign(n, RowSlots());
+    uint64_t slots = 0;
+    for (int i = 0; i < n_; ++i) {
+        row_tables(i);
+        size_t lo = 0, hi = n - 1;
+        while (lo < hi && same(i, lo, lo + 1))
+            ++lo;
+        while (hi > lo && same(i, hi - 1, hi))
+            --hi;
+        rows_[size_t(i)] = {uint32_t(slots), uint16_t(lo), uint16_t(hi)};
+        slots += hi - lo + 1;
+        if (slots > 0x7fffffffu)  // (queries index slots with an int)
+            throw std::length_error("fbsdf: more than 2^31 pair slots");
+    }
+    for (int i = 0; i < n_; ++i) {
+        const RowSlots &r = rows_[size_t(i)];
+        for (size_t o = r.lo; o <= r.hi; ++o)
+            d_.pairs[r.base + (o - r.lo)] = d_.pairs[size_t(i) * n + o];
+    }
+    d_.pairs.resize(size_t(slots));
+    if (slots < uint64_t(n) * n)
+        d_.pairs.shrink_to_fit();
+    pairs_.swap(d_.pairs);
+    std::vector<TableData::Pair>().swap(d_.pairs);
+    marg_.resize(size_t(slots) * w);
+    cdf_.resize(size_t(slots) * w);
+    for (int i = 0; i < n_; ++i) {
+        row_tables(i);
+        const RowSlots &r = rows_[size_t(i)];
+        for (size_t o = r.lo; o <= r.hi; ++o) {
+            const size_t k = r.base + (o - r.lo);
+            std::memcpy(&marg_[k * w], &mrow[o * w], w * sizeof(float));
+            std::memcpy(&cdf_[k * w], &crow[o * w], w * sizeof(float));
+        }
+    }
     int nq = max_k_ + max_md_;
     recip_.assign(size_t((nq + 7) / 8 * 8 + 8), 0.0);
     for (int q = 1; q < nq; ++q)
@@ -342,21 +439,7 @@ inline void Table::build_sampling_tables() {
             ++k;
         bucket_[b] = uint16_t(k);
     }
-    ring_ = build_ringing_data(d_, max_k_, [this](int i, int o) { return marginal(i, o); });
-    // The CDF comes after the certificates: while they are proved the table
-    // holds every pair's envelope and the provers' scratch, afterwards only
-    // the envelopes a query reads (build_ringing_data), so the CDF is not
-    // part of the load's peak (issue 6).
-    cdf_.assign(size_t(n_) * n_ * nm, 0.0);
-    std::vector<double> values(n_), cum(n_);
-    for (int i = 0; i < n_; ++i)
-        for (int j = 0; j < nm; ++j) {
-            for (int o = 0; o < n_; ++o)
-                values[o] = marginal(i, o)[j];
-            integrate_catmull_rom(nodes(), n_, values.data(), cum.data());
-            for (int o = 0; o < n_; ++o)
-                cdf_[(size_t(i) * n_ + o) * nm + j] = cum[o];
-        }
+    ring_ = build_ringing_data(*this, max_k_);
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
     for (int k = 1; k < ring_.bins; ++k)
         edges_[size_t(k - 1)] = std::cos(kPi * k / ring_.bins);
