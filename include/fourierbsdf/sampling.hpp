@@ -913,6 +913,11 @@ inline int pair_envelope_bins(int md, int common, int span) noexcept {
     return b;
 }
 
+// Bytes of the envelope block of a pair of md columns.
+inline size_t pair_block_bytes(int md, int common, bool symmetric) noexcept {
+    return RingingData::block_bytes(pair_envelope_bins(md, common, symmetric ? 1 : 2));
+}
+
 // Writes the envelope block of pair p (RingingData, pb of the common `bins`)
 // at out. `elo`, `ehi`, `scratch`, `grid`: the caller's scratch.
 template <typename Tab, typename Pair>
@@ -948,8 +953,7 @@ inline int envelope_bins(const Tab &table, bool symmetric) {
         size_t e = 0;
         for (size_t k = 0; k < npairs; ++k)
             if (table.pair_at(k).ms != 0)
-                e += RingingData::block_bytes(
-                    pair_envelope_bins(int(table.pair_at(k).md), common, span));
+                e += pair_block_bytes(int(table.pair_at(k).md), common, symmetric);
         return e;
     };
     const double budget = kEnvelopeBudget * double(table.data().coeff_bytes());
@@ -974,11 +978,10 @@ template <typename Tab, typename Keep>
 inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) {
     const size_t npairs = table.slot_count();
     constexpr size_t G = RingingData::kGroup;
-    const int span = r.symmetric ? 1 : 2;
     size_t total = 0;
     for (size_t k = 0; k < npairs; ++k)
         if (table.pair_at(k).ms != 0 && keep(k))
-            total += RingingData::block_bytes(pair_envelope_bins(int(table.pair_at(k).md), r.bins, span));
+            total += pair_block_bytes(int(table.pair_at(k).md), r.bins, r.symmetric);
     r.env_at.clear();
     r.env_base.clear();
     r.env.clear();
@@ -1002,7 +1005,7 @@ inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) 
             continue;
         r.env_at[k] = uint16_t(at - r.env_base[k / G]);
         envelope_block(table, p, r.bins, r.symmetric, r.env.data() + at, elo, ehi, scratch, grid);
-        at += RingingData::block_bytes(pair_envelope_bins(int(p.md), r.bins, span));
+        at += pair_block_bytes(int(p.md), r.bins, r.symmetric);
     }
 }
 
@@ -1056,7 +1059,6 @@ private:
             return;
         w.row = i;
         const auto &rs = t_.row_slots(i);
-        const int span = symmetric_ ? 1 : 2;
         w.at.assign(size_t(rs.hi - rs.lo) + 1, kNone);
         size_t total = 0;
         for (int o = rs.lo; o <= rs.hi; ++o) {
@@ -1064,7 +1066,7 @@ private:
             if (p.ms == 0)
                 continue;
             w.at[size_t(o - rs.lo)] = uint32_t(total);
-            total += RingingData::block_bytes(pair_envelope_bins(int(p.md), bins_, span));
+            total += pair_block_bytes(int(p.md), bins_, symmetric_);
         }
         w.env.resize(total);
         for (int o = rs.lo; o <= rs.hi; ++o)

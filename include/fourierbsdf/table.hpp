@@ -398,8 +398,7 @@ inline void Table::build_sampling_tables() {
     d_.pairs.resize(size_t(slots));
     if (slots < uint64_t(n) * n)
         d_.pairs.shrink_to_fit();
-    pairs_.swap(d_.pairs);
-    std::vector<TableData::Pair>().swap(d_.pairs);
+    pairs_.swap(d_.pairs);  // (pairs_ was empty: d_.pairs is now)
     marg_.resize(size_t(slots) * w);
     cdf_.resize(size_t(slots) * w);
     for (int i = 0; i < n_; ++i) {
