@@ -502,12 +502,12 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
 
 // Prints the peak of heap allocation while loading `path` and what the table
 // keeps, and asserts issue 6's bound: peak <= 1.5 x the file size (the
-// float32 size for an f16 file loaded widened) plus 64 KiB for a stream
-// buffer and the construction's scratch (the certificates' transforms, O(the
-// largest order)), on every table, including those of a few orders per pair
-// (whose pair entry, marginal, CDF and envelope weighed as much as their
-// coefficients) and those of a few hundred orders. No allowance grows with
-// the orders.
+// float32 size for an f16 file loaded widened), with no fixed allowance: the
+// stream is closed before the sampling tables are built, and the
+// certificates' transforms take about 110 bytes per order (SeriesMinimum::grid),
+// so a 91 kB f16 file of 172 orders fits too. Checked on tables of a few
+// orders per pair (whose pair entry, marginal, CDF and envelope weigh as
+// much as their coefficients) and of a few hundred orders.
 // `float_size` > 0: the file is f16 and loaded widened to float (keep_f16
 // false), so the bound is that of the f32 file. `omits_samp`: an .fbsdf
 // file without its SAMP section, so the bound adds what that section
@@ -536,7 +536,7 @@ void report_load_peak(const std::string &label, const std::string &path, double 
     const double reference = float_size > 0 ? float_size : double(size);
     INFO(label << ": peak " << peak << " B, kept " << kept << " B, reference size " << reference
                 << " B, orders " << orders);
-    CHECK(double(peak) <= 1.5 * reference + 65536.0 + samp);
+    CHECK(double(peak) <= 1.5 * reference + samp);
 }
 }  // namespace
 

@@ -88,6 +88,8 @@ public:
         pos_ += bytes;
         in_.seekg(std::streamoff(pos_), std::ios::beg);
     }
+    // Frees the stream's buffer; reads after this fail with a read error.
+    void close() { in_.close(); }
 
 private:
     std::string path_;

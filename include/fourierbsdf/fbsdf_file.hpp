@@ -321,6 +321,7 @@ public:
         if (bytes > 0)
             std::memcpy(dst, data_ + at, size_t(bytes));
     }
+    void release() noexcept {}
 
 private:
     const unsigned char *data_;
@@ -335,6 +336,8 @@ public:
         in_.seek(at, field);
         in_.read_bytes(dst, bytes, field);
     }
+    // No more reads: the stream and its buffer go (issue 6, load peak).
+    void release() { in_.close(); }
 
 private:
     FileReader in_;
@@ -675,6 +678,8 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         throw fail("section META", "not a JSON object (parse stops at byte " +
                                        std::to_string(at) + ")");
 
+    if (!samp.present)
+        src.release();  // (SAMP is read after the table is built)
     Table t = Table::from_data(std::move(d), name);
     if (samp.present) {
         // Section 5.5: the reader rebuilds the sampling tables and checks that

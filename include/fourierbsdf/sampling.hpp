@@ -422,10 +422,17 @@ public:
 
     // Prepares sampling on the grid of M points (a power of two >= 2 md) of
     // series with harmonics d < md; returns P, the samples per residue class.
+    // A class's transform folds harmonic d into bin d mod P (the samples of
+    // class r, at Q p + r, see only d mod P once the twist
+    // e^{-2 pi i d r / M} is applied), so P need not reach 2 md: the scratch
+    // is ~80 P bytes (issue 6: a 90 kB file of 172 orders spent 45 kB of its
+    // load peak on a P of 512). A point costs md / P (twists) + log2 P
+    // (transform), about the least at P ~ md / 2; below 64 P stays 2 md.
     size_t grid(size_t M, int md) {
         M_ = M;
         md_ = md;
-        P_ = std::min(M, next_pow2(size_t(2 * std::max(md, 1))));
+        const size_t full = next_pow2(size_t(2 * std::max(md, 1)));
+        P_ = std::min({M, full, std::max(size_t(64), full / 4)});
         // One plan of the largest size asked for so far serves all
         // (FFT::forward_sized).
         if (fft_.size() < P_)
@@ -449,13 +456,14 @@ public:
         const size_t P = P_;
         const std::vector<std::complex<double>> &t = t_[0];
         zeroed(w_, P);
-        const std::complex<double> ik = ipow(k), mik = ipow(3 * k);  // i^k, (-i)^k
         if (k == 0)
             w_[0] = ap[0] + am[0];
+        const Turn plus(k), minus(3 * k);  // i^k, (-i)^k
         for (int d = 1; d < md_; ++d) {
             const double dk = power(d, k);
-            w_[size_t(d)] = rotate(ap[d] * dk * ik, t[size_t(d)], false);
-            w_[P - size_t(d)] = rotate(am[d] * dk * mik, t[size_t(d)], true);
+            const size_t j = size_t(d) & (P - 1);  // folded, see grid()
+            w_[j] += plus(ap[d] * dk, t[size_t(d)], false);
+            w_[(P - j) & (P - 1)] += minus(am[d] * dk, t[size_t(d)], true);
         }
         fft_.forward_sized(w_.data(), P);
     }
@@ -469,13 +477,24 @@ private:
             V().swap(v);
         v.assign(n, typename V::value_type());
     }
-    // x t, or x conj(t) (harmonic -d), in real arithmetic (std::complex
-    // multiplication goes through the NaN-checking __muldc3).
-    static std::complex<double> rotate(std::complex<double> x, std::complex<double> t,
-                                       bool conj) noexcept {
-        const double ti = conj ? -t.imag() : t.imag();
-        return {x.real() * t.real() - x.imag() * ti, x.real() * ti + x.imag() * t.real()};
-    }
+    // x -> s i^k x, x = t or conj(t) (harmonic -d), in real arithmetic
+    // (std::complex multiplication goes through the NaN-checking __muldc3):
+    // i^k x is (a re + b im, c re + e im) with a, b, c, e in {0, 1, -1}, so
+    // each part is exactly +-re or +-im before the one rounding of s.
+    struct Turn {
+        double a, b, c, e;
+        explicit Turn(int k) noexcept {
+            const int q = k & 3;
+            a = q == 0 ? 1.0 : q == 2 ? -1.0 : 0.0;
+            b = q == 1 ? -1.0 : q == 3 ? 1.0 : 0.0;
+            c = -b;
+            e = a;
+        }
+        std::complex<double> operator()(double s, std::complex<double> t, bool conj) const {
+            const double tr = t.real(), ti = conj ? -t.imag() : t.imag();
+            return {s * (a * tr + b * ti), s * (c * tr + e * ti)};
+        }
+    };
     // t_d = e^{-2 pi i d r / M}, d < md.
     void twist(size_t r, std::vector<std::complex<double>> &t) const {
         t.resize(size_t(std::max(md_, 1)));
@@ -486,14 +505,15 @@ private:
         const size_t P = P_;
         zeroed(w_, P);
         w_[0] = std::complex<double>(ku == 0 ? c[0] : 0.0, kv == 0 ? c[0] : 0.0);
-        const std::complex<double> iu = ipow(ku), iv = ipow(kv), i1(0.0, 1.0);
+        const Turn iu(ku), iv(kv);
         for (int d = 1; d < md_; ++d) {
-            const std::complex<double> u = 0.5 * c[d] * power(d, ku) * iu,
-                                       v = 0.5 * c[d] * power(d, kv) * iv;
-            const std::complex<double> ut = rotate(u, tu[size_t(d)], false),
-                                       vt = rotate(v, tv[size_t(d)], false);
-            w_[size_t(d)] = ut + i1 * vt;
-            w_[P - size_t(d)] = std::conj(ut) + i1 * std::conj(vt);
+            // u = c_d d^ku i^ku t_d / 2, v likewise: bin d gets u + i v, bin
+            // -d conj(u) + i conj(v).
+            const std::complex<double> u = iu(0.5 * c[d] * power(d, ku), tu[size_t(d)], false),
+                                       v = iv(0.5 * c[d] * power(d, kv), tv[size_t(d)], false);
+            const size_t j = size_t(d) & (P - 1);  // folded, see grid()
+            w_[j] += std::complex<double>(u.real() - v.imag(), u.imag() + v.real());
+            w_[(P - j) & (P - 1)] += std::complex<double>(u.real() + v.imag(), v.real() - u.imag());
         }
         fft_.forward_sized(w_.data(), P);
     }
@@ -581,14 +601,6 @@ private:
         for (int j = 0; j < k; ++j)
             r *= d;
         return r;
-    }
-    static std::complex<double> ipow(int k) noexcept {
-        switch (k & 3) {
-        case 0: return {1.0, 0.0};
-        case 1: return {0.0, 1.0};
-        case 2: return {-1.0, 0.0};
-        default: return {0.0, -1.0};
-        }
     }
     FFT fft_;
     size_t M_ = 1, P_ = 1;

@@ -254,6 +254,7 @@ inline Table read_scatfun(const std::string &path) {
             for (uint32_t j = 1; j < q.md; ++j)
                 d.coeffs[size_t(q.offset) + size_t(r) * q.md + j] *= 2.0f;
     });
+    in.close();  // its buffer is not held while the sampling tables are built
     return Table::from_data(std::move(d), path);
 }
 
