@@ -897,6 +897,11 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
             const double float_size = double(read_file(p32).size());
             std::remove(p32.c_str());
             report_load_peak(std::string(c.label) + " widened", path, float_size, true);
+            // With SAMP the file holds the sampling tables: no allowance.
+            fbsdf::FbsdfOptions samp = opt;
+            samp.sampling_tables = true;
+            fbsdf::save_fbsdf(t, path, samp);
+            report_load_peak(std::string(c.label) + " SAMP", path);
         }
     }
     // The reference files as .fbsdf (no SAMP either).
