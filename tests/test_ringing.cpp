@@ -528,3 +528,38 @@ TEST_CASE("envelope codes bound their values and decode alike in every path", "[
         }
     }
 }
+
+TEST_CASE("both envelope passes of the load give the same ringing data", "[ringing][memory]") {
+    // build_ringing_data either proves the cells from a window of four pair
+    // rows and then makes the envelopes a query reads again, or makes every
+    // pair's once, proves from those and drops the unread: the stored data
+    // must be the same, byte for byte.
+    using fbsdf::detail::EnvelopePass;
+    int with_envelopes = 0, with_dropped = 0;
+    for (const auto &named : certificate_tables()) {
+        const fbsdf::Table t = named.second.table();
+        const int k = t.max_order_s();
+        const fbsdf::RingingData w = fbsdf::build_ringing_data(t, k, EnvelopePass::window);
+        const fbsdf::RingingData s = fbsdf::build_ringing_data(t, k, EnvelopePass::stored);
+        INFO(named.first);
+        CHECK(w.bins == s.bins);
+        CHECK(w.symmetric == s.symmetric);
+        CHECK(w.env == s.env);
+        CHECK(w.env_at == s.env_at);
+        CHECK(w.env_base == s.env_base);
+        CHECK(w.azimuth_ok == s.azimuth_ok);
+        CHECK(w.marginal_ok == s.marginal_ok);
+        CHECK(w.marginal_row_ok == s.marginal_row_ok);
+        CHECK(w.all_marginal_ok == s.all_marginal_ok);
+        CHECK(w.unproved_at == s.unproved_at);
+        CHECK(w.unproved_ko == s.unproved_ko);
+        // The table keeps what one of the two gives.
+        CHECK(t.ringing().env == w.env);
+        const fbsdf::RingingData all = fbsdf::ringing_envelopes(t, k);
+        with_envelopes += !w.env.empty();
+        with_dropped += w.env.size() < all.env.size();
+    }
+    // The cases include tables that keep envelopes and tables that drop some.
+    CHECK(with_envelopes > 0);
+    CHECK(with_dropped > 0);
+}

@@ -1095,17 +1095,38 @@ private:
     std::vector<float> elo_, ehi_, scratch_;
 };
 
-// The cell certificates of RingingData (r.bins and r.symmetric set).
+// The envelopes prove_cells reads, from r's store when it holds every
+// pair's (build_ringing_data: made once, no window).
 template <typename Tab>
-inline void prove_cells(const Tab &table, int max_k, RingingData &r) {
+class StoredEnvelopes {
+public:
+    StoredEnvelopes(const Tab &table, const RingingData &r) : t_(table), r_(r) {}
+    void rows_for(int) const noexcept {}
+    void bounds(int i, int o, int bin, double &lo, double &hi) const noexcept {
+        const auto &rs = t_.row_slots(i);
+        if (o < rs.lo || o > rs.hi) {
+            lo = hi = 0;
+            return;
+        }
+        r_.envelope_bounds(size_t(rs.base) + size_t(o - rs.lo), bin, lo, hi);
+    }
+
+private:
+    const Tab &t_;
+    const RingingData &r_;
+};
+
+// The cell certificates of RingingData (r.bins and r.symmetric set), with
+// the pairs' envelopes from `window` (EnvelopeWindow or StoredEnvelopes).
+template <typename Tab, typename Window>
+inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinimum &grid,
+                        Window &window) {
     const int n = table.node_count(), ns = n - 1, nm = max_k + 1;
     const float *nodes = table.nodes();
     r.azimuth_ok.assign(size_t(ns) * ns);
     r.marginal_ok.assign(size_t(ns) * ns);
     r.marginal_row_ok.assign(size_t(ns), 0);
-    SeriesMinimum grid;
     CellProver<Tab> prover(table, max_k, grid);
-    EnvelopeWindow<Tab> window(table, r.bins, r.symmetric, grid);
     r.all_marginal_ok = true;
     // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
     r.unproved_at.assign(size_t(ns) + 1, 0);
@@ -1155,14 +1176,14 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r) {
     r.unproved_at[size_t(ns)] = uint32_t(r.unproved_ko.size());
 }
 
-// Stores the envelopes that a query reads. The floor is built only on
-// cells not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so
-// the envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
+// Which slots' envelopes a query reads. The floor is built only on cells
+// not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so the
+// envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
 // [i - 2, i + 1], ko in [o - 2, o + 1] is not proved: tables of a few orders
 // per pair whose cells are proved keep none (their envelopes, 7 bytes a
 // pair, weighed as much as their coefficients, issue 6).
 template <typename Tab>
-inline void store_read_envelopes(const Tab &table, RingingData &r) {
+inline std::vector<uint8_t> read_envelopes(const Tab &table, const RingingData &r) {
     const int n = table.node_count(), ns = n - 1;
     // Slot k's (i, o): slots run row by row, row i holding o in [lo, hi].
     std::vector<uint8_t> read(table.slot_count(), 0);
@@ -1176,19 +1197,95 @@ inline void store_read_envelopes(const Tab &table, RingingData &r) {
             read[size_t(k)] = any;
         }
     }
-    store_envelopes(table, r, [&](size_t k) { return read[k] != 0; });
+    return read;
 }
+
+// Drops from r's store the envelopes of the slots keep(k) does not hold:
+// the blocks move down in place, in slot order, so the store is the one
+// store_envelopes(table, r, keep) makes, byte for byte.
+template <typename Tab, typename Keep>
+inline void keep_envelopes(const Tab &table, RingingData &r, const Keep &keep) {
+    constexpr size_t G = RingingData::kGroup;
+    const size_t npairs = r.env_at.size();
+    size_t at = 0, old_base = 0;
+    for (size_t k = 0; k < npairs; ++k) {
+        if (k % G == 0) {
+            old_base = r.env_base[k / G];
+            r.env_base[k / G] = uint32_t(at);
+        }
+        if (r.env_at[k] == RingingData::kNoEnvelope)
+            continue;
+        const size_t from = old_base + r.env_at[k];
+        if (!keep(k)) {
+            r.env_at[k] = RingingData::kNoEnvelope;
+            continue;
+        }
+        const size_t bytes = pair_block_bytes(int(table.pair_at(k).md), r.bins, r.symmetric);
+        std::memmove(r.env.data() + at, r.env.data() + from, bytes);
+        r.env_at[k] = uint16_t(at - r.env_base[k / G]);
+        at += bytes;
+    }
+    if (at == 0) {
+        std::vector<uint16_t>().swap(r.env_at);
+        std::vector<uint32_t>().swap(r.env_base);
+        std::vector<int8_t>().swap(r.env);
+        return;
+    }
+    r.env.resize(at);
+    r.env.shrink_to_fit();
+}
+
+// How build_ringing_data holds the envelopes while it proves the cells.
+enum class EnvelopePass {
+    automatic,
+    window,  // four pair rows at a time, then the read ones made again
+    stored   // every pair's made once and kept, then the unread dropped
+};
 
 }  // namespace detail
 
 // Builds the envelopes and cell certificates of a table. `Tab` is Table
 // (templated so this header need not include table.hpp): its pair slots,
 // pair(i, o), marginal(i, o) (max_k + 1 coefficients) and pair_coeffs.
+// Both passes give the same data. The window holds only four rows, but
+// makes the envelopes a query reads twice: two thirds of the load of a
+// table of 2560 orders. Where every pair's envelopes weigh at most 15 % of
+// the coefficients (long series: coated and aniso gold, specular
+// conductors), they are kept through the proofs and made once; the load
+// peak grows by that share (issue 6's 1.5 x holds).
 template <typename Tab>
-inline RingingData build_ringing_data(const Tab &table, int max_k) {
+inline RingingData build_ringing_data(
+    const Tab &table, int max_k,
+    detail::EnvelopePass pass = detail::EnvelopePass::automatic) {
+    using detail::EnvelopePass;
     RingingData r = detail::ringing_layout(table, max_k);
-    detail::prove_cells(table, max_k, r);
-    detail::store_read_envelopes(table, r);
+    if (pass == EnvelopePass::automatic) {
+        size_t all = 0;
+        for (size_t k = 0; k < table.slot_count(); ++k)
+            if (table.pair_at(k).ms != 0)
+                all += detail::pair_block_bytes(int(table.pair_at(k).md), r.bins, r.symmetric);
+        pass = double(all) <= 0.15 * double(table.data().coeff_bytes()) ? EnvelopePass::stored
+                                                                        : EnvelopePass::window;
+    }
+    // (Each pass's scratch is freed before the next allocates its own.)
+    if (pass == EnvelopePass::stored) {
+        detail::store_envelopes(table, r, [](size_t) { return true; });
+        {
+            detail::SeriesMinimum grid;
+            detail::StoredEnvelopes<Tab> stored(table, r);
+            detail::prove_cells(table, max_k, r, grid, stored);
+        }
+        const std::vector<uint8_t> read = detail::read_envelopes(table, r);
+        detail::keep_envelopes(table, r, [&](size_t k) { return read[k] != 0; });
+    } else {
+        {
+            detail::SeriesMinimum grid;
+            detail::EnvelopeWindow<Tab> window(table, r.bins, r.symmetric, grid);
+            detail::prove_cells(table, max_k, r, grid, window);
+        }
+        const std::vector<uint8_t> read = detail::read_envelopes(table, r);
+        detail::store_envelopes(table, r, [&](size_t k) { return read[k] != 0; });
+    }
     return r;
 }
 
