@@ -99,7 +99,9 @@ std::string table_label(const std::string &path) {
                  "  --threads LIST       e.g. 1,2 (default 1,2)\n"
                  "  --types LIST         f32,f64 (default both)\n"
                  "  --streams LIST       incoherent,coherent (default both); also transmission\n"
-                 "                       (wo uniform over the lower hemisphere)\n"
+                 "                       (wo uniform over the lower hemisphere) and repeated\n"
+                 "                       (each incoherent query 64 times in a row: cached,\n"
+                 "                       branches learnt)\n"
                  "  --calls LIST         eval,pdf,eval_pdf,sample (default all)\n"
                  "  --no-plain           skip the plain reference\n"
                  "  --widen-f16          hold f16 .fbsdf coefficients as float (default: as\n"
@@ -184,6 +186,8 @@ Options parse(int argc, char **argv) {
                     o.streams.push_back(Stream::Coherent);
                 else if (s == "transmission")
                     o.streams.push_back(Stream::Transmission);
+                else if (s == "repeated")
+                    o.streams.push_back(Stream::Repeated);
                 else {
                     std::fprintf(stderr, "fbsdf_bench: --streams: unknown '%s'\n", s.c_str());
                     usage(2);

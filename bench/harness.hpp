@@ -22,12 +22,13 @@ struct Vec3 {
     T x = T(0), y = T(0), z = T(0);
 };
 
-enum class Stream { Incoherent, Coherent, Transmission };
+enum class Stream { Incoherent, Coherent, Transmission, Repeated };
 
 inline const char *stream_name(Stream s) {
-    return s == Stream::Incoherent ? "incoherent"
-           : s == Stream::Coherent ? "coherent"
-                                   : "transmission";
+    return s == Stream::Incoherent     ? "incoherent"
+           : s == Stream::Coherent     ? "coherent"
+           : s == Stream::Transmission ? "transmission"
+                                       : "repeated";
 }
 
 // Queries for all four calls: pairs (wi, wo) for eval / pdf / eval_pdf and
@@ -54,7 +55,11 @@ inline void hemisphere(std::mt19937_64 &rng, double &x, double &y, double &z) {
 // random pair, as neighbouring camera rays hitting one surface; u1, u2 stay
 // independent (each pixel has its own random numbers). Transmission: as
 // incoherent with wo in the lower hemisphere (sample() is unchanged: it
-// picks reflection or transmission itself).
+// picks reflection or transmission itself). Repeated: as incoherent, each
+// query kRepeat times in a row, so that its data sits in L1 and its branches
+// are learnt: the time left is the instructions' own (incoherent minus
+// repeated is what cache misses and mispredicted branches cost).
+constexpr size_t kRepeat = 64;
 template <typename T>
 Queries<T> make_queries(size_t n, Stream stream, uint64_t seed) {
     std::mt19937_64 rng(seed);
@@ -73,6 +78,13 @@ Queries<T> make_queries(size_t n, Stream stream, uint64_t seed) {
     };
     for (size_t k = 0; k < n; ++k) {
         double x, y, z;
+        if (stream == Stream::Repeated && k % kRepeat != 0) {
+            q.wi[k] = q.wi[k - 1];
+            q.wo[k] = q.wo[k - 1];
+            q.u1[k] = q.u1[k - 1];
+            q.u2[k] = q.u2[k - 1];
+            continue;
+        }
         if (stream != Stream::Coherent) {
             hemisphere(rng, x, y, z);
             store(q.wi[k], x, y, z);
