@@ -37,6 +37,9 @@ constexpr int kEnvelopeBinsPerPi = 16;
 // Envelope bytes allowed per byte of coefficients (issue 6: a loaded table
 // stays near its file's size).
 constexpr double kEnvelopeBudget = 0.35;
+// Envelope bytes per byte of coefficients up to which a table's load keeps
+// every pair's envelopes while it proves the cells (build_ringing_data).
+constexpr double kStoredEnvelopeShare = 0.15;
 
 // One pair's envelope as the queries read it: bins >> shift minima and
 // maxima, code q standing for q |q| scale (rounded outwards, so the decoded
@@ -951,6 +954,18 @@ inline void envelope_block(const Tab &table, const Pair &p, int bins, bool symme
     quantize_envelope(elo.data(), ehi.data(), pb, shift, out);
 }
 
+// Bytes of the envelope blocks of the non-empty slots keep(k) holds, at the
+// common bin count `common`.
+template <typename Tab, typename Keep>
+inline size_t envelope_bytes(const Tab &table, int common, bool symmetric, const Keep &keep) {
+    size_t e = 0;
+    for (size_t k = 0; k < table.slot_count(); ++k)
+        if (table.pair_at(k).ms != 0 && keep(k))
+            e += pair_block_bytes(int(table.pair_at(k).md), common, symmetric);
+    return e;
+}
+inline bool every_slot(size_t) noexcept { return true; }
+
 // The common bin count: the largest that keeps the envelopes of all
 // non-empty pairs within kEnvelopeBudget of the coefficients' bytes (at
 // least one bin); fewer bins only loosen the floor, the density stays
@@ -962,11 +977,7 @@ inline int envelope_bins(const Tab &table, bool symmetric) {
     const int span = symmetric ? 1 : 2;
     const size_t npairs = table.slot_count();
     auto entries = [&](int common) {
-        size_t e = 0;
-        for (size_t k = 0; k < npairs; ++k)
-            if (table.pair_at(k).ms != 0)
-                e += pair_block_bytes(int(table.pair_at(k).md), common, symmetric);
-        return e;
+        return envelope_bytes(table, common, symmetric, every_slot);
     };
     const double budget = kEnvelopeBudget * double(table.data().coeff_bytes());
     int bins = span * kEnvelopeBinsPerPi;
@@ -990,10 +1001,7 @@ template <typename Tab, typename Keep>
 inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) {
     const size_t npairs = table.slot_count();
     constexpr size_t G = RingingData::kGroup;
-    size_t total = 0;
-    for (size_t k = 0; k < npairs; ++k)
-        if (table.pair_at(k).ms != 0 && keep(k))
-            total += pair_block_bytes(int(table.pair_at(k).md), r.bins, r.symmetric);
+    const size_t total = envelope_bytes(table, r.bins, r.symmetric, keep);
     r.env_at.clear();
     r.env_base.clear();
     r.env.clear();
@@ -1029,7 +1037,7 @@ inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) 
 template <typename Tab>
 inline RingingData ringing_envelopes(const Tab &table, int max_k) {
     RingingData r = detail::ringing_layout(table, max_k);
-    detail::store_envelopes(table, r, [](size_t) { return true; });
+    detail::store_envelopes(table, r, detail::every_slot);
     return r;
 }
 
@@ -1260,16 +1268,14 @@ inline RingingData build_ringing_data(
     using detail::EnvelopePass;
     RingingData r = detail::ringing_layout(table, max_k);
     if (pass == EnvelopePass::automatic) {
-        size_t all = 0;
-        for (size_t k = 0; k < table.slot_count(); ++k)
-            if (table.pair_at(k).ms != 0)
-                all += detail::pair_block_bytes(int(table.pair_at(k).md), r.bins, r.symmetric);
-        pass = double(all) <= 0.15 * double(table.data().coeff_bytes()) ? EnvelopePass::stored
-                                                                        : EnvelopePass::window;
+        const size_t all = detail::envelope_bytes(table, r.bins, r.symmetric, detail::every_slot);
+        pass = double(all) <= kStoredEnvelopeShare * double(table.data().coeff_bytes())
+                   ? EnvelopePass::stored
+                   : EnvelopePass::window;
     }
     // (Each pass's scratch is freed before the next allocates its own.)
     if (pass == EnvelopePass::stored) {
-        detail::store_envelopes(table, r, [](size_t) { return true; });
+        detail::store_envelopes(table, r, detail::every_slot);
         {
             detail::SeriesMinimum grid;
             detail::StoredEnvelopes<Tab> stored(table, r);
