@@ -222,7 +222,7 @@ public:
         if (!weights(mu_i, z.off, z.w))
             return T(0);
         z.nm = marginal_cosines(std::cos(phi_i), std::sin(phi_i), z.c2, z.s2);
-        set_incident_rows(z, false);
+        set_incident_rows(z);
         return T(kTwoPi) * z.total;
     }
 
@@ -369,7 +369,7 @@ private:
         if (!weights(f.mu_i, off, w) || t_->ringing().marginal_row_ok[size_t(off + 1)])
             return T(0);
         detail::Incident<T> z;
-        return incident(f.mu_i, f.ci, f.si, z, false) ? z.eps * T(1.0 / (4.0 * kPi)) : T(0);
+        return incident(f.mu_i, f.ci, f.si, z) ? z.eps * T(1.0 / (4.0 * kPi)) : T(0);
     }
 
     static T finite_or_zero(T p) noexcept { return std::isfinite(p) && p > T(0) ? p : T(0); }
@@ -931,49 +931,38 @@ private:
         return true;
     }
 
-    // z.wz, z.total = the signed CDF at the last node (each row's slot hi,
-    // as cdf_at(z, n - 1) reads it), and with `rows` the four rows that
-    // cdf_at and marginal_at blend (sampling and unproved cells need them;
-    // pdf on a proved segment does not).
-    void set_incident_rows(detail::Incident<T> &z, bool rows) const noexcept {
+    // z.wz, the four rows that cdf_at and marginal_at blend, and z.total, the
+    // signed CDF at the last node.
+    void set_incident_rows(detail::Incident<T> &z) const noexcept {
         const int n = t_->node_count();
         const Table::RowSlots *rs = t_->row_slot_data();
-        T sum = T(0);
         for (int k = 0; k < 4; ++k) {
             const int i = std::min(n - 1, std::max(0, z.off + k));
             const Table::RowSlots r = rs[i];
             z.wz[k] = z.off + k == i ? z.w[k] : T(0);
-            const float *c = t_->cdf(size_t(r.base) + size_t(r.hi - r.lo));
-            T v = T(c[0]);
-            for (int j = 1; j < z.nm; ++j)
-                v += T(c[j]) * z.c2[j];
-            sum += z.wz[k] * v;
-            if (rows) {
-                z.cdf[k] = t_->cdf(size_t(r.base));
-                z.marg[k] = t_->marginal(size_t(r.base));
-                z.lo[k] = r.lo;
-                z.hi[k] = r.hi;
-            }
+            z.cdf[k] = t_->cdf(size_t(r.base));
+            z.marg[k] = t_->marginal(size_t(r.base));
+            z.lo[k] = r.lo;
+            z.hi[k] = r.hi;
         }
-        z.total = sum;
+        z.total = cdf_at(z, n - 1);
     }
 
     // Incident-side data of the density. On a mu_i segment whose marginal is
     // proved non-negative the CDF table gives the normaliser directly;
     // otherwise it is the sum over segments of the integral of max(0, g)
     // (exact per segment, cubic roots), and a defensive lobe is mixed in.
-    // `rows`: also set the rows that sampling reads (set_incident_rows).
-    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z, bool rows) const noexcept {
-        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z, rows);
+    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z) const noexcept {
+        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z);
     }
     // The same with z.off, z.w already set (collect() found them).
-    bool incident_weights(T ci, T si, detail::Incident<T> &z, bool rows = false) const noexcept {
+    bool incident_weights(T ci, T si, detail::Incident<T> &z) const noexcept {
         z.seg = z.off + 1;
         z.nm = marginal_cosines(ci, si, z.c2, z.s2);
         z.exact = t_->ringing().marginal_row_ok[size_t(z.seg)] != 0;
         // Signed CDF table, plus the positive-part correction of each cell
         // not proved non-negative (few per row): O(unproved cells), not O(n).
-        set_incident_rows(z, rows || !z.exact);
+        set_incident_rows(z);
         z.eps = T(0);
         if (!z.exact) {
             const uint16_t *cell, *last;
@@ -1200,7 +1189,7 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
-    if (!incident(f.mu_i, f.ci, f.si, zi, true))
+    if (!incident(f.mu_i, f.ci, f.si, zi))
         return r;
 
     // Defensive lobe (only on incident segments whose marginal may ring):
