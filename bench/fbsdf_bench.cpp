@@ -48,6 +48,7 @@ struct Options {
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
     bool widen_f16 = false;  // f16 .fbsdf files widened to float at load (LoadOptions)
+    bool default_isa = false;  // --isa default: not the AVX2 copy of the queries
     bool selftest = false;
     std::string csv, markdown;
     uint64_t seed = 20140701;
@@ -106,6 +107,9 @@ std::string table_label(const std::string &path) {
                  "  --no-plain           skip the plain reference\n"
                  "  --widen-f16          hold f16 .fbsdf coefficients as float (default: as\n"
                  "                       binary16, as Table::load does)\n"
+                 "  --isa auto|default   auto (default): the queries' AVX2 copy where the build\n"
+                 "                       has it and the CPU runs it (BSDF::isa()); default: the\n"
+                 "                       code compiled for the build's own target\n"
                  "  --csv FILE           also write every measurement as CSV\n"
                  "  --markdown FILE      also write them as markdown tables\n"
                  "  --seed N             query seed (default 20140701)\n"
@@ -148,6 +152,15 @@ Options parse(int argc, char **argv) {
             o.plain = false;
         else if (a == "--widen-f16")
             o.widen_f16 = true;
+        else if (a == "--isa") {
+            const std::string v = value(i);
+            if (v != "auto" && v != "default") {
+                std::fprintf(stderr, "fbsdf_bench: --isa: expected auto or default, got '%s'\n",
+                             v.c_str());
+                usage(2);
+            }
+            o.default_isa = v == "default";
+        }
         else if (a == "--selftest") {
             o.selftest = true;
             o.queries = 2000;
@@ -707,13 +720,19 @@ std::string target_isa() {
 
 int main(int argc, char **argv) {
     Options o = parse(argc, argv);
+#if FBSDF_DISPATCH_AVX2
+    if (o.default_isa)
+        fbsdf::simd::avx2_available() = false;  // before any BSDF is made
+#endif
     std::vector<Row> rows;
     std::vector<std::string> headers;
+    const fbsdf::Table none;
     std::printf("fbsdf_bench: %zu queries per run (plain reference: %zu), median of %d runs "
-                "(plain: %d), hardware threads %u, load average %s, compiled for %s\n",
+                "(plain: %d), hardware threads %u, load average %s, compiled for %s, "
+                "queries run the %s code\n",
                 o.queries, o.plain ? o.plain_queries : size_t(0), o.runs,
                 o.plain_runs > 0 ? o.plain_runs : o.runs, std::thread::hardware_concurrency(),
-                load_average().c_str(), target_isa().c_str());
+                load_average().c_str(), target_isa().c_str(), fbsdf::BSDF<float>(none).isa());
     if (o.budget.run_seconds > 0)
         std::printf("library runs: the first queries that take about %g s (warm-up estimate), "
                     "at least %zu\n",

@@ -99,3 +99,13 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID
     add_test(NAME avx2_query_paths COMMAND fbsdf_avx_tests)
     set_tests_properties(avx2_query_paths PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")
 endif()
+
+# The AVX2 copy of the queries against the default copy (bsdf.hpp), built with
+# the default flags; main exits with 77 (skipped) where the build has no copy
+# or the CPU does not run it.
+add_executable(fbsdf_dispatch_tests ${CMAKE_CURRENT_SOURCE_DIR}/dispatch/test_dispatch.cpp)
+target_link_libraries(fbsdf_dispatch_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings
+    Catch2::Catch2)
+target_compile_features(fbsdf_dispatch_tests PRIVATE cxx_std_17)
+add_test(NAME avx2_dispatch_copy COMMAND fbsdf_dispatch_tests)
+set_tests_properties(avx2_dispatch_copy PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <fourierbsdf/fourierbsdf.hpp>
+#include "support/cleared_flag.hpp"
 
 #if defined(__SSE2__)
 #include <xmmintrin.h>
@@ -194,15 +195,17 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
         const int queries = c.md_hi > 200 ? 800 : 3000;
         CHECK(compare_queries<float>(h, w, 5, queries) > queries / 10);
         CHECK(compare_queries<double>(h, w, 6, queries) > queries / 10);
+#if FBSDF_DISPATCH_AVX2
+        // The queries above ran the AVX2 copy where the CPU runs it (F16C
+        // inline); the build's own code converts at run time (next) or
+        // decodes portably (after).
+        const fbsdf_test::ClearedFlag default_code(fbsdf::simd::avx2_available());
+        CHECK(compare_queries<float>(h, w, 9, queries / 2) > queries / 20);
+#endif
 #if FBSDF_F16C_AT_RUN_TIME
         // The same without the run-time F16C conversion (the portable decode
         // of every value as it is read), where the CPU has F16C.
-        struct Portable {  // restored even when a REQUIRE throws
-            bool &flag = fbsdf::simd::f16c_available();
-            const bool had = flag;
-            Portable() { flag = false; }
-            ~Portable() { flag = had; }
-        } portable;
+        const fbsdf_test::ClearedFlag portable(fbsdf::simd::f16c_available());
         CHECK(compare_queries<float>(h, w, 7, queries / 2) > queries / 20);
         CHECK(compare_queries<double>(h, w, 8, queries / 2) > queries / 20);
 #endif

@@ -27,43 +27,6 @@ using namespace fbsdf_test;
 
 namespace {
 
-// Dirichlet kernel 1 + 2 sum_{d=1}^{N} cos(d phi_d) plus an offset, scaled:
-// negative between its lobes (minimum about -0.22 (2N + 1) + offset).
-std::vector<Term> dirichlet_terms(int N, double offset, double scale) {
-    std::vector<Term> t{{0, 0, scale * (1.0 + offset)}};
-    for (int d = 1; d <= N; ++d)
-        t.push_back({0, d, scale * 2.0});
-    return t;
-}
-
-// Ridge of width 0.06 (nodes are ~0.1 apart) around the mirror cosine, and a
-// weaker one in transmission when `both`.
-LobeTable ringing_table(bool aniso, bool both, int channels) {
-    LobeTable t;
-    t.nodes = make_nodes(12, true);
-    t.channels = channels;
-    t.eta = 1.3f;
-    std::vector<float> x = t.nodes;
-    t.radial = [x, both](int i, int o) {
-        const int si = node_side(x, i), so = node_side(x, o);
-        const double mi = x[i], mo = x[o];
-        if (si == so) {
-            if (!both)
-                return 0.0;
-            const double d = mo - 0.8 * mi;
-            return 0.3 * std::fabs(mi * mo) * (0.02 + std::exp(-d * d / (2 * 0.06 * 0.06)));
-        }
-        const double d = mo + mi;
-        return std::fabs(mi * mo) * (0.02 + std::exp(-d * d / (2 * 0.06 * 0.06)));
-    };
-    t.terms = dirichlet_terms(7, 1.5, 1.0 / 15.0);
-    if (aniso) {
-        std::vector<Term> in{{0, 0, 1.0}, {1, -1, 0.5}};  // 1 + 0.5 cos 2 phi_i
-        t.terms = multiply(in, t.terms);
-    }
-    return t;
-}
-
 struct Case {
     std::string name;
     LobeTable table;

@@ -25,10 +25,22 @@
 #define FBSDF_F16C_AT_RUN_TIME 0
 #endif
 
-#if defined(__F16C__) || FBSDF_F16C_AT_RUN_TIME
+// GCC builds for x86-64 without AVX2 also hold a copy of the queries
+// compiled for AVX2 (eight-float vectors), chosen at run time
+// (bsdf.hpp). Clang does not define the target's macros under a target
+// pragma, which the copy's width and F16C choices need. -DFBSDF_NO_DISPATCH
+// leaves the copy out.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX2__) && \
+    !defined(FBSDF_NO_DISPATCH)
+#define FBSDF_DISPATCH_AVX2 1
+#else
+#define FBSDF_DISPATCH_AVX2 0
+#endif
+
+#if defined(__F16C__) || FBSDF_F16C_AT_RUN_TIME || FBSDF_DISPATCH_AVX2
 #include <immintrin.h>
 #endif
-#if FBSDF_F16C_AT_RUN_TIME
+#if FBSDF_F16C_AT_RUN_TIME || FBSDF_DISPATCH_AVX2
 #include <cpuid.h>
 #endif
 
@@ -44,223 +56,27 @@
 namespace fbsdf {
 namespace simd {
 
-#if defined(__GNUC__) || defined(__clang__)
-
-// 16-byte vectors (the x86-64 and AArch64 baseline), or 32-byte ones when
-// the translation unit is compiled for AVX (-mavx2, -march=native...): a
-// pack of eight floats is then one register. Never wider than the target:
-// a 32-byte vector argument without AVX changes the calling convention
-// (GCC's -Wpsabi). The lanes and their arithmetic are the same either way.
-#if defined(__AVX__)
-constexpr int kVectorBytes = 32;
-#else
-constexpr int kVectorBytes = 16;
+#if FBSDF_F16C_AT_RUN_TIME || FBSDF_DISPATCH_AVX2
+// CPUID 1: ECX bit 29 F16C, 28 AVX, 27 OSXSAVE; XCR0 bits 1, 2: the OS
+// saves the SSE and AVX registers (F16C code is VEX-encoded).
+inline bool cpu_runs_f16c() noexcept {
+    unsigned a = 0, b = 0, c = 0, d = 0;
+    if (!__get_cpuid(1, &a, &b, &c, &d))
+        return false;
+    const unsigned need = (1u << 29) | (1u << 28) | (1u << 27);
+    if ((c & need) != need)
+        return false;
+    unsigned lo = 0, hi = 0;
+    __asm__("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+    return (lo & 6u) == 6u;
+}
 #endif
-
-template <typename T>
-struct Vec;
-template <>
-struct Vec<float> {
-    typedef float type __attribute__((vector_size(kVectorBytes)));
-    typedef float unaligned __attribute__((vector_size(kVectorBytes), aligned(4), may_alias));
-};
-template <>
-struct Vec<double> {
-    typedef double type __attribute__((vector_size(kVectorBytes)));
-    typedef double unaligned __attribute__((vector_size(kVectorBytes), aligned(8), may_alias));
-};
-
-template <typename T>
-struct pack8 {
-    typedef typename Vec<T>::type V;
-    static constexpr int N = int(8 * sizeof(T) / kVectorBytes);  // vectors
-    static constexpr int L = 8 / N;                              // lanes per vector
-    V v[N];
-    T operator[](int j) const noexcept { return v[j / L][j % L]; }
-};
-template <typename T>
-inline pack8<T> operator+(pack8<T> a, const pack8<T> &b) noexcept {
-    for (int k = 0; k < pack8<T>::N; ++k)
-        a.v[k] += b.v[k];
-    return a;
-}
-template <typename T>
-inline pack8<T> operator-(pack8<T> a, const pack8<T> &b) noexcept {
-    for (int k = 0; k < pack8<T>::N; ++k)
-        a.v[k] -= b.v[k];
-    return a;
-}
-template <typename T>
-inline pack8<T> operator*(pack8<T> a, const pack8<T> &b) noexcept {
-    for (int k = 0; k < pack8<T>::N; ++k)
-        a.v[k] *= b.v[k];
-    return a;
-}
-template <typename T>
-inline pack8<T> &operator+=(pack8<T> &a, const pack8<T> &b) noexcept {
-    for (int k = 0; k < pack8<T>::N; ++k)
-        a.v[k] += b.v[k];
-    return a;
-}
-template <typename T>
-inline pack8<T> zero8() noexcept {
-    pack8<T> r;
-    for (int k = 0; k < pack8<T>::N; ++k)
-        r.v[k] = typename pack8<T>::V{};
-    return r;
-}
-template <typename T>
-inline pack8<T> splat8(T x) noexcept {
-    pack8<T> r;
-    for (int k = 0; k < pack8<T>::N; ++k)
-        r.v[k] = typename pack8<T>::V{} + x;
-    return r;
-}
-// Unaligned loads in GCC's idiom (a may_alias vector type of element
-// alignment): memcpy into the pack leaves dead stack stores behind.
-typedef float f32x4 __attribute__((vector_size(16)));
-typedef float f32x4u __attribute__((vector_size(16), aligned(4), may_alias));
-
-template <typename T>
-inline pack8<T> load8t(const T *p) noexcept;
-
-// The pack of lanes 0..3 = lo, 4..7 = hi, whatever T and the vector width.
-template <typename T>
-FBSDF_INLINE pack8<T> from_quads(const f32x4 &lo, const f32x4 &hi) noexcept {
-    pack8<T> r;
-    constexpr int L = pack8<T>::L;
-    if constexpr (std::is_same<T, float>::value && L == 4) {
-        r.v[0] = lo;
-        r.v[1] = hi;
-    } else if constexpr (std::is_same<T, float>::value) {
-        r.v[0] = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
-    } else {
-        // Doubles: cvtps2pd per pair on SSE2, one vcvtps2pd per quad on AVX.
-        typedef double D4 __attribute__((vector_size(32)));
-        const D4 d[2] = {__builtin_convertvector(lo, D4), __builtin_convertvector(hi, D4)};
-        for (int k = 0; k < 2; ++k) {
-            if constexpr (L == 4) {
-                r.v[k] = d[k];
-            } else {
-                r.v[2 * k] = typename pack8<T>::V{d[k][0], d[k][1]};
-                r.v[2 * k + 1] = typename pack8<T>::V{d[k][2], d[k][3]};
-            }
-        }
-    }
-    return r;
-}
-
-// Eight floats from p (any alignment), converted to T.
-template <typename T>
-inline pack8<T> load8(const float *p) noexcept {
-    if constexpr (std::is_same<T, float>::value) {
-        return load8t<float>(p);
-    } else {
-        // Loaded as values: an f32x4 reference to unaligned data would be
-        // read with aligned instructions.
-        const f32x4 lo = *reinterpret_cast<const f32x4u *>(p),
-                    hi = *reinterpret_cast<const f32x4u *>(p + 4);
-        return from_quads<T>(lo, hi);
-    }
-}
-template <typename T>
-inline pack8<T> load8t(const T *p) noexcept {
-    typedef typename Vec<T>::unaligned U;
-    pack8<T> r;
-    for (int k = 0; k < pack8<T>::N; ++k)
-        r.v[k] = *reinterpret_cast<const U *>(p + pack8<T>::L * k);
-    return r;
-}
-template <typename T>
-inline void store8(T *p, const pack8<T> &x) noexcept {
-    std::memcpy(p, &x.v, sizeof x.v);
-}
-template <typename T>
-inline T lane(const pack8<T> &x, int j) noexcept {
-    return x[j];
-}
-// Eight doubles stored as T (rounded when T is float).
-template <typename T>
-inline void store8_from(T *p, const pack8<double> &x) noexcept {
-    if constexpr (std::is_same<T, double>::value) {
-        store8<double>(p, x);
-    } else {
-        constexpr int L = pack8<double>::L;
-        typedef float F __attribute__((vector_size(4 * L)));
-        for (int k = 0; k < pack8<double>::N; ++k) {
-            const F y = __builtin_convertvector(x.v[k], F);
-            std::memcpy(p + L * k, &y, sizeof y);
-        }
-    }
-}
-
-// Eight binary16 values (any alignment; half.hpp) as T, exactly. With the
-// half in the upper 16 bits of a lane, x >> 3 puts its exponent and
-// mantissa where a float's go, and adding 112 to the exponent rebiases a
-// normal half. A subnormal one (exponent 0) then reads 2^-15 (1 + m / 1024)
-// instead of 2^-14 m / 1024, which is f + (f - 2^-14), two exact float
-// operations on normal operands: no operation sees a subnormal (those take
-// microcode assists, and flush-to-zero / denormals-are-zero modes, which
-// renderers often set, would zero them). Inf and NaN do not occur (the
-// tables reject them). With F16C (-mf16c, or a -march that has it) one
-// conversion instruction.
-template <typename T>
-FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
-    typedef uint16_t U16 __attribute__((vector_size(16), aligned(2), may_alias));
-    const U16 h = *reinterpret_cast<const U16 *>(p);
-#if defined(__F16C__) && defined(__AVX__)
-    if constexpr (std::is_same<T, float>::value && pack8<T>::L == 8) {
-        pack8<T> r;
-        r.v[0] = (typename pack8<T>::V)_mm256_cvtph_ps((__m128i)h);  // all eight at once
-        return r;
-    }
-#endif
-    f32x4 q[2];
-#if defined(__F16C__)
-    const __m128i v = (__m128i)h;
-    q[0] = (f32x4)_mm_cvtph_ps(v);
-    q[1] = (f32x4)_mm_cvtph_ps(_mm_unpackhi_epi64(v, v));
-#else
-    typedef uint32_t U32 __attribute__((vector_size(16)));
-    typedef int32_t I32 __attribute__((vector_size(16)));
-    const U16 zero = {};
-    const I32 normal_min = I32{} + 0x00800000;  // the smallest exponent field of a normal
-    for (int k = 0; k < 2; ++k) {
-        // Lane j: half j << 16 (the interleave is punpcklwd / punpckhwd).
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
-        const U32 x = k == 0 ? (U32)__builtin_shufflevector(h, zero, 0, 8, 1, 9, 2, 10, 3, 11)
-                             : (U32)__builtin_shufflevector(h, zero, 4, 12, 5, 13, 6, 14, 7, 15);
-#else
-        const U32 x = k == 0 ? (U32)__builtin_shufflevector(zero, h, 0, 8, 1, 9, 2, 10, 3, 11)
-                             : (U32)__builtin_shufflevector(zero, h, 4, 12, 5, 13, 6, 14, 7, 15);
-#endif
-        const U32 mag = (x >> 3) & 0x0fffe000u;                    // exponent, mantissa
-        const U32 sub = (U32)(normal_min > (I32)mag);              // exponent 0
-        const f32x4 f = (f32x4)(mag + 0x38000000u);
-        const f32x4 fix = (f32x4)((U32)(f - 0x1p-14f) & sub);
-        q[k] = (f32x4)((U32)(f + fix) | (x & 0x80000000u));
-    }
-#endif
-    return from_quads<T>(q[0], q[1]);
-}
 
 #if FBSDF_F16C_AT_RUN_TIME
 // Whether halves_to_floats may run: the CPU has F16C. Decided once; tests
 // clear it to run the portable decode (load8) on a CPU that has F16C.
 inline bool &f16c_available() noexcept {
-    static bool has = [] {
-        // CPUID 1: ECX bit 29 F16C, 28 AVX, 27 OSXSAVE; XCR0 bits 1, 2: the
-        // OS saves the SSE and AVX registers (F16C code is VEX-encoded).
-        unsigned a = 0, b = 0, c = 0, d = 0;
-        if (!__get_cpuid(1, &a, &b, &c, &d))
-            return false;
-        const unsigned need = (1u << 29) | (1u << 28) | (1u << 27);
-        if ((c & need) != need)
-            return false;
-        unsigned lo = 0, hi = 0;
-        __asm__("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
-        return (lo & 6u) == 6u;
-    }();
+    static bool has = cpu_runs_f16c();
     return has;
 }
 // dst[c * dst_stride + j] = src[c * src_stride + j] as float, j < n, c < rows,
@@ -282,126 +98,41 @@ __attribute__((target("f16c"))) inline void halves_to_floats(const uint16_t *src
                              _mm256_cvtph_ps(*reinterpret_cast<const H8 *>(h + n - 8)));
     }
 }
-#endif
-
-// Eight codes q (int8, any alignment) as q |q| in T: the square-root
-// companded envelopes of sampling.hpp.
-template <typename T>
-inline pack8<T> load8_squares(const int8_t *p) noexcept {
-    // Sign extension by interleaving and arithmetic shifts (SSE2 has no
-    // pmovsx; the compilers' own int8 -> int32 conversion goes through the
-    // stack), then q |q| in float, where abs and multiply are one
-    // instruction each.
-    typedef int8_t I8 __attribute__((vector_size(16)));
-    typedef int16_t I16 __attribute__((vector_size(16)));
-    typedef int32_t I32 __attribute__((vector_size(16)));
-    typedef int64_t I64 __attribute__((vector_size(16)));
-    int64_t bytes;
-    std::memcpy(&bytes, p, 8);
-    const I8 v = (I8)(I64{bytes, 0});
-    const I16 h = (I16)__builtin_shufflevector(v, v, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7) >> 8;
-    f32x4 sq[2];  // lanes 0..3, 4..7
-    for (int k = 0; k < 2; ++k) {
-        const I32 q = k == 0 ? (I32)__builtin_shufflevector(h, h, 0, 0, 1, 1, 2, 2, 3, 3) >> 16
-                             : (I32)__builtin_shufflevector(h, h, 4, 4, 5, 5, 6, 6, 7, 7) >> 16;
-        const f32x4 f = __builtin_convertvector(q, f32x4);
-        sq[k] = f * (f32x4)((I32)f & 0x7fffffff);  // f |f|
-    }
-    return from_quads<T>(sq[0], sq[1]);
-}
-
-#else
-
-template <typename T>
-struct pack8 {
-    T v[8];
-    T operator[](int j) const noexcept { return v[j]; }
-};
-template <typename T>
-inline pack8<T> operator+(pack8<T> a, const pack8<T> &b) noexcept {
-    for (int j = 0; j < 8; ++j)
-        a.v[j] += b.v[j];
-    return a;
-}
-template <typename T>
-inline pack8<T> operator-(pack8<T> a, const pack8<T> &b) noexcept {
-    for (int j = 0; j < 8; ++j)
-        a.v[j] -= b.v[j];
-    return a;
-}
-template <typename T>
-inline pack8<T> operator*(pack8<T> a, const pack8<T> &b) noexcept {
-    for (int j = 0; j < 8; ++j)
-        a.v[j] *= b.v[j];
-    return a;
-}
-template <typename T>
-inline pack8<T> &operator+=(pack8<T> &a, const pack8<T> &b) noexcept {
-    return a = a + b;
-}
-template <typename T>
-inline pack8<T> zero8() noexcept {
-    return pack8<T>{};
-}
-template <typename T>
-inline pack8<T> splat8(T x) noexcept {
-    pack8<T> r;
-    for (int j = 0; j < 8; ++j)
-        r.v[j] = x;
-    return r;
-}
-template <typename T>
-inline pack8<T> load8(const float *p) noexcept {
-    pack8<T> r;
-    for (int j = 0; j < 8; ++j)
-        r.v[j] = T(p[j]);
-    return r;
-}
-template <typename T>
-inline pack8<T> load8(const uint16_t *p) noexcept {
-    pack8<T> r;
-    for (int j = 0; j < 8; ++j)
-        r.v[j] = T(half_to_float(p[j]));
-    return r;
-}
-template <typename T>
-inline pack8<T> load8t(const T *p) noexcept {
-    pack8<T> r;
-    for (int j = 0; j < 8; ++j)
-        r.v[j] = p[j];
-    return r;
-}
-template <typename T>
-inline void store8(T *p, const pack8<T> &x) noexcept {
-    for (int j = 0; j < 8; ++j)
-        p[j] = x.v[j];
-}
-template <typename T>
-inline T lane(const pack8<T> &x, int j) noexcept {
-    return x.v[j];
-}
-template <typename T>
-inline void store8_from(T *p, const pack8<double> &x) noexcept {
-    for (int j = 0; j < 8; ++j)
-        p[j] = T(x.v[j]);
-}
-
-template <typename T>
-inline pack8<T> load8_squares(const int8_t *p) noexcept {
-    pack8<T> r;
-    for (int j = 0; j < 8; ++j)
-        r.v[j] = T(int(p[j]) * (p[j] < 0 ? -int(p[j]) : int(p[j])));
-    return r;
-}
 
 #endif
 
-// Sum of the lanes in a fixed order (no reassociation asked of the compiler).
-template <typename T>
-inline T hsum8(const pack8<T> &x) noexcept {
-    return ((lane(x, 0) + lane(x, 4)) + (lane(x, 1) + lane(x, 5))) +
-           ((lane(x, 2) + lane(x, 6)) + (lane(x, 3) + lane(x, 7)));
+#if FBSDF_DISPATCH_AVX2
+// Whether the CPU and the OS run AVX2 and F16C (CPUID 7: EBX bit 5): the
+// queries then run their AVX2 copy (bsdf.hpp). Decided once; tests clear it
+// to run the baseline copy on a CPU that has AVX2.
+inline bool &avx2_available() noexcept {
+    static bool has = [] {
+        unsigned a = 0, b = 0, c = 0, d = 0;
+        return cpu_runs_f16c() && __get_cpuid_count(7, 0, &a, &b, &c, &d) &&
+               (b & (1u << 5)) != 0;
+    }();
+    return has;
 }
+#endif
 
 }  // namespace simd
 }  // namespace fbsdf
+
+// The packs for this translation unit's target.
+#if defined(__AVX__)
+#define FBSDF_PACK_BYTES 32
+#else
+#define FBSDF_PACK_BYTES 16
+#endif
+#if defined(__F16C__)
+#define FBSDF_PACK_F16C 1
+#else
+#define FBSDF_PACK_F16C 0
+#endif
+namespace fbsdf {
+namespace simd {
+#include "simd_pack.inl"
+}  // namespace simd
+}  // namespace fbsdf
+#undef FBSDF_PACK_BYTES
+#undef FBSDF_PACK_F16C

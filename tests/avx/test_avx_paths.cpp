@@ -78,39 +78,6 @@ void check_packs() {
     CHECK(bad == 0);
 }
 
-// The table as an f16 file holds it, kept as binary16 (LoadOptions), and the
-// same values widened to float for the plain reference.
-std::pair<fbsdf::Table, fbsdf::Table> as_f16(const fbsdf::Table &t) {
-    fbsdf::FbsdfOptions o;
-    o.precision = fbsdf::Precision::f16;
-    const std::vector<unsigned char> b = fbsdf::encode_fbsdf(t, o);
-    fbsdf::LoadOptions widen;
-    widen.keep_f16 = false;
-    return {fbsdf::decode_fbsdf(b.data(), b.size(), "<f16>"),
-            fbsdf::decode_fbsdf(b.data(), b.size(), "<f16 widened>", widen)};
-}
-
-// The test table with each pair's columns cut to a pseudo-random count, so
-// that rows of every length mod 8 (and under 8) meet in one query.
-fbsdf::Table ragged(fbsdf::TableData d, unsigned seed) {
-    std::mt19937 rng(seed);
-    fbsdf::TableData r = d;
-    r.coeffs.clear();
-    for (auto &p : r.pairs) {
-        if (p.ms == 0)
-            continue;
-        const int md = int(p.md), keep = 1 + int(rng() % unsigned(md));
-        const size_t old = p.offset;
-        p.offset = uint32_t(r.coeffs.size());
-        for (int c = 0; c < d.channels; ++c)
-            for (int s = 0; s < int(p.ms); ++s)
-                for (int j = 0; j < keep; ++j)
-                    r.coeffs.push_back(d.coeffs[old + (size_t(c) * p.ms + s) * md + j]);
-        p.md = uint16_t(keep);
-    }
-    return fbsdf::Table::from_data(r, "<ragged test table>");
-}
-
 Vec hemisphere(std::mt19937_64 &rng, double sign) {
     std::uniform_real_distribution<double> U(0, 1);
     const double z = U(rng), r = std::sqrt(1 - z * z), p = 2 * fbsdf::kPi * U(rng);
@@ -167,13 +134,13 @@ TEST_CASE("AVX build: packs equal their scalar definitions", "[avx]") {
 TEST_CASE("AVX build: eval equals the plain reference, sample is consistent with pdf and eval",
           "[avx]") {
     using namespace fbsdf_test;
-    const fbsdf::Table iso = ragged(iso_reflection_table(3, 60).data(), 1);
-    const fbsdf::Table aniso = ragged(aniso_reflection_table(3, 20).data(), 2);
-    const fbsdf::Table trans = ragged(transmissive_table(1, 30).data(), 3);
+    const fbsdf::Table iso = fbsdf_test::ragged(iso_reflection_table(3, 60).data(), 1);
+    const fbsdf::Table aniso = fbsdf_test::ragged(aniso_reflection_table(3, 20).data(), 2);
+    const fbsdf::Table trans = fbsdf_test::ragged(transmissive_table(1, 30).data(), 3);
     for (const fbsdf::Table *t : {&iso, &aniso, &trans}) {
         check_queries<float>(*t, 2e-4);
         check_queries<double>(*t, 1e-9);
-        const auto f16 = as_f16(*t);
+        const auto f16 = fbsdf_test::as_f16(*t);
         REQUIRE(f16.first.f16());
         check_queries<float>(f16.first, 2e-4, &f16.second);
         check_queries<double>(f16.first, 1e-9, &f16.second);

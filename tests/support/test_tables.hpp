@@ -18,6 +18,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -212,6 +213,77 @@ inline LobeTable bilinear_table(int channels = 1) {
     t.radial = [x](int i, int o) { return bilinear(x[i], x[o]); };
     std::vector<Term> in{{0, 0, 1.0}, {1, -1, 0.3}};
     t.terms = multiply(in, fejer_terms(6, 1.0 / 6));
+    return t;
+}
+
+// The table as an f16 file holds it, kept as binary16 (LoadOptions), and the
+// same values widened to float for the plain reference.
+inline std::pair<fbsdf::Table, fbsdf::Table> as_f16(const fbsdf::Table &t) {
+    fbsdf::FbsdfOptions o;
+    o.precision = fbsdf::Precision::f16;
+    const std::vector<unsigned char> b = fbsdf::encode_fbsdf(t, o);
+    fbsdf::LoadOptions widen;
+    widen.keep_f16 = false;
+    return {fbsdf::decode_fbsdf(b.data(), b.size(), "<f16>"),
+            fbsdf::decode_fbsdf(b.data(), b.size(), "<f16 widened>", widen)};
+}
+
+// The test table with each pair's columns cut to a pseudo-random count, so
+// that rows of every length mod 8 (and under 8) meet in one query.
+inline fbsdf::Table ragged(fbsdf::TableData d, unsigned seed) {
+    std::mt19937 rng(seed);
+    fbsdf::TableData r = d;
+    r.coeffs.clear();
+    for (auto &p : r.pairs) {
+        if (p.ms == 0)
+            continue;
+        const int md = int(p.md), keep = 1 + int(rng() % unsigned(md));
+        const size_t old = p.offset;
+        p.offset = uint32_t(r.coeffs.size());
+        for (int c = 0; c < d.channels; ++c)
+            for (int s = 0; s < int(p.ms); ++s)
+                for (int j = 0; j < keep; ++j)
+                    r.coeffs.push_back(d.coeffs[old + (size_t(c) * p.ms + s) * md + j]);
+        p.md = uint16_t(keep);
+    }
+    return fbsdf::Table::from_data(r, "<ragged test table>");
+}
+
+// Dirichlet kernel 1 + 2 sum_{d=1}^{N} cos(d phi_d) plus an offset, scaled:
+// negative between its lobes (minimum about -0.22 (2N + 1) + offset).
+inline std::vector<Term> dirichlet_terms(int N, double offset, double scale) {
+    std::vector<Term> t{{0, 0, scale * (1.0 + offset)}};
+    for (int d = 1; d <= N; ++d)
+        t.push_back({0, d, scale * 2.0});
+    return t;
+}
+
+// A table that rings (tests/test_ringing.cpp): a ridge of width 0.06 (nodes
+// are ~0.1 apart) around the mirror cosine, and a weaker one in transmission
+// when `both`, times a Dirichlet kernel.
+inline LobeTable ringing_table(bool aniso, bool both, int channels) {
+    LobeTable t;
+    t.nodes = make_nodes(12, true);
+    t.channels = channels;
+    t.eta = 1.3f;
+    std::vector<float> x = t.nodes;
+    t.radial = [x, both](int i, int o) {
+        const int si = node_side(x, i), so = node_side(x, o);
+        const double mi = x[i], mo = x[o];
+        if (si == so) {
+            if (!both)
+                return 0.0;
+            const double d = mo - 0.8 * mi;
+            return 0.3 * std::fabs(mi * mo) * (0.02 + std::exp(-d * d / (2 * 0.06 * 0.06)));
+        }
+        const double d = mo + mi;
+        return std::fabs(mi * mo) * (0.02 + std::exp(-d * d / (2 * 0.06 * 0.06)));
+    };
+    t.terms = dirichlet_terms(7, 1.5, 1.0 / 15.0);
+    if (aniso) {
+        std::vector<Term> in{{0, 0, 1.0}, {1, -1, 0.5}};  // 1 + 0.5 cos 2 phi_i
+        t.terms = multiply(in, t.terms);
+    }
     return t;
 }
 
