@@ -3,6 +3,10 @@
 // The BSDF queries a renderer calls: eval, pdf, eval_pdf, sample
 // (DESIGN.md sections 2-4, conventions in docs/api.md).
 //
+// The class and its query code (eval_frame, pdf_frame, sample, density,
+// the series sums) are in bsdf_kernels.inl, which this header includes once
+// for the build's own target and once more as an AVX2 copy (end of file).
+//
 // BSDF<T> is a light view of a Table (which must outlive it); T is the
 // floating-point type of the queries (float or double). Every query is const,
 // thread-safe, allocates nothing, calls no virtual function and no trig
