@@ -22,6 +22,12 @@ target_compile_definitions(fbsdf_tests PRIVATE
     FBSDF_EXPECTED_VERSION_MINOR=${PROJECT_VERSION_MINOR}
     FBSDF_EXPECTED_VERSION_PATCH=${PROJECT_VERSION_PATCH}
     FBSDF_EXPECTED_VERSION_STRING="${PROJECT_VERSION}")
+# Without the AVX2 copy of the queries (bsdf.hpp): it doubles the query code
+# that each of these files compiles, and avx2_dispatch_copy below checks,
+# bit for bit, that it gives this code's results. The shared-data tests, the
+# tools, the benchmarks and minipt keep it. (All files of one executable
+# must agree on FBSDF_NO_DISPATCH: BSDF<T> differs with it.)
+target_compile_definitions(fbsdf_tests PRIVATE FBSDF_NO_DISPATCH)
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/output)
 
 catch_discover_tests(fbsdf_tests

@@ -195,13 +195,6 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
         const int queries = c.md_hi > 200 ? 800 : 3000;
         CHECK(compare_queries<float>(h, w, 5, queries) > queries / 10);
         CHECK(compare_queries<double>(h, w, 6, queries) > queries / 10);
-#if FBSDF_DISPATCH_AVX2
-        // The queries above ran the AVX2 copy where the CPU runs it (F16C
-        // inline); the build's own code converts at run time (next) or
-        // decodes portably (after).
-        const fbsdf_test::ClearedFlag default_code(fbsdf::simd::avx2_available());
-        CHECK(compare_queries<float>(h, w, 9, queries / 2) > queries / 20);
-#endif
 #if FBSDF_F16C_AT_RUN_TIME
         // The same without the run-time F16C conversion (the portable decode
         // of every value as it is read), where the CPU has F16C.
