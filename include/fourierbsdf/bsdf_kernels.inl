@@ -929,17 +929,14 @@ private:
     // z.wz, the four rows that cdf_at and marginal_at blend, and z.total, the
     // signed CDF at the last node.
     void set_incident_rows(detail::Incident<T> &z) const noexcept {
-        // (Table data in locals: the stores to z could alias it.)
         const int n = t_->node_count();
         const Table::RowSlots *rs = t_->row_slot_data();
-        const float *cdf = t_->cdf(size_t(0)), *marg = t_->marginal(size_t(0));
-        const size_t nm = size_t(t_->marginal_orders());
         for (int k = 0; k < 4; ++k) {
             const int i = std::min(n - 1, std::max(0, z.off + k));
             const Table::RowSlots r = rs[i];
             z.wz[k] = z.off + k == i ? z.w[k] : T(0);
-            z.cdf[k] = cdf + size_t(r.base) * nm;
-            z.marg[k] = marg + size_t(r.base) * nm;
+            z.cdf[k] = t_->cdf(size_t(r.base));
+            z.marg[k] = t_->marginal(size_t(r.base));
             z.lo[k] = r.lo;
             z.hi[k] = r.hi;
         }
