@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -72,6 +73,55 @@ TEST_CASE("complex series value and integral equal the direct sums", "[fourier]"
             REQUIRE(rel_err(h, dh, scale) < 1e-6);
             REQUIRE(rel_err(H, dH, scale * 2 * kPi) < 1e-6);
         }
+    }
+}
+
+TEST_CASE("cos_sin_small equals std::cos / std::sin to an ulp on [-0.5, 0.5]", "[fourier]") {
+    // The sampler rotates its Newton iterate by these (fourier_series.inl).
+    double worst = 0;
+    for (int k = -20000; k <= 20000; ++k) {
+        const double x = 0.5 * k / 20000.0;
+        double c, s;
+        fbsdf::cos_sin_small(x, c, s);
+        worst = std::max(worst, std::max(std::fabs(c - std::cos(x)), std::fabs(s - std::sin(x))));
+    }
+    REQUIRE(worst <= 2.3e-16);
+}
+
+TEST_CASE("series_integral_grid equals the direct integral at its 17 points", "[fourier]") {
+    // The sampler's bracket (fourier_series.inl): H at g * step * pi / 16,
+    // from per-residue sums; lengths below, at and past the 32 residues, a
+    // cosine series (im null) and a complex one, both steps.
+    std::mt19937_64 rng(6);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    constexpr int G = fbsdf::SeriesGrid<double>::kPoints;
+    for (int n : {1, 8, 24, 32, 33, 64, 100, 517}) {
+        const int n8 = (n + 7) / 8 * 8;
+        std::vector<double> re(n8, 0.0), im(n8, 0.0), recip(n8, 0.0);
+        double scale = 0;
+        for (int q = 0; q < n; ++q) {
+            re[q] = u(rng) / (1 + q);
+            im[q] = q == 0 ? 0.0 : u(rng) / (1 + q);
+            scale += std::fabs(re[q]) + std::fabs(im[q]);
+        }
+        for (int q = 1; q < n8; ++q)
+            recip[q] = 1.0 / q;
+        for (int step : {1, 2})
+            for (bool complex : {false, true}) {
+                double H[fbsdf::SeriesGrid<double>::kLanes];
+                fbsdf::series_integral_grid(re.data(), complex ? im.data() : nullptr,
+                                            recip.data(), n8, step, H);
+                for (int g = 0; g <= G; ++g) {
+                    const double phi = g * step * kPi / G;
+                    double dH = re[0] * phi;
+                    for (int q = 1; q < n; ++q)
+                        dH += (re[q] * std::sin(q * phi) +
+                               (complex ? im[q] * (std::cos(q * phi) - 1) : 0.0)) /
+                              q;
+                    INFO("n " << n << " step " << step << " complex " << complex << " g " << g);
+                    REQUIRE(rel_err(H[g], dH, scale * 2 * kPi) < 1e-12);
+                }
+            }
     }
 }
 

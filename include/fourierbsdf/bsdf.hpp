@@ -102,6 +102,7 @@ namespace fbsdf {
 #pragma GCC target("avx2,f16c")
 #define FBSDF_PACK_BYTES 32
 #define FBSDF_PACK_F16C 1
+#define FBSDF_PACK_AVX2 1
 #define FBSDF_KERNELS_DISPATCH 0
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME 0
 #define FBSDF_KERNELS_ISA "avx2"
@@ -116,6 +117,7 @@ namespace simd {
 }  // namespace fbsdf
 #undef FBSDF_PACK_BYTES
 #undef FBSDF_PACK_F16C
+#undef FBSDF_PACK_AVX2
 #undef FBSDF_KERNELS_DISPATCH
 #undef FBSDF_KERNELS_F16C_AT_RUN_TIME
 #undef FBSDF_KERNELS_ISA

@@ -211,9 +211,46 @@ private:
     template <typename V>
     static detail::Frame<T> frame(const V &wi, const V &wo) noexcept {
         double zi, ci, si, zo, co, so;
-        if (!direction(wi, zi, ci, si) || !direction(wo, zo, co, so))
+        if (!directions(wi, wo, zi, ci, si, zo, co, so))
             return detail::Frame<T>();
         return direction_frame(zi, ci, si, zo, co, so);
+    }
+    // direction() of wi and wo, the square roots and divisions of both in
+    // the two lanes of one register where no component needs scaling: the
+    // same operations lane by lane, so the same results bit for bit, at half
+    // the divider's time.
+    template <typename V>
+    static bool directions(const V &wi, const V &wo, double &zi, double &ci, double &si,
+                           double &zo, double &co, double &so) noexcept {
+#if defined(__SSE2__)
+        const double xi = double(wi.x), yi = double(wi.y), wzi = double(wi.z);
+        const double xo = double(wo.x), yo = double(wo.y), wzo = double(wo.z);
+        const double mi = std::fabs(xi) + std::fabs(yi) + std::fabs(wzi),
+                     mo = std::fabs(xo) + std::fabs(yo) + std::fabs(wzo);
+        // Both sums in [2^-498, 2^499] (false for NaN and Inf): then each
+        // vector's largest component is in [2^-500, 2^500], where direction()
+        // takes its unscaled path, which this is lane by lane.
+        if (mi >= 0x1p-498 && mi <= 0x1p499 && mo >= 0x1p-498 && mo <= 0x1p499) {
+            const __m128d x = _mm_set_pd(xo, xi), y = _mm_set_pd(yo, yi), w = _mm_set_pd(wzo, wzi);
+            const __m128d q = _mm_add_pd(_mm_mul_pd(x, x), _mm_mul_pd(y, y));
+            const __m128d r = _mm_sqrt_pd(q);
+            const __m128d z = _mm_div_pd(w, _mm_sqrt_pd(_mm_add_pd(q, _mm_mul_pd(w, w))));
+            const __m128d inv = _mm_div_pd(_mm_set1_pd(1.0), r);
+            double rr[2], zz[2], ii[2];
+            _mm_storeu_pd(rr, r);
+            _mm_storeu_pd(zz, z);
+            _mm_storeu_pd(ii, inv);
+            const double inv_i = rr[0] > 0 ? ii[0] : 0.0, inv_o = rr[1] > 0 ? ii[1] : 0.0;
+            zi = zz[0];
+            zo = zz[1];
+            ci = rr[0] > 0 ? xi * inv_i : 1.0;
+            co = rr[1] > 0 ? xo * inv_o : 1.0;
+            si = yi * inv_i;
+            so = yo * inv_o;
+            return true;
+        }
+#endif
+        return direction(wi, zi, ci, si) && direction(wo, zo, co, so);
     }
     // The frame of two directions given as direction() gives them.
     static detail::Frame<T> direction_frame(double zi, double ci, double si, double zo, double co,
@@ -709,15 +746,30 @@ private:
                 v[c] = simd::load8t<T>(x[c]);
             return;
         }
-        const S *r1 = row + stride, *r2 = row + 2 * stride;
+        // (r1, r2 only for three channels: a one-channel row may end its buffer.)
+        const S *r1 = C == 3 ? row + stride : row, *r2 = C == 3 ? row + 2 * stride : row;
         P a0 = simd::zero8<T>(), a1 = a0, a2 = a0;
-        int d = 0;
-        for (; d + 8 <= m; d += 8) {
+        auto full = [&](int d) {
             const P td = simd::load8t<T>(t + d);
             a0 += simd::load8<T>(row + d) * td;
             if (C == 3) {
                 a1 += simd::load8<T>(r1 + d) * td;
                 a2 += simd::load8<T>(r2 + d) * td;
+            }
+        };
+        // The same packs in the same order as the loop below; rows of up to
+        // 24 terms (most of a typical table) without its trip-count set-up.
+        full(0);
+        int d = 8;
+        if (m >= 16) {
+            full(8);
+            d = 16;
+            if (m > 24) {
+                for (; d + 8 <= m; d += 8)
+                    full(d);
+            } else if (m == 24) {
+                full(16);
+                d = 24;
             }
         }
         if (d < m) {
@@ -910,18 +962,25 @@ private:
         int lo = start, hi = stop;
         if (!(hi > lo))
             return false;
+        T p_lo = T(0);  // cdf_at(z, lo), once lo has moved
+        bool moved = false;
         while (hi - lo > 1) {
             const int mid = (lo + hi) >> 1;
-            if (cdf_at(z, mid) > y)
+            const T p = cdf_at(z, mid);
+            if (p > y) {
                 hi = mid;
-            else
+            } else {
                 lo = mid;
+                p_lo = p;
+                moved = true;
+            }
         }
+        if (!moved)
+            p_lo = cdf_at(z, lo);
         const Segment s = zenith_segment(z, lo);
         seg = lo;
-        t = s.width > T(0) ? invert_hermite_integral(
-                                 s.f0, s.f1, s.d0, s.d1,
-                                 (y - cdf_at(z, lo)) / s.width, dens)
+        t = s.width > T(0) ? invert_hermite_integral(s.f0, s.f1, s.d0, s.d1,
+                                                     (y - p_lo) / s.width, dens)
                            : T(0);
         return true;
     }
@@ -1073,10 +1132,15 @@ private:
     int floor_bin_of(const detail::Frame<T> &f) const noexcept {
         const RingingData &rd = t_->ringing();
         if (rd.symmetric) {
+            // The edges decrease: the count is found by halving (NaN: 0).
             const T *edge = t_->floor_edges<T>();
+            const int inner = rd.bins - 1;
+            int step = 1;
+            while (2 * step <= inner)
+                step *= 2;
             int b = 0;
-            for (int k = 0; k + 1 < rd.bins; ++k)
-                b += f.cd <= edge[k] ? 1 : 0;
+            for (; step > 0; step >>= 1)
+                b = b + step <= inner && f.cd <= edge[b + step - 1] ? b + step : b;
             return b;
         }
         T phi = std::atan2(f.sd, f.cd);
@@ -1269,7 +1333,7 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // Bracket the root between two of 17 grid points (exact values of the
     // CDF there, see series_integral_grid) and start Newton from the chord.
     constexpr int G = SeriesGrid<T>::kPoints;
-    T Hg[G + 1];
+    alignas(64) T Hg[SeriesGrid<T>::kLanes];
     series_integral_grid(re, sym ? nullptr : im, recip, nq8, sym ? 1 : 2, Hg);
     const T step = span / T(G);
     int g = 0;
@@ -1280,12 +1344,24 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     T a = T(g) * step, b = g + 1 < G ? T(g + 1) * step : span, h = a0;
     T phi = cb > ca ? a + (b - a) * std::min(T(1), std::max(T(0), (yt - ca) / (cb - ca)))
                     : T(0.5) * (a + b);
-    double cph = 1.0, sph = 0.0;
+    // cos, sin of the iterate: one library call, then rotations by the
+    // steps, which stay inside the first bracket (|step| < 2 pi / 16).
+    double cph = 1.0, sph = 0.0, at = 0.0;
     for (int it = 0;; ++it) {
         if (!(phi > a && phi < b))
             phi = T(0.5) * (a + b);
-        cph = std::cos(double(phi));
-        sph = std::sin(double(phi));
+        const double d = double(phi) - at;
+        if (it == 0 || !(std::abs(d) <= 0.5)) {
+            cph = std::cos(double(phi));
+            sph = std::sin(double(phi));
+        } else {
+            double cd, sd;
+            cos_sin_small(d, cd, sd);
+            const double cn = cph * cd - sph * sd;
+            sph = sph * cd + cph * sd;
+            cph = cn;
+        }
+        at = double(phi);
         T H;
         series_eval_cs(re, sym ? nullptr : im, recip, nq8, phi, cph, sph, h, H);
         const T val = h + fl.at(phi), res = H + fl.integral(phi) - yt;
@@ -1313,18 +1389,21 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // Value and density of the direction as returned (rounded to V's type):
     // exactly what eval(wi, wo) and pdf(wi, wo) give, so that MIS weights
     // computed either way agree.
-    // (The incident side is that of the same wi: frame(wi, .) would
-    // normalize it exactly as above, so its unit vector, spline weights and
-    // zi are reused.)
+    // The frame comes from directions(wi, wo), as in pdf(wi, wo). Its wi
+    // lane equals direction(wi) above bit for bit, so the unit vector,
+    // spline weights and zi are reused; unless the compiler contracted the
+    // two differently into FMAs (a -mfma build): then the incident data is
+    // computed anew, as pdf(wi, wo) does.
     // Where the returned direction keeps the sampled mu_o bit for bit (most
     // samples, see above), collect would return the pairs and
     // weights above again, and the floor is the one built above: only the
     // series is evaluated anew, at the returned azimuth.
-    double zw, cw, sw;
+    double zv, cv, sv, zw, cw, sw;
     EvalPdf<T> ep;
-    if (direction(r.wo, zw, cw, sw)) {
-        const detail::Frame<T> fo = direction_frame(z, cz, sz, zw, cw, sw);
-        ep = fo.valid && fo.mu_o == f.mu_o
+    if (directions(wi, r.wo, zv, cv, sv, zw, cw, sw)) {
+        const detail::Frame<T> fo = direction_frame(zv, cv, sv, zw, cw, sw);
+        ep = !(zv == z && cv == cz && sv == sz) ? eval_pdf_frame(fo)
+             : fo.valid && fo.mu_o == f.mu_o
                  ? eval_pdf_pairs(fo, &zi, pr, np, K, md, seg_o, fl.bins > 0 ? &fl : nullptr)
                  : eval_pdf_frame(fo, &zi);
     }

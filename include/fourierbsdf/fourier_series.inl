@@ -79,6 +79,32 @@ struct TrigLanesCS {
     }
 };
 
+// cos x and sin x for |x| <= 0.5 from their Taylor series, through x^16
+// and x^17 (the first term left out is below 2^-69 of the sum), in Horner
+// form in x^2: a fraction of a library call. The sampler's Newton steps
+// rotate its azimuth by them.
+inline void cos_sin_small(double x, double &c, double &s) noexcept {
+    const double x2 = x * x;
+    c = 1.0 / 20922789888000.0;  // 1 / 16!
+    c = c * x2 - 1.0 / 87178291200.0;
+    c = c * x2 + 1.0 / 479001600.0;
+    c = c * x2 - 1.0 / 3628800.0;
+    c = c * x2 + 1.0 / 40320.0;
+    c = c * x2 - 1.0 / 720.0;
+    c = c * x2 + 1.0 / 24.0;
+    c = c * x2 - 1.0 / 2.0;
+    c = c * x2 + 1.0;
+    s = 1.0 / 355687428096000.0;  // 1 / 17!
+    s = s * x2 - 1.0 / 1307674368000.0;
+    s = s * x2 + 1.0 / 6227020800.0;
+    s = s * x2 - 1.0 / 39916800.0;
+    s = s * x2 + 1.0 / 362880.0;
+    s = s * x2 - 1.0 / 5040.0;
+    s = s * x2 + 1.0 / 120.0;
+    s = s * x2 - 1.0 / 6.0;
+    s = (s * x2 + 1.0) * x;
+}
+
 // cos(k x) for k = 0 .. n-1 (and sin(k x) when s is not null) from cos x,
 // sin x; n rounded up to a multiple of 8 is written.
 template <typename T>
@@ -133,20 +159,29 @@ inline void series_eval_cs(const T *re, const T *im, const T *recip, int n, T ph
 // The integral H of a series (as in series_eval_cs) at the grid points
 // phi_g = g * step * pi / 16, g = 0..16 (step 1: [0, pi]; step 2: [0, 2 pi]).
 // sin(q phi_g) and cos(q phi_g) depend on q only modulo 32, so the terms
-// re_q / q, im_q / q are first summed per residue and the 17 values cost
-// n + 17 * 32 multiply-adds, whatever the order (the sampler brackets its
-// Newton iteration with them).
+// re_q / q, im_q / q are first summed per residue r and the 17 values cost
+// n + 17 * min(n, 32) multiply-adds, whatever the order (the sampler
+// brackets its Newton iteration with them). The tables hold, per step and
+// residue, the 17 points in the lanes of three packs: each residue adds one
+// splat times three packs, and no lane is summed across.
 template <typename T>
 struct SeriesGrid {
-    static constexpr int kPoints = 16, kResidues = 32;
-    T sin_[2 * kPoints + 1][kResidues], cosm1[2 * kPoints + 1][kResidues];
+    static constexpr int kPoints = 16, kResidues = 32, kLanes = 24;  // 17 points, padded
+    alignas(64) T sin_[2][kResidues][kLanes];
+    alignas(64) T cosm1[2][kResidues][kLanes];
+    alignas(64) T phi[2][kLanes];  // the points themselves
     SeriesGrid() noexcept {
-        for (int h = 0; h <= 2 * kPoints; ++h)
-            for (int r = 0; r < kResidues; ++r) {
-                const double x = kPi * double((r * h) % kResidues) / kPoints;
-                sin_[h][r] = T(std::sin(x));
-                cosm1[h][r] = T(std::cos(x) - 1.0);
-            }
+        for (int st = 0; st < 2; ++st) {
+            for (int r = 0; r < kResidues; ++r)
+                for (int g = 0; g < kLanes; ++g) {
+                    const int h = g * (st + 1);
+                    const double x = kPi * double((r * h) % kResidues) / kPoints;
+                    sin_[st][r][g] = g <= kPoints ? T(std::sin(x)) : T(0);
+                    cosm1[st][r][g] = g <= kPoints ? T(std::cos(x) - 1.0) : T(0);
+                }
+            for (int g = 0; g < kLanes; ++g)
+                phi[st][g] = g <= kPoints ? T(kPi * (g * (st + 1)) / kPoints) : T(0);
+        }
     }
     static const SeriesGrid &get() noexcept {
         static const SeriesGrid grid;  // thread-safe one-time initialisation
@@ -154,44 +189,54 @@ struct SeriesGrid {
     }
 };
 
+// n: a multiple of 8, the arrays zero padded to it (as series_eval_cs).
+// H[g] for g = 0..16; lanes 17..23 of H are written too (zeros).
 template <typename T>
 inline void series_integral_grid(const T *re, const T *im, const T *recip, int n, int step,
-                                 T H[SeriesGrid<T>::kPoints + 1]) noexcept {
-    constexpr int R = SeriesGrid<T>::kResidues;
-    const SeriesGrid<T> &grid = SeriesGrid<T>::get();
-    T br[R], bi[R];
-    for (int r = 0; r < R; ++r)
-        br[r] = bi[r] = T(0);
-    int q = 0;
-    for (; q + R <= n; q += R) {
-        for (int r = 0; r < R; ++r)
-            br[r] += re[q + r] * recip[q + r];
-        if (im)
-            for (int r = 0; r < R; ++r)
-                bi[r] += im[q + r] * recip[q + r];
-    }
-    for (int r = 0; q + r < n; ++r) {
-        br[r] += re[q + r] * recip[q + r];
-        if (im)
-            bi[r] += im[q + r] * recip[q + r];
-    }
+                                 T H[SeriesGrid<T>::kLanes]) noexcept {
     using P = simd::pack8<T>;
-    P b[R / 8], c[R / 8];
-    for (int r = 0; r < R / 8; ++r) {
-        b[r] = simd::load8t<T>(br + 8 * r);
-        c[r] = simd::load8t<T>(bi + 8 * r);
+    using G = SeriesGrid<T>;
+    constexpr int R = G::kResidues;
+    const G &grid = G::get();
+    const int st = step == 1 ? 0 : 1;
+    // The per-residue sums (q = r mod 32), eight residues per pack, in
+    // registers; residues >= n are zero.
+    alignas(64) T b[R], c[R];
+    P b8[R / 8], c8[R / 8];
+    for (int j = 0; j < R / 8; ++j)
+        b8[j] = c8[j] = simd::zero8<T>();
+    for (int q = 0; q < n; q += R)
+        for (int j = 0; j < R / 8; ++j)
+            if (q + 8 * j < n) {
+                const P rq = simd::load8t<T>(recip + q + 8 * j);
+                b8[j] += simd::load8t<T>(re + q + 8 * j) * rq;
+                if (im)
+                    c8[j] += simd::load8t<T>(im + q + 8 * j) * rq;
+            }
+    for (int j = 0; j < R / 8; ++j) {
+        simd::store8(b + 8 * j, b8[j]);
+        simd::store8(c + 8 * j, c8[j]);
     }
-    for (int g = 0; g <= SeriesGrid<T>::kPoints; ++g) {
-        const int h = g * step;
-        const T *sg = grid.sin_[h], *cg = grid.cosm1[h];
-        P acc = simd::zero8<T>();
-        for (int r = 0; r < R / 8; ++r)
-            acc += b[r] * simd::load8t<T>(sg + 8 * r);
-        if (im)
-            for (int r = 0; r < R / 8; ++r)
-                acc += c[r] * simd::load8t<T>(cg + 8 * r);
-        H[g] = re[0] * T(kPi * h / SeriesGrid<T>::kPoints) + simd::hsum8<T>(acc);
+    const int nr = n < R ? n : R;
+    P acc[3] = {simd::zero8<T>(), simd::zero8<T>(), simd::zero8<T>()};
+    if (im) {
+        for (int r = 0; r < nr; ++r) {
+            const P x = simd::splat8<T>(b[r]), y = simd::splat8<T>(c[r]);
+            const T *sg = grid.sin_[st][r], *cg = grid.cosm1[st][r];
+            for (int k = 0; k < 3; ++k)
+                acc[k] += x * simd::load8t<T>(sg + 8 * k) + y * simd::load8t<T>(cg + 8 * k);
+        }
+    } else {
+        for (int r = 0; r < nr; ++r) {
+            const P x = simd::splat8<T>(b[r]);
+            const T *sg = grid.sin_[st][r];
+            for (int k = 0; k < 3; ++k)
+                acc[k] += x * simd::load8t<T>(sg + 8 * k);
+        }
     }
+    const P r0 = simd::splat8<T>(re[0]);
+    for (int k = 0; k < 3; ++k)
+        simd::store8(H + 8 * k, r0 * simd::load8t<T>(grid.phi[st] + 8 * k) + acc[k]);
 }
 
 // cos(k x), sin(k x) for k = k0 .. k0 + n - 1 (n rounded up to a multiple of 8
@@ -226,10 +271,20 @@ inline T dot(const T *a, const T *b, int n) noexcept {
 // or binary16, see TableData).
 template <typename T, typename S>
 inline void axpy(T *y, const S *x, T w, int n) noexcept {
+    alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1};
     const simd::pack8<T> wv = simd::splat8<T>(w);
     int k = 0;
     for (; k + 8 <= n; k += 8)
         simd::store8<T>(y + k, simd::load8t<T>(y + k) + wv * simd::load8<T>(x + k));
+    if (k < n && n >= 8) {
+        // The last eight terms, those done above masked out (they add a
+        // zero): the remainder in one pack, each of its terms as the scalar
+        // loop would add it.
+        const int w0 = n - 8;
+        simd::store8<T>(y + w0, simd::load8t<T>(y + w0) +
+                                    wv * simd::load8<T>(x + w0) * simd::load8t<T>(kMask + (n - k)));
+        return;
+    }
     for (; k < n; ++k)
         y[k] += w * T(as_float(x[k]));
 }

@@ -37,8 +37,10 @@
 #define FBSDF_DISPATCH_AVX2 0
 #endif
 
-#if defined(__F16C__) || FBSDF_F16C_AT_RUN_TIME || FBSDF_DISPATCH_AVX2
+#if defined(__F16C__) || defined(__AVX2__) || FBSDF_F16C_AT_RUN_TIME || FBSDF_DISPATCH_AVX2
 #include <immintrin.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
 #endif
 #if FBSDF_F16C_AT_RUN_TIME || FBSDF_DISPATCH_AVX2
 #include <cpuid.h>
@@ -129,6 +131,11 @@ inline bool &avx2_available() noexcept {
 #else
 #define FBSDF_PACK_F16C 0
 #endif
+#if defined(__AVX2__)
+#define FBSDF_PACK_AVX2 1
+#else
+#define FBSDF_PACK_AVX2 0
+#endif
 namespace fbsdf {
 namespace simd {
 #include "simd_pack.inl"
@@ -136,3 +143,4 @@ namespace simd {
 }  // namespace fbsdf
 #undef FBSDF_PACK_BYTES
 #undef FBSDF_PACK_F16C
+#undef FBSDF_PACK_AVX2

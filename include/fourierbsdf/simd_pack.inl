@@ -3,7 +3,8 @@
 // translation unit's own target, and by bsdf.hpp into fbsdf::avx2::simd
 // under an AVX2 target pragma (the dispatched copy of the queries). The
 // includer sets FBSDF_PACK_BYTES (16 or 32: the vector width) and
-// FBSDF_PACK_F16C (1 where the F16C conversion may be inlined). No include
+// FBSDF_PACK_F16C (1 where the F16C conversion may be inlined) and
+// FBSDF_PACK_AVX2 (1 where AVX2 instructions may be). No include
 // guard, no includes: simd.hpp has included what this needs.
 
 #if defined(__GNUC__) || defined(__clang__)
@@ -208,6 +209,19 @@ FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
 // companded envelopes of sampling.hpp.
 template <typename T>
 inline pack8<T> load8_squares(const int8_t *p) noexcept {
+#if FBSDF_PACK_AVX2
+    // vpmovsxbd: the eight codes sign-extended in one instruction.
+    const __m256 f = _mm256_cvtepi32_ps(
+        _mm256_cvtepi8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i *>(p))));
+    const __m256 sq = _mm256_mul_ps(f, _mm256_andnot_ps(_mm256_set1_ps(-0.0f), f));  // f |f|
+    if constexpr (std::is_same<T, float>::value) {
+        pack8<T> r;
+        r.v[0] = sq;
+        return r;
+    } else {
+        return from_quads<T>(_mm256_castps256_ps128(sq), _mm256_extractf128_ps(sq, 1));
+    }
+#else
     // Sign extension by interleaving and arithmetic shifts (SSE2 has no
     // pmovsx; the compilers' own int8 -> int32 conversion goes through the
     // stack), then q |q| in float, where abs and multiply are one
@@ -228,6 +242,7 @@ inline pack8<T> load8_squares(const int8_t *p) noexcept {
         sq[k] = f * (f32x4)((I32)f & 0x7fffffff);  // f |f|
     }
     return from_quads<T>(sq[0], sq[1]);
+#endif
 }
 
 #else
