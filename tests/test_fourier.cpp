@@ -76,18 +76,6 @@ TEST_CASE("complex series value and integral equal the direct sums", "[fourier]"
     }
 }
 
-TEST_CASE("cos_sin_small equals std::cos / std::sin to an ulp on [-0.5, 0.5]", "[fourier]") {
-    // The sampler rotates its Newton iterate by these (fourier_series.inl).
-    double worst = 0;
-    for (int k = -20000; k <= 20000; ++k) {
-        const double x = 0.5 * k / 20000.0;
-        double c, s;
-        fbsdf::cos_sin_small(x, c, s);
-        worst = std::max(worst, std::max(std::fabs(c - std::cos(x)), std::fabs(s - std::sin(x))));
-    }
-    REQUIRE(worst <= 2.3e-16);
-}
-
 TEST_CASE("series_integral_grid equals the direct integral at its 17 points", "[fourier]") {
     // The sampler's bracket (fourier_series.inl): H at g * step * pi / 16,
     // from per-residue sums; lengths below, at and past the 32 residues, a

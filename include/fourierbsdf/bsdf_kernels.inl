@@ -746,30 +746,15 @@ private:
                 v[c] = simd::load8t<T>(x[c]);
             return;
         }
-        // (r1, r2 only for three channels: a one-channel row may end its buffer.)
-        const S *r1 = C == 3 ? row + stride : row, *r2 = C == 3 ? row + 2 * stride : row;
+        const S *r1 = row + stride, *r2 = row + 2 * stride;
         P a0 = simd::zero8<T>(), a1 = a0, a2 = a0;
-        auto full = [&](int d) {
+        int d = 0;
+        for (; d + 8 <= m; d += 8) {
             const P td = simd::load8t<T>(t + d);
             a0 += simd::load8<T>(row + d) * td;
             if (C == 3) {
                 a1 += simd::load8<T>(r1 + d) * td;
                 a2 += simd::load8<T>(r2 + d) * td;
-            }
-        };
-        // The same packs in the same order as the loop below; rows of up to
-        // 24 terms (most of a typical table) without its trip-count set-up.
-        full(0);
-        int d = 8;
-        if (m >= 16) {
-            full(8);
-            d = 16;
-            if (m > 24) {
-                for (; d + 8 <= m; d += 8)
-                    full(d);
-            } else if (m == 24) {
-                full(16);
-                d = 24;
             }
         }
         if (d < m) {
@@ -1344,24 +1329,12 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     T a = T(g) * step, b = g + 1 < G ? T(g + 1) * step : span, h = a0;
     T phi = cb > ca ? a + (b - a) * std::min(T(1), std::max(T(0), (yt - ca) / (cb - ca)))
                     : T(0.5) * (a + b);
-    // cos, sin of the iterate: one library call, then rotations by the
-    // steps, which stay inside the first bracket (|step| < 2 pi / 16).
-    double cph = 1.0, sph = 0.0, at = 0.0;
+    double cph = 1.0, sph = 0.0;
     for (int it = 0;; ++it) {
         if (!(phi > a && phi < b))
             phi = T(0.5) * (a + b);
-        const double d = double(phi) - at;
-        if (it == 0 || !(std::abs(d) <= 0.5)) {
-            cph = std::cos(double(phi));
-            sph = std::sin(double(phi));
-        } else {
-            double cd, sd;
-            cos_sin_small(d, cd, sd);
-            const double cn = cph * cd - sph * sd;
-            sph = sph * cd + cph * sd;
-            cph = cn;
-        }
-        at = double(phi);
+        cph = std::cos(double(phi));
+        sph = std::sin(double(phi));
         T H;
         series_eval_cs(re, sym ? nullptr : im, recip, nq8, phi, cph, sph, h, H);
         const T val = h + fl.at(phi), res = H + fl.integral(phi) - yt;

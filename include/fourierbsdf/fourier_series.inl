@@ -79,32 +79,6 @@ struct TrigLanesCS {
     }
 };
 
-// cos x and sin x for |x| <= 0.5 from their Taylor series, through x^16
-// and x^17 (the first term left out is below 2^-69 of the sum), in Horner
-// form in x^2: a fraction of a library call. The sampler's Newton steps
-// rotate its azimuth by them.
-inline void cos_sin_small(double x, double &c, double &s) noexcept {
-    const double x2 = x * x;
-    c = 1.0 / 20922789888000.0;  // 1 / 16!
-    c = c * x2 - 1.0 / 87178291200.0;
-    c = c * x2 + 1.0 / 479001600.0;
-    c = c * x2 - 1.0 / 3628800.0;
-    c = c * x2 + 1.0 / 40320.0;
-    c = c * x2 - 1.0 / 720.0;
-    c = c * x2 + 1.0 / 24.0;
-    c = c * x2 - 1.0 / 2.0;
-    c = c * x2 + 1.0;
-    s = 1.0 / 355687428096000.0;  // 1 / 17!
-    s = s * x2 - 1.0 / 1307674368000.0;
-    s = s * x2 + 1.0 / 6227020800.0;
-    s = s * x2 - 1.0 / 39916800.0;
-    s = s * x2 + 1.0 / 362880.0;
-    s = s * x2 - 1.0 / 5040.0;
-    s = s * x2 + 1.0 / 120.0;
-    s = s * x2 - 1.0 / 6.0;
-    s = (s * x2 + 1.0) * x;
-}
-
 // cos(k x) for k = 0 .. n-1 (and sin(k x) when s is not null) from cos x,
 // sin x; n rounded up to a multiple of 8 is written.
 template <typename T>
@@ -271,20 +245,10 @@ inline T dot(const T *a, const T *b, int n) noexcept {
 // or binary16, see TableData).
 template <typename T, typename S>
 inline void axpy(T *y, const S *x, T w, int n) noexcept {
-    alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1};
     const simd::pack8<T> wv = simd::splat8<T>(w);
     int k = 0;
     for (; k + 8 <= n; k += 8)
         simd::store8<T>(y + k, simd::load8t<T>(y + k) + wv * simd::load8<T>(x + k));
-    if (k < n && n >= 8) {
-        // The last eight terms, those done above masked out (they add a
-        // zero): the remainder in one pack, each of its terms as the scalar
-        // loop would add it.
-        const int w0 = n - 8;
-        simd::store8<T>(y + w0, simd::load8t<T>(y + w0) +
-                                    wv * simd::load8<T>(x + w0) * simd::load8t<T>(kMask + (n - k)));
-        return;
-    }
     for (; k < n; ++k)
         y[k] += w * T(as_float(x[k]));
 }
