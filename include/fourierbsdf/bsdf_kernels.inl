@@ -947,8 +947,7 @@ private:
         int lo = start, hi = stop;
         if (!(hi > lo))
             return false;
-        T p_lo = T(0);  // cdf_at(z, lo), once lo has moved
-        bool moved = false;
+        T p_lo = T(0);  // cdf_at(z, lo), kept from the probe that moved lo up
         while (hi - lo > 1) {
             const int mid = (lo + hi) >> 1;
             const T p = cdf_at(z, mid);
@@ -957,10 +956,9 @@ private:
             } else {
                 lo = mid;
                 p_lo = p;
-                moved = true;
             }
         }
-        if (!moved)
+        if (lo == start)
             p_lo = cdf_at(z, lo);
         const Segment s = zenith_segment(z, lo);
         seg = lo;
