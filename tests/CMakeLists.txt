@@ -92,12 +92,15 @@ endif()
 
 # The query paths compiled for AVX2 + FMA + F16C (simd.hpp's 32-byte vectors,
 # fused multiply-adds, binary16 conversions), which the default flags never build: only the test file gets
-# the flags, so that main can skip (exit 77) on a CPU without them.
+# the flags, so that main can skip (exit 77) on a CPU without them. Tuned as
+# -march=native is on a Zen CPU: with that scheduling GCC contracted the
+# luminance series of pdf() and eval_pdf() into FMAs differently (about a
+# fifth of sample().pdf off pdf() by an ulp) until FBSDF_NO_CONTRACT_BEGIN.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     add_executable(fbsdf_avx_tests ${CMAKE_CURRENT_SOURCE_DIR}/avx/main.cpp
         ${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp)
     set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp PROPERTIES
-        COMPILE_OPTIONS "-mavx2;-mfma;-mf16c")
+        COMPILE_OPTIONS "-mavx2;-mfma;-mf16c;-mtune=znver3")
     target_include_directories(fbsdf_avx_tests PRIVATE ${fourierbsdf_SOURCE_DIR}/bench)
     target_link_libraries(fbsdf_avx_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings
         Catch2::Catch2)

@@ -90,9 +90,11 @@ class BSDF;
 #endif
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME FBSDF_F16C_AT_RUN_TIME
 #define FBSDF_KERNELS_ISA "default"
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 #include "bsdf_kernels.inl"
 }  // namespace fbsdf
+FBSDF_NO_CONTRACT_END
 #undef FBSDF_KERNELS_DISPATCH
 #undef FBSDF_KERNELS_F16C_AT_RUN_TIME
 #undef FBSDF_KERNELS_ISA

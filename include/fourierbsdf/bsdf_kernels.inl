@@ -334,7 +334,7 @@ private:
             return f.valid ? lobe_only(f) : T(0);
         T h = T(0);
         series_channels<1>(pr, np, K, md, f, &h);
-        if (!incident_weights(f.ci, f.si, z))
+        if (!density_incident(f.ci, f.si, z))
             return T(0);
         return density(z, pr, np, so, f, h);
     }
@@ -352,7 +352,7 @@ private:
             return r;
         }
         const detail::Incident<T> *zi = known ? known
-                                        : incident_weights(f.ci, f.si, z) ? &z
+                                        : density_incident(f.ci, f.si, z) ? &z
                                                                           : nullptr;
         return eval_pdf_pairs(f, zi, pr, np, K, md, so);
     }
@@ -982,9 +982,36 @@ private:
             z.lo[k] = r.lo;
             z.hi[k] = r.hi;
         }
-        z.total = cdf_at(z, n - 1);
+        z.total = z.nm == 1 ? isotropic_total(z.off, z.w) : cdf_at(z, n - 1);
+    }
+    // cdf_at(z, last node) of an isotropic table, from the nodes' totals
+    // (Table::row_totals): the same products summed in the same order.
+    T isotropic_total(int off, const T w[4]) const noexcept {
+        const int n = t_->node_count();
+        const float *tot = t_->row_totals();
+        T sum = T(0);
+        for (int k = 0; k < 4; ++k) {
+            const int i = std::min(n - 1, std::max(0, off + k));
+            sum += (off + k == i ? w[k] : T(0)) * T(tot[i]);
+        }
+        return sum;
     }
 
+    // incident_weights for density() alone (pdf, eval_pdf): on an isotropic
+    // table's segment proved non-negative that is the normaliser, four
+    // products; the rows and cosines that only the sampler reads are left
+    // unset. The same z.total, exact and eps as incident_weights.
+    bool density_incident(T ci, T si, detail::Incident<T> &z) const noexcept {
+        z.seg = z.off + 1;
+        if (t_->marginal_orders() != 1 || !t_->ringing().marginal_row_ok[size_t(z.seg)])
+            return incident_weights(ci, si, z);
+        z.exact = true;
+        z.eps = T(0);
+        z.total = isotropic_total(z.off, z.w);
+        if (!(z.total > T(0)) || !std::isfinite(z.total))
+            z.total = T(0);
+        return z.total > T(0);
+    }
     // Incident-side data of the density. On a mu_i segment whose marginal is
     // proved non-negative the CDF table gives the normaliser directly;
     // otherwise it is the sum over segments of the integral of max(0, g)

@@ -15,6 +15,8 @@ namespace fbsdf {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kTwoPi = 6.28318530717958647692;
 
+FBSDF_NO_CONTRACT_BEGIN
 #include "fourier_series.inl"
+FBSDF_NO_CONTRACT_END
 
 }  // namespace fbsdf

@@ -162,6 +162,9 @@ public:
     }
     const float *cdf(int i, int o) const noexcept { return cdf(slot(i, o)); }
     const float *cdf(size_t slot) const noexcept { return cdf_.data() + slot * size_t(max_k_ + 1); }
+    // cdf(i, last node)[0] per node i: at node i of an isotropic table, the
+    // integral of the marginal over mu_o (rho / 2 pi, section 4).
+    const float *row_totals() const noexcept { return row_total_.data(); }
     // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
     template <typename T>
     const T *reciprocals() const noexcept;
@@ -198,7 +201,7 @@ public:
     size_t memory_bytes() const noexcept {
         return d_.nodes.size() * sizeof(float) + pairs_.size() * sizeof(TableData::Pair) +
                rows_.size() * sizeof(RowSlots) + d_.coeff_bytes() + marg_.size() * sizeof(float) +
-               cdf_.size() * sizeof(float) + recip_.size() * (sizeof(double) + sizeof(float)) +
+               cdf_.size() * sizeof(float) + row_total_.size() * sizeof(float) + recip_.size() * (sizeof(double) + sizeof(float)) +
                edges_.size() * (sizeof(double) + sizeof(float)) +
                ring_.memory_bytes() + bucket_.size() * sizeof(uint16_t) +
                d_.metadata.size();
@@ -214,6 +217,7 @@ private:
     std::vector<TableData::Pair> pairs_;  // per slot (d_.pairs is emptied)
     std::vector<float> marg_;
     std::vector<float> cdf_;
+    std::vector<float> row_total_;
     std::vector<double> recip_;
     std::vector<float> recip_f_;
     RingingData ring_;
@@ -410,6 +414,9 @@ inline void Table::build_sampling_tables() {
             std::memcpy(&cdf_[k * w], &crow[o * w], w * sizeof(float));
         }
     }
+    row_total_.resize(n);
+    for (int i = 0; i < n_; ++i)
+        row_total_[size_t(i)] = cdf(i, n_ - 1)[0];
     int nq = max_k_ + max_md_;
     recip_.assign(size_t((nq + 7) / 8 * 8 + 8), 0.0);
     for (int q = 1; q < nq; ++q)
