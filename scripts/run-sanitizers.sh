@@ -27,6 +27,21 @@ if ! command -v "$CLANG" >/dev/null 2>&1; then
     exit 1
 fi
 
+# The test files with a test the spec may select: those that mention one of
+# its terms' first tags (or a term that is a test name). The others are not
+# compiled into the ASan build. Nothing found: all files.
+files=()
+while IFS= read -r term; do
+    [ -n "$term" ] || continue
+    key=$(printf '%s' "$term" | sed -E 's/^(\[[^]]*\]).*/\1/')
+    for f in tests/test_*.cpp; do
+        if grep -qF -- "$key" "$f"; then
+            files+=("$(basename "$f")")
+        fi
+    done
+done < <(printf '%s\n' "$SPEC" | tr ',' '\n')
+test_files=$(printf '%s\n' "${files[@]+"${files[@]}"}" | sort -u | paste -sd';' -)
+
 status=0
 start=$(date +%s)
 
@@ -36,7 +51,7 @@ cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
     -DCMAKE_CXX_COMPILER="$CLANG" \
     -DFBSDF_SANITIZERS="address,undefined" \
     -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all -g1" \
-    -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=ON \
+    -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=ON -DFBSDF_TEST_FILES="$test_files" \
     -DFBSDF_BUILD_EXAMPLES=OFF -DFBSDF_BUILD_BENCH=OFF >"$ASAN_DIR/configure.log" 2>&1 ||
     { cat "$ASAN_DIR/configure.log"; exit 1; }
 targets=(fbsdf_tests)
@@ -46,7 +61,7 @@ if grep -q '^build tools/fbsdf:' "$ASAN_DIR/build.ninja" 2>/dev/null ||
 fi
 cmake --build "$ASAN_DIR" --target "${targets[@]}" -j"$JOBS"
 built=$(date +%s)
-echo "run-sanitizers: ASan+UBSan build took $((built - start)) s"
+echo "run-sanitizers: ASan+UBSan build took $((built - start)) s (${test_files:-all test files})"
 rc=0
 (
     cd "$ASAN_DIR/tests"
@@ -70,7 +85,7 @@ if [ ! -f "$TSAN_DIR/main.o" ] || [ tests/main.cpp -nt "$TSAN_DIR/main.o" ]; the
     "$CLANG" -std=c++17 -O0 -c tests/main.cpp -o "$TSAN_DIR/main.o"
 fi
 "$CLANG" -std=c++17 -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
-    -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$PWD/$TSAN_DIR/output\"" \
+    -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$(cd "$TSAN_DIR/output" && pwd)\"" \
     "$TSAN_DIR/main.o" tests/test_threads.cpp -o "$TSAN_DIR/threads_tsan" -pthread
 tbuilt=$(date +%s)
 rc=0

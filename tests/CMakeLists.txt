@@ -10,6 +10,20 @@ set(FBSDF_SHARED_DATA_DIR "${_fbsdf_default_shared_data}" CACHE PATH
 
 file(GLOB FBSDF_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 list(SORT FBSDF_TEST_SOURCES)
+# A subset of those files, by name (test_eval.cpp;test_spline.cpp): what
+# scripts/run-sanitizers.sh builds, the files that hold the tests it runs
+# (compiling the others under ASan + UBSan took minutes). Empty: all.
+set(FBSDF_TEST_FILES "" CACHE STRING "Test files to compile into fbsdf_tests (default: all)")
+if(FBSDF_TEST_FILES)
+    set(_fbsdf_selected)
+    foreach(_f IN LISTS FBSDF_TEST_FILES)
+        if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_f})
+            message(FATAL_ERROR "FBSDF_TEST_FILES: no file tests/${_f}")
+        endif()
+        list(APPEND _fbsdf_selected ${CMAKE_CURRENT_SOURCE_DIR}/${_f})
+    endforeach()
+    set(FBSDF_TEST_SOURCES ${_fbsdf_selected})
+endif()
 
 add_executable(fbsdf_tests ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${FBSDF_TEST_SOURCES})
 target_link_libraries(fbsdf_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings Catch2::Catch2)
