@@ -10,6 +10,19 @@ target_compile_features(fbsdf_bench PRIVATE cxx_std_17)
 get_filename_component(_fbsdf_bench_data "${fourierbsdf_SOURCE_DIR}/../shared/data" ABSOLUTE)
 target_compile_definitions(fbsdf_bench PRIVATE FBSDF_BENCH_DEFAULT_DATA="${_fbsdf_bench_data}")
 
+# Two copies of the library timed side by side (scripts/bench-ab.sh builds
+# it from two revisions); built here from this tree twice, a/a.
+foreach(_copy a b)
+    add_library(fbsdf_ab_copy_${_copy} OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/ab_copy.cpp)
+    target_link_libraries(fbsdf_ab_copy_${_copy} PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings)
+    target_compile_features(fbsdf_ab_copy_${_copy} PRIVATE cxx_std_17)
+    target_compile_definitions(fbsdf_ab_copy_${_copy} PRIVATE FBSDF_AB_COPY=${_copy})
+endforeach()
+add_executable(fbsdf_ab ${CMAKE_CURRENT_SOURCE_DIR}/fbsdf_ab.cpp
+               $<TARGET_OBJECTS:fbsdf_ab_copy_a> $<TARGET_OBJECTS:fbsdf_ab_copy_b>)
+target_link_libraries(fbsdf_ab PRIVATE fbsdf_warnings Threads::Threads)
+target_compile_features(fbsdf_ab PRIVATE cxx_std_17)
+
 # Speed against error (needs libpng for the plots).
 find_package(PNG)
 if(PNG_FOUND)
@@ -39,4 +52,17 @@ endif()
 if(FBSDF_BUILD_TESTS)
     add_test(NAME bench_selftest COMMAND fbsdf_bench --selftest)
     set_tests_properties(bench_selftest PROPERTIES LABELS "bench" TIMEOUT 300)
+    # The a/a build of fbsdf_ab on a small made table: both copies must give
+    # the same bits (else the renamed namespaces leak into each other).
+    if(TARGET fbsdf)
+        add_test(NAME bench_ab_table
+                 COMMAND fbsdf make conductor --alpha 0.3 --material Au --nodes 20
+                         -o ${CMAKE_CURRENT_BINARY_DIR}/ab_selftest.bsdf)
+        set_tests_properties(bench_ab_table PROPERTIES FIXTURES_SETUP fbsdf_ab_table LABELS "bench")
+        add_test(NAME bench_ab_selftest
+                 COMMAND fbsdf_ab --table ${CMAKE_CURRENT_BINARY_DIR}/ab_selftest.bsdf
+                         --types f32,f64 --rounds 20 --chunk 500 --queries 5000 --expect-same)
+        set_tests_properties(bench_ab_selftest PROPERTIES FIXTURES_REQUIRED fbsdf_ab_table
+                             LABELS "bench" TIMEOUT 300)
+    endif()
 endif()
