@@ -80,13 +80,17 @@ fi
 
 # 2. TSan on the threads test alone.
 mkdir -p "$TSAN_DIR/output"
-# Catch2's main is single-threaded: compiled quickly without instrumentation.
-if [ ! -f "$TSAN_DIR/main.o" ] || [ tests/main.cpp -nt "$TSAN_DIR/main.o" ]; then
-    "$CLANG" -std=c++17 -O0 -c tests/main.cpp -o "$TSAN_DIR/main.o"
-fi
+# Catch2 and the main are single-threaded: compiled quickly without
+# instrumentation.
+for f in main catch_main; do
+    if [ ! -f "$TSAN_DIR/$f.o" ] || [ "tests/$f.cpp" -nt "$TSAN_DIR/$f.o" ]; then
+        "$CLANG" -std=c++17 -O0 -c "tests/$f.cpp" -o "$TSAN_DIR/$f.o"
+    fi
+done
 "$CLANG" -std=c++17 -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
     -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$(cd "$TSAN_DIR/output" && pwd)\"" \
-    "$TSAN_DIR/main.o" tests/test_threads.cpp -o "$TSAN_DIR/threads_tsan" -pthread
+    "$TSAN_DIR/main.o" "$TSAN_DIR/catch_main.o" tests/test_threads.cpp \
+    -o "$TSAN_DIR/threads_tsan" -pthread
 tbuilt=$(date +%s)
 rc=0
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" \

@@ -1,5 +1,6 @@
 # Tests. Every tests/test_*.cpp is compiled into ONE executable, fbsdf_tests
-# (Catch2 v2, main in tests/main.cpp); every TEST_CASE becomes one ctest test.
+# (Catch2 v2: its implementation and main in catch_main.cpp); every
+# TEST_CASE becomes one ctest test.
 
 find_package(Catch2 REQUIRED)   # Debian: /usr/lib/cmake/Catch2, target Catch2::Catch2
 include(Catch)                  # catch_discover_tests (Catch2Config adds its dir to the module path)
@@ -25,7 +26,14 @@ if(FBSDF_TEST_FILES)
     set(FBSDF_TEST_SOURCES ${_fbsdf_selected})
 endif()
 
-add_executable(fbsdf_tests ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${FBSDF_TEST_SOURCES})
+# Catch2's implementation and main, once for every test executable below
+# (catch_main.cpp; each defines fbsdf_test_skip()).
+add_library(fbsdf_catch_main OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
+target_link_libraries(fbsdf_catch_main PRIVATE fbsdf_warnings Catch2::Catch2)
+target_compile_features(fbsdf_catch_main PRIVATE cxx_std_17)
+
+add_executable(fbsdf_tests ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${FBSDF_TEST_SOURCES}
+    $<TARGET_OBJECTS:fbsdf_catch_main>)
 target_link_libraries(fbsdf_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings Catch2::Catch2)
 target_compile_features(fbsdf_tests PRIVATE cxx_std_17)
 target_compile_definitions(fbsdf_tests PRIVATE
@@ -89,7 +97,7 @@ set_tests_properties(install_consumer subdirectory_consumer PROPERTIES
 file(GLOB FBSDF_SHARED_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shared_data/test_*.cpp)
 list(SORT FBSDF_SHARED_TEST_SOURCES)
 add_executable(fbsdf_shared_data_tests ${CMAKE_CURRENT_SOURCE_DIR}/shared_data/main.cpp
-    ${FBSDF_SHARED_TEST_SOURCES})
+    ${FBSDF_SHARED_TEST_SOURCES} $<TARGET_OBJECTS:fbsdf_catch_main>)
 target_link_libraries(fbsdf_shared_data_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings
     Catch2::Catch2)
 target_compile_features(fbsdf_shared_data_tests PRIVATE cxx_std_17)
@@ -112,7 +120,7 @@ endif()
 # fifth of sample().pdf off pdf() by an ulp) until FBSDF_NO_CONTRACT_BEGIN.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     add_executable(fbsdf_avx_tests ${CMAKE_CURRENT_SOURCE_DIR}/avx/main.cpp
-        ${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp)
+        ${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp $<TARGET_OBJECTS:fbsdf_catch_main>)
     set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/avx/test_avx_paths.cpp PROPERTIES
         COMPILE_OPTIONS "-mavx2;-mfma;-mf16c;-mtune=znver3")
     target_include_directories(fbsdf_avx_tests PRIVATE ${fourierbsdf_SOURCE_DIR}/bench)
@@ -126,7 +134,8 @@ endif()
 # The AVX2 copy of the queries against the default copy (bsdf.hpp), built with
 # the default flags; main exits with 77 (skipped) where the build has no copy
 # or the CPU does not run it.
-add_executable(fbsdf_dispatch_tests ${CMAKE_CURRENT_SOURCE_DIR}/dispatch/test_dispatch.cpp)
+add_executable(fbsdf_dispatch_tests ${CMAKE_CURRENT_SOURCE_DIR}/dispatch/test_dispatch.cpp
+    $<TARGET_OBJECTS:fbsdf_catch_main>)
 target_link_libraries(fbsdf_dispatch_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings
     Catch2::Catch2)
 target_compile_features(fbsdf_dispatch_tests PRIVATE cxx_std_17)

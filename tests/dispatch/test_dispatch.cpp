@@ -5,7 +5,6 @@
 // the copy (not GCC on x86-64, or compiled for AVX2 already) or a CPU
 // without AVX2, main exits with 77 and ctest reports the test as skipped.
 
-#define CATCH_CONFIG_RUNNER
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -160,16 +159,15 @@ TEST_CASE("the AVX2 copy of the queries gives the default copy's results bit for
     }
 }
 
-int main(int argc, char **argv) {
+// (main: tests/catch_main.cpp)
+int fbsdf_test_skip() {
 #if FBSDF_DISPATCH_AVX2
     if (!fbsdf::simd::avx2_available()) {
         std::printf("SKIPPED: this CPU does not run the AVX2 copy\n");
         return 77;
     }
-    return Catch::Session().run(argc, argv);
+    return 0;
 #else
-    (void)argc;
-    (void)argv;
     std::printf("SKIPPED: this build has no AVX2 copy of the queries (FBSDF_DISPATCH_AVX2)\n");
     return 77;
 #endif
