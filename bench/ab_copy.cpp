@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
-#include <memory>
+#include <utility>
 
 #include <fourierbsdf/fourierbsdf.hpp>
 

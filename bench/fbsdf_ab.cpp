@@ -32,7 +32,8 @@ namespace {
                  "  --queries N      size of the query set the chunks walk (default 200000)\n"
                  "  --calls LIST     eval,pdf,eval_pdf,sample (default all)\n"
                  "  --types LIST     f32,f64 (default f32)\n"
-                 "  --streams LIST   incoherent,coherent,transmission (default incoherent)\n"
+                 "  --streams LIST   incoherent,coherent,transmission,repeated (default\n"
+                 "                   incoherent)\n"
                  "  --seed N         query seed (default 20140701)\n"
                  "  --expect-same    exit status 1 unless both copies agree bit for bit (an\n"
                  "                   a/a build: the check that the two copies are kept apart)\n"
@@ -40,11 +41,6 @@ namespace {
     std::exit(code);
 }
 
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 double quantile(std::vector<double> v, double f) {
     std::sort(v.begin(), v.end());
     return v[size_t(f * double(v.size() - 1) + 0.5)];
@@ -114,9 +110,9 @@ int measure(const Options &o, const std::string &name, const void *ha, const voi
             at = at + 2 * chunk <= n ? at + chunk : 0;
         }
         std::printf("AB %s %s/%s/%s %.2f %.2f %.4f %.4f %.4f %zu %s\n", name.c_str(),
-                    call_name.c_str(), type, bench::stream_name(stream), median(ta), median(tb),
-                    median(ratio), quantile(ratio, 0.25), quantile(ratio, 0.75), o.rounds,
-                    hash_a == hash_b ? "same" : "differ");
+                    call_name.c_str(), type, bench::stream_name(stream), bench::median(ta),
+                    bench::median(tb), bench::median(ratio), quantile(ratio, 0.25),
+                    quantile(ratio, 0.75), o.rounds, hash_a == hash_b ? "same" : "differ");
         std::fflush(stdout);
         if (sink != sink)  // keeps the sums alive; NaN outputs would also show here
             std::printf("# %s %s: NaN in the outputs\n", name.c_str(), call_name.c_str());
@@ -156,15 +152,11 @@ int main(int argc, char **argv) {
         } else if (a == "--streams") {
             o.streams.clear();
             for (const auto &s : bench::split_list(args.value(i))) {
-                if (s == "incoherent")
-                    o.streams.push_back(bench::Stream::Incoherent);
-                else if (s == "coherent")
-                    o.streams.push_back(bench::Stream::Coherent);
-                else if (s == "transmission")
-                    o.streams.push_back(bench::Stream::Transmission);
-                else
-                    args.fail("--streams: expected incoherent, coherent or transmission, got '" +
-                              s + "'");
+                bench::Stream st;
+                if (!bench::stream_from_name(s, st))
+                    args.fail("--streams: expected incoherent, coherent, transmission or repeated, "
+                              "got '" + s + "'");
+                o.streams.push_back(st);
             }
         } else if (a == "--help" || a == "-h")
             usage(0);

@@ -193,18 +193,12 @@ Options parse(int argc, char **argv) {
         } else if (a == "--streams") {
             o.streams.clear();
             for (auto &s : split_list(value(i))) {
-                if (s == "incoherent")
-                    o.streams.push_back(Stream::Incoherent);
-                else if (s == "coherent")
-                    o.streams.push_back(Stream::Coherent);
-                else if (s == "transmission")
-                    o.streams.push_back(Stream::Transmission);
-                else if (s == "repeated")
-                    o.streams.push_back(Stream::Repeated);
-                else {
+                Stream st;
+                if (!bench::stream_from_name(s, st)) {
                     std::fprintf(stderr, "fbsdf_bench: --streams: unknown '%s'\n", s.c_str());
                     usage(2);
                 }
+                o.streams.push_back(st);
             }
         } else if (a == "--calls") {
             o.calls = split_list(value(i));

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <exception>
 #include <random>
+#include <string>
 #include <thread>
 #include <time.h>
 #include <vector>
@@ -29,6 +30,15 @@ inline const char *stream_name(Stream s) {
            : s == Stream::Coherent     ? "coherent"
            : s == Stream::Transmission ? "transmission"
                                        : "repeated";
+}
+// The stream named by stream_name; false for any other name.
+inline bool stream_from_name(const std::string &name, Stream &s) {
+    for (Stream c : {Stream::Incoherent, Stream::Coherent, Stream::Transmission, Stream::Repeated})
+        if (name == stream_name(c)) {
+            s = c;
+            return true;
+        }
+    return false;
 }
 
 // Queries for all four calls: pairs (wi, wo) for eval / pdf / eval_pdf and
