@@ -75,6 +75,45 @@ TEST_CASE("complex series value and integral equal the direct sums", "[fourier]"
     }
 }
 
+TEST_CASE("series_eval_cs value, integral and derivative equal the direct sums", "[fourier]") {
+    // The sampler's Halley iteration (bsdf_kernels.inl) reads all three;
+    // a cosine series (im null) and a complex one.
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int n : {1, 5, 8, 9, 100, 517}) {
+        const int n8 = (n + 7) / 8 * 8;
+        std::vector<double> re(n8, 0.0), im(n8, 0.0), recip(n8, 0.0);
+        double scale = 0, dscale = 0;
+        for (int q = 0; q < n; ++q) {
+            re[q] = u(rng) / (1 + q);
+            im[q] = q == 0 ? 0.0 : u(rng) / (1 + q);
+            scale += std::fabs(re[q]) + std::fabs(im[q]);
+            dscale += q * (std::fabs(re[q]) + std::fabs(im[q]));
+        }
+        for (int q = 1; q < n8; ++q)
+            recip[q] = 1.0 / q;
+        for (bool complex : {false, true})
+            for (double phi : {0.0, 0.7, 2.0, kPi, 4.4, 2 * kPi - 1e-9}) {
+                double h, H, dh;
+                fbsdf::series_eval_cs(re.data(), complex ? im.data() : nullptr, recip.data(), n8,
+                                      phi, std::cos(phi), std::sin(phi), h, H, dh);
+                double xh = 0, xH = re[0] * phi, xd = 0;
+                for (int q = 0; q < n; ++q) {
+                    const double c = std::cos(q * phi), s = std::sin(q * phi);
+                    const double i = complex ? im[q] : 0.0;
+                    xh += re[q] * c - i * s;
+                    xd -= q * (re[q] * s + i * c);
+                    if (q > 0)
+                        xH += (re[q] * s + i * (c - 1)) / q;
+                }
+                INFO("n " << n << " complex " << complex << " phi " << phi);
+                REQUIRE(rel_err(h, xh, scale) < 1e-9);
+                REQUIRE(rel_err(H, xH, scale * 2 * kPi) < 1e-9);
+                REQUIRE(rel_err(dh, xd, dscale + 1e-300) < 1e-9);
+            }
+    }
+}
+
 TEST_CASE("series_integral_grid equals the direct integral at its 17 points", "[fourier]") {
     // The sampler's bracket (fourier_series.inl): H at g * step * pi / 16,
     // from per-residue sums; lengths below, at and past the 32 residues, a

@@ -94,40 +94,47 @@ inline void trig_table_cs(double cx, double sx, int n, T *c, T *s) noexcept {
     }
 }
 
-// h(phi) = sum_q re_q cos(q phi) - im_q sin(q phi) and its integral from 0,
+// h(phi) = sum_q re_q cos(q phi) - im_q sin(q phi), its integral from 0,
 // H(phi) = re_0 phi + sum_{q>=1} (re_q sin q phi + im_q (cos q phi - 1)) / q,
+// and its derivative dh(phi) = -sum_q q (re_q sin q phi + im_q cos q phi),
 // from cos phi, sin phi (one trig pair per call, by the caller). `im` may be
 // null (a cosine series). Arrays zero padded to a multiple of 8, recip[0] = 0.
 template <typename T>
 inline void series_eval_cs(const T *re, const T *im, const T *recip, int n, T phi, double cx,
-                           double sx, T &h, T &H) noexcept {
+                           double sx, T &h, T &H, T &dh) noexcept {
     using P = simd::pack8<T>;
+    alignas(64) static constexpr T kLane[8] = {0, 1, 2, 3, 4, 5, 6, 7};
     const TrigLanesCS<T> lanes(cx, sx);
-    P c = simd::load8t<T>(lanes.c), s = simd::load8t<T>(lanes.s);
+    P c = simd::load8t<T>(lanes.c), s = simd::load8t<T>(lanes.s), q = simd::load8t<T>(kLane);
     const P c8 = simd::splat8<T>(lanes.c8), s8 = simd::splat8<T>(lanes.s8),
-            one = simd::splat8<T>(T(1));
-    P hv = simd::zero8<T>(), Hv = simd::zero8<T>();
+            one = simd::splat8<T>(T(1)), eight = simd::splat8<T>(T(8));
+    P hv = simd::zero8<T>(), Hv = simd::zero8<T>(), dv = simd::zero8<T>();
     if (im) {
         for (int k = 0; k < n; k += 8) {
             const P r = simd::load8t<T>(re + k), i = simd::load8t<T>(im + k);
             hv += r * c - i * s;
+            dv += (r * s + i * c) * q;
             Hv += (r * s + i * (c - one)) * simd::load8t<T>(recip + k);
             const P cn = c * c8 - s * s8;
             s = s * c8 + c * s8;
             c = cn;
+            q += eight;
         }
     } else {
         for (int k = 0; k < n; k += 8) {
-            const P r = simd::load8t<T>(re + k);
+            const P r = simd::load8t<T>(re + k), rs = r * s;
             hv += r * c;
-            Hv += r * s * simd::load8t<T>(recip + k);
+            dv += rs * q;
+            Hv += rs * simd::load8t<T>(recip + k);
             const P cn = c * c8 - s * s8;
             s = s * c8 + c * s8;
             c = cn;
+            q += eight;
         }
     }
     h = simd::hsum8<T>(hv);
     H = re[0] * phi + simd::hsum8<T>(Hv);
+    dh = -simd::hsum8<T>(dv);
 }
 
 // The integral H of a series (as in series_eval_cs) at the grid points
