@@ -783,55 +783,69 @@ private:
         return t_->f16() ? azimuth_series<uint16_t>(pr, np, K, md, z, re, im)
                          : azimuth_series<float>(pr, np, K, md, z, re, im);
     }
-    // Binary16 pairs are widened a luminance block at a time (widened<1>)
-    // where F16C converts them, as series_values does.
+    // Isotropic tables: binary16 pairs are widened a luminance block at a
+    // time (widened<1>) where F16C converts them, as series_values does.
+    // Anisotropic ones: row s of every pair is first blended at one
+    // alignment, b_s = sum_p w_p A_p[s, .], and only b_s is added into c_q
+    // at the offset q = s + d, with the trig factor of s: 2K + 1 shifted
+    // read-modify-write passes instead of one per row of every pair (whose
+    // pack loads straddle the previous row's stores, which store forwarding
+    // cannot serve).
     template <typename S>
     int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Incident<T> &z, T *re, T *im) const noexcept {
+        using detail::kChunk;
         const int nq = K + md, nq8 = (nq + 7) & ~7;
         std::fill(re, re + nq8, T(0));
-        if (K > 0)
-            std::fill(im, im + nq8, T(0));
-        alignas(64) float block[kWideBlock];
-        for (int k = 0; k < np; ++k) {
-            if (const float *wide = widened<1, S>(pr[k], block))
-                azimuth_pair(pr[k], wide, K, z, re, im);
-            else
-                azimuth_pair(pr[k], pr[k].template coeffs<S>(), K, z, re, im);
+        if (K == 0) {
+            alignas(64) float block[kWideBlock];
+            for (int k = 0; k < np; ++k) {
+                const detail::PairRef<T> &p = pr[k];
+                if (const float *wide = widened<1, S>(p, block))
+                    axpy(re, wide, p.w, p.md);
+                else
+                    axpy(re, p.template coeffs<S>(), p.w, p.md);
+            }
+            return nq8;
+        }
+        std::fill(im, im + nq8, T(0));
+        alignas(64) T b[kChunk];
+        for (int s = -K; s <= K; ++s) {
+            const int as = s < 0 ? -s : s;
+            const T ca = z.c2[as], sa = s < 0 ? -z.s2[as] : z.s2[as];
+            for (int d0 = 0; d0 < md; d0 += kChunk) {
+                const int len = std::min(kChunk, md - d0);
+                std::fill(b, b + ((len + 7) & ~7), T(0));
+                for (int k = 0; k < np; ++k) {
+                    const detail::PairRef<T> &p = pr[k];
+                    if (as <= p.K && d0 < p.md)
+                        axpy(b, p.template coeffs<S>() + (s + p.K) * p.md + d0, p.w,
+                             std::min(len, p.md - d0));
+                }
+                add_shifted(b, len, s + d0, ca, sa, re, im);
+            }
         }
         return nq8;
     }
-    template <typename S>
-    static void azimuth_pair(const detail::PairRef<T> &p, const S *c, int K,
-                             const detail::Incident<T> &z, T *re, T *im) noexcept {
+    // c_q += b_j e^{i s phi} for q = q0 + j, j < len (ca, sa: cos and sin of
+    // s phi); a negative q adds the conjugate at -q.
+    static void add_shifted(const T *b, int len, int q0, T ca, T sa, T *re, T *im) noexcept {
         using P = simd::pack8<T>;
-        if (K == 0) {
-            axpy(re, c, p.w, p.md);
-            return;
+        int j = 0;
+        for (; j < len && q0 + j < 0; ++j) {
+            re[-(q0 + j)] += b[j] * ca;
+            im[-(q0 + j)] -= b[j] * sa;
         }
-        for (int s = -p.K; s <= p.K; ++s) {
-            const S *row = c + (s + p.K) * p.md;
-            const T ca = p.w * z.c2[s < 0 ? -s : s];
-            const T sa = p.w * (s < 0 ? -z.s2[-s] : z.s2[s]);
-            int j = 0;
-            // q = s + j < 0 only for the first -s columns.
-            for (; j < p.md && s + j < 0; ++j) {
-                const T x = T(as_float(row[j]));
-                re[-(s + j)] += x * ca;
-                im[-(s + j)] -= x * sa;
-            }
-            T *rq = re + s, *iq = im + s;
-            const P c8 = simd::splat8<T>(ca), s8 = simd::splat8<T>(sa);
-            for (; j + 8 <= p.md; j += 8) {
-                const P x = simd::load8<T>(row + j);
-                simd::store8<T>(rq + j, simd::load8t<T>(rq + j) + x * c8);
-                simd::store8<T>(iq + j, simd::load8t<T>(iq + j) + x * s8);
-            }
-            for (; j < p.md; ++j) {
-                const T x = T(as_float(row[j]));
-                rq[j] += x * ca;
-                iq[j] += x * sa;
-            }
+        T *rq = re + q0, *iq = im + q0;
+        const P c8 = simd::splat8<T>(ca), s8 = simd::splat8<T>(sa);
+        for (; j + 8 <= len; j += 8) {
+            const P x = simd::load8t<T>(b + j);
+            simd::store8<T>(rq + j, simd::load8t<T>(rq + j) + x * c8);
+            simd::store8<T>(iq + j, simd::load8t<T>(iq + j) + x * s8);
+        }
+        for (; j < len; ++j) {
+            rq[j] += b[j] * ca;
+            iq[j] += b[j] * sa;
         }
     }
 
