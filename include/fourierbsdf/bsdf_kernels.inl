@@ -856,6 +856,8 @@ private:
         s2[0] = T(0);
         if (nm > 1)
             multiples_cs(double(ci) * ci - double(si) * si, 2.0 * double(si) * ci, nm - 1, c2, s2);
+        for (int j = nm; j < 8; ++j)
+            c2[j] = s2[j] = T(0);  // blend_rows reads eight
         return nm;
     }
     // The signed CDF S(o) and the marginal g(o) / 2 pi at the incident
@@ -870,6 +872,20 @@ private:
                 sum += z.wz[k] * T(rows[k][c_o - z.lo[k]]);
             }
             return sum;
+        }
+        if (z.nm <= 8) {
+            // The row's entries and those after it (Table::kRowPad keeps the
+            // last row's eight reads inside), times c2 (zero from nm on):
+            // one product per row instead of a serial sum over j.
+            using P = simd::pack8<T>;
+            const P c2 = simd::load8t<T>(z.c2);
+            P acc = simd::zero8<T>();
+            for (int k = 0; k < 4; ++k) {
+                const int c_o = o < z.lo[k] ? z.lo[k] : (o > z.hi[k] ? z.hi[k] : o);
+                const float *c = rows[k] + size_t(c_o - z.lo[k]) * size_t(z.nm);
+                acc += simd::splat8<T>(z.wz[k]) * (simd::load8<T>(c) * c2);
+            }
+            return simd::hsum8<T>(acc);
         }
         for (int k = 0; k < 4; ++k) {
             const int c_o = o < z.lo[k] ? z.lo[k] : (o > z.hi[k] ? z.hi[k] : o);

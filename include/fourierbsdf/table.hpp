@@ -162,6 +162,9 @@ public:
     }
     const float *cdf(int i, int o) const noexcept { return cdf(slot(i, o)); }
     const float *cdf(size_t slot) const noexcept { return cdf_.data() + slot * size_t(max_k_ + 1); }
+    // Zeros after the last slot's marginal and CDF entries: eight floats
+    // read from any slot stay inside (BSDF::blend_rows).
+    static constexpr size_t kRowPad = 8;
     // cdf(i, last node)[0] per node i: at node i of an isotropic table, the
     // integral of the marginal over mu_o (rho / 2 pi, section 4).
     const float *row_totals() const noexcept { return row_total_.data(); }
@@ -403,8 +406,8 @@ inline void Table::build_sampling_tables() {
     if (slots < uint64_t(n) * n)
         d_.pairs.shrink_to_fit();
     pairs_.swap(d_.pairs);  // (pairs_ was empty: d_.pairs is now)
-    marg_.resize(size_t(slots) * w);
-    cdf_.resize(size_t(slots) * w);
+    marg_.resize(size_t(slots) * w + kRowPad);
+    cdf_.resize(size_t(slots) * w + kRowPad);
     for (int i = 0; i < n_; ++i) {
         row_tables(i);
         const RowSlots &r = rows_[size_t(i)];
