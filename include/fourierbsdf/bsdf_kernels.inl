@@ -589,6 +589,14 @@ private:
                             acc[ch] += w * v[ch];
                         return;
                     }
+                    if (m >= 8) {
+                        P v[C];
+                        rows_dot<C>(c + d0, p.md, 2 * p.K + 1, p.stride(), m,
+                                    tab + (K - p.K) * len8, len8, v);
+                        for (int ch = 0; ch < C; ++ch)
+                            acc[ch] += w * v[ch];
+                        return;
+                    }
                     for (int s = -p.K; s <= p.K; ++s) {
                         P v[C];
                         row_dot<C>(c + (s + p.K) * p.md + d0, p.stride(), m, tab + (s + K) * len8,
@@ -765,6 +773,46 @@ private:
                 a1 += simd::load8<T>(r1 + w0) * tm;
                 a2 += simd::load8<T>(r2 + w0) * tm;
             }
+        }
+        v[0] = a0;
+        if (C == 3) {
+            v[C - 2] = a1;
+            v[C - 1] = a2;
+        }
+    }
+
+    // The sum over the `rows` rows r of a pair (row_step apart, m >= 8
+    // columns each) of row_dot against t + r * t_step: one pass over the
+    // columns for all rows (their lengths are equal), so the loop and the
+    // masked last window are set up once per pair instead of once per row.
+    template <int C, typename S>
+    FBSDF_INLINE static void rows_dot(const S *row, int row_step, int rows, int stride, int m,
+                                      const T *t, int t_step, simd::pack8<T> v[C]) noexcept {
+        static_assert(C == 1 || C == 3, "one or three channels");
+        using P = simd::pack8<T>;
+        alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
+                                                    1, 1, 1, 1, 1, 1, 1, 1};
+        // One accumulator per channel, as row_dot: channel 0 then has the
+        // same bits whether C is 1 (pdf) or 3 (eval, the sampler's final
+        // evaluation). (Two per channel, alternating rows, made pdf no faster
+        // in float and spilled registers in double with three channels.)
+        P a0 = simd::zero8<T>(), a1 = a0, a2 = a0;
+        auto add = [&](const S *x, const P &tx) {
+            a0 += simd::load8<T>(x) * tx;
+            if (C == 3) {
+                a1 += simd::load8<T>(x + stride) * tx;
+                a2 += simd::load8<T>(x + 2 * stride) * tx;
+            }
+        };
+        int d = 0;
+        for (; d + 8 <= m; d += 8)
+            for (int r = 0; r < rows; ++r)
+                add(row + r * row_step + d, simd::load8t<T>(t + r * t_step + d));
+        if (d < m) {
+            const int w0 = m - 8;
+            const P mask = simd::load8t<T>(kMask + (m - d));
+            for (int r = 0; r < rows; ++r)
+                add(row + r * row_step + w0, simd::load8t<T>(t + r * t_step + w0) * mask);
         }
         v[0] = a0;
         if (C == 3) {
