@@ -694,6 +694,15 @@ private:
             return t_->data().coeffs.data();
     }
 
+    // One past the table's last coefficient in storage type S.
+    template <typename S>
+    const S *coefficient_end() const noexcept {
+        if constexpr (std::is_same<S, uint16_t>::value)
+            return t_->data().coeffs_f16.data() + t_->data().coeffs_f16.size();
+        else
+            return t_->data().coeffs.data() + t_->data().coeffs.size();
+    }
+
     // A binary16 pair's whole block (C channels x 2K + 1 rows x md) as floats
     // in `block`, converted at once by F16C where the CPU has it and the
     // block fits (kWideBlock floats); else nullptr, and the rows are decoded
@@ -826,8 +835,8 @@ private:
     // so h(phi_d) = sum_{q>=0} Re(c_q e^{i q phi_d}) with
     // c_q += A e^{i 2 s phi_i} (q >= 0) or c_{-q} += A e^{-i 2 s phi_i} (q < 0).
     // Returns the number of coefficients (zero padded to a multiple of 8).
-    int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
-                       const detail::Incident<T> &z, T *re, T *im) const noexcept {
+    FBSDF_INLINE int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
+                                    const detail::Incident<T> &z, T *re, T *im) const noexcept {
         return t_->f16() ? azimuth_series<uint16_t>(pr, np, K, md, z, re, im)
                          : azimuth_series<float>(pr, np, K, md, z, re, im);
     }
@@ -840,23 +849,45 @@ private:
     // pack loads straddle the previous row's stores, which store forwarding
     // cannot serve).
     template <typename S>
-    int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
-                       const detail::Incident<T> &z, T *re, T *im) const noexcept {
-        using detail::kChunk;
+    FBSDF_INLINE int azimuth_series(const detail::PairRef<T> *pr, int np, int K, int md,
+                                    const detail::Incident<T> &z, T *re, T *im) const noexcept {
         const int nq = K + md, nq8 = (nq + 7) & ~7;
         std::fill(re, re + nq8, T(0));
         if (K == 0) {
-            alignas(64) float block[kWideBlock];
-            for (int k = 0; k < np; ++k) {
-                const detail::PairRef<T> &p = pr[k];
-                if (const float *wide = widened<1, S>(p, block))
-                    axpy(re, wide, p.w, p.md);
-                else
-                    axpy(re, p.template coeffs<S>(), p.w, p.md);
-            }
+            azimuth_cosines<S>(pr, np, re);
             return nq8;
         }
         std::fill(im, im + nq8, T(0));
+        azimuth_rows<S>(pr, np, K, md, z, re, im);
+        return nq8;
+    }
+    // Whether a row of n coefficients from c may take axpy_padded: its reads
+    // rounded up to eight stay inside the coefficients (all rows but the
+    // table's last).
+    template <typename S>
+    bool pads(const S *c, int n) const noexcept {
+        return coefficient_end<S>() - c >= n + 8;
+    }
+    // The isotropic blend: re += w_p A_p for every pair.
+    template <typename S>
+    FBSDF_INLINE void azimuth_cosines(const detail::PairRef<T> *pr, int np, T *re) const noexcept {
+        alignas(64) float block[kWideBlock];
+        for (int k = 0; k < np; ++k) {
+            const detail::PairRef<T> &p = pr[k];
+            const S *c = p.template coeffs<S>();
+            if (const float *wide = widened<1, S>(p, block))
+                axpy(re, wide, p.w, p.md);
+            else if (pads(c, p.md))
+                axpy_padded(re, c, p.w, p.md);
+            else
+                axpy(re, c, p.w, p.md);
+        }
+    }
+    // The anisotropic blend, row s of all pairs at a time.
+    template <typename S>
+    void azimuth_rows(const detail::PairRef<T> *pr, int np, int K, int md,
+                      const detail::Incident<T> &z, T *re, T *im) const noexcept {
+        using detail::kChunk;
         alignas(64) T b[kChunk];
         for (int s = -K; s <= K; ++s) {
             const int as = s < 0 ? -s : s;
@@ -866,14 +897,18 @@ private:
                 std::fill(b, b + ((len + 7) & ~7), T(0));
                 for (int k = 0; k < np; ++k) {
                     const detail::PairRef<T> &p = pr[k];
-                    if (as <= p.K && d0 < p.md)
-                        axpy(b, p.template coeffs<S>() + (s + p.K) * p.md + d0, p.w,
-                             std::min(len, p.md - d0));
+                    if (as <= p.K && d0 < p.md) {
+                        const S *c = p.template coeffs<S>() + (s + p.K) * p.md + d0;
+                        const int m = std::min(len, p.md - d0);
+                        if (pads(c, m))
+                            axpy_padded(b, c, p.w, m);
+                        else
+                            axpy(b, c, p.w, m);
+                    }
                 }
                 add_shifted(b, len, s + d0, ca, sa, re, im);
             }
         }
-        return nq8;
     }
     // c_q += b_j e^{i s phi} for q = q0 + j, j < len (ca, sa: cos and sin of
     // s phi); a negative q adds the conjugate at -q.

@@ -260,6 +260,25 @@ inline void axpy(T *y, const S *x, T w, int n) noexcept {
         y[k] += w * T(as_float(x[k]));
 }
 
+// axpy whose last, partial pack reads x[k] up to n rounded up to eight (the
+// caller guarantees that those entries exist and are finite) and multiplies
+// the lanes from n on by zero: y gets y + w x below n, bit for bit as axpy,
+// and y + 0 up to the rounded n (y must have that room). No scalar tail,
+// whose trip count (n mod 8, different for every row) is a mispredicted
+// loop exit per row.
+template <typename T, typename S>
+FBSDF_INLINE void axpy_padded(T *y, const S *x, T w, int n) noexcept {
+    alignas(64) static constexpr T kLow[16] = {1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0};
+    const simd::pack8<T> wv = simd::splat8<T>(w);
+    int k = 0;
+    for (; k + 8 <= n; k += 8)
+        simd::store8<T>(y + k, simd::load8t<T>(y + k) + wv * simd::load8<T>(x + k));
+    if (k < n) {
+        const simd::pack8<T> low = simd::load8t<T>(kLow + 8 - (n - k));
+        simd::store8<T>(y + k, simd::load8t<T>(y + k) + wv * (simd::load8<T>(x + k) * low));
+    }
+}
+
 // sum_{k=0}^{n-1} a[k] cos(k x), by the three-term recurrence
 // cos((k+1)x) = 2 cos x cos(kx) - cos((k-1)x). Meant for short series (the
 // marginal in 2 phi_i); long ones go through TrigLanes.
