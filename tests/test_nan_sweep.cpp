@@ -90,3 +90,14 @@ TEMPLATE_TEST_CASE("no NaN or Inf out of any query on awkward inputs", "[robust]
          {iso_reflection_table(1), aniso_reflection_table(3), transmissive_table(3), bilinear_table(1)})
         sweep<TestType>(lt.table());
 }
+
+// Every order in phi_s a file may have (kMaxOrderS): until 2026-12-22 the
+// per-s trig block of eval / pdf held 2048 entries, 2K + 1 rows of eight
+// needed 4088 at K = 255, and the queries wrote past it (ASan's run of
+// [robust] in scripts/run-sanitizers.sh reports that).
+TEMPLATE_TEST_CASE("queries on a table of the largest order in phi_s stay in bounds", "[robust]",
+                   float, double) {
+    const fbsdf::Table t = max_order_s_table().table();
+    REQUIRE(t.max_order_s() == fbsdf::kMaxOrderS);
+    sweep<TestType>(t);
+}

@@ -10,9 +10,11 @@
 // BSDF<T> is a light view of a Table (which must outlive it); T is the
 // floating-point type of the queries (float or double). Every query is const,
 // thread-safe, allocates nothing, calls no virtual function and no trig
-// function per coefficient. Stack use per call stays below ~40 KiB for eval /
-// pdf (12 KiB of it for a binary16 pair block widened to float, widened())
-// and ~2 * (kMaxOrderD + kMaxOrderS) * sizeof(T) more for sample.
+// function per coefficient. Stack use per call stays below ~56 KiB for eval /
+// pdf in double, ~36 KiB in float (12 KiB of it for a binary16 pair block
+// widened to float, widened(); 4096 * sizeof(T) for the rows s of an
+// anisotropic table, kTrigTable) and ~(2 * (kMaxOrderD + kMaxOrderS) + 4096)
+// * sizeof(T) more for sample.
 //
 // Radiance across an interface: eval() returns the table's own value
 // f * |wo.z|. For transmission, radiance flowing from the side of wo to the

@@ -27,7 +27,10 @@ struct PairRef {
     }
 };
 constexpr int kChunk = 256;  // orders in phi_d processed per block
-constexpr int kTrigTable = 2048;  // entries of the per-s trig block (anisotropic tables)
+// Entries of the per-s blocks of anisotropic tables (series_values' trig
+// table, the sampler's row blend): 2K + 1 rows of at least eight orders.
+constexpr int kTrigTable = 4096;
+static_assert((2 * kMaxOrderS + 1) * 8 <= kTrigTable, "eight orders of every row s");
 
 // A query in the table convention with the cosine and sine of phi_i and of
 // phi_d = phi_o - phi_i, taken straight from the direction vectors: no
@@ -861,52 +864,59 @@ private:
         azimuth_rows<S>(pr, np, K, md, z, re, im);
         return nq8;
     }
-    // Whether a row of n coefficients from c may take axpy_padded: its reads
-    // rounded up to eight stay inside the coefficients (all rows but the
-    // table's last).
-    template <typename S>
-    bool pads(const S *c, int n) const noexcept {
-        return coefficient_end<S>() - c >= n + 8;
-    }
-    // The isotropic blend: re += w_p A_p for every pair.
+    // The isotropic blend: re += w_p A_p for every pair. Rows whose reads
+    // rounded up to eight stay inside the coefficients (all but the table's
+    // last) take axpy_padded.
     template <typename S>
     FBSDF_INLINE void azimuth_cosines(const detail::PairRef<T> *pr, int np, T *re) const noexcept {
         alignas(64) float block[kWideBlock];
+        const S *const end = coefficient_end<S>();
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
             const S *c = p.template coeffs<S>();
             if (const float *wide = widened<1, S>(p, block))
                 axpy(re, wide, p.w, p.md);
-            else if (pads(c, p.md))
+            else if (end - c >= p.md + 8)
                 axpy_padded(re, c, p.w, p.md);
             else
                 axpy(re, c, p.w, p.md);
         }
     }
-    // The anisotropic blend, row s of all pairs at a time.
+    // The anisotropic blend: b_s = sum_p w_p A_p[s, .] for all 2K + 1 rows s
+    // in one buffer, pair by pair (a pair's rows are contiguous, its checks
+    // and masked last pack are set up once for all its rows; each b_s gets
+    // its pairs in the same order as one row at a time would), then each b_s
+    // into c_q. In blocks of `chunk` orders so that the buffer stays on the
+    // stack (one block for md <= 224 at K = 4).
     template <typename S>
     void azimuth_rows(const detail::PairRef<T> *pr, int np, int K, int md,
                       const detail::Incident<T> &z, T *re, T *im) const noexcept {
-        using detail::kChunk;
-        alignas(64) T b[kChunk];
-        for (int s = -K; s <= K; ++s) {
-            const int as = s < 0 ? -s : s;
-            const T ca = z.c2[as], sa = s < 0 ? -z.s2[as] : z.s2[as];
-            for (int d0 = 0; d0 < md; d0 += kChunk) {
-                const int len = std::min(kChunk, md - d0);
-                std::fill(b, b + ((len + 7) & ~7), T(0));
-                for (int k = 0; k < np; ++k) {
-                    const detail::PairRef<T> &p = pr[k];
-                    if (as <= p.K && d0 < p.md) {
-                        const S *c = p.template coeffs<S>() + (s + p.K) * p.md + d0;
-                        const int m = std::min(len, p.md - d0);
-                        if (pads(c, m))
-                            axpy_padded(b, c, p.w, m);
-                        else
-                            axpy(b, c, p.w, m);
-                    }
+        alignas(64) T b[detail::kTrigTable];
+        const int nrows = 2 * K + 1;
+        const int chunk = std::max(8, std::min(detail::kChunk, detail::kTrigTable / nrows) & ~7);
+        const S *const end = coefficient_end<S>();
+        for (int d0 = 0; d0 < md; d0 += chunk) {
+            const int len = std::min(chunk, md - d0), len8 = (len + 7) & ~7;
+            std::fill(b, b + nrows * len8, T(0));
+            for (int k = 0; k < np; ++k) {
+                const detail::PairRef<T> &p = pr[k];
+                if (d0 >= p.md)
+                    continue;
+                const int m = std::min(len, p.md - d0), rows = 2 * p.K + 1;
+                const S *c = p.template coeffs<S>() + d0;
+                T *y = b + (K - p.K) * len8;
+                if (end - (c + (rows - 1) * p.md) >= m + 8) {
+                    for (int r = 0; r < rows; ++r)
+                        axpy_padded(y + r * len8, c + r * p.md, p.w, m);
+                } else {
+                    for (int r = 0; r < rows; ++r)
+                        axpy(y + r * len8, c + r * p.md, p.w, m);
                 }
-                add_shifted(b, len, s + d0, ca, sa, re, im);
+            }
+            for (int s = -K; s <= K; ++s) {
+                const int as = s < 0 ? -s : s;
+                add_shifted(b + (s + K) * len8, len, s + d0, z.c2[as],
+                            s < 0 ? -z.s2[as] : z.s2[as], re, im);
             }
         }
     }

@@ -169,6 +169,21 @@ inline LobeTable aniso_reflection_table(int channels = 3, int order = 16) {
     return t;
 }
 
+// Anisotropic with the largest order in phi_s a table may hold (|s| <=
+// kMaxOrderS) on few nodes: (1 + 0.2 cos(kMaxOrderS phi_s)) times a Fejer
+// kernel of order 8 in phi_d, so that the queries' per-s blocks hold
+// 2 kMaxOrderS + 1 rows.
+inline LobeTable max_order_s_table() {
+    LobeTable t;
+    t.nodes = make_nodes(4, true);
+    std::vector<float> x = t.nodes;
+    t.radial = [x](int i, int o) {
+        return node_side(x, i) == node_side(x, o) ? 0.0 : std::fabs(x[i] * x[o]) + 0.1;
+    };
+    t.terms = multiply({{0, 0, 1.0}, {fbsdf::kMaxOrderS, 0, 0.2}}, fejer_terms(8, 1.0 / 8));
+    return t;
+}
+
 // Reflection and transmission (eta = 1.5): a reflected and a refracted ridge,
 // the refracted one weaker, times a Fejer kernel in phi_d.
 inline LobeTable transmissive_table(int channels = 1, int order = 12) {
