@@ -31,6 +31,11 @@ constexpr int kChunk = 256;  // orders in phi_d processed per block
 // table, the sampler's row blend): 2K + 1 rows of at least eight orders.
 constexpr int kTrigTable = 4096;
 static_assert((2 * kMaxOrderS + 1) * 8 <= kTrigTable, "eight orders of every row s");
+// Orders per block when `rows` rows of a block share kTrigTable entries: a
+// multiple of eight, at most kChunk.
+inline int row_block(int rows) noexcept {
+    return std::max(8, std::min(kChunk, kTrigTable / rows) & ~7);
+}
 
 // A query in the table convention with the cosine and sine of phi_i and of
 // phi_d = phi_o - phi_i, taken straight from the direction vectors: no
@@ -554,8 +559,7 @@ private:
         const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
         alignas(64) T tab[detail::kTrigTable];
         alignas(64) float block[kWideBlock];
-        const int chunk = K == 0 ? kChunk
-                                 : std::max(8, std::min(kChunk, detail::kTrigTable / (2 * K + 1)) & ~7);
+        const int chunk = K == 0 ? kChunk : detail::row_block(2 * K + 1);
         for (int d0 = 0; d0 < md; d0 += chunk) {
             const int len = std::min(chunk, md - d0), len8 = (len + 7) & ~7;
             for (int k = 0; k < len8; k += 8) {
@@ -887,13 +891,13 @@ private:
     // and masked last pack are set up once for all its rows; each b_s gets
     // its pairs in the same order as one row at a time would), then each b_s
     // into c_q. In blocks of `chunk` orders so that the buffer stays on the
-    // stack (one block for md <= 224 at K = 4).
+    // stack (one block for md <= 256 at K = 4).
     template <typename S>
     void azimuth_rows(const detail::PairRef<T> *pr, int np, int K, int md,
                       const detail::Incident<T> &z, T *re, T *im) const noexcept {
         alignas(64) T b[detail::kTrigTable];
         const int nrows = 2 * K + 1;
-        const int chunk = std::max(8, std::min(detail::kChunk, detail::kTrigTable / nrows) & ~7);
+        const int chunk = detail::row_block(nrows);
         const S *const end = coefficient_end<S>();
         for (int d0 = 0; d0 < md; d0 += chunk) {
             const int len = std::min(chunk, md - d0), len8 = (len + 7) & ~7;
