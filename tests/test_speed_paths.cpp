@@ -1,11 +1,14 @@
 // The lookups of the query hot path against their plain definitions:
 // Table::segment (bucket grid, two branch-free steps and a fallback scan)
 // must give the segment catmull_rom_weights finds by binary search, also on
-// nodes clustered far closer than any bucket.
+// nodes clustered far closer than any bucket, and the weights from the
+// table's precomputed derivative scales (Table::spline_scales) must be
+// catmull_rom_weights' bit for bit.
 
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
@@ -74,7 +77,7 @@ void check_segments() {
     xs.push_back(std::numeric_limits<T>::quiet_NaN());
     xs.push_back(T(1.5));
     xs.push_back(T(-1.5));
-    int mismatches = 0;
+    int mismatches = 0, weight_mismatches = 0;
     for (T x : xs) {
         const int want = reference_segment(nodes, x), got = t.segment(x);
         if (got != want) {
@@ -84,10 +87,25 @@ void check_segments() {
         }
         int off;
         T w[4];
-        if (want >= 0 && fbsdf::catmull_rom_weights(nodes.data(), int(nodes.size()), x, off, w))
+        if (want >= 0 && fbsdf::catmull_rom_weights(nodes.data(), int(nodes.size()), x, off, w)) {
             CHECK(off + 1 == got);
+            if (got < 0)
+                continue;
+            int off_s;
+            T ws[4];
+            fbsdf::catmull_rom_segment_weights(nodes.data(), int(nodes.size()), got, x,
+                                               t.spline_scales<T>()[got], off_s, ws);
+            if (off_s != off || std::memcmp(w, ws, sizeof w) != 0) {
+                ++weight_mismatches;
+                INFO("x = " << x << ": weights from the scales differ");
+                CHECK(off_s == off);
+                CHECK(ws[0] == w[0]);
+                CHECK(ws[3] == w[3]);
+            }
+        }
     }
     CHECK(mismatches == 0);
+    CHECK(weight_mismatches == 0);
 }
 
 }  // namespace

@@ -379,12 +379,14 @@ private:
     }
 
     // Spline weights of x on the table's nodes (Table::segment finds the
-    // segment without a binary search).
+    // segment without a binary search, Table::spline_scales its scales: no
+    // division).
     bool weights(T x, int &off, T w[4]) const noexcept {
         const int k = t_->segment(x);
         if (k < 0)
             return false;
-        catmull_rom_segment_weights(t_->nodes(), t_->node_count(), k, x, off, w);
+        catmull_rom_segment_weights(t_->nodes(), t_->node_count(), k, x, t_->spline_scales<T>()[k],
+                                    off, w);
         return true;
     }
 

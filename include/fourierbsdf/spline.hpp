@@ -39,16 +39,39 @@ inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w
     return true;
 }
 
-// The weights of catmull_rom_weights once the segment k (the last node <= x,
-// at most n - 2) is known, e.g. from Table::segment.
+// What catmull_rom_segment_weights needs of segment k besides x and the
+// nodes, in T: the reciprocal of its width (0 for the zero-width segment of
+// a doubled node) and the scales of its end derivatives, s0 = (x1 - x0) /
+// (x1 - x_prev) where a node precedes the segment and s1 = (x1 - x0) /
+// (x_next - x0) where one follows it (0 where none does). Table keeps them
+// per segment (Table::spline_scales): a query's weights then take no
+// division.
 template <typename T>
-inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, int &offset,
+struct SegmentScales {
+    T inv_width = 0, s0 = 0, s1 = 0;
+};
+template <typename T>
+inline SegmentScales<T> catmull_rom_scales(const float *nodes, int n, int k) noexcept {
+    const T x0 = T(nodes[k]), x1 = T(nodes[k + 1]), width = x1 - x0;
+    SegmentScales<T> s;
+    s.inv_width = width > T(0) ? T(1) / width : T(0);
+    s.s0 = k > 0 ? width / (x1 - T(nodes[k - 1])) : T(0);
+    s.s1 = k + 2 < n ? width / (T(nodes[k + 2]) - x0) : T(0);
+    return s;
+}
+
+// The weights of catmull_rom_weights once the segment k (the last node <= x,
+// at most n - 2) is known, e.g. from Table::segment, with its scales
+// (catmull_rom_scales).
+template <typename T>
+inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x,
+                                        const SegmentScales<T> &s, int &offset,
                                         T w[4]) noexcept {
-    T x0 = T(nodes[k]), x1 = T(nodes[k + 1]), width = x1 - x0;
-    T t = width > T(0) ? (x - x0) / width : T(0);
-    T t2 = t * t, t3 = t2 * t;
-    T h00 = T(2) * t3 - T(3) * t2 + T(1), h01 = T(-2) * t3 + T(3) * t2;
-    T h10 = t3 - T(2) * t2 + t, h11 = t3 - t2;
+    // t = (x - x0) / width as a product: within 1.5 ulp of the quotient.
+    const T t = (x - T(nodes[k])) * s.inv_width;
+    const T t2 = t * t, t3 = t2 * t;
+    const T h00 = T(2) * t3 - T(3) * t2 + T(1), h01 = T(-2) * t3 + T(3) * t2;
+    const T h10 = t3 - T(2) * t2 + t, h11 = t3 - t2;
     offset = k - 1;
     w[0] = T(0);
     w[1] = h00;
@@ -56,22 +79,26 @@ inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, i
     w[3] = T(0);
     if (k > 0) {
         // d0 = (f1 - f_prev) (x1 - x0) / (x1 - x_prev)
-        T s0 = width / (x1 - T(nodes[k - 1]));
-        w[0] -= h10 * s0;
-        w[2] += h10 * s0;
+        w[0] -= h10 * s.s0;
+        w[2] += h10 * s.s0;
     } else {
         w[1] -= h10;
         w[2] += h10;
     }
     if (k + 2 < n) {
         // d1 = (f_next - f0) (x1 - x0) / (x_next - x0)
-        T s1 = width / (T(nodes[k + 2]) - x0);
-        w[1] -= h11 * s1;
-        w[3] += h11 * s1;
+        w[1] -= h11 * s.s1;
+        w[3] += h11 * s.s1;
     } else {
         w[1] -= h11;
         w[2] += h11;
     }
+}
+
+template <typename T>
+inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, int &offset,
+                                        T w[4]) noexcept {
+    catmull_rom_segment_weights(nodes, n, k, x, catmull_rom_scales<T>(nodes, n, k), offset, w);
 }
 
 // End derivatives of segment k of the spline through values f (scaled to the

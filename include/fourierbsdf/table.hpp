@@ -168,6 +168,14 @@ public:
     // cdf(i, last node)[0] per node i: at node i of an isotropic table, the
     // integral of the marginal over mu_o (rho / 2 pi, section 4).
     const float *row_totals() const noexcept { return row_total_.data(); }
+    // catmull_rom_scales of every segment, in T.
+    template <typename T>
+    const SegmentScales<T> *spline_scales() const noexcept {
+        if constexpr (std::is_same<T, float>::value)
+            return scales_f_.data();
+        else
+            return scales_.data();
+    }
     // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
     template <typename T>
     const T *reciprocals() const noexcept;
@@ -188,7 +196,12 @@ public:
         if (!(x >= T(nd[0]) && x <= T(nd[n_ - 1])))
             return -1;
         const int nb = int(bucket_.size());
-        int b = int((x + T(1)) * T(0.5 * nb)) - 1;
+        T half;
+        if constexpr (std::is_same<T, float>::value)
+            half = bucket_half_f_;
+        else
+            half = T(bucket_half_);
+        int b = int((x + T(1)) * half) - 1;
         b = b < 0 ? 0 : (b >= nb ? nb - 1 : b);
         int k = bucket_[size_t(b)];
         // Buckets are fine enough that two steps nearly always suffice:
@@ -204,10 +217,11 @@ public:
     size_t memory_bytes() const noexcept {
         return d_.nodes.size() * sizeof(float) + pairs_.size() * sizeof(TableData::Pair) +
                rows_.size() * sizeof(RowSlots) + d_.coeff_bytes() + marg_.size() * sizeof(float) +
-               cdf_.size() * sizeof(float) + row_total_.size() * sizeof(float) + recip_.size() * (sizeof(double) + sizeof(float)) +
-               edges_.size() * (sizeof(double) + sizeof(float)) +
-               ring_.memory_bytes() + bucket_.size() * sizeof(uint16_t) +
-               d_.metadata.size();
+               cdf_.size() * sizeof(float) + row_total_.size() * sizeof(float) +
+               recip_.size() * (sizeof(double) + sizeof(float)) +
+               scales_.size() * (sizeof(SegmentScales<double>) + sizeof(SegmentScales<float>)) +
+               edges_.size() * (sizeof(double) + sizeof(float)) + ring_.memory_bytes() +
+               bucket_.size() * sizeof(uint16_t) + d_.metadata.size();
     }
 
 private:
@@ -227,6 +241,10 @@ private:
     std::vector<double> edges_;
     std::vector<float> edges_f_;
     std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
+    double bucket_half_ = 0.0;  // half the bucket count (a power of two: exact in float)
+    float bucket_half_f_ = 0.0f;
+    std::vector<SegmentScales<double>> scales_;  // spline_scales
+    std::vector<SegmentScales<float>> scales_f_;
 
     // The double or the float copy of a table kept in both types.
     template <typename T>
@@ -447,6 +465,15 @@ inline void Table::build_sampling_tables() {
         while (k + 1 < size_t(n_ - 1) && double(d_.nodes[k + 1]) <= edge)
             ++k;
         bucket_[b] = uint16_t(k);
+    }
+    bucket_half_ = 0.5 * double(nb);
+    bucket_half_f_ = float(bucket_half_);
+    const int segs = std::max(0, n_ - 1);
+    scales_.resize(size_t(segs));
+    scales_f_.resize(size_t(segs));
+    for (int k = 0; k < segs; ++k) {
+        scales_[size_t(k)] = catmull_rom_scales<double>(nodes(), n_, k);
+        scales_f_[size_t(k)] = catmull_rom_scales<float>(nodes(), n_, k);
     }
     ring_ = build_ringing_data(*this, max_k_);
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
