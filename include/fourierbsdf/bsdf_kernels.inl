@@ -1008,10 +1008,29 @@ private:
         T f0, f1, d0, d1, width;
         bool proved;
     };
-    Segment zenith_segment(const detail::Incident<T> &z, int k) const noexcept {
+    // The marginal at the last four nodes read, node o in slot o mod 4:
+    // consecutive unproved cells k, k + 1 share three of their four nodes,
+    // and on an anisotropic table each node is a blend of 4 x nm entries
+    // (on an isotropic one, nm = 1, four products: the callers pass no
+    // cache there). The same values as marginal_at, so the same bits.
+    struct NodeValues {
+        int o[4] = {-1, -1, -1, -1};
+        T g[4];
+    };
+    Segment zenith_segment(const detail::Incident<T> &z, int k,
+                           NodeValues *known = nullptr) const noexcept {
         const int n = t_->node_count();
         const float *nodes = t_->nodes();
-        auto g = [&](int o) { return marginal_at(z, o); };
+        auto g = [&](int o) {
+            if (!known)
+                return marginal_at(z, o);
+            const int slot = o & 3;
+            if (known->o[slot] != o) {
+                known->o[slot] = o;
+                known->g[slot] = marginal_at(z, o);
+            }
+            return known->g[slot];
+        };
         Segment s;
         s.width = T(nodes[k + 1]) - T(nodes[k]);
         s.f0 = g(k);
@@ -1028,9 +1047,10 @@ private:
         PositiveCubic<T> pc;
         T pos, corr;
     };
-    UnprovedCell unproved_cell(const detail::Incident<T> &z, int k) const noexcept {
+    UnprovedCell unproved_cell(const detail::Incident<T> &z, int k,
+                               NodeValues *known = nullptr) const noexcept {
         UnprovedCell c;
-        c.s = zenith_segment(z, k);
+        c.s = zenith_segment(z, k, known);
         c.pc = positive_cubic(c.s.f0, c.s.f1, c.s.d0, c.s.d1);
         c.pos = c.pc.total * c.s.width;
         c.corr = c.pos - hermite_segment_integral(c.s.f0, c.s.f1, c.s.d0, c.s.d1, c.s.width);
@@ -1046,6 +1066,7 @@ private:
         const int n = t_->node_count();
         T corr = T(0), dens;
         int start = 0, stop = n - 1;  // the proved stretch [start, stop] holding target
+        NodeValues known, *const cache = z.nm > 1 ? &known : nullptr;
         if (!z.exact) {
             const uint16_t *cell, *last;
             t_->ringing().unproved(z.seg, cell, last);
@@ -1056,7 +1077,7 @@ private:
                     stop = k;  // in the proved stretch [start, k]
                     break;
                 }
-                const UnprovedCell c = unproved_cell(z, k);
+                const UnprovedCell c = unproved_cell(z, k, cache);
                 // (target < pk with k == start: rounding between the two sums.)
                 if (target < pk + c.pos || k + 2 == n) {
                     if (!(c.pos > T(0)))
@@ -1089,7 +1110,7 @@ private:
         }
         if (lo == start)
             p_lo = cdf_at(z, lo);
-        const Segment s = zenith_segment(z, lo);
+        const Segment s = zenith_segment(z, lo, cache);
         seg = lo;
         t = s.width > T(0) ? invert_hermite_integral(s.f0, s.f1, s.d0, s.d1,
                                                      (y - p_lo) / s.width, dens)
@@ -1160,8 +1181,9 @@ private:
         if (!z.exact) {
             const uint16_t *cell, *last;
             t_->ringing().unproved(z.seg, cell, last);
+            NodeValues known, *const cache = z.nm > 1 ? &known : nullptr;
             for (; cell != last; ++cell)
-                z.total += unproved_cell(z, *cell).corr;
+                z.total += unproved_cell(z, *cell, cache).corr;
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {
