@@ -1339,9 +1339,24 @@ private:
     template <typename S>
     T constant_term(const detail::PairRef<T> *pr, int np, const detail::Incident<T> &z) const
         noexcept {
-        // M_j = A[-j, j] (Table's marginal), read from the pair's own rows,
-        // which the series has just brought into the cache; the marginal
-        // table's further entries (j > K or j >= md) are zeros.
+        // M_j = A[-j, j] (Table's marginal; its entries for j > K or j >= md
+        // are zeros).
+        if (z.nm > 1 && z.nm <= 8) {
+            // From the marginal table, the pair's slot (the same floats as
+            // its rows hold): one product of eight lanes per pair, as
+            // blend_rows, instead of nm strided reads of the rows. Lanes from
+            // nm on meet c2 = 0 (Table::kRowPad keeps the last slot's reads
+            // inside).
+            using P = simd::pack8<T>;
+            const P c2 = simd::load8t<T>(z.c2);
+            P acc = simd::zero8<T>();
+            for (int k = 0; k < np; ++k)
+                acc += simd::splat8<T>(pr[k].w) *
+                       (simd::load8<T>(t_->marginal(size_t(pr[k].index))) * c2);
+            return simd::hsum8<T>(acc);
+        }
+        // Otherwise from the pair's own rows, which the series has just
+        // brought into the cache.
         T a0 = T(0);
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
