@@ -171,10 +171,7 @@ public:
     // catmull_rom_scales of every segment, in T.
     template <typename T>
     const SegmentScales<T> *spline_scales() const noexcept {
-        if constexpr (std::is_same<T, float>::value)
-            return scales_f_.data();
-        else
-            return scales_.data();
+        return in_type<T>(scales_, scales_f_);
     }
     // recip[q] = 1/q (recip[0] = 0), zero padded, for the azimuthal CDF.
     template <typename T>
@@ -196,12 +193,7 @@ public:
         if (!(x >= T(nd[0]) && x <= T(nd[n_ - 1])))
             return -1;
         const int nb = int(bucket_.size());
-        T half;
-        if constexpr (std::is_same<T, float>::value)
-            half = bucket_half_f_;
-        else
-            half = T(bucket_half_);
-        int b = int((x + T(1)) * half) - 1;
+        int b = int((x + T(1)) * T(bucket_half_)) - 1;
         b = b < 0 ? 0 : (b >= nb ? nb - 1 : b);
         int k = bucket_[size_t(b)];
         // Buckets are fine enough that two steps nearly always suffice:
@@ -241,14 +233,13 @@ private:
     std::vector<double> edges_;
     std::vector<float> edges_f_;
     std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
-    double bucket_half_ = 0.0;  // half the bucket count (a power of two: exact in float)
-    float bucket_half_f_ = 0.0f;
+    float bucket_half_ = 0.0f;  // half the bucket count (a power of two: exact in float)
     std::vector<SegmentScales<double>> scales_;  // spline_scales
     std::vector<SegmentScales<float>> scales_f_;
 
     // The double or the float copy of a table kept in both types.
-    template <typename T>
-    static const T *in_type(const std::vector<double> &d, const std::vector<float> &f) noexcept {
+    template <typename T, typename D, typename F>
+    static const auto *in_type(const std::vector<D> &d, const std::vector<F> &f) noexcept {
         static_assert(std::is_same<T, double>::value || std::is_same<T, float>::value,
                       "float or double");
         if constexpr (std::is_same<T, double>::value)
@@ -466,8 +457,7 @@ inline void Table::build_sampling_tables() {
             ++k;
         bucket_[b] = uint16_t(k);
     }
-    bucket_half_ = 0.5 * double(nb);
-    bucket_half_f_ = float(bucket_half_);
+    bucket_half_ = float(0.5 * double(nb));
     const int segs = std::max(0, n_ - 1);
     scales_.resize(size_t(segs));
     scales_f_.resize(size_t(segs));
