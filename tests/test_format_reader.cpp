@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -23,8 +24,13 @@ namespace {
 
 using namespace fbsdf_test;
 
+// Prefixed with a hash of the running test case's name: ctest runs test
+// cases in parallel, and two of them writing one file read each other's
+// bytes (or an empty file).
 std::string out_path(const std::string &name) {
-    return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" + name;
+    const std::string test = Catch::getResultCapture().getCurrentTestName();
+    return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" +
+           std::to_string(std::hash<std::string>{}(test)) + "_" + name;
 }
 
 void write_file(const std::string &path, const Bytes &b) {
