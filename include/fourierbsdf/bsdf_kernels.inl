@@ -468,6 +468,27 @@ private:
         const Table::RowSlots *rows = t_->row_slot_data();
         const TableData::Pair *pairs = t_->pair_slot_data();
         int np = 0, kmax = 0, mdmax = 0;
+        if (a0 == 0 && a1 == 4 && b0 == 0 && b1 == 4 && t_->full_cell(oi + 1, oo + 1)) {
+            // Most queries (83 % of rough gold's): the sixteen pairs in the
+            // walk's order, as straight-line code with no branch per pair,
+            // which alone is 3-4 % of eval and pdf. Unlike the walk it keeps
+            // a row whose weight is zero (mu_i at a node): its terms add
+            // zeros, and testing the four weights costs every query more.
+            for (int a = 0; a < 4; ++a) {
+                const Table::RowSlots r = rows[oi + a];
+                const size_t first = size_t(r.base) + size_t(oo - int(r.lo));
+                for (int b = 0; b < 4; ++b) {
+                    const TableData::Pair &p = pairs[first + size_t(b)];
+                    const int k = int(p.ms / 2), m = int(p.md);
+                    out[4 * a + b] = {coeffs + p.offset, k, m, int(first) + b, wi[a] * wo[b]};
+                    kmax = k > kmax ? k : kmax;
+                    mdmax = m > mdmax ? m : mdmax;
+                }
+            }
+            K = kmax;
+            md = mdmax;
+            return 16;
+        }
         for (int a = a0; a < a1; ++a) {
             if (wi[a] == T(0))
                 continue;

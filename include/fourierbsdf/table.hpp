@@ -130,6 +130,12 @@ public:
     const RowSlots *row_slot_data() const noexcept { return rows_.data(); }
     const TableData::Pair *pair_slot_data() const noexcept { return pairs_.data(); }
     const TableData::Pair &pair_at(size_t slot) const noexcept { return pairs_[slot]; }
+    // Whether spline cell (ki, ko), segments ki and ko, has all sixteen
+    // neighbouring pairs (nodes ki - 1 .. ki + 2 by ko - 1 .. ko + 2) stored
+    // and not empty: the queries then take them without a test per pair.
+    bool full_cell(int ki, int ko) const noexcept {
+        return full_[size_t(ki) * size_t(n_ - 1) + size_t(ko)];
+    }
     const TableData::Pair &pair(int i, int o) const noexcept { return pairs_[slot(i, o)]; }
     // Pair p's float coefficients; nullptr for a table held as binary16
     // (f16()), whose values pair_coeffs decodes.
@@ -213,7 +219,7 @@ public:
                recip_.size() * (sizeof(double) + sizeof(float)) +
                scales_.size() * (sizeof(SegmentScales<double>) + sizeof(SegmentScales<float>)) +
                edges_.size() * (sizeof(double) + sizeof(float)) + ring_.memory_bytes() +
-               bucket_.size() * sizeof(uint16_t) + d_.metadata.size();
+               bucket_.size() * sizeof(uint16_t) + full_.bytes() + d_.metadata.size();
     }
 
 private:
@@ -232,6 +238,7 @@ private:
     RingingData ring_;
     std::vector<double> edges_;
     std::vector<float> edges_f_;
+    CellBits full_;                 // full_cell
     std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
     float bucket_half_ = 0.0f;  // half the bucket count (a power of two: exact in float)
     std::vector<SegmentScales<double>> scales_;  // spline_scales
@@ -465,6 +472,18 @@ inline void Table::build_sampling_tables() {
         scales_[size_t(k)] = catmull_rom_scales<double>(nodes(), n_, k);
         scales_f_[size_t(k)] = catmull_rom_scales<float>(nodes(), n_, k);
     }
+    full_.assign(size_t(segs) * size_t(segs));
+    for (int ki = 1; ki + 2 < n_; ++ki)
+        for (int ko = 1; ko + 2 < n_; ++ko) {
+            bool full = true;
+            for (int i = ki - 1; i <= ki + 2 && full; ++i) {
+                const RowSlots &r = rows_[size_t(i)];
+                full = r.lo + 1 <= ko && ko + 2 <= r.hi;
+                for (int o = ko - 1; o <= ko + 2 && full; ++o)
+                    full = pairs_[r.base + size_t(o - r.lo)].ms != 0;
+            }
+            full_.set(size_t(ki) * size_t(segs) + size_t(ko), full);
+        }
     ring_ = build_ringing_data(*this, max_k_);
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
     for (int k = 1; k < ring_.bins; ++k)
