@@ -2,7 +2,9 @@
 # Sanitizer runs of the test suite (issue 6), called by scripts/run-tests.sh:
 #  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
 #     fatal): fbsdf_tests and the fbsdf tool, then fbsdf_tests on the tests
-#     that are fast enough under ASan (FBSDF_ASAN_TESTS, a Catch2 test spec).
+#     that are fast enough under ASan (FBSDF_ASAN_TESTS, a Catch2 test spec),
+#     and the dispatch test: Clang's AVX2 copy of the queries against its
+#     default copy, bit for bit (ctest builds that test with GCC only).
 #  2. ThreadSanitizer: tests/test_threads.cpp alone (many threads querying one
 #     table), compiled directly with -fsanitize=thread.
 # Exits non-zero on any failure or sanitizer report.
@@ -54,7 +56,7 @@ cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
     -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=ON -DFBSDF_TEST_FILES="$test_files" \
     -DFBSDF_BUILD_EXAMPLES=OFF -DFBSDF_BUILD_BENCH=OFF >"$ASAN_DIR/configure.log" 2>&1 ||
     { cat "$ASAN_DIR/configure.log"; exit 1; }
-targets=(fbsdf_tests)
+targets=(fbsdf_tests fbsdf_dispatch_tests)
 if grep -q '^build tools/fbsdf:' "$ASAN_DIR/build.ninja" 2>/dev/null ||
     grep -q 'tools/fbsdf' "$ASAN_DIR/build.ninja" 2>/dev/null; then
     targets+=(fbsdf)
@@ -77,6 +79,21 @@ if [ "$rc" -ne 0 ]; then
     grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$ASAN_DIR/asan-tests.log" >&2 || true
     status=1
 fi
+
+rc=0
+(
+    cd "$ASAN_DIR/tests"
+    ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+        ./fbsdf_dispatch_tests
+) >"$ASAN_DIR/asan-dispatch.log" 2>&1 || rc=$?
+tail -2 "$ASAN_DIR/asan-dispatch.log"
+echo "run-sanitizers: ASan+UBSan fbsdf_dispatch_tests exit $rc (77: no AVX2 copy or CPU)"
+if [ "$rc" -ne 0 ] && [ "$rc" -ne 77 ]; then
+    echo "run-sanitizers: dispatch run FAILED; see $ASAN_DIR/asan-dispatch.log:" >&2
+    grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$ASAN_DIR/asan-dispatch.log" >&2 || true
+    status=1
+fi
+ran=$(date +%s)
 
 # 2. TSan on the threads test alone.
 mkdir -p "$TSAN_DIR/output"

@@ -102,8 +102,15 @@ FBSDF_NO_CONTRACT_END
 #undef FBSDF_KERNELS_ISA
 
 #if FBSDF_DISPATCH_AVX2
+// Every function of the copy compiled for AVX2 and F16C: GCC's target
+// pragma, or Clang's equivalent, the target attribute on each function
+// declared up to the pop.
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2,f16c"))), apply_to = function)
+#else
 #pragma GCC push_options
 #pragma GCC target("avx2,f16c")
+#endif
 #define FBSDF_PACK_BYTES 32
 #define FBSDF_PACK_F16C 1
 #define FBSDF_PACK_AVX2 1
@@ -125,5 +132,9 @@ namespace simd {
 #undef FBSDF_KERNELS_DISPATCH
 #undef FBSDF_KERNELS_F16C_AT_RUN_TIME
 #undef FBSDF_KERNELS_ISA
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
 #pragma GCC pop_options
+#endif
 #endif

@@ -25,13 +25,12 @@
 #define FBSDF_F16C_AT_RUN_TIME 0
 #endif
 
-// GCC builds for x86-64 without AVX2 also hold a copy of the queries
-// compiled for AVX2 (eight-float vectors), chosen at run time
-// (bsdf.hpp). Clang does not define the target's macros under a target
-// pragma, which the copy's width and F16C choices need. -DFBSDF_NO_DISPATCH
-// leaves the copy out.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX2__) && \
-    !defined(FBSDF_NO_DISPATCH)
+// GCC and Clang builds for x86-64 without AVX2 also hold a copy of the
+// queries compiled for AVX2 (eight-float vectors), chosen at run time
+// (bsdf.hpp: GCC's target pragma, Clang's attribute push; neither defines
+// the target's macros there, so bsdf.hpp sets the copy's width and F16C
+// choices itself). -DFBSDF_NO_DISPATCH leaves the copy out.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__AVX2__) && !defined(FBSDF_NO_DISPATCH)
 #define FBSDF_DISPATCH_AVX2 1
 #else
 #define FBSDF_DISPATCH_AVX2 0
