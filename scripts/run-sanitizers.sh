@@ -64,35 +64,28 @@ fi
 cmake --build "$ASAN_DIR" --target "${targets[@]}" -j"$JOBS"
 built=$(date +%s)
 echo "run-sanitizers: ASan+UBSan build took $((built - start)) s (${test_files:-all test files})"
-rc=0
-(
-    cd "$ASAN_DIR/tests"
-    ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1" \
-        UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-        ./fbsdf_tests "$SPEC" --order lex
-) >"$ASAN_DIR/asan-tests.log" 2>&1 || rc=$?
-tail -4 "$ASAN_DIR/asan-tests.log"
-ran=$(date +%s)
-echo "run-sanitizers: ASan+UBSan fbsdf_tests \"$SPEC\" exit $rc in $((ran - built)) s"
-if [ "$rc" -ne 0 ]; then
-    echo "run-sanitizers: ASan+UBSan run FAILED; first report lines of $ASAN_DIR/asan-tests.log:" >&2
-    grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$ASAN_DIR/asan-tests.log" >&2 || true
-    status=1
-fi
-
-rc=0
-(
-    cd "$ASAN_DIR/tests"
-    ASAN_OPTIONS="detect_leaks=1:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-        ./fbsdf_dispatch_tests
-) >"$ASAN_DIR/asan-dispatch.log" 2>&1 || rc=$?
-tail -2 "$ASAN_DIR/asan-dispatch.log"
-echo "run-sanitizers: ASan+UBSan fbsdf_dispatch_tests exit $rc (77: no AVX2 copy or CPU)"
-if [ "$rc" -ne 0 ] && [ "$rc" -ne 77 ]; then
-    echo "run-sanitizers: dispatch run FAILED; see $ASAN_DIR/asan-dispatch.log:" >&2
-    grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$ASAN_DIR/asan-dispatch.log" >&2 || true
-    status=1
-fi
+# asan_run NAME LOG SKIP -- CMD...: CMD in $ASAN_DIR/tests with every ASan and
+# UBSan report fatal; exit code SKIP (0: none) counts as skipped, not failed.
+asan_run() {
+    local name=$1 log=$ASAN_DIR/$2 skip=$3 t0 rc=0
+    shift 4
+    t0=$(date +%s)
+    (
+        cd "$ASAN_DIR/tests"
+        ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1" \
+            UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+            "$@"
+    ) >"$log" 2>&1 || rc=$?
+    tail -4 "$log"
+    echo "run-sanitizers: ASan+UBSan $name exit $rc in $(($(date +%s) - t0)) s"
+    if [ "$rc" -ne 0 ] && { [ "$skip" -eq 0 ] || [ "$rc" -ne "$skip" ]; }; then
+        echo "run-sanitizers: ASan+UBSan $name FAILED; first report lines of $log:" >&2
+        grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$log" >&2 || true
+        status=1
+    fi
+}
+asan_run "fbsdf_tests \"$SPEC\"" asan-tests.log 0 -- ./fbsdf_tests "$SPEC" --order lex
+asan_run "fbsdf_dispatch_tests (77: no AVX2 copy or CPU)" asan-dispatch.log 77 -- ./fbsdf_dispatch_tests
 ran=$(date +%s)
 
 # 2. TSan on the threads test alone.

@@ -158,6 +158,12 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
     REQUIRE(full > 0);
     REQUIRE(partial > 0);
 
+    // Float coefficients and sums: errors scale with the terms' magnitudes,
+    // sum_ab |w_a w_b| R_ab sum |amp| (G = 1.4 Y - ... < 2 Y).
+    double terms = 0;
+    for (const fbsdf_test::Term &t : lt.terms)
+        terms += std::fabs(t.amp);
+    const double two_pi = 2 * 3.141592653589793;
     const float *x = table.nodes();
     std::mt19937_64 rng(11);
     std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -180,17 +186,11 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
         if (!(mu_i > T(0) && mu_o < T(0)) || table.segment(mu_i) != ki ||
             table.segment(mu_o) != ko)
             continue;
-        const double two_pi = 2 * 3.141592653589793;
         const T phi_i = T(two_pi * u(rng)), phi_o = T(two_pi * u(rng));
         int oi = 0, oo = 0;
         T wi[4] = {}, wo[4] = {};
         REQUIRE(fbsdf::catmull_rom_weights(x, n, mu_i, oi, wi));
         REQUIRE(fbsdf::catmull_rom_weights(x, n, mu_o, oo, wo));
-        // Float coefficients and sums: errors scale with the terms'
-        // magnitudes, sum_ab |w_a w_b| R_ab sum |amp| (G = 1.4 Y - ... < 2 Y).
-        double terms = 0;
-        for (const fbsdf_test::Term &t : lt.terms)
-            terms += std::fabs(t.amp);
         double want[3] = {0, 0, 0}, scale = 0, size = 0;
         for (int a = 0; a < 4; ++a)
             for (int b = 0; b < 4; ++b) {

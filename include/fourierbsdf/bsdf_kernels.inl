@@ -468,6 +468,13 @@ private:
         const Table::RowSlots *rows = t_->row_slot_data();
         const TableData::Pair *pairs = t_->pair_slot_data();
         int np = 0, kmax = 0, mdmax = 0;
+        // Pair p of `slot` with weight w as entry `at`.
+        auto put = [&](int at, size_t slot, const TableData::Pair &p, T w) {
+            const int k = int(p.ms / 2), m = int(p.md);
+            out[at] = {coeffs + p.offset, k, m, int(slot), w};
+            kmax = k > kmax ? k : kmax;
+            mdmax = m > mdmax ? m : mdmax;
+        };
         if (a0 == 0 && a1 == 4 && b0 == 0 && b1 == 4 && t_->full_cell(oi + 1, oo + 1)) {
             // Most queries (83 % of rough gold's): the sixteen pairs in the
             // walk's order, as straight-line code with no branch per pair,
@@ -477,38 +484,28 @@ private:
             for (int a = 0; a < 4; ++a) {
                 const Table::RowSlots r = rows[oi + a];
                 const size_t first = size_t(r.base) + size_t(oo - int(r.lo));
-                for (int b = 0; b < 4; ++b) {
-                    const TableData::Pair &p = pairs[first + size_t(b)];
-                    const int k = int(p.ms / 2), m = int(p.md);
-                    out[4 * a + b] = {coeffs + p.offset, k, m, int(first) + b, wi[a] * wo[b]};
-                    kmax = k > kmax ? k : kmax;
-                    mdmax = m > mdmax ? m : mdmax;
-                }
+                for (int b = 0; b < 4; ++b)
+                    put(4 * a + b, first + size_t(b), pairs[first + size_t(b)], wi[a] * wo[b]);
             }
-            K = kmax;
-            md = mdmax;
-            return 16;
-        }
-        for (int a = a0; a < a1; ++a) {
-            if (wi[a] == T(0))
-                continue;
-            // Row oi + a holds slots for o in [lo, hi] (an o outside is an
-            // empty pair): the columns b in [c0, c1).
-            const Table::RowSlots r = rows[oi + a];
-            const int c0 = std::max(b0, int(r.lo) - oo), c1 = std::min(b1, int(r.hi) - oo + 1);
-            const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));
-            for (int b = c0; b < c1; ++b) {
-                // (A zero weight wo[b], at a node, is kept: it adds zeros,
-                // and testing it costs every pair a float compare.)
-                const size_t slot = first + size_t(b - c0);
-                const TableData::Pair &p = pairs[slot];
-                if (p.ms == 0)
+            np = 16;
+        } else {
+            for (int a = a0; a < a1; ++a) {
+                if (wi[a] == T(0))
                     continue;
-                const T w = wi[a] * wo[b];
-                const int k = int(p.ms / 2), m = int(p.md);
-                out[np++] = {coeffs + p.offset, k, m, int(slot), w};
-                kmax = k > kmax ? k : kmax;
-                mdmax = m > mdmax ? m : mdmax;
+                // Row oi + a holds slots for o in [lo, hi] (an o outside is
+                // an empty pair): the columns b in [c0, c1).
+                const Table::RowSlots r = rows[oi + a];
+                const int c0 = std::max(b0, int(r.lo) - oo),
+                          c1 = std::min(b1, int(r.hi) - oo + 1);
+                const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));
+                for (int b = c0; b < c1; ++b) {
+                    // (A zero weight wo[b], at a node, is kept: it adds
+                    // zeros, and testing it costs every pair a float compare.)
+                    const size_t slot = first + size_t(b - c0);
+                    const TableData::Pair &p = pairs[slot];
+                    if (p.ms != 0)
+                        put(np++, slot, p, wi[a] * wo[b]);
+                }
             }
         }
         K = kmax;
