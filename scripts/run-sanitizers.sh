@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # Sanitizer runs of the test suite (issue 6), called by scripts/run-tests.sh:
 #  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
-#     fatal): fbsdf_tests and the fbsdf tool, then fbsdf_tests on the tests
-#     that are fast enough under ASan (FBSDF_ASAN_TESTS, a Catch2 test spec),
-#     and the dispatch test: Clang's AVX2 copy of the queries against its
-#     default copy, bit for bit (ctest builds that test with GCC only).
+#     fatal): fbsdf_tests on the tests that are fast enough under ASan
+#     (FBSDF_ASAN_TESTS: Catch2 test specs, each run as its own process, the
+#     processes side by side), and the dispatch test: Clang's AVX2 copy of
+#     the queries against its default copy, bit for bit (ctest builds that
+#     test with GCC only).
 #  2. ThreadSanitizer: tests/test_threads.cpp alone (many threads querying one
 #     table), compiled directly with -fsanitize=thread.
 # Exits non-zero on any failure or sanitizer report.
 #   FBSDF_ASAN_DIR      build folder of step 1 (default build-asan)
 #   FBSDF_TSAN_DIR      build folder of step 2 (default build-tsan)
-#   FBSDF_ASAN_TESTS    Catch2 test spec of what step 1 runs (default below)
+#   FBSDF_ASAN_TESTS    what step 1 runs: Catch2 test specs separated by '|',
+#                       each one process (default below)
 #   FBSDF_JOBS          build jobs (default 2)
 set -euo pipefail
 
@@ -20,7 +22,8 @@ ASAN_DIR="${FBSDF_ASAN_DIR:-build-asan}"
 TSAN_DIR="${FBSDF_TSAN_DIR:-build-tsan}"
 # Fast tests that exercise the readers and the numerics; the chi-square and
 # big-table tests run unsanitized under ctest (ASan makes them minutes long).
-SPEC="${FBSDF_ASAN_TESTS:-[hostile],[hard]~[chi2]~[big],[solver],[spline],[fourier],[eval],[threads],[format]~[shared],[robust],[f16]}"
+# Two processes of about 32 s each (one was 78 s).
+SPEC="${FBSDF_ASAN_TESTS:-[robust],[threads]|[hostile],[hard]~[chi2]~[big],[solver],[spline],[fourier],[eval],[format]~[shared],[f16]}"
 JOBS="${FBSDF_JOBS:-2}"
 CLANG="${FBSDF_CLANG:-clang++}"
 
@@ -41,7 +44,7 @@ while IFS= read -r term; do
             files+=("$(basename "$f")")
         fi
     done
-done < <(printf '%s\n' "$SPEC" | tr ',' '\n')
+done < <(printf '%s\n' "$SPEC" | tr ',|' '\n\n')
 test_files=$(printf '%s\n' "${files[@]+"${files[@]}"}" | sort -u | paste -sd';' -)
 
 status=0
@@ -53,19 +56,17 @@ cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
     -DCMAKE_CXX_COMPILER="$CLANG" \
     -DFBSDF_SANITIZERS="address,undefined" \
     -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all -g1" \
-    -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=ON -DFBSDF_TEST_FILES="$test_files" \
+    -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=OFF -DFBSDF_TEST_FILES="$test_files" \
     -DFBSDF_BUILD_EXAMPLES=OFF -DFBSDF_BUILD_BENCH=OFF >"$ASAN_DIR/configure.log" 2>&1 ||
     { cat "$ASAN_DIR/configure.log"; exit 1; }
-targets=(fbsdf_tests fbsdf_dispatch_tests)
-if grep -q '^build tools/fbsdf:' "$ASAN_DIR/build.ninja" 2>/dev/null ||
-    grep -q 'tools/fbsdf' "$ASAN_DIR/build.ninja" 2>/dev/null; then
-    targets+=(fbsdf)
-fi
-cmake --build "$ASAN_DIR" --target "${targets[@]}" -j"$JOBS"
+# (The fbsdf tool is not built: none of these tests runs it; test_tool.cpp
+# runs under ctest.)
+cmake --build "$ASAN_DIR" --target fbsdf_tests fbsdf_dispatch_tests -j"$JOBS"
 built=$(date +%s)
 echo "run-sanitizers: ASan+UBSan build took $((built - start)) s (${test_files:-all test files})"
 # asan_run NAME LOG SKIP -- CMD...: CMD in $ASAN_DIR/tests with every ASan and
 # UBSan report fatal; exit code SKIP (0: none) counts as skipped, not failed.
+# Returns 1 on failure.
 asan_run() {
     local name=$1 log=$ASAN_DIR/$2 skip=$3 t0 rc=0
     shift 4
@@ -81,11 +82,23 @@ asan_run() {
     if [ "$rc" -ne 0 ] && { [ "$skip" -eq 0 ] || [ "$rc" -ne "$skip" ]; }; then
         echo "run-sanitizers: ASan+UBSan $name FAILED; first report lines of $log:" >&2
         grep -n -m5 -A30 -E 'ERROR: AddressSanitizer|runtime error|FAILED' "$log" >&2 || true
-        status=1
+        return 1
     fi
 }
-asan_run "fbsdf_tests \"$SPEC\"" asan-tests.log 0 -- ./fbsdf_tests "$SPEC" --order lex
-asan_run "fbsdf_dispatch_tests (77: no AVX2 copy or CPU)" asan-dispatch.log 77 -- ./fbsdf_dispatch_tests
+# One process per '|'-separated spec, side by side (a spec that matches no
+# test fails: --warn NoTests).
+IFS='|' read -r -a shards <<<"$SPEC"
+pids=()
+for i in "${!shards[@]}"; do
+    asan_run "fbsdf_tests \"${shards[$i]}\"" "asan-tests-$i.log" 0 -- \
+        ./fbsdf_tests "${shards[$i]}" --order lex --warn NoTests &
+    pids+=($!)
+done
+for pid in "${pids[@]}"; do
+    wait "$pid" || status=1
+done
+asan_run "fbsdf_dispatch_tests (77: no AVX2 copy or CPU)" asan-dispatch.log 77 -- \
+    ./fbsdf_dispatch_tests || status=1
 ran=$(date +%s)
 
 # 2. TSan on the threads test alone.

@@ -550,11 +550,13 @@ TEST_CASE("loading a file allocates at most about 1.5 times its size", "[hostile
         int n_half, channels, K, md;
         bool sparse;
     };
+    // (The anisotropic table of many orders has 24 nodes: with 58, a 63 MB
+    // file, its build and each load took 15 s, most of this test's time.)
     const Case cases[] = {
         {"iso RGB 58 nodes x 170 orders", 29, 3, 0, 170, false},
         {"iso Y 114 nodes x 92, sparse", 57, 1, 0, 92, true},
         {"iso Y 200 nodes x 4 orders", 100, 1, 0, 4, false},
-        {"aniso RGB 58 nodes, 9 x 172", 29, 3, 4, 172, false},
+        {"aniso RGB 24 nodes, 9 x 172", 12, 3, 4, 172, false},
         {"aniso Y 100 nodes, 5 x 2, sparse", 50, 1, 2, 2, true},
     };
     for (const Case &c : cases) {
@@ -866,12 +868,13 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
         bool sparse;
         fbsdf::Precision prec;
     };
+    // (24 nodes for the anisotropic table: see the SCATFUN test above.)
     const Case cases[] = {
         {"fbsdf iso RGB 58 x 170 f32", 29, 3, 0, 170, false, fbsdf::Precision::f32},
         {"fbsdf iso RGB 58 x 170 f16", 29, 3, 0, 170, false, fbsdf::Precision::f16},
         {"fbsdf iso Y 114 x 92 sparse f32", 57, 1, 0, 92, true, fbsdf::Precision::f32},
         {"fbsdf iso Y 114 x 92 sparse f16", 57, 1, 0, 92, true, fbsdf::Precision::f16},
-        {"fbsdf aniso RGB 58, 9 x 172 f16", 29, 3, 4, 172, false, fbsdf::Precision::f16},
+        {"fbsdf aniso RGB 24, 9 x 172 f16", 12, 3, 4, 172, false, fbsdf::Precision::f16},
         {"fbsdf iso Y 200 x 4 f16", 100, 1, 0, 4, false, fbsdf::Precision::f16},
         {"fbsdf aniso Y 100, 5 x 2 sparse f16", 50, 1, 2, 2, true, fbsdf::Precision::f16},
     };
