@@ -59,16 +59,19 @@ target_compile_features(fourierbsdf INTERFACE cxx_std_17)
 
 # ---------------------------------------------------------------------------
 # Warnings (and optional sanitizers) for the project's own executables.
-# Not installed, not exported: link it PRIVATE.
-add_library(fbsdf_warnings INTERFACE)
-target_compile_options(fbsdf_warnings INTERFACE
+# Not installed, not exported: link it PRIVATE. fbsdf_warning_flags is the
+# warnings alone (for code built without the sanitizers: Catch2's main).
+add_library(fbsdf_warning_flags INTERFACE)
+target_compile_options(fbsdf_warning_flags INTERFACE
     $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra -Wpedantic>
     $<$<CXX_COMPILER_ID:MSVC>:/W4>)
 if(FBSDF_WERROR)
-    target_compile_options(fbsdf_warnings INTERFACE
+    target_compile_options(fbsdf_warning_flags INTERFACE
         $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Werror>
         $<$<CXX_COMPILER_ID:MSVC>:/WX>)
 endif()
+add_library(fbsdf_warnings INTERFACE)
+target_link_libraries(fbsdf_warnings INTERFACE fbsdf_warning_flags)
 if(FBSDF_SANITIZERS)
     string(REPLACE ";" "," _fbsdf_san "${FBSDF_SANITIZERS}")
     target_compile_options(fbsdf_warnings INTERFACE

@@ -22,7 +22,7 @@ ASAN_DIR="${FBSDF_ASAN_DIR:-build-asan}"
 TSAN_DIR="${FBSDF_TSAN_DIR:-build-tsan}"
 # Fast tests that exercise the readers and the numerics; the chi-square and
 # big-table tests run unsanitized under ctest (ASan makes them minutes long).
-# Two processes of about 32 s each (one was 78 s).
+# Two processes side by side, 38 s and 48 s here (one took 78 s).
 SPEC="${FBSDF_ASAN_TESTS:-[robust],[threads]|[hostile],[hard]~[chi2]~[big],[solver],[spline],[fourier],[eval],[format]~[shared],[f16]}"
 JOBS="${FBSDF_JOBS:-2}"
 CLANG="${FBSDF_CLANG:-clang++}"

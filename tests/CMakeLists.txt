@@ -33,14 +33,8 @@ endif()
 # (17 s with GCC, 33 s with Clang under ASan + UBSan; 12 s and 13 s now).
 # Sanitized executables link it as they link other uninstrumented code.
 add_library(fbsdf_catch_main OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
-target_link_libraries(fbsdf_catch_main PRIVATE Catch2::Catch2)
-target_compile_options(fbsdf_catch_main PRIVATE
-    $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-O1 -Wall -Wextra -Wpedantic>
-    $<$<CXX_COMPILER_ID:MSVC>:/W4>)
-if(FBSDF_WERROR)
-    target_compile_options(fbsdf_catch_main PRIVATE
-        $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Werror> $<$<CXX_COMPILER_ID:MSVC>:/WX>)
-endif()
+target_link_libraries(fbsdf_catch_main PRIVATE fbsdf_warning_flags Catch2::Catch2)
+target_compile_options(fbsdf_catch_main PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-O1>)
 target_compile_features(fbsdf_catch_main PRIVATE cxx_std_17)
 
 add_executable(fbsdf_tests ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${FBSDF_TEST_SOURCES}
