@@ -10,6 +10,12 @@ target_compile_features(fbsdf_bench PRIVATE cxx_std_17)
 get_filename_component(_fbsdf_bench_data "${fourierbsdf_SOURCE_DIR}/../shared/data" ABSOLUTE)
 target_compile_definitions(fbsdf_bench PRIVATE FBSDF_BENCH_DEFAULT_DATA="${_fbsdf_bench_data}")
 
+# The grid sampler against the Fourier density: variance and time per sample.
+add_executable(fbsdf_grid ${CMAKE_CURRENT_SOURCE_DIR}/fbsdf_grid.cpp)
+target_include_directories(fbsdf_grid PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fbsdf_grid PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings)
+target_compile_features(fbsdf_grid PRIVATE cxx_std_17)
+
 # Two copies of the library timed side by side (scripts/bench-ab.sh builds
 # it from two revisions); built here from this tree twice, a/a.
 foreach(_copy a b)

@@ -47,6 +47,7 @@ struct Options {
     std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
+    bool grid = false;  // also time BSDF(table, SamplingGrid(table)): impl "grid"
     bool widen_f16 = false;  // f16 .fbsdf files widened to float at load (LoadOptions)
     bool default_isa = false;  // --isa default: not the AVX2 copy of the queries
     bool selftest = false;
@@ -105,6 +106,9 @@ std::string table_label(const std::string &path) {
                  "                       branches learnt)\n"
                  "  --calls LIST         eval,pdf,eval_pdf,sample (default all)\n"
                  "  --no-plain           skip the plain reference\n"
+                 "  --grid               also time the library with a SamplingGrid (the grid\n"
+                 "                       sampler of docs/sampling.md): BENCH lines with impl\n"
+                 "                       grid, after the library's\n"
                  "  --widen-f16          hold f16 .fbsdf coefficients as float (default: as\n"
                  "                       binary16, as Table::load does)\n"
                  "  --isa auto|default   auto (default): the queries' AVX2 copy where the build\n"
@@ -148,6 +152,8 @@ Options parse(int argc, char **argv) {
             o.budget.run_seconds = args.number(i);
         else if (a == "--seed")
             o.seed = count(i);
+        else if (a == "--grid")
+            o.grid = true;
         else if (a == "--no-plain")
             o.plain = false;
         else if (a == "--widen-f16")
@@ -505,6 +511,12 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
                 const Options &o, std::vector<Row> &rows) {
     double worst = 0.0;
     fbsdf::BSDF<T> lib(t);
+    const fbsdf::SamplingGrid grid = o.grid ? fbsdf::SamplingGrid(t) : fbsdf::SamplingGrid();
+    const fbsdf::BSDF<T> libg(t, grid);
+    if (o.grid)
+        std::printf("  grid sampler: %s, %zu bytes\n",
+                    grid.empty() ? "empty (anisotropic table: the Fourier density)" : "built",
+                    grid.memory_bytes());
     bench::PlainBSDF<T> plain(t);
     const bench::Budget whole;  // the plain reference always runs all its queries
     const int plain_runs = o.plain_runs > 0 ? o.plain_runs : o.runs;
@@ -539,6 +551,21 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
                 }
             }
             print_line(o, call, line);
+            if (o.grid) {
+                std::string gl = "  " + call + std::string(call.size() < 9 ? 9 - call.size() : 0, ' ') +
+                                 " | grid   ";
+                for (int th : o.threads) {
+                    Row r{label, call, type, bench::stream_name(stream), "grid", th, 0, 0, 0, 0,
+                          bytes.lib, 0};
+                    r.take(bench::measure(q.size(), th, o.runs, o.budget, [&](size_t lo, size_t hi) {
+                        return library_call(libg, call, q, lo, hi);
+                    }));
+                    rows.push_back(r);
+                    print_bench(r);
+                    gl += " | " + cells(r);
+                }
+                std::printf("%s\n", gl.c_str());
+            }
         }
     }
     return worst;

@@ -42,6 +42,7 @@
 #include "directions.hpp"
 #include "fourier.hpp"
 #include "sampling.hpp"
+#include "sampling_grid.hpp"
 #include "simd.hpp"
 #include "spline.hpp"
 #include "table.hpp"

@@ -108,7 +108,13 @@ struct Floor {
 template <typename T>
 class BSDF {
 public:
-    explicit BSDF(const Table &table) noexcept : t_(&table) {
+    explicit BSDF(const Table &table) noexcept : BSDF(table, nullptr) {}
+    // With a sampling grid built from the same table (sampling_grid.hpp):
+    // sample() and pdf() use the grid's density; an empty grid or nullptr
+    // keeps the Fourier density. Both objects must outlive the BSDF.
+    BSDF(const Table &table, const SamplingGrid &grid) noexcept : BSDF(table, &grid) {}
+    BSDF(const Table &table, const SamplingGrid *grid) noexcept
+        : t_(&table), g_(grid && !grid->empty() ? grid : nullptr) {
 #if FBSDF_KERNELS_DISPATCH
         avx2_ = simd::avx2_available();
 #endif
@@ -131,7 +137,7 @@ public:
     Spectrum<T> eval(const V &wi, const V &wo) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
         if (avx2_)
-            return avx2::BSDF<T>(*t_).eval(wi, wo);
+            return avx2::BSDF<T>(*t_, g_).eval(wi, wo);
 #endif
         return eval_frame(frame(wi, wo));
     }
@@ -139,7 +145,7 @@ public:
     T pdf(const V &wi, const V &wo) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
         if (avx2_)
-            return avx2::BSDF<T>(*t_).pdf(wi, wo);
+            return avx2::BSDF<T>(*t_, g_).pdf(wi, wo);
 #endif
         return pdf_frame(frame(wi, wo));
     }
@@ -147,7 +153,7 @@ public:
     EvalPdf<T> eval_pdf(const V &wi, const V &wo) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
         if (avx2_)
-            return avx2::BSDF<T>(*t_).eval_pdf(wi, wo);
+            return avx2::BSDF<T>(*t_, g_).eval_pdf(wi, wo);
 #endif
         return eval_pdf_frame(frame(wi, wo));
     }
@@ -183,21 +189,21 @@ public:
     Spectrum<T> eval_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
         if (avx2_)
-            return avx2::BSDF<T>(*t_).eval_table(mu_i, phi_i, mu_o, phi_o);
+            return avx2::BSDF<T>(*t_, g_).eval_table(mu_i, phi_i, mu_o, phi_o);
 #endif
         return eval_frame(angle_frame(mu_i, phi_i, mu_o, phi_o));
     }
     T pdf_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
         if (avx2_)
-            return avx2::BSDF<T>(*t_).pdf_table(mu_i, phi_i, mu_o, phi_o);
+            return avx2::BSDF<T>(*t_, g_).pdf_table(mu_i, phi_i, mu_o, phi_o);
 #endif
         return pdf_frame(angle_frame(mu_i, phi_i, mu_o, phi_o));
     }
     EvalPdf<T> eval_pdf_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
         if (avx2_)
-            return avx2::BSDF<T>(*t_).eval_pdf_table(mu_i, phi_i, mu_o, phi_o);
+            return avx2::BSDF<T>(*t_, g_).eval_pdf_table(mu_i, phi_i, mu_o, phi_o);
 #endif
         return eval_pdf_frame(angle_frame(mu_i, phi_i, mu_o, phi_o));
     }
@@ -334,6 +340,8 @@ private:
         return to_rgb(raw);
     }
     T pdf_frame(const detail::Frame<T> &f) const noexcept {
+        if (g_)
+            return f.valid ? grid_pdf(f) : T(0);
         detail::PairRef<T> pr[16];
         int K, md, si, so;
         detail::Incident<T> z;
@@ -349,6 +357,12 @@ private:
     // `known`: the incident data of the same wi, already computed (sample()).
     EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f,
                               const detail::Incident<T> *known = nullptr) const noexcept {
+        if (g_) {
+            EvalPdf<T> r;
+            r.value = eval_frame(f);
+            r.pdf = f.valid ? grid_pdf(f) : T(0);
+            return r;
+        }
         detail::PairRef<T> pr[16];
         int K, md, si, so;
         detail::Incident<T> z;
@@ -1428,7 +1442,70 @@ private:
         return finite_or_zero((T(1) - z.eps) * main + z.eps * T(1.0 / (4.0 * kPi)));
     }
 
+    // The grid sampler (sampling_grid.hpp, docs/sampling.md "The grid
+    // sampler"): the mixture weights of incident nodes k and k + 1 on mu_i's
+    // segment, linear in mu_i, zero for a node without density; false where
+    // neither has one.
+    bool grid_nodes(T mu_i, int &k, double &a0, double &a1) const noexcept {
+        k = t_->segment(mu_i);
+        if (k < 0)
+            return false;
+        const float *nd = t_->nodes();
+        const double w = double(nd[k + 1]) - double(nd[k]);
+        const double tt = w > 0 ? std::min(1.0, std::max(0.0, (double(mu_i) - nd[k]) / w)) : 0.0;
+        a0 = g_->node_ok(k) ? 1.0 - tt : 0.0;
+        a1 = g_->node_ok(k + 1) ? tt : 0.0;
+        const double s = a0 + a1;
+        if (!(s > 0))
+            return false;
+        a0 /= s;
+        a1 /= s;
+        return true;
+    }
+    // Node i's density per unit solid angle in mu_o bin jb, azimuth phi in
+    // [0, pi]: bin masses as differences of the cumulative floats (exact in
+    // double, and the sampler picks a bin with exactly that probability)
+    // over the bin's solid angle (w / S) (2 pi / B).
+    double grid_node_pdf(int i, int jb, double phi) const noexcept {
+        const int lb = g_->phi_bits(i, jb);
+        if (!lb)
+            return 0.0;
+        const int B = 1 << lb;
+        const int b = std::min(B - 1, std::max(0, int(phi * (B / kPi))));
+        const float *m = g_->marginal(i), *c = g_->phi_cdf(i, jb);
+        const double pm = double(m[jb + 1]) - double(m[jb]);
+        const double pb = double(c[b]) - (b ? double(c[b - 1]) : 0.0);
+        return pm * pb * g_->inv_bin_width(jb) * (B / kTwoPi);
+    }
+    int grid_bin(T mu_o) const noexcept {
+        const int j = t_->segment(mu_o);
+        if (j < 0)
+            return -1;
+        const int S = g_->mu_bins();
+        const double u = (double(mu_o) - double(t_->nodes()[j])) * g_->inv_bin_width(j * S);
+        return j * S + std::min(S - 1, std::max(0, int(u)));
+    }
+    T grid_pdf(const detail::Frame<T> &f) const noexcept {
+        int k, jb = grid_bin(f.mu_o);
+        double a0, a1;
+        if (jb < 0 || !grid_nodes(f.mu_i, k, a0, a1))
+            return T(0);
+        // phi_d folded onto [0, pi] (the density is even in phi_d).
+        const double phi = std::atan2(std::fabs(double(f.sd)), double(f.cd));
+        double p = 0.0;
+        if (a0 > 0)
+            p += a0 * grid_node_pdf(k, jb, phi);
+        if (a1 > 0)
+            p += a1 * grid_node_pdf(k + 1, jb, phi);
+        const double eps = g_->defensive();
+        return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
+    }
+    template <typename V>
+    BSDFSample<T, V> grid_sample(const V &wi, double z, double cz, double sz, T u1,
+                                 T u2) const noexcept;
+
     const Table *t_;
+    const SamplingGrid *g_ = nullptr;  // non-empty, or nullptr
 #if FBSDF_KERNELS_DISPATCH
     bool avx2_ = false;  // the CPU runs the AVX2 copy
 #endif
@@ -1439,7 +1516,7 @@ template <typename V>
 BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
 #if FBSDF_KERNELS_DISPATCH
     if (avx2_)
-        return avx2::BSDF<T>(*t_).sample(wi, u1, u2);
+        return avx2::BSDF<T>(*t_, g_).sample(wi, u1, u2);
 #endif
     BSDFSample<T, V> r;
     double z, cz, sz;
@@ -1455,14 +1532,16 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
-    if (!incident(f.mu_i, f.ci, f.si, zi))
+    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi))
         return r;
 
-    // Defensive lobe (only on incident segments whose marginal may ring):
-    // uniform over the sphere, its density counted in pdf().
-    if (zi.eps > T(0)) {
-        if (u1 < zi.eps) {
-            const T v = u1 / zi.eps;
+    // Defensive lobe (the grid sampler's, or on incident segments whose
+    // marginal may ring): uniform over the sphere, its density counted in
+    // pdf().
+    const T eps = g_ ? T(g_->defensive()) : zi.eps;
+    if (eps > T(0)) {
+        if (u1 < eps) {
+            const T v = u1 / eps;
             const T zo = T(1) - T(2) * v, so = std::sqrt(std::fmax(T(0), T(1) - zo * zo));
             const T ph = T(kTwoPi) * u2;
             V wo;
@@ -1483,8 +1562,10 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
             r.reflection = (zo > T(0) && z > T(0)) || (zo < T(0) && z < T(0));
             return r;
         }
-        u1 = std::fmin((u1 - zi.eps) / (T(1) - zi.eps), one_minus);
+        u1 = std::fmin((u1 - eps) / (T(1) - eps), one_minus);
     }
+    if (g_)
+        return grid_sample(wi, z, cz, sz, u1, u2);
 
     // Zenith: invert the CDF of max(0, g) along mu_o.
     const int n = t_->node_count();
@@ -1605,5 +1686,78 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     r.valid = true;
     // Signs, not the product: it underflows for a denormal wi.z.
     r.reflection = (f.mu_i > T(0) && f.mu_o < T(0)) || (f.mu_i < T(0) && f.mu_o > T(0));
+    return r;
+}
+
+// The grid sampler's main part (sample() has taken its defensive lobe and
+// rescaled u1): an incident node by the mixture weights, then the node's
+// mu_o bin, its phi_d bin and a uniform point of the bin (uniform in mu_o
+// and phi_d is uniform in solid angle), mirrored to (pi, 2 pi) by half of
+// u2. The returned direction's value and density come from eval() and
+// pdf() at the direction as returned, as in sample().
+template <typename T>
+template <typename V>
+BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double sz, T u1,
+                                      T u2) const noexcept {
+    BSDFSample<T, V> r;
+    int k;
+    double a0, a1;
+    const T mu_i = T(detail::clamp1(z));
+    if (!grid_nodes(mu_i, k, a0, a1))
+        return r;
+    const double one_minus = 1.0 - 0x1p-53;
+    const auto below = [](double v, float e) { return v < double(e); };
+    double u = double(u1);
+    int i = k;
+    if (u < a0) {
+        u /= a0;
+    } else {
+        i = k + 1;
+        u = (u - a0) / a1;
+    }
+    u = std::min(std::max(u, 0.0), one_minus);
+    const int nb = g_->outgoing_bins();
+    const float *m = g_->marginal(i);
+    const int jb = std::min(nb - 1, std::max(0, int(std::upper_bound(m, m + nb + 1, u, below) -
+                                                    m) - 1));
+    const int lb = g_->phi_bits(i, jb);
+    const double inv_w = g_->inv_bin_width(jb);
+    if (!lb || !(inv_w > 0))
+        return r;
+    const double m0 = double(m[jb]), m1 = double(m[jb + 1]);
+    const double fr = m1 > m0 ? std::min(1.0, std::max(0.0, (u - m0) / (m1 - m0))) : 0.5;
+    const double mu_o = detail::clamp1(g_->bin_lower(jb) + fr / inv_w);
+
+    const int B = 1 << lb;
+    const float *c = g_->phi_cdf(i, jb);
+    const bool mirror = u2 >= T(0.5);
+    const double v = std::min(mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2), one_minus);
+    const int b = std::min(B - 1, int(std::upper_bound(c, c + B, v, below) - c));
+    const double c0 = b ? double(c[b - 1]) : 0.0, c1 = double(c[b]);
+    const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
+    const double phi = (double(b) + fr2) * (kPi / B);
+    const double cph = std::cos(phi), sph = mirror ? -std::sin(phi) : std::sin(phi);
+
+    // wo is minus the table's outgoing direction, phi_o = phi_i + phi_d (as
+    // in sample()).
+    const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
+    const double sin_o = std::sqrt(std::fmax(0.0, 1.0 - mu_o * mu_o));
+    r.wo.x = -sin_o * co;
+    r.wo.y = -sin_o * so_;
+    r.wo.z = -mu_o;
+    double zv, cv, sv, zw, cw, sw;
+    if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
+        return BSDFSample<T, V>();
+    const EvalPdf<T> ep = eval_pdf_frame(direction_frame(zv, cv, sv, zw, cw, sw));
+    if (!(ep.pdf > T(0)))
+        return BSDFSample<T, V>();
+    r.pdf = ep.pdf;
+    for (int ch = 0; ch < 3; ++ch) {
+        r.weight.v[ch] = ep.value.v[ch] / ep.pdf;
+        if (!std::isfinite(r.weight.v[ch]))
+            return BSDFSample<T, V>();
+    }
+    r.valid = true;
+    r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
     return r;
 }

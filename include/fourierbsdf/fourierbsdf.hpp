@@ -7,6 +7,7 @@
 #include "spline.hpp"
 #include "fourier.hpp"
 #include "sampling.hpp"
+#include "sampling_grid.hpp"
 #include "directions.hpp"
 #include "table.hpp"
 #include "scatfun.hpp"

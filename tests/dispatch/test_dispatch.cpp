@@ -49,13 +49,14 @@ std::vector<Dir> directions(std::mt19937_64 &rng, int count) {
 
 // Every query of b (AVX2 copy) and a (default copy) on the same inputs;
 // returns how many had a positive pdf.
+// With `grid`, both use that sampling grid (the grid sampler).
 template <typename T>
-int compare(const fbsdf::Table &table, unsigned seed) {
+int compare(const fbsdf::Table &table, unsigned seed, const fbsdf::SamplingGrid *grid = nullptr) {
     bool &avx2 = fbsdf::simd::avx2_available();
     avx2 = true;
-    const fbsdf::BSDF<T> b(table);
+    const fbsdf::BSDF<T> b(table, grid);
     avx2 = false;
-    const fbsdf::BSDF<T> a(table);
+    const fbsdf::BSDF<T> a(table, grid);
     avx2 = true;
     REQUIRE(std::string(b.isa()) == "avx2");
     REQUIRE(std::string(a.isa()) == "default");
@@ -156,6 +157,12 @@ TEST_CASE("the AVX2 copy of the queries gives the default copy's results bit for
         INFO("table " << k);
         CHECK(compare<float>(tables[k], 10 + unsigned(k)) > 100);
         CHECK(compare<double>(tables[k], 30 + unsigned(k)) > 100);
+        const fbsdf::SamplingGrid grid(tables[k]);
+        if (!grid.empty()) {
+            INFO("with a sampling grid");
+            CHECK(compare<float>(tables[k], 50 + unsigned(k), &grid) > 100);
+            CHECK(compare<double>(tables[k], 70 + unsigned(k), &grid) > 100);
+        }
     }
 }
 

@@ -145,28 +145,14 @@ double pdf_integral(const fbsdf::BSDF<T> &bsdf, const V &wi) {
     return sum;
 }
 
-template <typename T, typename V>
-Chi2Result chi2_test(const fbsdf::BSDF<T> &bsdf, const V &wi, long samples, uint64_t seed,
-                     int nt = 10, int np = 20, int sub = 2) {
-    Chi2Result r;
-    r.samples = samples;
-    std::vector<double> expected = integrate_pdf_cells(bsdf, wi, nt, np, sub);
-    std::vector<double> observed(expected.size(), 0.0);
-    std::mt19937_64 rng(seed);
-    for (long k = 0; k < samples; ++k) {
-        T u1 = uniform01<T>(rng), u2 = uniform01<T>(rng);
-        auto s = bsdf.sample(wi, u1, u2);
-        if (!s.valid)
-            continue;
-        ++r.valid;
-        double mu = std::min(1.0, std::max(-1.0, double(s.wo.z)));
-        double ph = std::atan2(double(s.wo.y), double(s.wo.x));
-        if (ph < 0)
-            ph += 2 * kPi;
-        int a = std::min(nt - 1, int((mu + 1) / 2 * nt));
-        int b = std::min(np - 1, int(ph / (2 * kPi) * np));
-        observed[size_t(a) * np + b] += 1;
-    }
+// The statistic of r.valid samples (r.samples drawn) binned into `observed`,
+// against `expected` (per-cell integrals of the density, scaled here to sum
+// to 1 over the cells): cells under 5 expected samples pooled into one;
+// r.problem set where a cell expecting nothing got samples or fewer than
+// 99.9 % of the samples were valid.
+inline void chi2_from_cells(const std::vector<double> &expected,
+                            const std::vector<double> &observed, Chi2Result &r) {
+    const long samples = r.samples;
     for (double e : expected)
         r.expected_total += e;
     // Expected counts of valid samples: the sampler's density integrates to 1
@@ -199,6 +185,31 @@ Chi2Result chi2_test(const fbsdf::BSDF<T> &bsdf, const V &wi, long samples, uint
         m << "only " << r.valid << " of " << samples << " samples valid";
         r.problem = m.str();
     }
+}
+
+template <typename T, typename V>
+Chi2Result chi2_test(const fbsdf::BSDF<T> &bsdf, const V &wi, long samples, uint64_t seed,
+                     int nt = 10, int np = 20, int sub = 2) {
+    Chi2Result r;
+    r.samples = samples;
+    std::vector<double> expected = integrate_pdf_cells(bsdf, wi, nt, np, sub);
+    std::vector<double> observed(expected.size(), 0.0);
+    std::mt19937_64 rng(seed);
+    for (long k = 0; k < samples; ++k) {
+        T u1 = uniform01<T>(rng), u2 = uniform01<T>(rng);
+        auto s = bsdf.sample(wi, u1, u2);
+        if (!s.valid)
+            continue;
+        ++r.valid;
+        double mu = std::min(1.0, std::max(-1.0, double(s.wo.z)));
+        double ph = std::atan2(double(s.wo.y), double(s.wo.x));
+        if (ph < 0)
+            ph += 2 * kPi;
+        int a = std::min(nt - 1, int((mu + 1) / 2 * nt));
+        int b = std::min(np - 1, int(ph / (2 * kPi) * np));
+        observed[size_t(a) * np + b] += 1;
+    }
+    chi2_from_cells(expected, observed, r);
     return r;
 }
 

@@ -1,0 +1,176 @@
+// fbsdf_grid: the grid sampler (sampling_grid.hpp) against the Fourier
+// density, per table: bytes and build time of the grid, and for each sampler
+// the relative variance of the sample weights (the error per sample of an
+// estimate of the albedo) and the share of zero weights, over random
+// incident directions, plus ns per sample timed in alternating rounds. Not
+// a test: it never fails on timing. One line per table and sampler:
+//   GRID <table> <sampler> <bytes> <build_ms> <rel_var> <zero_share> <ns_per_sample>
+// (docs/sampling.md, "The grid sampler").
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <fourierbsdf/fourierbsdf.hpp>
+
+#include "cli.hpp"
+
+namespace {
+
+struct Vec {
+    float x, y, z;
+};
+
+struct Options {
+    std::vector<std::string> tables;
+    size_t incident = 200, samples = 4000;
+    int rounds = 9;
+    fbsdf::GridOptions grid;
+};
+
+void usage(int code) {
+    std::fprintf(code ? stderr : stdout,
+                 "usage: fbsdf_grid --table FILE [--table FILE ...] [options]\n"
+                 "  --incident N        incident directions, uniform over the upper hemisphere\n"
+                 "                      (default 200)\n"
+                 "  --samples N         samples per direction (default 4000)\n"
+                 "  --rounds N          timing rounds, median reported (default 9)\n"
+                 "  --mu-bins N         GridOptions: bins per mu_o segment (default 2)\n"
+                 "  --bins-per-order X  GridOptions (default 2)\n"
+                 "  --min-phi-bins N    GridOptions (default 16)\n"
+                 "  --max-phi-bins N    GridOptions (default 1024)\n"
+                 "  --defensive X       GridOptions: uniform lobe weight (default 0.001)\n");
+    std::exit(code);
+}
+
+std::string label(const std::string &path) {
+    std::string b = path.substr(path.find_last_of('/') + 1);
+    return b.substr(0, b.find_last_of('.'));
+}
+
+struct Stats {
+    double rel_var = 0, zero = 0;
+};
+
+// Mean over incident directions of Var[w] / E[w]^2 of the weight sum R + G + B.
+Stats weight_stats(const fbsdf::BSDF<float> &b, const std::vector<Vec> &wi, size_t n) {
+    Stats s;
+    std::mt19937_64 rng(99);
+    std::uniform_real_distribution<float> U(0.0f, 1.0f);
+    for (const Vec &v : wi) {
+        double a = 0, a2 = 0, z = 0;
+        for (size_t k = 0; k < n; ++k) {
+            const auto r = b.sample(v, U(rng), U(rng));
+            const double w = r.valid ? double(r.weight[0] + r.weight[1] + r.weight[2]) : 0.0;
+            a += w;
+            a2 += w * w;
+            z += w == 0.0;
+        }
+        a /= double(n);
+        a2 /= double(n);
+        if (a > 0)
+            s.rel_var += a2 / (a * a) - 1;
+        s.zero += z / double(n);
+    }
+    s.rel_var /= double(wi.size());
+    s.zero /= double(wi.size());
+    return s;
+}
+
+volatile double g_sink = 0;  // keeps the timed results alive
+
+double time_samples(const fbsdf::BSDF<float> &b, const std::vector<Vec> &wi,
+                    const std::vector<float> &u) {
+    const auto t0 = std::chrono::steady_clock::now();
+    double sink = 0;
+    for (size_t k = 0; k + 1 < u.size(); k += 2) {
+        const auto r = b.sample(wi[(k / 2) % wi.size()], u[k], u[k + 1]);
+        sink += double(r.pdf);
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    g_sink = g_sink + sink;
+    return std::chrono::duration<double, std::nano>(t1 - t0).count() / double(u.size() / 2);
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    Options o;
+    const bench::Args a{"fbsdf_grid", argc, argv, usage};
+    for (int i = 1; i < argc; ++i) {
+        const std::string s = argv[i];
+        if (s == "--table")
+            o.tables.push_back(a.value(i));
+        else if (s == "--incident")
+            o.incident = a.count(i);
+        else if (s == "--samples")
+            o.samples = a.count(i);
+        else if (s == "--rounds")
+            o.rounds = int(a.count(i));
+        else if (s == "--mu-bins")
+            o.grid.mu_bins = int(a.count(i));
+        else if (s == "--bins-per-order")
+            o.grid.bins_per_order = a.number(i);
+        else if (s == "--min-phi-bins")
+            o.grid.min_phi_bins = int(a.count(i));
+        else if (s == "--max-phi-bins")
+            o.grid.max_phi_bins = int(a.count(i));
+        else if (s == "--defensive")
+            o.grid.defensive = a.number(i);
+        else if (s == "-h" || s == "--help")
+            usage(0);
+        else
+            a.fail("unknown option '" + s + "'");
+    }
+    if (o.tables.empty())
+        a.fail("expected --table FILE");
+    std::mt19937_64 rng(2014);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    std::vector<Vec> wi(o.incident), wq(4096);
+    for (std::vector<Vec> *set : {&wi, &wq})
+        for (Vec &v : *set) {
+            const double mu = U(rng), ph = 2 * fbsdf::kPi * U(rng), st = std::sqrt(1 - mu * mu);
+            v = {float(st * std::cos(ph)), float(st * std::sin(ph)), float(mu)};
+        }
+    std::vector<float> u(400000);
+    for (float &x : u)
+        x = float(U(rng));
+    for (const std::string &path : o.tables) {
+        const fbsdf::Table t = fbsdf::Table::load(path);
+        const auto t0 = std::chrono::steady_clock::now();
+        const fbsdf::SamplingGrid grid(t, o.grid);
+        const double build_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
+        const fbsdf::BSDF<float> fourier(t), gridded(t, grid);
+        std::vector<double> tf, tg;
+        for (int r = 0; r < o.rounds; ++r) {
+            const bool first = r % 2 == 0;
+            const double x = time_samples(first ? fourier : gridded, wq, u);
+            const double y = time_samples(first ? gridded : fourier, wq, u);
+            tf.push_back(first ? x : y);
+            tg.push_back(first ? y : x);
+        }
+        std::sort(tf.begin(), tf.end());
+        std::sort(tg.begin(), tg.end());
+        const Stats sf = weight_stats(fourier, wi, o.samples), sg = weight_stats(gridded, wi, o.samples);
+        const std::string l = label(path);
+        std::printf("GRID %s fourier %zu %.1f %.5f %.5f %.1f\n", l.c_str(), t.memory_bytes(), 0.0,
+                    sf.rel_var, sf.zero, tf[tf.size() / 2]);
+        std::printf("GRID %s grid %zu %.1f %.5f %.5f %.1f\n", l.c_str(), grid.memory_bytes(),
+                    build_ms, sg.rel_var, sg.zero, tg[tg.size() / 2]);
+        std::printf("  %s: grid %s, %.2f x the table's bytes; relative variance grid / Fourier "
+                    "%.3f; time per sample grid / Fourier %.3f; efficiency (1 / (variance x "
+                    "time)) grid / Fourier %.2f\n",
+                    l.c_str(), grid.empty() ? "empty (anisotropic)" : "built",
+                    double(grid.memory_bytes()) / double(t.memory_bytes()), sg.rel_var / sf.rel_var,
+                    tg[tg.size() / 2] / tf[tf.size() / 2],
+                    (sf.rel_var * tf[tf.size() / 2]) / (sg.rel_var * tg[tg.size() / 2]));
+        std::fflush(stdout);
+    }
+    return 0;
+}

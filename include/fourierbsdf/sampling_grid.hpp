@@ -1,0 +1,236 @@
+#pragma once
+
+// An optional tabulated sampling density for isotropic tables
+// (docs/sampling.md, "The grid sampler"): sample() and pdf() of a BSDF made
+// with a SamplingGrid draw from and report this density instead of the
+// two-step Fourier density. Both still describe one density exactly (pdf()
+// is the density sample() draws from), and eval() is unchanged; the density
+// only approximates F+ / rho+, so the weights eval / pdf vary a little more.
+//
+// Per incident node i the density of outgoing directions is piecewise
+// constant on bins of (mu_o, phi_d): each mu_o spline segment split into
+// `mu_bins` equal parts, phi_d in [0, pi] into B equal parts mirrored onto
+// (pi, 2 pi) (an isotropic series is even), B a power of two from the
+// longest series of the segment's pairs. A bin's height is the Simpson mean
+// of the luminance F+ = max(0, F) over 3 x 3 points of the bin, the series
+// summed on the phi grid by one FFT per mu_o point. Between incident nodes
+// the density is the mixture (1 - t) p_i + t p_{i+1} (t linear in mu_i on
+// the segment), which follows the Catmull-Rom blend of eval to first order,
+// and a uniform-sphere lobe of weight kDefensiveFraction keeps every
+// direction with F+ > 0 reachable where the bins miss it:
+//   p(wo) = (1 - eps) ((1 - t) p_i + t p_{i+1}) + eps / (4 pi).
+// pdf() is then a few table reads and one atan2, independent of the orders.
+//
+// Immutable after construction; the queries only read it (thread-safe). It
+// keeps no pointer to the table, but must be built from the table the BSDF
+// views. Anisotropic tables get an empty grid (the queries then use the
+// Fourier density): their density would need a phi_i dimension.
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdint>
+#include <vector>
+
+#include "fft.hpp"
+#include "fourier.hpp"
+#include "spline.hpp"
+#include "table.hpp"
+
+namespace fbsdf {
+
+// Limits of what a grid holds (SamplingGrid::build leaves it empty beyond).
+constexpr size_t kMaxGridCells = size_t(1) << 26;
+constexpr size_t kMaxGridBins = size_t(1) << 28;
+
+struct GridOptions {
+    int mu_bins = 2;        // bins per mu_o spline segment (1 .. 16)
+    // B per pi of phi_d: next_pow2(bins_per_order x the longest series of
+    // the bin's pairs), clamped to [min_phi_bins, max_phi_bins] (powers of two).
+    double bins_per_order = 2.0;
+    int min_phi_bins = 16;
+    int max_phi_bins = 1024;
+    // Weight of the uniform-sphere lobe, in (0, 1): where the bins miss a
+    // direction with F+ > 0 its weight is at most F+ 4 pi / eps; each unit
+    // of it costs about eps of relative variance (albedo^2 eps).
+    double defensive = 1e-3;
+};
+
+class SamplingGrid {
+public:
+    SamplingGrid() = default;  // empty: the queries use the Fourier density
+    explicit SamplingGrid(const Table &t, const GridOptions &o = GridOptions()) { build(t, o); }
+
+    bool empty() const noexcept { return n_ == 0; }
+    double defensive() const noexcept { return eps_; }
+    int node_count() const noexcept { return n_; }
+    int mu_bins() const noexcept { return S_; }
+    // Bins of mu_o: (n - 1) * mu_bins, bin jb = segment * mu_bins + part.
+    int outgoing_bins() const noexcept { return (n_ - 1) * S_; }
+    // Whether incident node i has a density (its F+ is not zero everywhere).
+    bool node_ok(int i) const noexcept { return ok_[size_t(i)] != 0; }
+    // Cumulative mass of node i over the mu_o bins: outgoing_bins() + 1
+    // floats from 0 to 1.
+    const float *marginal(int i) const noexcept {
+        return marg_.data() + size_t(i) * size_t(outgoing_bins() + 1);
+    }
+    // Node i's phi_d bins of mu_o bin jb: log2 B (0 where the bin has no
+    // mass) and the cumulative masses C[0 .. B-1], C[B-1] = 1.
+    int phi_bits(int i, int jb) const noexcept { return bits_[cell(i, jb)]; }
+    const float *phi_cdf(int i, int jb) const noexcept { return cdf_.data() + off_[cell(i, jb)]; }
+    // S / width of the mu_o bin's segment (0 for a zero-width segment).
+    double inv_bin_width(int jb) const noexcept { return inv_dmu_[size_t(jb)]; }
+    double bin_lower(int jb) const noexcept { return lo_[size_t(jb)]; }
+
+    size_t memory_bytes() const noexcept {
+        return ok_.size() + marg_.size() * sizeof(float) + bits_.size() + off_.size() * 4 +
+               cdf_.size() * sizeof(float) + inv_dmu_.size() * 8 + lo_.size() * 8;
+    }
+
+private:
+    size_t cell(int i, int jb) const noexcept {
+        return size_t(i) * size_t(outgoing_bins()) + size_t(jb);
+    }
+    void build(const Table &t, const GridOptions &o);
+
+    int n_ = 0, S_ = 1;
+    double eps_ = 1e-3;
+    std::vector<uint8_t> ok_;       // per incident node
+    std::vector<float> marg_;       // per node: outgoing_bins() + 1
+    std::vector<uint8_t> bits_;     // per (node, mu_o bin): log2 B, 0 = no mass
+    std::vector<uint32_t> off_;     // per (node, mu_o bin): into cdf_
+    std::vector<float> cdf_;
+    std::vector<double> inv_dmu_, lo_;  // per mu_o bin
+};
+
+inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
+    if (t.anisotropic() || t.node_count() < 2)
+        return;
+    const int n = t.node_count(), S = std::min(16, std::max(1, o.mu_bins));
+    // B >= 2: log2 B = 0 marks a bin without mass.
+    const int bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
+    const int bmax =
+        std::max(bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    const float *nd = t.nodes();
+    const int nb = (n - 1) * S;
+    // A grid of more than kMaxGridCells (node, mu_o bin) cells or
+    // kMaxGridBins bins stays empty (hostile node counts; the offsets are
+    // 32-bit).
+    if (double(n) * nb > double(kMaxGridCells))
+        return;
+    n_ = n;
+    S_ = S;
+    eps_ = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
+    ok_.assign(size_t(n), 0);
+    marg_.assign(size_t(n) * size_t(nb + 1), 0.0f);
+    bits_.assign(size_t(n) * size_t(nb), 0);
+    off_.assign(size_t(n) * size_t(nb), 0);
+    inv_dmu_.assign(size_t(nb), 0.0);
+    lo_.assign(size_t(nb), 0.0);
+    for (int j = 0; j + 1 < n; ++j) {
+        const double w = double(nd[j + 1]) - double(nd[j]);
+        for (int s = 0; s < S; ++s) {
+            lo_[size_t(j * S + s)] = double(nd[j]) + w * s / S;
+            inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
+        }
+    }
+    const FFT fft(size_t(4 * bmax));
+    std::vector<std::complex<double>> x(size_t(4 * bmax));
+    std::vector<double> val(size_t(2 * S + 1) * size_t(2 * bmax + 1)), mass(size_t(S * bmax));
+    std::vector<double> series, cum(size_t(nb + 1));
+    std::vector<float> scratch;
+    for (int i = 0; i < n; ++i) {
+        cum[0] = 0.0;
+        for (int j = 0; j + 1 < n; ++j) {
+            const double w = double(nd[j + 1]) - double(nd[j]);
+            int md = 0;
+            for (int c = j - 1; c <= j + 2; ++c)
+                if (c >= 0 && c < n)
+                    md = std::max(md, int(t.pair(i, c).md));
+            const double want = std::min(4096.0, std::max(1.0, md * o.bins_per_order));
+            const int B = std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
+            double rows[16] = {0};
+            if (md > 0 && w > 0) {
+                // F at the 2S + 1 points mu_o = x_j + w m / 2S and the 2B + 1
+                // points phi = m pi / 2B: Re of an FFT of size N = 4B with the
+                // cosine coefficients folded modulo N.
+                const size_t N = size_t(4 * B);
+                series.assign(size_t(md), 0.0);
+                for (int m = 0; m <= 2 * S; ++m) {
+                    std::fill(series.begin(), series.end(), 0.0);
+                    int off;
+                    double cw[4];
+                    catmull_rom_segment_weights(nd, n, j, double(nd[j]) + w * m / (2 * S), off,
+                                                cw);
+                    for (int c = 0; c < 4; ++c) {
+                        const int oo = off + c;
+                        if (oo < 0 || oo >= n || cw[c] == 0.0)
+                            continue;
+                        const TableData::Pair &p = t.pair(i, oo);
+                        if (p.md == 0)
+                            continue;
+                        const float *a = t.pair_coeffs(p, scratch);
+                        for (int d = 0; d < p.md; ++d)
+                            series[size_t(d)] += cw[c] * double(a[d]);
+                    }
+                    std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
+                    for (int d = 0; d < md; ++d)
+                        x[size_t(d) % N] += series[size_t(d)];
+                    fft.forward_sized(x.data(), N);
+                    for (int k = 0; k <= 2 * B; ++k)
+                        val[size_t(m) * size_t(2 * bmax + 1) + size_t(k)] =
+                            std::max(0.0, x[size_t(k)].real());
+                }
+                // Simpson means over the bins, times the bins' solid angle
+                // (dmu = w / S, dphi = 2 pi / B with the mirror half).
+                static const double sw[3] = {1.0, 4.0, 1.0};
+                const double area = (w / S) * (kTwoPi / B);
+                for (int s = 0; s < S; ++s) {
+                    double row = 0.0;
+                    for (int b = 0; b < B; ++b) {
+                        double v = 0.0;
+                        for (int a = 0; a < 3; ++a)
+                            for (int c = 0; c < 3; ++c)
+                                v += sw[a] * sw[c] *
+                                     val[size_t(2 * s + a) * size_t(2 * bmax + 1) +
+                                         size_t(2 * b + c)];
+                        v = std::isfinite(v) ? v / 36.0 * area : 0.0;
+                        mass[size_t(s * B + b)] = v;
+                        row += v;
+                    }
+                    rows[s] = row;
+                }
+            }
+            for (int s = 0; s < S; ++s) {
+                const int jb = j * S + s;
+                cum[size_t(jb + 1)] = cum[size_t(jb)] + rows[s];
+                if (!(rows[s] > 0.0))
+                    continue;
+                int lb = 0;
+                while ((1 << lb) < B)
+                    ++lb;
+                if (cdf_.size() + size_t(B) > kMaxGridBins) {
+                    *this = SamplingGrid();
+                    return;
+                }
+                bits_[cell(i, jb)] = uint8_t(lb);
+                off_[cell(i, jb)] = uint32_t(cdf_.size());
+                double acc = 0.0;
+                for (int b = 0; b < B; ++b) {
+                    acc += mass[size_t(s * B + b)];
+                    cdf_.push_back(b + 1 < B ? float(acc / rows[s]) : 1.0f);
+                }
+            }
+        }
+        const double total = cum[size_t(nb)];
+        if (!(total > 0.0) || !std::isfinite(total))
+            continue;
+        ok_[size_t(i)] = 1;
+        float *m = marg_.data() + size_t(i) * size_t(nb + 1);
+        for (int jb = 0; jb < nb; ++jb)
+            m[jb] = float(cum[size_t(jb)] / total);
+        m[nb] = 1.0f;
+    }
+}
+
+}  // namespace fbsdf

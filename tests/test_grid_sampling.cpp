@@ -1,0 +1,315 @@
+// The grid sampler (sampling_grid.hpp, docs/sampling.md "The grid sampler"):
+// BSDF(table, SamplingGrid(table)) draws from and reports one density.
+//
+// Chi-square: 1e6 samples per case, fixed seeds, overall significance 0.01
+// over the kGridChi2Cases cases of this file with the Sidak correction. The
+// grid's density is piecewise constant, where a quadrature of pdf() over
+// (cos theta_o, phi_o) cells errs by ~0.5 % at its steps; so the cells here
+// are the grid's own bins (in the table convention: mu_o = -wo.z, phi_d the
+// azimuth of -wo minus phi_i), each split in two in mu_o and in phi_d, on
+// which the density is constant: a cell's expected count is pdf() at its
+// centre times its solid angle, exactly. Cells under 5 expected are pooled.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "support/chi2.hpp"
+#include "support/test_tables.hpp"
+
+using namespace fbsdf_test;
+
+namespace {
+
+const double kGridCosines[] = {1.0, 0.5, 0.1, 0.02};
+// {float, double} x (isotropic 4 + transmissive 2 x 4 + ringing 4).
+constexpr int kGridChi2Cases = 2 * (4 + 8 + 4);
+
+struct GridCase {
+    std::string name;
+    LobeTable table;
+    std::vector<int> sides;
+};
+
+std::vector<GridCase> grid_cases() {
+    return {{"isotropic", iso_reflection_table(3), {1}},
+            {"transmissive", transmissive_table(1), {1, -1}},
+            {"ringing", ringing_table(false, true, 1), {1}}};
+}
+
+// The cells described above, for incident direction wi.
+struct GridCells {
+    std::vector<double> mu_lo, dmu;  // per mu cell (table convention)
+    std::vector<int> phis, first;    // phi_d cells over [0, 2 pi) per mu cell, first index
+    int total = 0;
+};
+
+// Last node <= x, at most n - 2 (the library's segment convention).
+int last_node(const fbsdf::Table &t, double x) {
+    int k = 0;
+    while (k + 2 < t.node_count() && double(t.nodes()[k + 1]) <= x)
+        ++k;
+    return k;
+}
+
+GridCells grid_cells(const fbsdf::Table &t, const fbsdf::SamplingGrid &g, double mu_i) {
+    GridCells c;
+    const int n = t.node_count(), S = g.mu_bins(), k = last_node(t, mu_i);
+    for (int j = 0; j + 1 < n; ++j) {
+        const double w = double(t.nodes()[j + 1]) - double(t.nodes()[j]);
+        if (!(w > 0))
+            continue;
+        for (int s = 0; s < S; ++s) {
+            const int jb = j * S + s;
+            const int B = std::max({1, 1 << g.phi_bits(k, jb), 1 << g.phi_bits(k + 1, jb)});
+            for (int half = 0; half < 2; ++half) {
+                c.mu_lo.push_back(double(t.nodes()[j]) + w * (2 * s + half) / (2 * S));
+                c.dmu.push_back(w / (2 * S));
+                c.phis.push_back(4 * B);
+                c.first.push_back(c.total);
+                c.total += 4 * B;
+            }
+        }
+    }
+    return c;
+}
+
+template <typename T>
+Chi2Result grid_chi2_test(const fbsdf::BSDF<T> &bsdf, const fbsdf::Table &t,
+                          const fbsdf::SamplingGrid &g, const Vec3 &wi, long samples,
+                          uint64_t seed) {
+    Chi2Result r;
+    r.samples = samples;
+    const double mu_i = double(wi.z), phi_i = std::atan2(double(wi.y), double(wi.x));
+    const GridCells c = grid_cells(t, g, mu_i);
+    std::vector<double> expected(size_t(c.total)), observed(size_t(c.total), 0.0);
+    for (size_t m = 0; m < c.mu_lo.size(); ++m)
+        for (int q = 0; q < c.phis[m]; ++q) {
+            const double mu = c.mu_lo[m] + 0.5 * c.dmu[m], dphi = 2 * kPi / c.phis[m];
+            const double ph = phi_i + (q + 0.5) * dphi, st = std::sqrt(1 - mu * mu);
+            const Vec3 wo{float(-st * std::cos(ph)), float(-st * std::sin(ph)), float(-mu)};
+            expected[size_t(c.first[m] + q)] = double(bsdf.pdf(wi, wo)) * c.dmu[m] * dphi;
+        }
+    std::mt19937_64 rng(seed);
+    for (long k = 0; k < samples; ++k) {
+        const auto s = bsdf.sample(wi, uniform01<T>(rng), uniform01<T>(rng));
+        if (!s.valid)
+            continue;
+        ++r.valid;
+        const double mu = -double(s.wo.z);
+        size_t m = 0;
+        while (m + 1 < c.mu_lo.size() && c.mu_lo[m + 1] <= mu)
+            ++m;
+        double ph = std::atan2(-double(s.wo.y), -double(s.wo.x)) - phi_i;
+        ph -= 2 * kPi * std::floor(ph / (2 * kPi));
+        const int q = std::min(c.phis[m] - 1, int(ph / (2 * kPi) * c.phis[m]));
+        observed[size_t(c.first[m] + q)] += 1;
+    }
+    chi2_from_cells(expected, observed, r);
+    return r;
+}
+
+template <typename T>
+void grid_chi2(const GridCase &c, uint64_t seed) {
+    const double alpha = sidak(0.01, kGridChi2Cases);
+    const fbsdf::Table table = c.table.table();
+    const fbsdf::SamplingGrid grid(table);
+    REQUIRE(!grid.empty());
+    const fbsdf::BSDF<T> bsdf(table, grid);
+    for (int side : c.sides)
+        for (double mu : kGridCosines) {
+            const Vec3 wi = direction<Vec3>(side * mu, 0.7);
+            const Chi2Result r = grid_chi2_test(bsdf, table, grid, wi, 1000000, ++seed);
+            INFO(c.name << " mu_i = " << side * mu << ": " << r.describe() << " (alpha per case "
+                        << alpha << ")");
+            CHECK(r.problem.empty());
+            CHECK(r.p_value > alpha);
+            CHECK(r.expected_total == Approx(1.0).margin(1e-5));
+        }
+}
+
+// Relative variance of the luminance-like weight sum over n samples at wi.
+template <typename T>
+double weight_variance(const fbsdf::BSDF<T> &b, const Vec3 &wi, int n, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    double s = 0, s2 = 0;
+    for (int k = 0; k < n; ++k) {
+        const auto r = b.sample(wi, uniform01<T>(rng), uniform01<T>(rng));
+        const double w = r.valid ? double(r.weight[0] + r.weight[1] + r.weight[2]) : 0.0;
+        s += w;
+        s2 += w * w;
+    }
+    s /= n;
+    return s > 0 ? s2 / n / (s * s) - 1 : 1e30;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("grid sampler chi-square: sample() follows pdf(), isotropic",
+                   "[grid][chi2]", double, float) {
+    grid_chi2<TestType>(grid_cases()[0], sizeof(TestType) * 1000 + 300);
+}
+TEMPLATE_TEST_CASE("grid sampler chi-square: sample() follows pdf(), transmissive",
+                   "[grid][chi2]", double, float) {
+    grid_chi2<TestType>(grid_cases()[1], sizeof(TestType) * 1000 + 400);
+}
+TEMPLATE_TEST_CASE("grid sampler chi-square: sample() follows pdf(), ringing table",
+                   "[grid][chi2]", double, float) {
+    grid_chi2<TestType>(grid_cases()[2], sizeof(TestType) * 1000 + 500);
+}
+
+TEMPLATE_TEST_CASE("grid sampler: sample's pdf and weight are pdf() and eval() / pdf()", "[grid]",
+                   double, float) {
+    const double tol = sizeof(TestType) == 4 ? 1e-4 : 1e-5;
+    for (const GridCase &c : grid_cases()) {
+        const fbsdf::Table table = c.table.table();
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<TestType> bsdf(table, grid), plain(table);
+        std::mt19937_64 rng(17);
+        long valid = 0, total = 0;
+        for (int k = 0; k < 20000; ++k) {
+            const int side = c.sides[size_t(k) % c.sides.size()];
+            const double mu = k < 100 ? kGridCosines[k % 4] : uniform01<double>(rng);
+            const Vec3 wi =
+                direction<Vec3>(side * std::max(mu, 1e-3), 2 * kPi * uniform01<double>(rng));
+            const auto s = bsdf.sample(wi, uniform01<TestType>(rng), uniform01<TestType>(rng));
+            ++total;
+            if (!s.valid)
+                continue;
+            ++valid;
+            INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
+            REQUIRE(std::fabs(s.wo.x * s.wo.x + s.wo.y * s.wo.y + s.wo.z * s.wo.z - 1) < 10 * tol);
+            REQUIRE(s.reflection == (s.wo.z * wi.z > 0));
+            const auto ep = bsdf.eval_pdf(wi, s.wo);
+            REQUIRE(ep.pdf == s.pdf);
+            REQUIRE(bsdf.pdf(wi, s.wo) == s.pdf);
+            REQUIRE(double(s.pdf) > 0);
+            // eval does not depend on the sampler.
+            const auto ev = plain.eval(wi, s.wo);
+            for (int ch = 0; ch < 3; ++ch) {
+                REQUIRE(ep.value[ch] == ev[ch]);
+                REQUIRE(s.weight[ch] == ep.value[ch] / ep.pdf);
+                REQUIRE(double(s.weight[ch]) * double(s.pdf) ==
+                        Approx(double(ev[ch])).epsilon(tol).margin(tol * 1e-3));
+            }
+        }
+        INFO(c.name << ": " << valid << " of " << total << " valid");
+        CHECK(valid >= total * 999 / 1000);
+    }
+}
+
+// Exactly, as the sum over the cells of constant density; and by the
+// quadrature of the other tests to its accuracy at the density's steps.
+TEST_CASE("grid sampler: pdf integrates to 1 over the sphere", "[grid]") {
+    for (const GridCase &c : grid_cases()) {
+        const fbsdf::Table table = c.table.table();
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<double> bsdf(table, grid);
+        for (int side : c.sides)
+            for (double mu : {1.0, 0.7, 0.5, 0.1, 0.02}) {
+                const Vec3 wi = direction<Vec3>(side * mu, 2.2);
+                INFO(c.name << " mu_i = " << side * mu);
+                const GridCells cells = grid_cells(table, grid, double(wi.z));
+                double sum = 0;
+                for (size_t m = 0; m < cells.mu_lo.size(); ++m)
+                    for (int q = 0; q < cells.phis[m]; ++q) {
+                        const double mo = cells.mu_lo[m] + 0.5 * cells.dmu[m],
+                                     dphi = 2 * kPi / cells.phis[m], ph = 2.2 + (q + 0.5) * dphi,
+                                     st = std::sqrt(1 - mo * mo);
+                        const Vec3 wo{float(-st * std::cos(ph)), float(-st * std::sin(ph)),
+                                      float(-mo)};
+                        sum += bsdf.pdf(wi, wo) * cells.dmu[m] * dphi;
+                    }
+                CHECK(sum == Approx(1.0).margin(1e-5));
+                CHECK(pdf_integral(bsdf, wi) == Approx(1.0).margin(1e-2));
+            }
+    }
+}
+
+// The grid follows the lobe: its weights vary about as little as those of
+// the Fourier density, which is proportional to F where the table does not
+// ring (a uniform or a misplaced grid gives a relative variance of order 1
+// and more on these lobes).
+TEST_CASE("grid sampler: importance sampling about as good as the Fourier density", "[grid]") {
+    for (const GridCase &c : grid_cases()) {
+        const fbsdf::Table table = c.table.table();
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<double> g(table, grid), f(table);
+        for (double mu : {0.9, 0.5, 0.2}) {
+            const Vec3 wi = direction<Vec3>(mu, 0.3);
+            const double vg = weight_variance(g, wi, 200000, 5), vf = weight_variance(f, wi, 200000, 6);
+            INFO(c.name << " mu_i = " << mu << ": relative variance grid " << vg << ", Fourier "
+                        << vf);
+            CHECK(vg <= 1.5 * vf + 0.01);
+        }
+    }
+}
+
+TEST_CASE("grid sampler: empty on anisotropic tables, the Fourier density then", "[grid]") {
+    const fbsdf::Table table = aniso_reflection_table(3).table();
+    const fbsdf::SamplingGrid grid(table);
+    CHECK(grid.empty());
+    CHECK(grid.memory_bytes() == 0);
+    const fbsdf::BSDF<float> a(table, grid), b(table);
+    std::mt19937_64 rng(3);
+    for (int k = 0; k < 2000; ++k) {
+        const Vec3 wi = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
+        const Vec3 wo = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
+        REQUIRE(a.pdf(wi, wo) == b.pdf(wi, wo));
+        const float u1 = uniform01<float>(rng), u2 = uniform01<float>(rng);
+        const auto sa = a.sample(wi, u1, u2), sb = b.sample(wi, u1, u2);
+        REQUIRE(sa.valid == sb.valid);
+        REQUIRE(sa.pdf == sb.pdf);
+        REQUIRE(sa.wo.z == sb.wo.z);
+    }
+}
+
+TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[grid][robust]") {
+    const fbsdf::Table table = transmissive_table(3).table();
+    const float nan = std::numeric_limits<float>::quiet_NaN(),
+                inf = std::numeric_limits<float>::infinity();
+    // Options outside their ranges are clamped, not trusted.
+    fbsdf::GridOptions odd;
+    odd.mu_bins = -3;
+    odd.min_phi_bins = 0;
+    odd.max_phi_bins = 1 << 30;
+    odd.bins_per_order = std::numeric_limits<double>::quiet_NaN();
+    odd.defensive = 2.0;
+    for (const fbsdf::SamplingGrid &grid :
+         {fbsdf::SamplingGrid(table), fbsdf::SamplingGrid(table, odd)}) {
+        REQUIRE(!grid.empty());
+        const fbsdf::BSDF<float> b(table, grid);
+        std::vector<float> mus = {-1.f, -0.5f, -0.f, 0.f, 1e-30f, 0.5f, 1.f};
+        for (float x : table.data().nodes)
+            mus.push_back(x);
+        const std::vector<float> phis = {0.f, 1.f, 3.14159265f, 6.2831853f};
+        std::vector<Vec3> dirs = {{nan, 0, 1}, {0, 0, inf}, {0, 0, 0}, {1e-30f, 0, 0}};
+        for (float m : mus)
+            for (float p : phis) {
+                const float st = std::sqrt(std::max(0.f, 1 - m * m));
+                dirs.push_back({st * std::cos(p), st * std::sin(p), m});
+            }
+        for (const Vec3 &wi : dirs) {
+            for (const Vec3 &wo : dirs) {
+                const float p = b.pdf(wi, wo);
+                REQUIRE(std::isfinite(p));
+                REQUIRE(p >= 0);
+                const auto ep = b.eval_pdf(wi, wo);
+                REQUIRE(ep.pdf == p);
+            }
+            for (float u : {0.f, 0.3f, 0.5f, 0.99999994f, 1.f, nan}) {
+                const auto s = b.sample(wi, u, 1.f - u);
+                if (!s.valid)
+                    continue;
+                REQUIRE(std::isfinite(s.pdf));
+                REQUIRE(s.pdf > 0);
+                for (int ch = 0; ch < 3; ++ch)
+                    REQUIRE(std::isfinite(s.weight[ch]));
+                REQUIRE(std::isfinite(s.wo.x + s.wo.y + s.wo.z));
+            }
+        }
+    }
+}
