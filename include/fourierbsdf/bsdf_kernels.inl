@@ -1450,32 +1450,32 @@ private:
         k = t_->segment(mu_i);
         if (k < 0)
             return false;
-        const float *nd = t_->nodes();
-        const double w = double(nd[k + 1]) - double(nd[k]);
-        const double tt = w > 0 ? std::min(1.0, std::max(0.0, (double(mu_i) - nd[k]) / w)) : 0.0;
-        a0 = g_->node_ok(k) ? 1.0 - tt : 0.0;
-        a1 = g_->node_ok(k + 1) ? tt : 0.0;
-        const double s = a0 + a1;
-        if (!(s > 0))
-            return false;
-        a0 /= s;
-        a1 /= s;
-        return true;
+        const double x = (double(mu_i) - double(t_->nodes()[k])) *
+                         t_->spline_scales<double>()[k].inv_width;
+        const double tt = std::min(1.0, std::max(0.0, x));
+        const bool ok0 = g_->node_ok(k), ok1 = g_->node_ok(k + 1);
+        a0 = ok0 ? (ok1 ? 1.0 - tt : 1.0) : 0.0;
+        a1 = ok1 ? (ok0 ? tt : 1.0) : 0.0;
+        // A node without density leaves the whole weight to the other, but
+        // where mu_i sits on it (t = 0 or 1) there is none (F+ = 0 there).
+        return (ok0 && tt < 1.0) || (ok1 && tt > 0.0);
     }
     // Node i's density per unit solid angle in mu_o bin jb, azimuth phi in
     // [0, pi]: bin masses as differences of the cumulative floats (exact in
     // double, and the sampler picks a bin with exactly that probability)
     // over the bin's solid angle (w / S) (2 pi / B).
     double grid_node_pdf(int i, int jb, double phi) const noexcept {
-        const int lb = g_->phi_bits(i, jb);
+        const uint32_t row = g_->row(i, jb);
+        const int lb = SamplingGrid::row_bits(row);
         if (!lb)
             return 0.0;
         const int B = 1 << lb;
-        const int b = std::min(B - 1, std::max(0, int(phi * (B / kPi))));
-        const float *m = g_->marginal(i), *c = g_->phi_cdf(i, jb);
+        const double bins = double(B) * (1.0 / kPi);
+        const int b = std::min(B - 1, std::max(0, int(phi * bins)));
+        const float *m = g_->marginal(i), *c = g_->row_cdf(row);
         const double pm = double(m[jb + 1]) - double(m[jb]);
-        const double pb = double(c[b]) - (b ? double(c[b - 1]) : 0.0);
-        return pm * pb * g_->inv_bin_width(jb) * (B / kTwoPi);
+        const double pb = (b + 1 < B ? double(c[b + 1]) : 1.0) - double(c[b]);
+        return pm * pb * g_->inv_bin_width(jb) * (0.5 * bins);
     }
     int grid_bin(T mu_o) const noexcept {
         const int j = t_->segment(mu_o);
@@ -1706,7 +1706,6 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     if (!grid_nodes(mu_i, k, a0, a1))
         return r;
     const double one_minus = 1.0 - 0x1p-53;
-    const auto below = [](double v, float e) { return v < double(e); };
     double u = double(u1);
     int i = k;
     if (u < a0) {
@@ -1718,9 +1717,11 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     u = std::min(std::max(u, 0.0), one_minus);
     const int nb = g_->outgoing_bins();
     const float *m = g_->marginal(i);
-    const int jb = std::min(nb - 1, std::max(0, int(std::upper_bound(m, m + nb + 1, u, below) -
-                                                    m) - 1));
-    const int lb = g_->phi_bits(i, jb);
+    // m[0] = 0 <= u < m[nb] = 1: the bin with m[jb] <= u < m[jb + 1] (never
+    // one without mass).
+    const int jb = last_not_above(m, nb, u);
+    const uint32_t row = g_->row(i, jb);
+    const int lb = SamplingGrid::row_bits(row);
     const double inv_w = g_->inv_bin_width(jb);
     if (!lb || !(inv_w > 0))
         return r;
@@ -1729,14 +1730,16 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     const double mu_o = detail::clamp1(g_->bin_lower(jb) + fr / inv_w);
 
     const int B = 1 << lb;
-    const float *c = g_->phi_cdf(i, jb);
+    const float *c = g_->row_cdf(row);
     const bool mirror = u2 >= T(0.5);
     const double v = std::min(mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2), one_minus);
-    const int b = std::min(B - 1, int(std::upper_bound(c, c + B, v, below) - c));
-    const double c0 = b ? double(c[b - 1]) : 0.0, c1 = double(c[b]);
+    const int b = last_not_above(c, B, v);
+    const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : 1.0;
     const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
     const double phi = (double(b) + fr2) * (kPi / B);
-    const double cph = std::cos(phi), sph = mirror ? -std::sin(phi) : std::sin(phi);
+    // cos and sin in T: a float query's direction is rounded to float anyway.
+    const T tc = std::cos(T(phi)), ts = std::sin(T(phi));
+    const double cph = double(tc), sph = mirror ? -double(ts) : double(ts);
 
     // wo is minus the table's outgoing direction, phi_o = phi_i + phi_d (as
     // in sample()).

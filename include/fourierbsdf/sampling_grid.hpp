@@ -41,7 +41,7 @@ namespace fbsdf {
 
 // Limits of what a grid holds (SamplingGrid::build leaves it empty beyond).
 constexpr size_t kMaxGridCells = size_t(1) << 26;
-constexpr size_t kMaxGridBins = size_t(1) << 28;
+constexpr size_t kMaxGridBins = size_t(1) << 27;  // offsets << 4 fit 32 bits
 
 struct GridOptions {
     int mu_bins = 2;        // bins per mu_o spline segment (1 .. 16)
@@ -55,6 +55,19 @@ struct GridOptions {
     // of it costs about eps of relative variance (albedo^2 eps).
     double defensive = 1e-3;
 };
+
+// The last k in [0, n) with a[k] <= v, for non-decreasing a with a[0] <= v:
+// halving with a conditional move per step, no mispredicted branch (the
+// sampler's searches of the grid's cumulative masses).
+inline int last_not_above(const float *a, int n, double v) noexcept {
+    int base = 0, len = n;
+    while (len > 1) {
+        const int half = len >> 1;
+        base = double(a[base + half]) <= v ? base + half : base;
+        len -= half;
+    }
+    return base;
+}
 
 class SamplingGrid {
 public:
@@ -75,15 +88,20 @@ public:
         return marg_.data() + size_t(i) * size_t(outgoing_bins() + 1);
     }
     // Node i's phi_d bins of mu_o bin jb: log2 B (0 where the bin has no
-    // mass) and the cumulative masses C[0 .. B-1], C[B-1] = 1.
-    int phi_bits(int i, int jb) const noexcept { return bits_[cell(i, jb)]; }
-    const float *phi_cdf(int i, int jb) const noexcept { return cdf_.data() + off_[cell(i, jb)]; }
+    // mass) and the cumulative masses before each bin, P[0 .. B-1] from
+    // P[0] = 0 (P[B] = 1 is not stored).
+    int phi_bits(int i, int jb) const noexcept { return row_bits(row(i, jb)); }
+    const float *phi_cdf(int i, int jb) const noexcept { return row_cdf(row(i, jb)); }
+    // The same from one read: the row's offset << 4 | log2 B.
+    uint32_t row(int i, int jb) const noexcept { return rows_[cell(i, jb)]; }
+    static int row_bits(uint32_t row) noexcept { return int(row & 15u); }
+    const float *row_cdf(uint32_t row) const noexcept { return cdf_.data() + (row >> 4); }
     // S / width of the mu_o bin's segment (0 for a zero-width segment).
     double inv_bin_width(int jb) const noexcept { return inv_dmu_[size_t(jb)]; }
     double bin_lower(int jb) const noexcept { return lo_[size_t(jb)]; }
 
     size_t memory_bytes() const noexcept {
-        return ok_.size() + marg_.size() * sizeof(float) + bits_.size() + off_.size() * 4 +
+        return ok_.size() + marg_.size() * sizeof(float) + rows_.size() * 4 +
                cdf_.size() * sizeof(float) + inv_dmu_.size() * 8 + lo_.size() * 8;
     }
 
@@ -97,8 +115,8 @@ private:
     double eps_ = 1e-3;
     std::vector<uint8_t> ok_;       // per incident node
     std::vector<float> marg_;       // per node: outgoing_bins() + 1
-    std::vector<uint8_t> bits_;     // per (node, mu_o bin): log2 B, 0 = no mass
-    std::vector<uint32_t> off_;     // per (node, mu_o bin): into cdf_
+    std::vector<uint32_t> rows_;    // per (node, mu_o bin): offset into cdf_ << 4 | log2 B
+                                    // (log2 B = 0: no mass)
     std::vector<float> cdf_;
     std::vector<double> inv_dmu_, lo_;  // per mu_o bin
 };
@@ -114,8 +132,7 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
     const float *nd = t.nodes();
     const int nb = (n - 1) * S;
     // A grid of more than kMaxGridCells (node, mu_o bin) cells or
-    // kMaxGridBins bins stays empty (hostile node counts; the offsets are
-    // 32-bit).
+    // kMaxGridBins bins stays empty (hostile node counts).
     if (double(n) * nb > double(kMaxGridCells))
         return;
     n_ = n;
@@ -123,8 +140,7 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
     eps_ = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
     ok_.assign(size_t(n), 0);
     marg_.assign(size_t(n) * size_t(nb + 1), 0.0f);
-    bits_.assign(size_t(n) * size_t(nb), 0);
-    off_.assign(size_t(n) * size_t(nb), 0);
+    rows_.assign(size_t(n) * size_t(nb), 0);
     inv_dmu_.assign(size_t(nb), 0.0);
     lo_.assign(size_t(nb), 0.0);
     for (int j = 0; j + 1 < n; ++j) {
@@ -213,12 +229,13 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
                     *this = SamplingGrid();
                     return;
                 }
-                bits_[cell(i, jb)] = uint8_t(lb);
-                off_[cell(i, jb)] = uint32_t(cdf_.size());
+                rows_[cell(i, jb)] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
+                // Exclusive sums: P[b] = mass before bin b, P[0] = 0 (P[B] = 1
+                // implied), so that the sampler's search starts at a bound.
                 double acc = 0.0;
                 for (int b = 0; b < B; ++b) {
+                    cdf_.push_back(float(acc / rows[s]));
                     acc += mass[size_t(s * B + b)];
-                    cdf_.push_back(b + 1 < B ? float(acc / rows[s]) : 1.0f);
                 }
             }
         }

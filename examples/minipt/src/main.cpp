@@ -1,6 +1,6 @@
 // minipt: a small Embree path tracer rendering fourierbsdf materials.
 // Usage: minipt [--scene FILE] [--width N] [--height N] [--spp N] [--threads N]
-//               [--seed N] [-o|--output FILE.exr]
+//               [--seed N] [--sampler fourier|grid] [-o|--output FILE.exr]
 
 #include "image_io.hpp"
 #include "render.hpp"
@@ -27,6 +27,8 @@ void usage(std::FILE *f) {
                  "  --spp N          samples per pixel (default: from the scene, 64)\n"
                  "  --threads N      worker threads (default: all hardware threads)\n"
                  "  --seed N         random seed (default 1); same seed + scene = same image\n"
+                 "  --sampler S      fourier (default): sample the tables' Fourier density;\n"
+                 "                   grid: the grid sampler (docs/sampling.md), isotropic tables\n"
                  "  -o, --output F   OpenEXR output (default minipt.exr); a tonemapped PNG is\n"
                  "                   written beside it (F with .png instead of .exr)\n"
                  "  -h, --help       this text\n"
@@ -64,6 +66,7 @@ int main(int argc, char **argv) {
     using namespace minipt;
     std::string scene_path, output = "minipt.exr";
     long long width = -1, height = -1, spp = -1, threads = 0, seed = -1;
+    bool grid = false;
     for (int i = 1; i < argc; ++i) {
         std::string arg = argv[i], value;
         const size_t eq = arg.find('=');
@@ -78,7 +81,7 @@ int main(int argc, char **argv) {
         }
         const bool known = arg == "--scene" || arg == "--width" || arg == "--height" ||
                            arg == "--spp" || arg == "--threads" || arg == "--seed" ||
-                           arg == "-o" || arg == "--output";
+                           arg == "-o" || arg == "--output" || arg == "--sampler";
         if (!known) {
             std::fprintf(stderr, "minipt: unknown option '%s'\n", argv[i]);
             usage(stderr);
@@ -112,6 +115,14 @@ int main(int argc, char **argv) {
             number(0, 1024, threads);
         else if (arg == "--seed")
             number(0, (1ll << 62), seed);
+        else if (arg == "--sampler") {
+            if (value != "fourier" && value != "grid") {
+                std::fprintf(stderr, "minipt: --sampler: expected fourier or grid, got '%s'\n",
+                             value.c_str());
+                return 2;
+            }
+            grid = value == "grid";
+        }
     }
     if (output.empty()) {
         std::fprintf(stderr, "minipt: --output: expected a file name\n");
@@ -125,6 +136,7 @@ int main(int argc, char **argv) {
         st.render.height = 360;
         LoadOptions lo;
         lo.cache_dir = default_cache_dir();
+        lo.grid = grid;
         if (scene_path.empty())
             parse_scene(kDefaultScene, "<default scene>", "", lo, scene, st);
         else

@@ -33,8 +33,10 @@ class Material {
 public:
     // Built-in analytic Lambertian reflector (both sides, reflection only).
     static Material lambert(const Color &albedo);
-    // A tabulated Fourier BSDF, queried through fbsdf::BSDF<float>.
-    static Material fourier(std::shared_ptr<const fbsdf::Table> table, std::string source);
+    // A tabulated Fourier BSDF, queried through fbsdf::BSDF<float>; with a
+    // sampling grid built from the table, sampled by the grid sampler.
+    static Material fourier(std::shared_ptr<const fbsdf::Table> table, std::string source,
+                            std::shared_ptr<const fbsdf::SamplingGrid> grid = nullptr);
 
     MaterialEval eval_pdf(const vec3 &wi, const vec3 &wo) const;
     MaterialSample sample(const vec3 &wi, float u1, float u2) const;
@@ -52,6 +54,7 @@ private:
     Kind kind_ = Kind::Lambert;
     Color albedo_{0.0f};
     std::shared_ptr<const fbsdf::Table> table_;
+    std::shared_ptr<const fbsdf::SamplingGrid> grid_;  // null: the Fourier density
     bool transmissive_ = false;
     std::string description_;
 };

@@ -373,7 +373,9 @@ private:
                        "' (expected lambert, lambert_table, table, conductor, dielectric or "
                        "projected_lambert)");
         }
-        const int id = scene_.add_material(name, Material::fourier(std::move(table), source));
+        const int id = scene_.add_material(name, Material::fourier(
+            table, source,
+            lo_.grid ? std::make_shared<const fbsdf::SamplingGrid>(*table) : nullptr));
         report(name, scene_.materials()[size_t(id)].description());
     }
 

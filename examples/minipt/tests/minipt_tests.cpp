@@ -24,12 +24,15 @@ using namespace minipt;
 
 namespace {
 
-std::unique_ptr<Scene> make_scene(const std::string &text, SceneSettings *st = nullptr) {
+// grid: Fourier materials with the grid sampler (--sampler grid).
+std::unique_ptr<Scene> make_scene(const std::string &text, SceneSettings *st = nullptr,
+                                  bool grid = false) {
     auto scene = std::make_unique<Scene>();
     SceneSettings local;
     LoadOptions lo;
     lo.cache_dir = default_cache_dir();
     lo.verbose = false;
+    lo.grid = grid;
     parse_scene(text, "<test scene>", MINIPT_TEST_DIR, lo, *scene, st ? *st : local);
     scene->commit();
     return scene;
@@ -189,9 +192,9 @@ sphere center 0 0.5 0 radius 0.5 material m
 light quad center 0.8 1.8 0.8 u 0.5 0 0 v 0 -0.35 0.35 radiance 6 6 6
 )";
 
-void run_mis(const std::string &material) {
+void run_mis(const std::string &material, bool grid = false) {
     // The material line comes before the sphere that uses it.
-    auto scene = make_scene(material + "\n" + mis_scene_base);
+    auto scene = make_scene(material + "\n" + mis_scene_base, nullptr, grid);
     RenderOptions o = small(24, 16, 1024, 21);
     o.strategy = Strategy::Mis;
     const RenderResult mis = render(*scene, o);
@@ -230,6 +233,15 @@ TEST_CASE("MIS consistency: BSDF-only, light-only and MIS agree (rough gold, gla
     }
     run_mis("material m conductor metal Au alpha 0.25 nodes 64 order_d 64");
     run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48");
+}
+
+TEST_CASE("MIS consistency with the grid sampler (rough gold, glass)", "[mis]") {
+    if (!have_projection()) {
+        WARN("skipped: minipt built without fourierbsdf/project.hpp");
+        return;
+    }
+    run_mis("material m conductor metal Au alpha 0.25 nodes 64 order_d 64", true);
+    run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48", true);
 }
 
 TEST_CASE("MIS consistency under an EXR environment map with a bright spot", "[mis]") {
