@@ -313,3 +313,66 @@ TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[grid
         }
     }
 }
+
+// pdf() is the density of sampling_grid.hpp, term by term from the grid's
+// arrays, with the azimuthal bin floor(atan2(|sin phi_d|, cos phi_d) B / pi):
+// also for phi_d within 1e-12 to 1e-6 of bin edges, where a bin taken one off
+// changes the value by the ratio of two neighbouring bins.
+TEST_CASE("grid sampler: pdf is the documented density, next to bin edges too", "[grid]") {
+    const fbsdf::Table table = ringing_table(false, true, 1).table();
+    const fbsdf::SamplingGrid grid(table);
+    const fbsdf::BSDF<double> bsdf(table, grid);
+    const float *nd = table.nodes();
+    const int n = table.node_count(), S = grid.mu_bins();
+    auto node_pdf = [&](int i, int jb, double phi) {
+        const int lb = grid.phi_bits(i, jb);
+        if (!lb)
+            return 0.0;
+        const int B = 1 << lb;
+        // The product as the library rounds it (exactly on an edge a
+        // quotient phi * B / pi may round the other way).
+        const int b = std::min(B - 1, int(std::floor(phi * (double(B) * (1.0 / kPi)))));
+        const float *m = grid.marginal(i), *c = grid.phi_cdf(i, jb);
+        const double pb = (b + 1 < B ? double(c[b + 1]) : 1.0) - double(c[b]);
+        return (double(m[jb + 1]) - double(m[jb])) * pb * grid.inv_bin_width(jb) * B /
+               (2 * kPi);
+    };
+    std::mt19937_64 rng(8);
+    long near_edges = 0, differ = 0;
+    for (int q = 0; q < 20000; ++q) {
+        const double mu_i = uniform01<double>(rng) * 0.98 + 0.01, mu_o = -uniform01<double>(rng);
+        // Edges j pi / 64 (every B's edges include them), nudged.
+        const int j = int(uniform01<double>(rng) * 64);
+        const double nudge[] = {0.0, 1e-12, -1e-12, 1e-9, -1e-9, 1e-6, -1e-6};
+        const double phi_d = q % 2 ? 2 * kPi * uniform01<double>(rng)
+                                   : j * kPi / 64 + nudge[q / 2 % 7] * (q % 4 < 2 ? 1 : -1);
+        const double phi_i = 2 * kPi * uniform01<double>(rng);
+        const double got = bsdf.pdf_table(mu_i, phi_i, mu_o, phi_i + phi_d);
+        // The expected value from the same frame: cos / sin of phi_d as angle_frame takes them.
+        const double cd = std::cos(phi_i + phi_d - phi_i), sd = std::sin(phi_i + phi_d - phi_i);
+        const double phi = std::atan2(std::fabs(sd), cd);
+        int k = 0;
+        while (k + 2 < n && double(nd[k + 1]) <= mu_i)
+            ++k;
+        int jo = 0;
+        while (jo + 2 < n && double(nd[jo + 1]) <= mu_o)
+            ++jo;
+        const double wo_ = double(nd[jo + 1]) - double(nd[jo]);
+        const int jb = jo * S + std::min(S - 1, int((mu_o - double(nd[jo])) * S / wo_));
+        const double t = (mu_i - double(nd[k])) / (double(nd[k + 1]) - double(nd[k]));
+        double a0 = grid.node_ok(k) ? 1 - t : 0, a1 = grid.node_ok(k + 1) ? t : 0;
+        const double sum = a0 + a1;
+        a0 /= sum;
+        a1 /= sum;
+        const double eps = grid.defensive();
+        const double want =
+            (1 - eps) * (a0 * node_pdf(k, jb, phi) + a1 * node_pdf(k + 1, jb, phi)) +
+            eps / (4 * kPi);
+        near_edges += q % 2 == 0;
+        INFO("mu_i " << mu_i << " mu_o " << mu_o << " phi_d " << phi_d);
+        differ += std::fabs(got - want) > 1e-12 * want;
+        REQUIRE(got == Approx(want).epsilon(1e-12));
+    }
+    CHECK(near_edges == 10000);
+    CHECK(differ == 0);
+}

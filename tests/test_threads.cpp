@@ -24,7 +24,8 @@ struct Dir {
 };
 
 // An anisotropic RGB table with reflection and transmission, made in code.
-fbsdf::TableData threads_table() {
+// K: largest order in phi_s (0: isotropic).
+fbsdf::TableData threads_table(int K = 2) {
     fbsdf::TableData d;
     const int m = 12;
     for (int k = 0; k < m; ++k)
@@ -33,7 +34,7 @@ fbsdf::TableData threads_table() {
         d.nodes.push_back(float(k) / float(m - 1));
     d.channels = 3;
     d.eta = 1.5f;
-    const int n = int(d.nodes.size()), K = 2, md = 24;
+    const int n = int(d.nodes.size()), md = 24;
     d.pairs.resize(size_t(n) * n);
     for (int i = 0; i < n; ++i)
         for (int o = 0; o < n; ++o) {
@@ -184,9 +185,15 @@ TEST_CASE("many threads querying one table get the single-thread answers", "[thr
 }
 
 TEST_CASE("one shared BSDF view used by many threads", "[threads]") {
-    const fbsdf::Table table = fbsdf::Table::from_data(threads_table());
-    const fbsdf::BSDF<double> bd(table);
-    const fbsdf::BSDF<float> bf(table);
+    // Without and with a sampling grid (the grid sampler reads it only; an
+    // isotropic table, anisotropic ones get an empty grid).
+    const bool with_grid = GENERATE(false, true);
+    INFO((with_grid ? "with" : "without") << " a sampling grid");
+    const fbsdf::Table table = fbsdf::Table::from_data(threads_table(with_grid ? 0 : 2));
+    const fbsdf::SamplingGrid none, grid(table);
+    REQUIRE(grid.empty() == !with_grid);
+    const fbsdf::BSDF<double> bd(table, with_grid ? grid : none);
+    const fbsdf::BSDF<float> bf(table, with_grid ? grid : none);
     const std::vector<Query> queries = make_queries(1000 / kQueryScale, 77);
     std::vector<Answer> expected;
     for (const Query &q : queries)

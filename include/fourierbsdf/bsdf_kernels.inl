@@ -1485,13 +1485,41 @@ private:
         const double u = (double(mu_o) - double(t_->nodes()[j])) * g_->inv_bin_width(j * S);
         return j * S + std::min(S - 1, std::max(0, int(u)));
     }
+    // atan2(y, x) for y >= 0 as far as the grid's bins can tell: a
+    // polynomial atan (error below 1e-8) where that is farther than 1e-7
+    // from every edge j pi / 4096 (the bins' edges for every B <= 4096 are
+    // among them), so that floor(phi B / pi) is the bin of std::atan2's
+    // value; std::atan2 itself within 1e-7 of an edge (0.03 % of queries).
+    // A third of the time of a libm call.
+    static double grid_azimuth(double y, double x) noexcept {
+        const double ax = std::fabs(x), hi = ax > y ? ax : y, lo = ax > y ? y : ax;
+        if (!(hi > 0))
+            return std::atan2(y, x);
+        const double a = lo / hi, z = a * a;
+        double p = 0.0024682258759501198;
+        p = p * z - 0.014458609316440316;
+        p = p * z + 0.039899407469496169;
+        p = p * z - 0.07247936619944513;
+        p = p * z + 0.10507312453233404;
+        p = p * z - 0.14164331215504666;
+        p = p * z + 0.19986537155578807;
+        p = p * z - 0.33332657829989382;
+        p = p * z + 0.99999990554151685;
+        double r = p * a;
+        if (y > ax)
+            r = 0.5 * kPi - r;
+        if (x < 0)
+            r = kPi - r;
+        const double e = r * (4096.0 / kPi), d = e - std::floor(e + 0.5);
+        return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
+    }
     T grid_pdf(const detail::Frame<T> &f) const noexcept {
         int k, jb = grid_bin(f.mu_o);
         double a0, a1;
         if (jb < 0 || !grid_nodes(f.mu_i, k, a0, a1))
             return T(0);
         // phi_d folded onto [0, pi] (the density is even in phi_d).
-        const double phi = std::atan2(std::fabs(double(f.sd)), double(f.cd));
+        const double phi = grid_azimuth(std::fabs(double(f.sd)), double(f.cd));
         double p = 0.0;
         if (a0 > 0)
             p += a0 * grid_node_pdf(k, jb, phi);
