@@ -39,8 +39,10 @@
 
 namespace fbsdf {
 
-// Limits of what a grid holds (SamplingGrid::build leaves it empty beyond).
-constexpr size_t kMaxGridCells = size_t(1) << 26;
+// Limits of what a grid holds (SamplingGrid::build leaves it empty beyond):
+// the build sums about 5 series per cell, so 2^21 cells (about 1000 nodes)
+// bound it to seconds; real tables have a few hundred nodes at most.
+constexpr size_t kMaxGridCells = size_t(1) << 21;
 constexpr size_t kMaxGridBins = size_t(1) << 27;  // offsets << 4 fit 32 bits
 
 struct GridOptions {
