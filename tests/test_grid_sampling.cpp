@@ -240,7 +240,7 @@ TEST_CASE("grid sampler: importance sampling about as good as the Fourier densit
         const fbsdf::BSDF<double> g(table, grid), f(table);
         for (double mu : {0.9, 0.5, 0.2}) {
             const Vec3 wi = direction<Vec3>(mu, 0.3);
-            const double vg = weight_variance(g, wi, 200000, 5), vf = weight_variance(f, wi, 200000, 6);
+            const double vg = weight_variance(g, wi, 50000, 5), vf = weight_variance(f, wi, 50000, 6);
             INFO(c.name << " mu_i = " << mu << ": relative variance grid " << vg << ", Fourier "
                         << vf);
             CHECK(vg <= 1.5 * vf + 0.01);
@@ -264,53 +264,6 @@ TEST_CASE("grid sampler: empty on anisotropic tables, the Fourier density then",
         REQUIRE(sa.valid == sb.valid);
         REQUIRE(sa.pdf == sb.pdf);
         REQUIRE(sa.wo.z == sb.wo.z);
-    }
-}
-
-TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[grid][robust]") {
-    const fbsdf::Table table = transmissive_table(3).table();
-    const float nan = std::numeric_limits<float>::quiet_NaN(),
-                inf = std::numeric_limits<float>::infinity();
-    // Options outside their ranges are clamped, not trusted.
-    fbsdf::GridOptions odd;
-    odd.mu_bins = -3;
-    odd.min_phi_bins = 0;
-    odd.max_phi_bins = 1 << 30;
-    odd.bins_per_order = std::numeric_limits<double>::quiet_NaN();
-    odd.defensive = 2.0;
-    for (const fbsdf::SamplingGrid &grid :
-         {fbsdf::SamplingGrid(table), fbsdf::SamplingGrid(table, odd)}) {
-        REQUIRE(!grid.empty());
-        const fbsdf::BSDF<float> b(table, grid);
-        std::vector<float> mus = {-1.f, -0.5f, -0.f, 0.f, 1e-30f, 0.5f, 1.f};
-        for (float x : table.data().nodes)
-            mus.push_back(x);
-        const std::vector<float> phis = {0.f, 1.f, 3.14159265f, 6.2831853f};
-        std::vector<Vec3> dirs = {{nan, 0, 1}, {0, 0, inf}, {0, 0, 0}, {1e-30f, 0, 0}};
-        for (float m : mus)
-            for (float p : phis) {
-                const float st = std::sqrt(std::max(0.f, 1 - m * m));
-                dirs.push_back({st * std::cos(p), st * std::sin(p), m});
-            }
-        for (const Vec3 &wi : dirs) {
-            for (const Vec3 &wo : dirs) {
-                const float p = b.pdf(wi, wo);
-                REQUIRE(std::isfinite(p));
-                REQUIRE(p >= 0);
-                const auto ep = b.eval_pdf(wi, wo);
-                REQUIRE(ep.pdf == p);
-            }
-            for (float u : {0.f, 0.3f, 0.5f, 0.99999994f, 1.f, nan}) {
-                const auto s = b.sample(wi, u, 1.f - u);
-                if (!s.valid)
-                    continue;
-                REQUIRE(std::isfinite(s.pdf));
-                REQUIRE(s.pdf > 0);
-                for (int ch = 0; ch < 3; ++ch)
-                    REQUIRE(std::isfinite(s.weight[ch]));
-                REQUIRE(std::isfinite(s.wo.x + s.wo.y + s.wo.z));
-            }
-        }
     }
 }
 

@@ -101,3 +101,52 @@ TEMPLATE_TEST_CASE("queries on a table of the largest order in phi_s stay in bou
     REQUIRE(t.max_order_s() == fbsdf::kMaxOrderS);
     sweep<TestType>(t);
 }
+
+// The grid sampler (sampling_grid.hpp) on the same kind of inputs, and with
+// GridOptions outside their ranges.
+TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[robust][grid]") {
+    const fbsdf::Table table = transmissive_table(3).table();
+    const float nan = std::numeric_limits<float>::quiet_NaN(),
+                inf = std::numeric_limits<float>::infinity();
+    // Options outside their ranges are clamped, not trusted.
+    fbsdf::GridOptions odd;
+    odd.mu_bins = -3;
+    odd.min_phi_bins = 0;
+    odd.max_phi_bins = 1 << 30;
+    odd.bins_per_order = std::numeric_limits<double>::quiet_NaN();
+    odd.defensive = 2.0;
+    for (const fbsdf::SamplingGrid &grid :
+         {fbsdf::SamplingGrid(table), fbsdf::SamplingGrid(table, odd)}) {
+        REQUIRE(!grid.empty());
+        const fbsdf::BSDF<float> b(table, grid);
+        std::vector<float> mus = {-1.f, -0.5f, -0.f, 0.f, 1e-30f, 0.5f, 1.f};
+        for (float x : table.data().nodes)
+            mus.push_back(x);
+        const std::vector<float> phis = {0.f, 1.f, 3.14159265f, 6.2831853f};
+        std::vector<Vec3> dirs = {{nan, 0, 1}, {0, 0, inf}, {0, 0, 0}, {1e-30f, 0, 0}};
+        for (float m : mus)
+            for (float p : phis) {
+                const float st = std::sqrt(std::max(0.f, 1 - m * m));
+                dirs.push_back({st * std::cos(p), st * std::sin(p), m});
+            }
+        for (const Vec3 &wi : dirs) {
+            for (const Vec3 &wo : dirs) {
+                const float p = b.pdf(wi, wo);
+                REQUIRE(std::isfinite(p));
+                REQUIRE(p >= 0);
+                const auto ep = b.eval_pdf(wi, wo);
+                REQUIRE(ep.pdf == p);
+            }
+            for (float u : {0.f, 0.3f, 0.5f, 0.99999994f, 1.f, nan}) {
+                const auto s = b.sample(wi, u, 1.f - u);
+                if (!s.valid)
+                    continue;
+                REQUIRE(std::isfinite(s.pdf));
+                REQUIRE(s.pdf > 0);
+                for (int ch = 0; ch < 3; ++ch)
+                    REQUIRE(std::isfinite(s.weight[ch]));
+                REQUIRE(std::isfinite(s.wo.x + s.wo.y + s.wo.z));
+            }
+        }
+    }
+}
