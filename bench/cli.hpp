@@ -5,11 +5,23 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 #include <string>
 #include <vector>
 
 namespace bench {
+
+// A table's name in BENCH / GRID lines: the file name without .bsdf / .fbsdf.
+inline std::string table_label(const std::string &path) {
+    std::string base = path.substr(path.find_last_of('/') + 1);
+    for (const char *ext : {".bsdf", ".fbsdf"}) {
+        const size_t l = std::strlen(ext);
+        if (base.size() > l && base.compare(base.size() - l, l, ext) == 0)
+            return base.substr(0, base.size() - l);
+    }
+    return base;
+}
 
 inline std::vector<std::string> split_list(const std::string &s) {
     std::vector<std::string> out;

@@ -72,16 +72,6 @@ struct Row {
 
 using bench::split_list;
 
-std::string table_label(const std::string &path) {
-    std::string base = path.substr(path.find_last_of('/') + 1);
-    for (const char *ext : {".bsdf", ".fbsdf"}) {
-        size_t l = std::strlen(ext);
-        if (base.size() > l && base.compare(base.size() - l, l, ext) == 0)
-            return base.substr(0, base.size() - l);
-    }
-    return base;
-}
-
 [[noreturn]] void usage(int code) {
     std::fprintf(code ? stderr : stdout,
                  "usage: fbsdf_bench [--table FILE]... [options]\n"
@@ -478,11 +468,16 @@ void print_heads(const Options &o, const std::string &type, Stream stream) {
     std::printf("%s\n", line.c_str());
 }
 
+// A query's name as the human table's lines begin.
+std::string call_column(const std::string &call) {
+    return "  " + call + std::string(call.size() < 9 ? 9 - call.size() : 0, ' ');
+}
+
 // One line of the human table: `rows` holds the call's measurements, per
 // thread count the library row then (with the plain reference) the plain one.
 void print_line(const Options &o, const std::string &call, const std::vector<Row> &rows) {
     const size_t per = o.plain ? 2 : 1;
-    std::string line = "  " + call + std::string(call.size() < 9 ? 9 - call.size() : 0, ' ');
+    std::string line = call_column(call);
     for (size_t impl = 0; impl < per; ++impl) {
         char buf[160];
         std::snprintf(buf, sizeof buf, " %8.0f", rows[impl].bytes);
@@ -528,15 +523,21 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
         for (const std::string &call : o.calls) {
             const Bytes bytes = query_bytes(t, call, q, 20000);
             std::vector<Row> line;
-            for (int th : o.threads) {
-                Row r{label, call, type, bench::stream_name(stream), "library", th, 0, 0, 0, 0,
+            // The library (or, impl "grid", the library with a sampling grid)
+            // timed on all queries: a row of `rows`, printed as a BENCH line.
+            auto library_row = [&](const char *impl, const fbsdf::BSDF<T> &b, int th) {
+                Row r{label, call, type, bench::stream_name(stream), impl, th, 0, 0, 0, 0,
                       bytes.lib, 0};
                 r.take(bench::measure(q.size(), th, o.runs, o.budget, [&](size_t lo, size_t hi) {
-                    return library_call(lib, call, q, lo, hi);
+                    return library_call(b, call, q, lo, hi);
                 }));
                 rows.push_back(r);
-                line.push_back(r);
                 print_bench(r);
+                return r;
+            };
+            for (int th : o.threads) {
+                const Row r = library_row("library", lib, th);
+                line.push_back(r);
                 if (o.plain) {
                     Row rp = r;
                     const size_t np = std::min(o.plain_queries, q.size());
@@ -552,18 +553,9 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
             }
             print_line(o, call, line);
             if (o.grid) {
-                std::string gl = "  " + call + std::string(call.size() < 9 ? 9 - call.size() : 0, ' ') +
-                                 " | grid   ";
-                for (int th : o.threads) {
-                    Row r{label, call, type, bench::stream_name(stream), "grid", th, 0, 0, 0, 0,
-                          bytes.lib, 0};
-                    r.take(bench::measure(q.size(), th, o.runs, o.budget, [&](size_t lo, size_t hi) {
-                        return library_call(libg, call, q, lo, hi);
-                    }));
-                    rows.push_back(r);
-                    print_bench(r);
-                    gl += " | " + cells(r);
-                }
+                std::string gl = call_column(call) + " | grid   ";
+                for (int th : o.threads)
+                    gl += " | " + cells(library_row("grid", libg, th));
                 std::printf("%s\n", gl.c_str());
             }
         }
@@ -778,7 +770,7 @@ int main(int argc, char **argv) {
             tables[k].load_ms = std::chrono::duration<double, std::milli>(
                                     std::chrono::steady_clock::now() - t0).count();
             tables[k].load_cpu_ms = 1e3 * (bench::thread_cpu_seconds() - c0);
-            tables[k].label = table_label(o.tables[k]);
+            tables[k].label = bench::table_label(o.tables[k]);
             std::ifstream f(o.tables[k], std::ios::binary | std::ios::ate);
             tables[k].file_bytes = f ? (long long)f.tellg() : 0;
         });

@@ -47,11 +47,6 @@ void usage(int code) {
     std::exit(code);
 }
 
-std::string label(const std::string &path) {
-    std::string b = path.substr(path.find_last_of('/') + 1);
-    return b.substr(0, b.find_last_of('.'));
-}
-
 struct Stats {
     double rel_var = 0, zero = 0;
 };
@@ -158,7 +153,7 @@ int main(int argc, char **argv) {
         std::sort(tf.begin(), tf.end());
         std::sort(tg.begin(), tg.end());
         const Stats sf = weight_stats(fourier, wi, o.samples), sg = weight_stats(gridded, wi, o.samples);
-        const std::string l = label(path);
+        const std::string l = bench::table_label(path);
         std::printf("GRID %s fourier %zu %.1f %.5f %.5f %.1f\n", l.c_str(), t.memory_bytes(), 0.0,
                     sf.rel_var, sf.zero, tf[tf.size() / 2]);
         std::printf("GRID %s grid %zu %.1f %.5f %.5f %.1f\n", l.c_str(), grid.memory_bytes(),

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "support/chi2.hpp"
+#include "support/sample_checks.hpp"
 #include "support/test_tables.hpp"
 
 using namespace fbsdf_test;
@@ -168,34 +169,17 @@ TEMPLATE_TEST_CASE("grid sampler: sample's pdf and weight are pdf() and eval() /
         const fbsdf::Table table = c.table.table();
         const fbsdf::SamplingGrid grid(table);
         const fbsdf::BSDF<TestType> bsdf(table, grid), plain(table);
-        std::mt19937_64 rng(17);
-        long valid = 0, total = 0;
-        for (int k = 0; k < 20000; ++k) {
-            const int side = c.sides[size_t(k) % c.sides.size()];
-            const double mu = k < 100 ? kGridCosines[k % 4] : uniform01<double>(rng);
-            const Vec3 wi =
-                direction<Vec3>(side * std::max(mu, 1e-3), 2 * kPi * uniform01<double>(rng));
-            const auto s = bsdf.sample(wi, uniform01<TestType>(rng), uniform01<TestType>(rng));
-            ++total;
-            if (!s.valid)
-                continue;
-            ++valid;
-            INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
-            REQUIRE(std::fabs(s.wo.x * s.wo.x + s.wo.y * s.wo.y + s.wo.z * s.wo.z - 1) < 10 * tol);
-            REQUIRE(s.reflection == (s.wo.z * wi.z > 0));
-            const auto ep = bsdf.eval_pdf(wi, s.wo);
-            REQUIRE(ep.pdf == s.pdf);
-            REQUIRE(bsdf.pdf(wi, s.wo) == s.pdf);
-            REQUIRE(double(s.pdf) > 0);
-            // eval does not depend on the sampler.
-            const auto ev = plain.eval(wi, s.wo);
-            for (int ch = 0; ch < 3; ++ch) {
-                REQUIRE(ep.value[ch] == ev[ch]);
-                REQUIRE(s.weight[ch] == ep.value[ch] / ep.pdf);
-                REQUIRE(double(s.weight[ch]) * double(s.pdf) ==
-                        Approx(double(ev[ch])).epsilon(tol).margin(tol * 1e-3));
-            }
-        }
+        const long total = 20000;
+        const long valid = sample_sweep(
+            bsdf, c.sides, kGridCosines, 17, int(total), [&](const Vec3 &wi, const auto &s) {
+                INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
+                require_consistent_sample(bsdf, wi, s, tol);
+                // eval does not depend on the sampler.
+                const auto ev = plain.eval(wi, s.wo);
+                const auto ep = bsdf.eval_pdf(wi, s.wo);
+                for (int ch = 0; ch < 3; ++ch)
+                    REQUIRE(ep.value[ch] == ev[ch]);
+            });
         INFO(c.name << ": " << valid << " of " << total << " valid");
         CHECK(valid >= total * 999 / 1000);
     }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "support/chi2.hpp"
+#include "support/sample_checks.hpp"
 #include "support/test_tables.hpp"
 
 using namespace fbsdf_test;
@@ -87,35 +88,13 @@ TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[s
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
         fbsdf::BSDF<TestType> bsdf(table);
-        std::mt19937_64 rng(11);
-        long valid = 0, total = 0;
-        for (int k = 0; k < 20000; ++k) {
-            int side = c.sides[k % c.sides.size()];
-            double mu = k < 100 ? kIncidentCosines[k % 4] : uniform01<double>(rng);
-            Vec3 wi = direction<Vec3>(side * std::max(mu, 1e-3), 2 * kPi * uniform01<double>(rng));
-            auto s = bsdf.sample(wi, uniform01<TestType>(rng), uniform01<TestType>(rng));
-            ++total;
-            if (!s.valid)
-                continue;
-            ++valid;
-            INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
-            REQUIRE(std::fabs(s.wo.x * s.wo.x + s.wo.y * s.wo.y + s.wo.z * s.wo.z - 1) < 10 * tol);
-            REQUIRE(s.reflection == (s.wo.z * wi.z > 0));
-            auto ep = bsdf.eval_pdf(wi, s.wo);
-            // Relative tolerance, with an absolute floor for values far below the
-            // series' magnitude (where float cancellation sets the error).
-            REQUIRE(double(ep.pdf) == Approx(double(s.pdf)).epsilon(tol).margin(tol * 1e-2));
-            // sample() evaluates at the direction it returns: bit for bit what
-            // eval_pdf and pdf give there (bsdf.hpp), so MIS weights agree.
-            REQUIRE(ep.pdf == s.pdf);
-            REQUIRE(bsdf.pdf(wi, s.wo) == s.pdf);
-            for (int ch = 0; ch < 3; ++ch)
-                REQUIRE(s.weight[ch] == ep.value[ch] / ep.pdf);
-            REQUIRE(double(s.pdf) > 0);
-            for (int ch = 0; ch < 3; ++ch)
-                REQUIRE(double(s.weight[ch]) * double(s.pdf) ==
-                        Approx(double(ep.value[ch])).epsilon(tol).margin(tol * 1e-3));
-        }
+        const long total = 20000;
+        const long valid = sample_sweep(bsdf, c.sides, kIncidentCosines, 11, int(total),
+                                        [&](const Vec3 &wi, const auto &s) {
+                                            INFO(c.name << " wi = " << wi.x << " " << wi.y << " "
+                                                        << wi.z);
+                                            require_consistent_sample(bsdf, wi, s, tol);
+                                        });
         INFO(c.name << ": " << valid << " of " << total << " valid");
         CHECK(valid >= total * 999 / 1000);
     }

@@ -23,8 +23,8 @@ struct Dir {
     double x = 0, y = 0, z = 0;
 };
 
-// An anisotropic RGB table with reflection and transmission, made in code.
-// K: largest order in phi_s (0: isotropic).
+// An RGB table with reflection and transmission, made in code: anisotropic
+// with orders |s| <= K in phi_s (K = 0: isotropic).
 fbsdf::TableData threads_table(int K = 2) {
     fbsdf::TableData d;
     const int m = 12;
@@ -190,10 +190,10 @@ TEST_CASE("one shared BSDF view used by many threads", "[threads]") {
     const bool with_grid = GENERATE(false, true);
     INFO((with_grid ? "with" : "without") << " a sampling grid");
     const fbsdf::Table table = fbsdf::Table::from_data(threads_table(with_grid ? 0 : 2));
-    const fbsdf::SamplingGrid none, grid(table);
+    const fbsdf::SamplingGrid grid(table);  // empty (the Fourier density) if anisotropic
     REQUIRE(grid.empty() == !with_grid);
-    const fbsdf::BSDF<double> bd(table, with_grid ? grid : none);
-    const fbsdf::BSDF<float> bf(table, with_grid ? grid : none);
+    const fbsdf::BSDF<double> bd(table, grid);
+    const fbsdf::BSDF<float> bf(table, grid);
     const std::vector<Query> queries = make_queries(1000 / kQueryScale, 77);
     std::vector<Answer> expected;
     for (const Query &q : queries)

@@ -1531,6 +1531,22 @@ private:
     template <typename V>
     BSDFSample<T, V> grid_sample(const V &wi, double z, double cz, double sz, T u1,
                                  T u2) const noexcept;
+    // A sample's pdf and weights eval / pdf from the value and density at its
+    // direction, and valid; false where it has none to use (pdf 0, or a
+    // value / pdf that overflows T).
+    template <typename V>
+    static bool take_value(const EvalPdf<T> &ep, BSDFSample<T, V> &r) noexcept {
+        if (!(ep.pdf > T(0)))
+            return false;
+        r.pdf = ep.pdf;
+        for (int c = 0; c < 3; ++c) {
+            r.weight.v[c] = ep.value.v[c] / ep.pdf;
+            if (!std::isfinite(r.weight.v[c]))
+                return false;
+        }
+        r.valid = true;
+        return true;
+    }
 
     const Table *t_;
     const SamplingGrid *g_ = nullptr;  // non-empty, or nullptr
@@ -1576,17 +1592,9 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
             wo.x = so * std::cos(ph);
             wo.y = so * std::sin(ph);
             wo.z = zo;
-            const EvalPdf<T> ep = eval_pdf(wi, wo);
-            if (!(ep.pdf > T(0)))
-                return r;
             r.wo = wo;
-            r.pdf = ep.pdf;
-            for (int c = 0; c < 3; ++c) {
-                r.weight.v[c] = ep.value.v[c] / ep.pdf;
-                if (!std::isfinite(r.weight.v[c]))
-                    return BSDFSample<T, V>();
-            }
-            r.valid = true;
+            if (!take_value(eval_pdf(wi, wo), r))
+                return BSDFSample<T, V>();
             r.reflection = (zo > T(0) && z > T(0)) || (zo < T(0) && z < T(0));
             return r;
         }
@@ -1703,15 +1711,8 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
                  ? eval_pdf_pairs(fo, &zi, pr, np, K, md, seg_o, fl.bins > 0 ? &fl : nullptr)
                  : eval_pdf_frame(fo, &zi);
     }
-    if (!(ep.pdf > T(0)))
+    if (!take_value(ep, r))
         return BSDFSample<T, V>();
-    r.pdf = ep.pdf;
-    for (int c = 0; c < 3; ++c) {
-        r.weight.v[c] = ep.value.v[c] / ep.pdf;
-        if (!std::isfinite(r.weight.v[c]))
-            return BSDFSample<T, V>();  // value / pdf overflows T: no usable sample
-    }
-    r.valid = true;
     // Signs, not the product: it underflows for a denormal wi.z.
     r.reflection = (f.mu_i > T(0) && f.mu_o < T(0)) || (f.mu_i < T(0) && f.mu_o > T(0));
     return r;
@@ -1779,16 +1780,8 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     double zv, cv, sv, zw, cw, sw;
     if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
         return BSDFSample<T, V>();
-    const EvalPdf<T> ep = eval_pdf_frame(direction_frame(zv, cv, sv, zw, cw, sw));
-    if (!(ep.pdf > T(0)))
+    if (!take_value(eval_pdf_frame(direction_frame(zv, cv, sv, zw, cw, sw)), r))
         return BSDFSample<T, V>();
-    r.pdf = ep.pdf;
-    for (int ch = 0; ch < 3; ++ch) {
-        r.weight.v[ch] = ep.value.v[ch] / ep.pdf;
-        if (!std::isfinite(r.weight.v[ch]))
-            return BSDFSample<T, V>();
-    }
-    r.valid = true;
     r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
     return r;
 }

@@ -16,10 +16,11 @@
 // summed on the phi grid by one FFT per mu_o point. Between incident nodes
 // the density is the mixture (1 - t) p_i + t p_{i+1} (t linear in mu_i on
 // the segment), which follows the Catmull-Rom blend of eval to first order,
-// and a uniform-sphere lobe of weight kDefensiveFraction keeps every
-// direction with F+ > 0 reachable where the bins miss it:
+// and a uniform-sphere lobe of weight eps (GridOptions::defensive) keeps
+// every direction with F+ > 0 reachable where the bins miss it:
 //   p(wo) = (1 - eps) ((1 - t) p_i + t p_{i+1}) + eps / (4 pi).
-// pdf() is then a few table reads and one atan2, independent of the orders.
+// pdf() is then a few table reads and a polynomial atan, independent of the
+// orders.
 //
 // Immutable after construction; the queries only read it (thread-safe). It
 // keeps no pointer to the table, but must be built from the table the BSDF
@@ -57,19 +58,6 @@ struct GridOptions {
     // of it costs about eps of relative variance (albedo^2 eps).
     double defensive = 1e-3;
 };
-
-// The last k in [0, n) with a[k] <= v, for non-decreasing a with a[0] <= v:
-// halving with a conditional move per step, no mispredicted branch (the
-// sampler's searches of the grid's cumulative masses).
-inline int last_not_above(const float *a, int n, double v) noexcept {
-    int base = 0, len = n;
-    while (len > 1) {
-        const int half = len >> 1;
-        base = double(a[base + half]) <= v ? base + half : base;
-        len -= half;
-    }
-    return base;
-}
 
 class SamplingGrid {
 public:

@@ -23,19 +23,27 @@ template <typename T>
 inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, int &offset,
                                         T w[4]) noexcept;
 
+// The last k in [0, n) with T(a[k]) <= x, for non-decreasing a with
+// T(a[0]) <= x: branch-free halving, so the search costs log2(n) conditional
+// moves and no mispredicted branch (node search; the grid sampler's searches
+// of its cumulative masses).
+template <typename T>
+inline int last_not_above(const float *a, int n, T x) noexcept {
+    int base = 0, len = n;
+    while (len > 1) {
+        const int half = len >> 1;
+        base = T(a[base + half]) <= x ? base + half : base;
+        len -= half;
+    }
+    return base;
+}
+
 template <typename T>
 inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w[4]) noexcept {
     if (!(n >= 2) || !(x >= T(nodes[0]) && x <= T(nodes[n - 1])))
         return false;
-    // Last node <= x (nodes[0] <= x holds): branch-free halving, so the
-    // search costs log2(n) conditional moves and no mispredicted branch.
-    int base = 0, len = n;
-    while (len > 1) {
-        const int half = len >> 1;
-        base = T(nodes[base + half]) <= x ? base + half : base;
-        len -= half;
-    }
-    catmull_rom_segment_weights(nodes, n, std::min(base, n - 2), x, offset, w);
+    catmull_rom_segment_weights(nodes, n, std::min(last_not_above(nodes, n, x), n - 2), x,
+                                offset, w);
     return true;
 }
 
