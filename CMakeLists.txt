@@ -30,6 +30,8 @@ option(FBSDF_BUILD_EXAMPLES "Build the examples (examples/minipt/)" ${FBSDF_IS_T
 option(FBSDF_BUILD_BENCH "Build the benchmarks (bench/)" ${FBSDF_IS_TOP_LEVEL})
 option(FBSDF_INSTALL "Generate the install rules" ON)
 option(FBSDF_WERROR "Treat warnings as errors in the project's own targets" OFF)
+option(FBSDF_UNITY_BUILD
+    "Compile the tests, the fbsdf tool and minipt's core as two unity translation units each" ON)
 set(FBSDF_SANITIZERS "" CACHE STRING
     "Sanitizers for the project's own targets, e.g. \"address,undefined\" (GCC/Clang)")
 
@@ -79,6 +81,31 @@ if(FBSDF_SANITIZERS)
     target_link_options(fbsdf_warnings INTERFACE
         $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-fsanitize=${_fbsdf_san}>)
 endif()
+
+# fbsdf_unity_build(TARGET): with FBSDF_UNITY_BUILD, TARGET's sources compile
+# as two unity translation units (two, for a build on two cores). Each source
+# file instantiates the library's templates (BSDF<float|double> x 1|3 channels
+# x f16|f32 storage) again, about 15 s of -O3 per file; fbsdf_tests' 21 files
+# took about 400 s of compiler time one by one, and 90 s as two units. Each
+# file keeps its helpers in its own namespace so that they can share a unit.
+function(fbsdf_unity_build target)
+    if(NOT FBSDF_UNITY_BUILD)
+        return()
+    endif()
+    get_target_property(_sources ${target} SOURCES)
+    set(_n 0)
+    foreach(_s IN LISTS _sources)
+        get_source_file_property(_skip ${_s} SKIP_UNITY_BUILD_INCLUSION)
+        if(_s MATCHES "\\.cpp$" AND NOT _skip)
+            math(EXPR _n "${_n} + 1")
+        endif()
+    endforeach()
+    math(EXPR _batch "(${_n} + 1) / 2")
+    if(_batch LESS 1)
+        set(_batch 1)
+    endif()
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${_batch})
+endfunction()
 
 # ---------------------------------------------------------------------------
 # Install and package config.

@@ -1,6 +1,8 @@
 # Tests. Every tests/test_*.cpp is compiled into ONE executable, fbsdf_tests
 # (Catch2 v2: its implementation and main in catch_main.cpp); every
-# TEST_CASE becomes one ctest test.
+# TEST_CASE becomes one ctest test. The files compile as two unity units
+# (fbsdf_unity_build): each puts its code in a namespace named for the file
+# (namespace test_eval { ... }), so that their helpers cannot collide.
 
 find_package(Catch2 REQUIRED)   # Debian: /usr/lib/cmake/Catch2, target Catch2::Catch2
 include(Catch)                  # catch_discover_tests (Catch2Config adds its dir to the module path)
@@ -40,6 +42,11 @@ target_compile_features(fbsdf_catch_main PRIVATE cxx_std_17)
 add_executable(fbsdf_tests ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${FBSDF_TEST_SOURCES}
     $<TARGET_OBJECTS:fbsdf_catch_main>)
 target_link_libraries(fbsdf_tests PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings Catch2::Catch2)
+# test_cmake_smoke.cpp checks what the umbrella header alone brings: it keeps
+# a translation unit of its own.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/test_cmake_smoke.cpp PROPERTIES
+    SKIP_UNITY_BUILD_INCLUSION ON)
+fbsdf_unity_build(fbsdf_tests)
 target_compile_features(fbsdf_tests PRIVATE cxx_std_17)
 target_compile_definitions(fbsdf_tests PRIVATE
     FBSDF_SHARED_DATA_DIR="${FBSDF_SHARED_DATA_DIR}"

@@ -9,6 +9,8 @@
 
 #include <fourierbsdf/analytic.hpp>
 
+namespace test_analytic {
+
 namespace {
 
 namespace an = fbsdf::analytic;
@@ -152,3 +154,5 @@ TEST_CASE("Lambert reflects its albedo and rejects bad directions", "[analytic]"
     REQUIRE(an::find_metal("Au", eta, k));
     REQUIRE_FALSE(an::find_metal("unobtainium", eta, k));
 }
+
+}  // namespace test_analytic

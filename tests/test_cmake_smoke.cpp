@@ -14,6 +14,8 @@
 #include <fstream>
 #include <string>
 
+namespace test_cmake_smoke {
+
 TEST_CASE("cmake smoke: the umbrella header provides the version macros", "[cmake]") {
 #ifndef FBSDF_VERSION_MAJOR
     FAIL("<fourierbsdf/fourierbsdf.hpp> does not include <fourierbsdf/version.hpp>");
@@ -64,3 +66,5 @@ TEST_CASE("cmake smoke: data and output folder definitions are set", "[cmake]") 
     in >> word;
     CHECK(word == "ok");
 }
+
+}  // namespace test_cmake_smoke

@@ -14,6 +14,8 @@
 #include <fourierbsdf/project.hpp>
 #include <fourierbsdf/truncate.hpp>
 
+namespace test_convert {
+
 namespace {
 
 namespace an = fbsdf::analytic;
@@ -175,3 +177,5 @@ TEST_CASE("f16 conversion error stays within the float16 bound", "[convert]") {
     REQUIRE(e.max_absolute > 0.0);
     REQUIRE(e.max_absolute <= bound);
 }
+
+}  // namespace test_convert

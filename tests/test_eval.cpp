@@ -12,6 +12,8 @@
 #include "support/chi2.hpp"
 #include "support/test_tables.hpp"
 
+namespace test_eval {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -154,3 +156,5 @@ TEST_CASE("isotropic tables depend on the azimuths only through their difference
         REQUIRE(double(a[0]) == Approx(double(c[0])).margin(1e-9));
     }
 }
+
+}  // namespace test_eval

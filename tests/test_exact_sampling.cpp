@@ -15,6 +15,8 @@
 
 #include "support/chi2.hpp"
 
+namespace test_exact_sampling {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -68,3 +70,5 @@ TEST_CASE("chi-square on the shared reference files (which ring)", "[ringing][ch
                 }
     }
 }
+
+}  // namespace test_exact_sampling

@@ -20,6 +20,8 @@
 #include <xmmintrin.h>
 #endif
 
+namespace test_f16_storage {
+
 namespace {
 
 template <typename T>
@@ -204,3 +206,5 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
 #endif
     }
 }
+
+}  // namespace test_f16_storage

@@ -20,6 +20,8 @@
 
 #include "support/fbsdf_bytes.hpp"
 
+namespace test_format {
+
 namespace {
 
 using namespace fbsdf_test;
@@ -411,3 +413,5 @@ TEST_CASE("an empty pair with a stray offset is rejected", "[format][broken]") {
     refresh(b);
     REQUIRE_THROWS_WITH(decode(b), Catch::Contains("empty pair with a non-zero offset"));
 }
+
+}  // namespace test_format

@@ -20,6 +20,8 @@
 
 #include "support/fbsdf_bytes.hpp"
 
+namespace test_format_reader {
+
 namespace {
 
 using namespace fbsdf_test;
@@ -429,3 +431,5 @@ TEST_CASE("the .fbsdf reader skips checked unknown sections and reads headers al
     REQUIRE(h.max_order_s == uint32_t(t.max_order_s()));
     REQUIRE_THROWS_WITH(fbsdf::Table::load(path), Catch::Contains("outside the file"));
 }
+
+}  // namespace test_format_reader

@@ -8,6 +8,8 @@
 
 #include <fourierbsdf/fourier.hpp>
 
+namespace test_fourier {
+
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 
@@ -171,3 +173,5 @@ TEST_CASE("sampling a positive complex series inverts its integral", "[fourier]"
         CHECK(h == Approx(hv).margin(1e-12));
     }
 }
+
+}  // namespace test_fourier

@@ -21,6 +21,8 @@
 #include "support/sample_checks.hpp"
 #include "support/test_tables.hpp"
 
+namespace test_grid_sampling {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -313,3 +315,5 @@ TEST_CASE("grid sampler: pdf is the documented density, next to bin edges too", 
     CHECK(near_edges == 10000);
     CHECK(differ == 0);
 }
+
+}  // namespace test_grid_sampling

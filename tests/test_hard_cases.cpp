@@ -28,6 +28,8 @@
 #define FBSDF_HARD_HAVE_PROJECT 1
 #endif
 
+namespace test_hard_cases {
+
 namespace {
 
 using fbsdf_test::LobeTable;
@@ -649,3 +651,5 @@ TEST_CASE("solvers: azimuthal inversion of series that ring or are flat", "[hard
         CHECK((phi >= 0.0 && phi <= 2 * kPi));
     }
 }
+
+}  // namespace test_hard_cases

@@ -32,6 +32,8 @@
 #endif
 #endif
 
+// The global operator new replacement and its counters stay outside the
+// file's namespace (a replacement must be global).
 namespace {
 #ifndef FBSDF_NO_COUNTING_NEW
 std::atomic<long long> g_live_bytes{0}, g_peak_bytes{0};
@@ -91,6 +93,8 @@ struct PeakMeter {
 };
 }  // namespace
 #endif
+
+namespace test_hostile_files {
 
 namespace {
 
@@ -927,3 +931,5 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
         }
     }
 }
+
+}  // namespace test_hostile_files

@@ -18,6 +18,8 @@
 #include <fourierbsdf/model_check.hpp>
 #include <fourierbsdf/project.hpp>
 
+namespace test_make {
+
 namespace {
 
 namespace an = fbsdf::analytic;
@@ -222,3 +224,5 @@ TEST_CASE("projection reports and bounds its truncation", "[make]") {
                       }()),
                       fbsdf::Error);
 }
+
+}  // namespace test_make

@@ -11,6 +11,8 @@
 #include "support/chi2.hpp"
 #include "support/test_tables.hpp"
 
+namespace test_nan_sweep {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -150,3 +152,5 @@ TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[robu
         }
     }
 }
+
+}  // namespace test_nan_sweep

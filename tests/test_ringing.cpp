@@ -23,6 +23,8 @@
 #include "support/chi2.hpp"
 #include "support/test_tables.hpp"
 
+namespace test_ringing {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -526,3 +528,5 @@ TEST_CASE("both envelope passes of the load give the same ringing data", "[ringi
     CHECK(with_envelopes > 0);
     CHECK(with_dropped > 0);
 }
+
+}  // namespace test_ringing

@@ -16,6 +16,8 @@
 #include "support/sample_checks.hpp"
 #include "support/test_tables.hpp"
 
+namespace test_sampling {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -114,3 +116,5 @@ TEST_CASE("pdf integrates to 1 over the sphere", "[sampling]") {
                 }
     }
 }
+
+}  // namespace test_sampling

@@ -14,6 +14,8 @@
 
 #include <fourierbsdf/fourierbsdf.hpp>
 
+namespace test_series_grid {
+
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
@@ -153,3 +155,5 @@ TEST_CASE("series grids: the certificates' minimum and the envelopes bound the s
     CHECK(proved == 12);
     CHECK(refuted == 12);
 }
+
+}  // namespace test_series_grid

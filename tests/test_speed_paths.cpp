@@ -19,6 +19,8 @@
 
 #include "support/test_tables.hpp"
 
+namespace test_speed_paths {
+
 namespace {
 
 // Ascending nodes on [-1, 1] with a doubled 0, a cluster of 30 nodes a few
@@ -218,3 +220,5 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
     CHECK(checked[0] > 500);
     CHECK(checked[1] > 500);
 }
+
+}  // namespace test_speed_paths

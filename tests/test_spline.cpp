@@ -9,6 +9,8 @@
 
 #include <fourierbsdf/spline.hpp>
 
+namespace test_spline {
+
 namespace {
 
 // Non-uniform nodes on [-1, 1] with a doubled 0, as in SCATFUN files.
@@ -153,3 +155,5 @@ TEST_CASE("inversion of the integral terminates on non-monotone and flat segment
         }
     }
 }
+
+}  // namespace test_spline

@@ -17,6 +17,8 @@
 #include <thread>
 #include <vector>
 
+namespace test_threads {
+
 namespace {
 
 struct Dir {
@@ -238,3 +240,5 @@ TEST_CASE("tables loaded concurrently from one file are identical", "[threads]")
     CHECK(failures.load() == 0);
     CHECK(mismatches.load() == 0);
 }
+
+}  // namespace test_threads

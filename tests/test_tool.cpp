@@ -17,6 +17,8 @@
 #include "support/chi2.hpp"
 #include "support/test_tables.hpp"
 
+namespace test_tool {
+
 using namespace fbsdf_test;
 
 namespace {
@@ -174,5 +176,7 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     ss << err.rdbuf();
     CHECK(ss.str().find("unknown command") != std::string::npos);
 }
+
+}  // namespace test_tool
 
 #endif  // FBSDF_TOOL_PATH

@@ -6,6 +6,7 @@ list(SORT FBSDF_TOOL_SOURCES)
 add_executable(fbsdf ${FBSDF_TOOL_SOURCES})
 target_link_libraries(fbsdf PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings)
 target_compile_features(fbsdf PRIVATE cxx_std_17)
+fbsdf_unity_build(fbsdf)
 
 # Subcommands whose source file is not there yet answer with a clear error.
 foreach(_cmd make convert)

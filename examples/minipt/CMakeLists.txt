@@ -42,6 +42,7 @@ target_link_libraries(minipt_core
     PUBLIC fourierbsdf::fourierbsdf embree OpenEXR::OpenEXR PNG::PNG
     PRIVATE fbsdf_warnings)
 target_compile_features(minipt_core PUBLIC cxx_std_17)
+fbsdf_unity_build(minipt_core)
 target_compile_definitions(minipt_core PRIVATE
     MINIPT_DEFAULT_CACHE_DIR="${MINIPT_CACHE_DIR}"
     MINIPT_PROJECTOR_HASH="${MINIPT_PROJECTOR_HASH}")
