@@ -54,9 +54,12 @@ endif()
 
 # A smoke test, not a timing test: tiny tables made in memory, a few thousand
 # queries; fails only if the program breaks or library and plain reference
-# disagree on eval (double, 1e-9 relative).
+# disagree on eval (double, 1e-9 relative), or a row (the grid's too) has a
+# time or byte count that is not finite. Writes the markdown and CSV too.
 if(FBSDF_BUILD_TESTS)
-    add_test(NAME bench_selftest COMMAND fbsdf_bench --selftest)
+    add_test(NAME bench_selftest COMMAND fbsdf_bench --selftest --grid
+        --markdown ${CMAKE_CURRENT_BINARY_DIR}/selftest.md
+        --csv ${CMAKE_CURRENT_BINARY_DIR}/selftest.csv)
     set_tests_properties(bench_selftest PROPERTIES LABELS "bench" TIMEOUT 300)
     # The a/a build of fbsdf_ab on a small made table: both copies must give
     # the same bits (else the renamed namespaces leak into each other).

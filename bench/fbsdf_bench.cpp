@@ -311,6 +311,56 @@ Bytes query_bytes(const fbsdf::Table &t, const std::string &call, const bench::Q
     return total;
 }
 
+// Bytes a grid query reads (impl "grid"), an estimate as query_bytes' is:
+// grid pdf() reads per incident node of mu_i's segment with a density its
+// row word, two marginal floats and (when the row has mass) two cumulative
+// floats; sample() searches the marginal (log2 of the mu_o bins + 1 floats)
+// and a row (log2 B floats) of the lower node, reads its row word, then
+// takes eval_pdf at the direction. eval is the library's.
+template <typename T>
+double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
+                        const std::string &call, const bench::Queries<T> &q, size_t count,
+                        double eval_bytes) {
+    if (g.empty())
+        return 0.0;
+    const fbsdf::BSDF<T> bsdf(t, g);
+    const int S = g.mu_bins(), nb = g.outgoing_bins();
+    auto log2_ceil = [](int x) {
+        int l = 0;
+        while ((1 << l) < x)
+            ++l;
+        return l;
+    };
+    count = std::min(count, q.size());
+    double total = 0.0;
+    size_t used = 0;
+    for (size_t k = 0; k < count; ++k) {
+        const double mu_i = double(q.wi[k].z);
+        double mu_o = -double(q.wo[k].z);
+        if (call == "sample") {
+            auto s = bsdf.sample(q.wi[k], q.u1[k], q.u2[k]);
+            if (!s.valid)
+                continue;
+            mu_o = -double(s.wo.z);
+        }
+        const int i = t.segment(mu_i), j = t.segment(mu_o);
+        if (i < 0 || j < 0)
+            continue;
+        const double u = (mu_o - double(t.nodes()[j])) * g.inv_bin_width(j * S);
+        const int jb = j * S + std::min(S - 1, std::max(0, int(u)));
+        double pdf = 0.0;
+        for (int node = i; node <= i + 1; ++node)
+            if (g.node_ok(node))
+                pdf += 4 + 2 * sizeof(float) + (g.phi_bits(node, jb) ? 2 * sizeof(float) : 0);
+        double b = call == "pdf" ? pdf : call == "eval" ? eval_bytes : eval_bytes + pdf;
+        if (call == "sample")
+            b += 4 + sizeof(float) * (log2_ceil(nb + 1) + g.phi_bits(i, jb));
+        total += b;
+        ++used;
+    }
+    return used ? total / double(used) : 0.0;
+}
+
 // The plain reference and the library must agree, or the ratios mean nothing.
 // Returns the largest relative difference of eval.
 template <typename T>
@@ -522,12 +572,17 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
         print_heads(o, type, stream);
         for (const std::string &call : o.calls) {
             const Bytes bytes = query_bytes(t, call, q, 20000);
+            const double gbytes =
+                o.grid ? grid_query_bytes(t, grid, call, q, 20000,
+                                          query_bytes(t, "eval", q, 20000).lib)
+                       : 0.0;
             std::vector<Row> line;
             // The library (or, impl "grid", the library with a sampling grid)
             // timed on all queries: a row of `rows`, printed as a BENCH line.
-            auto library_row = [&](const char *impl, const fbsdf::BSDF<T> &b, int th) {
+            auto library_row = [&](const char *impl, const fbsdf::BSDF<T> &b, int th,
+                                   double b_per_query) {
                 Row r{label, call, type, bench::stream_name(stream), impl, th, 0, 0, 0, 0,
-                      bytes.lib, 0};
+                      b_per_query, 0};
                 r.take(bench::measure(q.size(), th, o.runs, o.budget, [&](size_t lo, size_t hi) {
                     return library_call(b, call, q, lo, hi);
                 }));
@@ -536,7 +591,7 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
                 return r;
             };
             for (int th : o.threads) {
-                const Row r = library_row("library", lib, th);
+                const Row r = library_row("library", lib, th, bytes.lib);
                 line.push_back(r);
                 if (o.plain) {
                     Row rp = r;
@@ -553,9 +608,12 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
             }
             print_line(o, call, line);
             if (o.grid) {
-                std::string gl = call_column(call) + " | grid   ";
+                const double gb = grid.empty() ? bytes.lib : gbytes;
+                char buf[32];
+                std::snprintf(buf, sizeof buf, " %8.0f", gb);
+                std::string gl = call_column(call) + " | grid   " + buf;
                 for (int th : o.threads)
-                    gl += " | " + cells(library_row("grid", libg, th));
+                    gl += " | " + cells(library_row("grid", libg, th, gb));
                 std::printf("%s\n", gl.c_str());
             }
         }
@@ -597,7 +655,8 @@ std::string fmt(const char *f, double v) {
 
 // One markdown table per table file: a line per (type, stream, query) with
 // every thread count side by side and the scaling over the first one, the
-// library then the plain reference.
+// library, then (with --grid) the library with a sampling grid, then the
+// plain reference.
 void write_markdown(const std::string &path, const std::vector<Row> &rows, const Options &o,
                     const std::vector<std::string> &headers) {
     std::ofstream f(path);
@@ -645,6 +704,17 @@ void write_markdown(const std::string &path, const std::vector<Row> &rows, const
                     cols += 2;
                 }
             }
+            if (o.grid) {
+                f << " grid bytes |";
+                ++cols;
+                for (size_t k = 0; k < th.size(); ++k) {
+                    const std::string n = std::to_string(th[k]) + " thr";
+                    f << " grid " << n << " ns | grid " << n << " cpu ns |";
+                    cols += 2;
+                }
+                f << " library/grid (cpu, " << t0 << ") |";
+                ++cols;
+            }
             if (o.plain) {
                 f << " plain bytes |";
                 ++cols;
@@ -683,6 +753,16 @@ void write_markdown(const std::string &path, const std::vector<Row> &rows, const
             if (k)
                 f << " " << fmt("%.2fx", scaling(r, *l)) << " | " << fmt("%.2f", l->cpu_ns / l->ns)
                   << " |";
+        }
+        if (o.grid) {
+            const Row *g0 = find_row(rows, r, "grid", th[0]);
+            f << " " << (g0 ? fmt("%.0f", g0->bytes) : "-") << " |";
+            for (size_t k = 0; k < th.size(); ++k) {
+                const Row *g = find_row(rows, r, "grid", th[k]);
+                f << (g ? " " + fmt("%.0f", g->ns) + " | " + fmt("%.0f", g->cpu_ns) + " |"
+                        : std::string(" - | - |"));
+            }
+            f << " " << (g0 ? fmt("%.2fx", r.cpu_ns / g0->cpu_ns) : "-") << " |";
         }
         if (o.plain) {
             const Row *p0 = find_row(rows, r, "plain", th[0]);
