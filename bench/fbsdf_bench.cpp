@@ -560,7 +560,7 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
     const fbsdf::BSDF<T> libg(t, grid);
     if (o.grid)
         std::printf("  grid sampler: %s, %zu bytes\n",
-                    grid.empty() ? "empty (anisotropic table: the Fourier density)" : "built",
+                    grid.empty() ? "empty (beyond its limits: the Fourier density)" : "built",
                     grid.memory_bytes());
     bench::PlainBSDF<T> plain(t);
     const bench::Budget whole;  // the plain reference always runs all its queries

@@ -43,7 +43,9 @@ void usage(int code) {
                  "  --bins-per-order X  GridOptions (default 2)\n"
                  "  --min-phi-bins N    GridOptions (default 16)\n"
                  "  --max-phi-bins N    GridOptions (default 1024)\n"
-                 "  --defensive X       GridOptions: uniform lobe weight (default 0.001)\n");
+                 "  --defensive X       GridOptions: uniform lobe weight (default 0.001)\n"
+                 "  --phi-i-nodes N     GridOptions: phi_i nodes of an anisotropic table (default\n"
+                 "                      0: next_pow2(4 K) in [8, 64])\n");
     std::exit(code);
 }
 
@@ -116,6 +118,8 @@ int main(int argc, char **argv) {
             o.grid.max_phi_bins = int(a.count(i));
         else if (s == "--defensive")
             o.grid.defensive = a.number(i);
+        else if (s == "--phi-i-nodes")
+            o.grid.phi_i_nodes = int(a.count(i));
         else if (s == "-h" || s == "--help")
             usage(0);
         else
@@ -161,7 +165,7 @@ int main(int argc, char **argv) {
         std::printf("  %s: grid %s, %.2f x the table's bytes; relative variance grid / Fourier "
                     "%.3f; time per sample grid / Fourier %.3f; efficiency (1 / (variance x "
                     "time)) grid / Fourier %.2f\n",
-                    l.c_str(), grid.empty() ? "empty (anisotropic)" : "built",
+                    l.c_str(), grid.empty() ? "empty (beyond its limits)" : "built",
                     double(grid.memory_bytes()) / double(t.memory_bytes()), sg.rel_var / sf.rel_var,
                     tg[tg.size() / 2] / tf[tf.size() / 2],
                     (sf.rel_var * tf[tf.size() / 2]) / (sg.rel_var * tg[tg.size() / 2]));

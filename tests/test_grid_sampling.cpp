@@ -28,22 +28,28 @@ using namespace fbsdf_test;
 namespace {
 
 const double kGridCosines[] = {1.0, 0.5, 0.1, 0.02};
-// {float, double} x (isotropic 4 + transmissive 2 x 4 + ringing 4).
-constexpr int kGridChi2Cases = 2 * (4 + 8 + 4);
+// {float, double} x (isotropic 4 + transmissive 2 x 4 + ringing 4 +
+// anisotropic 4 x 3 phi_i).
+constexpr int kGridChi2Cases = 2 * (4 + 8 + 4 + 12);
 
 struct GridCase {
     std::string name;
     LobeTable table;
     std::vector<int> sides;
+    std::vector<double> phis = {0.7};  // incident azimuths of the chi-square
 };
 
 std::vector<GridCase> grid_cases() {
     return {{"isotropic", iso_reflection_table(3), {1}},
             {"transmissive", transmissive_table(1), {1, -1}},
-            {"ringing", ringing_table(false, true, 1), {1}}};
+            {"ringing", ringing_table(false, true, 1), {1}},
+            {"anisotropic", aniso_reflection_table(1), {1}, {0.4, 2.1, 4.7}}};
 }
 
-// The cells described above, for incident direction wi.
+// The cells described above, for incident direction wi: per mu_o bin as
+// many as the finest row of the components of mu_i's two nodes has bins
+// (for every phi_i node of an anisotropic grid), each split in two (and the
+// mirror half of an isotropic row).
 struct GridCells {
     std::vector<double> mu_lo, dmu;  // per mu cell (table convention)
     std::vector<int> phis, first;    // phi_d cells over [0, 2 pi) per mu cell, first index
@@ -58,6 +64,36 @@ int last_node(const fbsdf::Table &t, double x) {
     return k;
 }
 
+// Where (mu_i, mu_o) falls on the grid: mu_i's segment k and its t, mu_o's
+// bin jb.
+struct GridPlace {
+    int k, jb;
+    double t;
+};
+GridPlace grid_place(const fbsdf::Table &tb, const fbsdf::SamplingGrid &g, double mu_i,
+                     double mu_o) {
+    const float *nd = tb.nodes();
+    const int k = last_node(tb, mu_i), jo = last_node(tb, mu_o), S = g.mu_bins();
+    const double w = double(nd[jo + 1]) - double(nd[jo]);
+    return {k, jo * S + std::min(S - 1, int((mu_o - double(nd[jo])) * S / w)),
+            (mu_i - double(nd[k])) / (double(nd[k + 1]) - double(nd[k]))};
+}
+
+// Component c's density in mu_o bin jb at azimuth phi, its row covering
+// [0, span) (pi mirrored, or 2 pi), the bin as floor(phi B / span) with the
+// product rounded as the library rounds it (exactly on an edge a quotient
+// phi * B / pi may round the other way).
+double row_pdf(const fbsdf::SamplingGrid &g, int c, int jb, double phi, double span) {
+    const int lb = g.phi_bits(c, jb);
+    if (!lb)
+        return 0.0;
+    const int B = 1 << lb;
+    const int b = std::min(B - 1, int(std::floor(phi * (double(B) * (1.0 / span)))));
+    const float *m = g.marginal(c), *cdf = g.phi_cdf(c, jb);
+    const double pb = (b + 1 < B ? double(cdf[b + 1]) : 1.0) - double(cdf[b]);
+    return (double(m[jb + 1]) - double(m[jb])) * pb * g.inv_bin_width(jb) * B / (2 * kPi);
+}
+
 GridCells grid_cells(const fbsdf::Table &t, const fbsdf::SamplingGrid &g, double mu_i) {
     GridCells c;
     const int n = t.node_count(), S = g.mu_bins(), k = last_node(t, mu_i);
@@ -67,13 +103,17 @@ GridCells grid_cells(const fbsdf::Table &t, const fbsdf::SamplingGrid &g, double
             continue;
         for (int s = 0; s < S; ++s) {
             const int jb = j * S + s;
-            const int B = std::max({1, 1 << g.phi_bits(k, jb), 1 << g.phi_bits(k + 1, jb)});
+            int B = 1;
+            for (int q = 0; q < g.phi_i_nodes(); ++q)
+                B = std::max({B, 1 << g.phi_bits(g.component(k, q), jb),
+                              1 << g.phi_bits(g.component(k + 1, q), jb)});
+            const int cells = (g.full_circle() ? 2 : 4) * B;
             for (int half = 0; half < 2; ++half) {
                 c.mu_lo.push_back(double(t.nodes()[j]) + w * (2 * s + half) / (2 * S));
                 c.dmu.push_back(w / (2 * S));
-                c.phis.push_back(4 * B);
+                c.phis.push_back(cells);
                 c.first.push_back(c.total);
-                c.total += 4 * B;
+                c.total += cells;
             }
         }
     }
@@ -123,15 +163,16 @@ void grid_chi2(const GridCase &c, uint64_t seed) {
     REQUIRE(!grid.empty());
     const fbsdf::BSDF<T> bsdf(table, grid);
     for (int side : c.sides)
-        for (double mu : kGridCosines) {
-            const Vec3 wi = direction<Vec3>(side * mu, 0.7);
-            const Chi2Result r = grid_chi2_test(bsdf, table, grid, wi, 1000000, ++seed);
-            INFO(c.name << " mu_i = " << side * mu << ": " << r.describe() << " (alpha per case "
-                        << alpha << ")");
-            CHECK(r.problem.empty());
-            CHECK(r.p_value > alpha);
-            CHECK(r.expected_total == Approx(1.0).margin(1e-5));
-        }
+        for (double phi : c.phis)
+            for (double mu : kGridCosines) {
+                const Vec3 wi = direction<Vec3>(side * mu, phi);
+                const Chi2Result r = grid_chi2_test(bsdf, table, grid, wi, 1000000, ++seed);
+                INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": "
+                            << r.describe() << " (alpha per case " << alpha << ")");
+                CHECK(r.problem.empty());
+                CHECK(r.p_value > alpha);
+                CHECK(r.expected_total == Approx(1.0).margin(1e-5));
+            }
 }
 
 // Relative variance of the luminance-like weight sum over n samples at wi.
@@ -162,6 +203,11 @@ TEMPLATE_TEST_CASE("grid sampler chi-square: sample() follows pdf(), transmissiv
 TEMPLATE_TEST_CASE("grid sampler chi-square: sample() follows pdf(), ringing table",
                    "[grid][chi2]", double, float) {
     grid_chi2<TestType>(grid_cases()[2], sizeof(TestType) * 1000 + 500);
+}
+
+TEMPLATE_TEST_CASE("grid sampler chi-square: sample() follows pdf(), anisotropic",
+                   "[grid][chi2]", double, float) {
+    grid_chi2<TestType>(grid_cases()[3], sizeof(TestType) * 1000 + 600);
 }
 
 TEMPLATE_TEST_CASE("grid sampler: sample's pdf and weight are pdf() and eval() / pdf()", "[grid]",
@@ -234,12 +280,84 @@ TEST_CASE("grid sampler: importance sampling about as good as the Fourier densit
     }
 }
 
-TEST_CASE("grid sampler: empty on anisotropic tables, the Fourier density then", "[grid]") {
+// The grid's density is the lobe's, in place and oriented: per (cos theta_o,
+// phi_o) cell of 32 x 64 its mass is that of the luminance F+ (eval's
+// 0.2126 R + 0.7152 G + 0.0722 B) over its integral, to an L1 distance of
+// 0.1 in all: measured 0.03 - 0.073 on these tables. An anisotropic grid
+// whose phi_i rotation had the wrong sign measured 0.086 - 0.24 at three of
+// the four phi_i. (The Fourier
+// density is farther on tables that ring: 0.14 - 0.74 on these, 0.43 - 0.58
+// on the anisotropic gold reference file; 0.004 on rough gold.)
+TEST_CASE("grid sampler: the density is the lobe's in place and oriented", "[grid]") {
+    auto cells = [](auto &&value, const Vec3 &wi) {
+        std::vector<double> e(32 * 64);
+        double total = 0;
+        for (int a = 0; a < 32; ++a)
+            for (int b = 0; b < 64; ++b) {
+                double sum = 0;
+                for (int p = 0; p < 6; ++p)
+                    for (int q = 0; q < 6; ++q) {
+                        const double mu = -1 + (a + (p + 0.5) / 6) / 16,
+                                     ph = (b + (q + 0.5) / 6) * 2 * kPi / 64,
+                                     st = std::sqrt(1 - mu * mu);
+                        sum += value(wi, Vec3{float(st * std::cos(ph)), float(st * std::sin(ph)),
+                                              float(mu)});
+                    }
+                e[size_t(a * 64 + b)] = sum;
+                total += sum;
+            }
+        for (double &x : e)
+            x /= total;
+        return e;
+    };
+    for (const GridCase &c : grid_cases()) {
+        // Not the ringing table: its F+ has kinks and narrow lobes where the
+        // series crosses zero, which bins of 2 per order average out (0.13 -
+        // 0.39 there).
+        if (c.name == "ringing")
+            continue;
+        const fbsdf::Table table = c.table.table();
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<double> g(table, grid);
+        auto pdf = [&](const Vec3 &wi, const Vec3 &wo) { return g.pdf(wi, wo); };
+        auto lum = [&](const Vec3 &wi, const Vec3 &wo) {
+            const auto v = g.eval(wi, wo);
+            return 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2];
+        };
+        for (int side : c.sides)
+            for (double phi : {0.4, 1.3, 2.1, 4.7})
+                for (double mu : {0.9, 0.5, 0.2}) {
+                    const Vec3 wi = direction<Vec3>(side * mu, phi);
+                    const std::vector<double> eg = cells(pdf, wi), ef = cells(lum, wi);
+                    double l1 = 0;
+                    for (size_t k = 0; k < eg.size(); ++k)
+                        l1 += std::fabs(eg[k] - ef[k]);
+                    INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": L1 " << l1);
+                    CHECK(l1 < 0.1);
+                }
+    }
+}
+
+// An anisotropic table's grid has phi_i nodes (next_pow2(4 K) in [8, 64] by
+// default) and full-circle rows; an empty grid gives the Fourier density,
+// bit for bit.
+TEST_CASE("grid sampler: phi_i nodes on anisotropic tables, an empty grid is the Fourier density",
+          "[grid]") {
     const fbsdf::Table table = aniso_reflection_table(3).table();
+    REQUIRE(table.max_order_s() == 2);
     const fbsdf::SamplingGrid grid(table);
-    CHECK(grid.empty());
-    CHECK(grid.memory_bytes() == 0);
-    const fbsdf::BSDF<float> a(table, grid), b(table);
+    CHECK(!grid.empty());
+    CHECK(grid.full_circle());
+    CHECK(grid.phi_i_nodes() == 8);
+    fbsdf::GridOptions o;
+    o.phi_i_nodes = 3;
+    CHECK(fbsdf::SamplingGrid(table, o).phi_i_nodes() == 3);
+    CHECK(!fbsdf::SamplingGrid(iso_reflection_table(1).table()).full_circle());
+    CHECK(fbsdf::SamplingGrid(iso_reflection_table(1).table()).phi_i_nodes() == 1);
+    const fbsdf::SamplingGrid none;
+    CHECK(none.empty());
+    CHECK(none.memory_bytes() == 0);
+    const fbsdf::BSDF<float> a(table, none), b(table);
     std::mt19937_64 rng(3);
     for (int k = 0; k < 2000; ++k) {
         const Vec3 wi = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
@@ -261,21 +379,6 @@ TEST_CASE("grid sampler: pdf is the documented density, next to bin edges too", 
     const fbsdf::Table table = ringing_table(false, true, 1).table();
     const fbsdf::SamplingGrid grid(table);
     const fbsdf::BSDF<double> bsdf(table, grid);
-    const float *nd = table.nodes();
-    const int n = table.node_count(), S = grid.mu_bins();
-    auto node_pdf = [&](int i, int jb, double phi) {
-        const int lb = grid.phi_bits(i, jb);
-        if (!lb)
-            return 0.0;
-        const int B = 1 << lb;
-        // The product as the library rounds it (exactly on an edge a
-        // quotient phi * B / pi may round the other way).
-        const int b = std::min(B - 1, int(std::floor(phi * (double(B) * (1.0 / kPi)))));
-        const float *m = grid.marginal(i), *c = grid.phi_cdf(i, jb);
-        const double pb = (b + 1 < B ? double(c[b + 1]) : 1.0) - double(c[b]);
-        return (double(m[jb + 1]) - double(m[jb])) * pb * grid.inv_bin_width(jb) * B /
-               (2 * kPi);
-    };
     std::mt19937_64 rng(8);
     long near_edges = 0, differ = 0;
     for (int q = 0; q < 20000; ++q) {
@@ -290,22 +393,17 @@ TEST_CASE("grid sampler: pdf is the documented density, next to bin edges too", 
         // The expected value from the same frame: cos / sin of phi_d as angle_frame takes them.
         const double cd = std::cos(phi_i + phi_d - phi_i), sd = std::sin(phi_i + phi_d - phi_i);
         const double phi = std::atan2(std::fabs(sd), cd);
-        int k = 0;
-        while (k + 2 < n && double(nd[k + 1]) <= mu_i)
-            ++k;
-        int jo = 0;
-        while (jo + 2 < n && double(nd[jo + 1]) <= mu_o)
-            ++jo;
-        const double wo_ = double(nd[jo + 1]) - double(nd[jo]);
-        const int jb = jo * S + std::min(S - 1, int((mu_o - double(nd[jo])) * S / wo_));
-        const double t = (mu_i - double(nd[k])) / (double(nd[k + 1]) - double(nd[k]));
+        const GridPlace at = grid_place(table, grid, mu_i, mu_o);
+        const int k = at.k, jb = at.jb;
+        const double t = at.t;
         double a0 = grid.node_ok(k) ? 1 - t : 0, a1 = grid.node_ok(k + 1) ? t : 0;
         const double sum = a0 + a1;
         a0 /= sum;
         a1 /= sum;
         const double eps = grid.defensive();
         const double want =
-            (1 - eps) * (a0 * node_pdf(k, jb, phi) + a1 * node_pdf(k + 1, jb, phi)) +
+            (1 - eps) * (a0 * row_pdf(grid, k, jb, phi, kPi) +
+                         a1 * row_pdf(grid, k + 1, jb, phi, kPi)) +
             eps / (4 * kPi);
         near_edges += q % 2 == 0;
         INFO("mu_i " << mu_i << " mu_o " << mu_o << " phi_d " << phi_d);
@@ -314,6 +412,51 @@ TEST_CASE("grid sampler: pdf is the documented density, next to bin edges too", 
     }
     CHECK(near_edges == 10000);
     CHECK(differ == 0);
+}
+
+// On an anisotropic table pdf() is the bilinear mixture of sampling_grid.hpp
+// over (mu_i, phi_i): nodes k, k + 1 of mu_i's segment times phi_i nodes
+// q, q + 1 (phi_i modulo pi, spacing pi / P, cyclic), components without
+// density dropped and the weights renormalized, each component's row over
+// phi_d in [0, 2 pi).
+TEST_CASE("grid sampler: anisotropic pdf is the documented bilinear mixture", "[grid]") {
+    const fbsdf::Table table = aniso_reflection_table(1).table();
+    const fbsdf::SamplingGrid grid(table);
+    REQUIRE(grid.full_circle());
+    const fbsdf::BSDF<double> bsdf(table, grid);
+    const int P = grid.phi_i_nodes();
+    std::mt19937_64 rng(9);
+    long positive = 0;
+    for (int k0 = 0; k0 < 20000; ++k0) {
+        const double mu_i = uniform01<double>(rng) * 0.98 + 0.01, mu_o = -uniform01<double>(rng);
+        const double phi_i = 2 * kPi * uniform01<double>(rng) - kPi;
+        const double phi_o = 2 * kPi * uniform01<double>(rng);
+        const double got = bsdf.pdf_table(mu_i, phi_i, mu_o, phi_o);
+        double phi = std::atan2(std::sin(phi_o - phi_i), std::cos(phi_o - phi_i));
+        if (phi < 0)
+            phi += 2 * kPi;
+        const GridPlace at = grid_place(table, grid, mu_i, mu_o);
+        const int k = at.k;
+        const double t = at.t;
+        double u = std::atan2(std::sin(phi_i), std::cos(phi_i)) * P / kPi;
+        u -= P * std::floor(u / P);
+        const int q0 = std::min(P - 1, int(std::floor(u))), q1 = (q0 + 1) % P;
+        const double tp = u - std::floor(u);
+        const int cs[4] = {k * P + q0, k * P + q1, (k + 1) * P + q0, (k + 1) * P + q1};
+        const double ws[4] = {(1 - t) * (1 - tp), (1 - t) * tp, t * (1 - tp), t * tp};
+        double sum = 0, mix = 0;
+        for (int c = 0; c < 4; ++c)
+            if (grid.node_ok(cs[c])) {
+                sum += ws[c];
+                mix += ws[c] * row_pdf(grid, cs[c], at.jb, phi, 2 * kPi);
+            }
+        const double eps = grid.defensive();
+        const double want = (1 - eps) * (sum > 0 ? mix / sum : 0.0) + eps / (4 * kPi);
+        positive += mix > 0;
+        INFO("mu_i " << mu_i << " phi_i " << phi_i << " mu_o " << mu_o << " phi_o " << phi_o);
+        REQUIRE(got == Approx(want).epsilon(1e-9));
+    }
+    CHECK(positive > 15000);
 }
 
 }  // namespace test_grid_sampling

@@ -107,7 +107,10 @@ TEMPLATE_TEST_CASE("queries on a table of the largest order in phi_s stay in bou
 // The grid sampler (sampling_grid.hpp) on the same kind of inputs, and with
 // GridOptions outside their ranges.
 TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[robust][grid]") {
-    const fbsdf::Table table = transmissive_table(3).table();
+    const bool aniso = GENERATE(false, true);
+    const fbsdf::Table table =
+        aniso ? aniso_reflection_table(3).table() : transmissive_table(3).table();
+    INFO((aniso ? "anisotropic" : "isotropic, transmissive") << " table");
     const float nan = std::numeric_limits<float>::quiet_NaN(),
                 inf = std::numeric_limits<float>::infinity();
     // Options outside their ranges are clamped, not trusted.
@@ -117,6 +120,7 @@ TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[robu
     odd.max_phi_bins = 1 << 30;
     odd.bins_per_order = std::numeric_limits<double>::quiet_NaN();
     odd.defensive = 2.0;
+    odd.phi_i_nodes = aniso ? 1 << 30 : -5;
     for (const fbsdf::SamplingGrid &grid :
          {fbsdf::SamplingGrid(table), fbsdf::SamplingGrid(table, odd)}) {
         REQUIRE(!grid.empty());

@@ -187,12 +187,13 @@ TEST_CASE("many threads querying one table get the single-thread answers", "[thr
 }
 
 TEST_CASE("one shared BSDF view used by many threads", "[threads]") {
-    // Without and with a sampling grid (the grid sampler reads it only; an
-    // isotropic table, anisotropic ones get an empty grid).
-    const bool with_grid = GENERATE(false, true);
-    INFO((with_grid ? "with" : "without") << " a sampling grid");
-    const fbsdf::Table table = fbsdf::Table::from_data(threads_table(with_grid ? 0 : 2));
-    const fbsdf::SamplingGrid grid(table);  // empty (the Fourier density) if anisotropic
+    // An anisotropic table without a sampling grid, then with one (the grid
+    // sampler reads it only), then an isotropic table with one.
+    const int config = GENERATE(0, 1, 2);
+    const bool with_grid = config > 0;
+    INFO((with_grid ? "with" : "without") << " a sampling grid, K = " << (config == 2 ? 0 : 2));
+    const fbsdf::Table table = fbsdf::Table::from_data(threads_table(config == 2 ? 0 : 2));
+    const fbsdf::SamplingGrid grid = with_grid ? fbsdf::SamplingGrid(table) : fbsdf::SamplingGrid();
     REQUIRE(grid.empty() == !with_grid);
     const fbsdf::BSDF<double> bd(table, grid);
     const fbsdf::BSDF<float> bf(table, grid);

@@ -1460,22 +1460,83 @@ private:
         // where mu_i sits on it (t = 0 or 1) there is none (F+ = 0 there).
         return (ok0 && tt < 1.0) || (ok1 && tt > 0.0);
     }
-    // Node i's density per unit solid angle in mu_o bin jb, azimuth phi in
-    // [0, pi]: bin masses as differences of the cumulative floats (exact in
-    // double, and the sampler picks a bin with exactly that probability)
-    // over the bin's solid angle (w / S) (2 pi / B).
+    // The grid's mixture at an incident direction: its components with a
+    // weight above zero, weights summing to 1. Isotropic: grid_nodes'.
+    // Anisotropic: bilinear in (mu_i, phi_i) over nodes k, k + 1 and phi_i
+    // nodes q, q + 1 (cyclic, spacing pi / P), the weights of components
+    // without density dropped and the rest scaled up. sample() and pdf()
+    // call it with the same mu_i, cos phi_i, sin phi_i (those of the frame).
+    struct GridMix {
+        int n = 0;
+        int comp[4];
+        double w[4];
+    };
+    bool grid_mix(T mu_i, T ci, T si, GridMix &mx) const noexcept {
+        mx.n = 0;
+        int k;
+        if (!g_->full_circle()) {
+            double a0, a1;
+            if (!grid_nodes(mu_i, k, a0, a1))
+                return false;
+            if (a0 > 0) {
+                mx.comp[mx.n] = k;
+                mx.w[mx.n++] = a0;
+            }
+            if (a1 > 0) {
+                mx.comp[mx.n] = k + 1;
+                mx.w[mx.n++] = a1;
+            }
+            return mx.n > 0;
+        }
+        k = t_->segment(mu_i);
+        if (k < 0)
+            return false;
+        const double x = (double(mu_i) - double(t_->nodes()[k])) *
+                         t_->spline_scales<double>()[k].inv_width;
+        const double tt = std::min(1.0, std::max(0.0, x));
+        const int P = g_->phi_i_nodes();
+        // phi_i modulo pi in units of the phi_i nodes' spacing.
+        double u = std::atan2(double(si), double(ci)) * (P / kPi);
+        if (!(u == u))
+            return false;
+        u -= P * std::floor(u / P);
+        const double fq = std::floor(u);
+        const double tp = std::min(1.0, std::max(0.0, u - fq));
+        const int q0 = std::min(P - 1, std::max(0, int(fq))), q1 = q0 + 1 < P ? q0 + 1 : 0;
+        const int cs[4] = {g_->component(k, q0), g_->component(k, q1), g_->component(k + 1, q0),
+                           g_->component(k + 1, q1)};
+        const double ws[4] = {(1 - tt) * (1 - tp), (1 - tt) * tp, tt * (1 - tp), tt * tp};
+        double sum = 0.0;
+        for (int c = 0; c < 4; ++c)
+            if (ws[c] > 0 && g_->node_ok(cs[c])) {
+                mx.comp[mx.n] = cs[c];
+                mx.w[mx.n++] = ws[c];
+                sum += ws[c];
+            }
+        if (!(sum > 0))
+            return false;
+        for (int c = 0; c < mx.n; ++c)
+            mx.w[c] /= sum;
+        return true;
+    }
+    // Component i's density per unit solid angle in mu_o bin jb, azimuth
+    // phi in [0, pi] (isotropic) or [0, 2 pi) (anisotropic): bin masses as
+    // differences of the cumulative floats (exact in double, and the sampler
+    // picks a bin with exactly that probability) over the bin's solid angle
+    // (w / S) (2 pi / B).
     double grid_node_pdf(int i, int jb, double phi) const noexcept {
         const uint32_t row = g_->row(i, jb);
         const int lb = SamplingGrid::row_bits(row);
         if (!lb)
             return 0.0;
         const int B = 1 << lb;
-        const double bins = double(B) * (1.0 / kPi);
+        const bool full = g_->full_circle();
+        const double bins = double(B) * (full ? 1.0 / kTwoPi : 1.0 / kPi);
         const int b = std::min(B - 1, std::max(0, int(phi * bins)));
         const float *m = g_->marginal(i), *c = g_->row_cdf(row);
         const double pm = double(m[jb + 1]) - double(m[jb]);
         const double pb = (b + 1 < B ? double(c[b + 1]) : 1.0) - double(c[b]);
-        return pm * pb * g_->inv_bin_width(jb) * (0.5 * bins);
+        return pm * pb * g_->inv_bin_width(jb) * (full ? bins : 0.5 * bins);
     }
     int grid_bin(T mu_o) const noexcept {
         const int j = t_->segment(mu_o);
@@ -1514,17 +1575,18 @@ private:
         return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
     }
     T grid_pdf(const detail::Frame<T> &f) const noexcept {
-        int k, jb = grid_bin(f.mu_o);
-        double a0, a1;
-        if (jb < 0 || !grid_nodes(f.mu_i, k, a0, a1))
+        const int jb = grid_bin(f.mu_o);
+        GridMix mx;
+        if (jb < 0 || !grid_mix(f.mu_i, f.ci, f.si, mx))
             return T(0);
-        // phi_d folded onto [0, pi] (the density is even in phi_d).
-        const double phi = grid_azimuth(std::fabs(double(f.sd)), double(f.cd));
+        // phi_d folded onto [0, pi] (an isotropic density is even in phi_d),
+        // or in [0, 2 pi).
+        double phi = grid_azimuth(std::fabs(double(f.sd)), double(f.cd));
+        if (g_->full_circle() && f.sd < T(0))
+            phi = kTwoPi - phi;
         double p = 0.0;
-        if (a0 > 0)
-            p += a0 * grid_node_pdf(k, jb, phi);
-        if (a1 > 0)
-            p += a1 * grid_node_pdf(k + 1, jb, phi);
+        for (int c = 0; c < mx.n; ++c)
+            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
         const double eps = g_->defensive();
         return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
     }
@@ -1721,27 +1783,29 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
 // The grid sampler's main part (sample() has taken its defensive lobe and
 // rescaled u1): an incident node by the mixture weights, then the node's
 // mu_o bin, its phi_d bin and a uniform point of the bin (uniform in mu_o
-// and phi_d is uniform in solid angle), mirrored to (pi, 2 pi) by half of
-// u2. The returned direction's value and density come from eval() and
+// and phi_d is uniform in solid angle), for an isotropic grid mirrored to
+// (pi, 2 pi) by half of u2. The returned direction's value and density come from eval() and
 // pdf() at the direction as returned, as in sample().
 template <typename T>
 template <typename V>
 BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double sz, T u1,
                                       T u2) const noexcept {
     BSDFSample<T, V> r;
-    int k;
-    double a0, a1;
     const T mu_i = T(detail::clamp1(z));
-    if (!grid_nodes(mu_i, k, a0, a1))
+    GridMix mx;
+    if (!grid_mix(mu_i, T(cz), T(sz), mx))
         return r;
     const double one_minus = 1.0 - 0x1p-53;
     double u = double(u1);
-    int i = k;
-    if (u < a0) {
-        u /= a0;
-    } else {
-        i = k + 1;
-        u = (u - a0) / a1;
+    // The component by its weight: the last takes what rounding leaves.
+    int i = mx.comp[mx.n - 1];
+    for (int c = 0; c < mx.n; ++c) {
+        if (u < mx.w[c] || c + 1 == mx.n) {
+            i = mx.comp[c];
+            u /= mx.w[c];
+            break;
+        }
+        u -= mx.w[c];
     }
     u = std::min(std::max(u, 0.0), one_minus);
     const int nb = g_->outgoing_bins();
@@ -1760,12 +1824,15 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
 
     const int B = 1 << lb;
     const float *c = g_->row_cdf(row);
-    const bool mirror = u2 >= T(0.5);
-    const double v = std::min(mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2), one_minus);
+    // Isotropic: [0, pi] mirrored by half of u2. Anisotropic: all of u2 over
+    // [0, 2 pi).
+    const bool full = g_->full_circle(), mirror = !full && u2 >= T(0.5);
+    const double v = std::min(
+        full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2), one_minus);
     const int b = last_not_above(c, B, v);
     const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : 1.0;
     const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
-    const double phi = (double(b) + fr2) * (kPi / B);
+    const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);
     // cos and sin in T: a float query's direction is rounded to float anyway.
     const T tc = std::cos(T(phi)), ts = std::sin(T(phi));
     const double cph = double(tc), sph = mirror ? -double(ts) : double(ts);

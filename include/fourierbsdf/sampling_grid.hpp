@@ -1,7 +1,7 @@
 #pragma once
 
-// An optional tabulated sampling density for isotropic tables
-// (docs/sampling.md, "The grid sampler"): sample() and pdf() of a BSDF made
+// An optional tabulated sampling density (docs/sampling.md, "The grid
+// sampler"): sample() and pdf() of a BSDF made
 // with a SamplingGrid draw from and report this density instead of the
 // two-step Fourier density. Both still describe one density exactly (pdf()
 // is the density sample() draws from), and eval() is unchanged; the density
@@ -22,10 +22,19 @@
 // pdf() is then a few table reads and a polynomial atan, independent of the
 // orders.
 //
+// Anisotropic tables add a phi_i dimension: a component per (incident node
+// i, phi_i node q), phi_i = q pi / P (F is pi-periodic in phi_i, DESIGN.md
+// section 1: b[p, .] is zero for odd p), each a density over mu_o bins and
+// B bins of phi_d over the whole [0, 2 pi) (no mirror: such a series is not
+// even in phi_d). The mixture is bilinear in (mu_i, phi_i) over the four
+// components around the incident direction. At fixed phi_i the series is
+//   F(phi_d) = Re sum_m C_m exp(i m phi_d),  C_m = sum_{s + d = m} A[s, d] exp(2 i s phi_i)
+// (s phi_s + d phi_d = 2 s phi_i + (s + d) phi_d), summed by one FFT per
+// mu_o point as in the isotropic case.
+//
 // Immutable after construction; the queries only read it (thread-safe). It
 // keeps no pointer to the table, but must be built from the table the BSDF
-// views. Anisotropic tables get an empty grid (the queries then use the
-// Fourier density): their density would need a phi_i dimension.
+// views.
 
 #include <algorithm>
 #include <cmath>
@@ -57,6 +66,9 @@ struct GridOptions {
     // direction with F+ > 0 its weight is at most F+ 4 pi / eps; each unit
     // of it costs about eps of relative variance (albedo^2 eps).
     double defensive = 1e-3;
+    // Anisotropic tables: phi_i nodes over [0, pi), 0 for next_pow2(4 K)
+    // clamped to [8, 64] (K the table's largest order in phi_s); else 1 .. 256.
+    int phi_i_nodes = 0;
 };
 
 class SamplingGrid {
@@ -68,22 +80,30 @@ public:
     double defensive() const noexcept { return eps_; }
     int node_count() const noexcept { return n_; }
     int mu_bins() const noexcept { return S_; }
+    // phi_i nodes: 1 for an isotropic table.
+    int phi_i_nodes() const noexcept { return P_; }
+    // Whether the phi_d bins cover [0, 2 pi) (anisotropic table) or [0, pi],
+    // mirrored onto (pi, 2 pi) (isotropic).
+    bool full_circle() const noexcept { return aniso_; }
+    // The component of incident node i and phi_i node q (i for an isotropic
+    // table): what the accessors below take as c.
+    int component(int i, int q = 0) const noexcept { return i * P_ + q; }
     // Bins of mu_o: (n - 1) * mu_bins, bin jb = segment * mu_bins + part.
     int outgoing_bins() const noexcept { return (n_ - 1) * S_; }
-    // Whether incident node i has a density (its F+ is not zero everywhere).
-    bool node_ok(int i) const noexcept { return ok_[size_t(i)] != 0; }
-    // Cumulative mass of node i over the mu_o bins: outgoing_bins() + 1
+    // Whether component c has a density (its F+ is not zero everywhere).
+    bool node_ok(int c) const noexcept { return ok_[size_t(c)] != 0; }
+    // Cumulative mass of component c over the mu_o bins: outgoing_bins() + 1
     // floats from 0 to 1.
-    const float *marginal(int i) const noexcept {
-        return marg_.data() + size_t(i) * size_t(outgoing_bins() + 1);
+    const float *marginal(int c) const noexcept {
+        return marg_.data() + size_t(c) * size_t(outgoing_bins() + 1);
     }
-    // Node i's phi_d bins of mu_o bin jb: log2 B (0 where the bin has no
-    // mass) and the cumulative masses before each bin, P[0 .. B-1] from
+    // Component c's phi_d bins of mu_o bin jb: log2 B (0 where the bin has
+    // no mass) and the cumulative masses before each bin, P[0 .. B-1] from
     // P[0] = 0 (P[B] = 1 is not stored).
-    int phi_bits(int i, int jb) const noexcept { return row_bits(row(i, jb)); }
-    const float *phi_cdf(int i, int jb) const noexcept { return row_cdf(row(i, jb)); }
+    int phi_bits(int c, int jb) const noexcept { return row_bits(row(c, jb)); }
+    const float *phi_cdf(int c, int jb) const noexcept { return row_cdf(row(c, jb)); }
     // The same from one read: the row's offset << 4 | log2 B.
-    uint32_t row(int i, int jb) const noexcept { return rows_[cell(i, jb)]; }
+    uint32_t row(int c, int jb) const noexcept { return rows_[cell(c, jb)]; }
     static int row_bits(uint32_t row) noexcept { return int(row & 15u); }
     const float *row_cdf(uint32_t row) const noexcept { return cdf_.data() + (row >> 4); }
     // S / width of the mu_o bin's segment (0 for a zero-width segment).
@@ -96,41 +116,53 @@ public:
     }
 
 private:
-    size_t cell(int i, int jb) const noexcept {
-        return size_t(i) * size_t(outgoing_bins()) + size_t(jb);
+    size_t cell(int c, int jb) const noexcept {
+        return size_t(c) * size_t(outgoing_bins()) + size_t(jb);
     }
     void build(const Table &t, const GridOptions &o);
 
-    int n_ = 0, S_ = 1;
+    int n_ = 0, S_ = 1, P_ = 1;
+    bool aniso_ = false;
     double eps_ = 1e-3;
-    std::vector<uint8_t> ok_;       // per incident node
-    std::vector<float> marg_;       // per node: outgoing_bins() + 1
-    std::vector<uint32_t> rows_;    // per (node, mu_o bin): offset into cdf_ << 4 | log2 B
+    std::vector<uint8_t> ok_;       // per component
+    std::vector<float> marg_;       // per component: outgoing_bins() + 1
+    std::vector<uint32_t> rows_;    // per (component, mu_o bin): offset into cdf_ << 4 | log2 B
                                     // (log2 B = 0: no mass)
     std::vector<float> cdf_;
     std::vector<double> inv_dmu_, lo_;  // per mu_o bin
 };
 
 inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
-    if (t.anisotropic() || t.node_count() < 2)
+    if (t.node_count() < 2)
         return;
+    const bool aniso = t.anisotropic();
     const int n = t.node_count(), S = std::min(16, std::max(1, o.mu_bins));
-    // B >= 2: log2 B = 0 marks a bin without mass.
+    const int K = aniso ? t.max_order_s() : 0;
+    const int P = !aniso ? 1
+                  : o.phi_i_nodes > 0
+                      ? std::min(256, o.phi_i_nodes)
+                      : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
+    // B >= 2: log2 B = 0 marks a bin without mass. Bins per pi: an
+    // anisotropic row holds twice as many, over 2 pi.
     const int bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
     const int bmax =
         std::max(bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    const int circle = aniso ? 2 : 1, row_max = circle * bmax;
     const float *nd = t.nodes();
     const int nb = (n - 1) * S;
-    // A grid of more than kMaxGridCells (node, mu_o bin) cells or
+    // A grid of more than kMaxGridCells (component, mu_o bin) cells or
     // kMaxGridBins bins stays empty (hostile node counts).
-    if (double(n) * nb > double(kMaxGridCells))
+    if (double(n) * P * nb > double(kMaxGridCells))
         return;
     n_ = n;
     S_ = S;
+    P_ = P;
+    aniso_ = aniso;
     eps_ = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
-    ok_.assign(size_t(n), 0);
-    marg_.assign(size_t(n) * size_t(nb + 1), 0.0f);
-    rows_.assign(size_t(n) * size_t(nb), 0);
+    const size_t comps = size_t(n) * size_t(P);
+    ok_.assign(comps, 0);
+    marg_.assign(comps * size_t(nb + 1), 0.0f);
+    rows_.assign(comps * size_t(nb), 0);
     inv_dmu_.assign(size_t(nb), 0.0);
     lo_.assign(size_t(nb), 0.0);
     for (int j = 0; j + 1 < n; ++j) {
@@ -140,104 +172,149 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
             inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
         }
     }
+    // An isotropic row of B bins over [0, pi] takes F at 2B + 1 points
+    // m pi / 2B from an FFT of size 4B; an anisotropic row of B bins over
+    // [0, 2 pi) at 2B + 1 points m pi / B (the last the first again) from
+    // one of size 2B. Both at most 4 bmax.
+    const size_t stride = size_t(2 * row_max + 1);
     const FFT fft(size_t(4 * bmax));
-    std::vector<std::complex<double>> x(size_t(4 * bmax));
-    std::vector<double> val(size_t(2 * S + 1) * size_t(2 * bmax + 1)), mass(size_t(S * bmax));
+    std::vector<std::complex<double>> x(size_t(4 * bmax)), cm;
+    std::vector<std::complex<double>> rot(size_t(K + 1));
+    std::vector<double> val(size_t(2 * S + 1) * stride), mass(size_t(S * row_max));
     std::vector<double> series, cum(size_t(nb + 1));
     std::vector<float> scratch;
-    for (int i = 0; i < n; ++i) {
-        cum[0] = 0.0;
-        for (int j = 0; j + 1 < n; ++j) {
-            const double w = double(nd[j + 1]) - double(nd[j]);
-            int md = 0;
-            for (int c = j - 1; c <= j + 2; ++c)
-                if (c >= 0 && c < n)
-                    md = std::max(md, int(t.pair(i, c).md));
-            const double want = std::min(4096.0, std::max(1.0, md * o.bins_per_order));
-            const int B = std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
-            double rows[16] = {0};
-            if (md > 0 && w > 0) {
-                // F at the 2S + 1 points mu_o = x_j + w m / 2S and the 2B + 1
-                // points phi = m pi / 2B: Re of an FFT of size N = 4B with the
-                // cosine coefficients folded modulo N.
-                const size_t N = size_t(4 * B);
-                series.assign(size_t(md), 0.0);
-                for (int m = 0; m <= 2 * S; ++m) {
-                    std::fill(series.begin(), series.end(), 0.0);
-                    int off;
-                    double cw[4];
-                    catmull_rom_segment_weights(nd, n, j, double(nd[j]) + w * m / (2 * S), off,
-                                                cw);
-                    for (int c = 0; c < 4; ++c) {
-                        const int oo = off + c;
-                        if (oo < 0 || oo >= n || cw[c] == 0.0)
-                            continue;
-                        const TableData::Pair &p = t.pair(i, oo);
-                        if (p.md == 0)
-                            continue;
-                        const float *a = t.pair_coeffs(p, scratch);
-                        for (int d = 0; d < p.md; ++d)
-                            series[size_t(d)] += cw[c] * double(a[d]);
+    for (int i = 0; i < n; ++i)
+        for (int q = 0; q < P; ++q) {
+            const int comp = i * P + q;
+            // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
+            const std::complex<double> r1 = std::polar(1.0, 2.0 * kPi * q / P);
+            for (int k = 0; k <= K; ++k)
+                rot[size_t(k)] = k ? rot[size_t(k - 1)] * r1 : std::complex<double>(1.0, 0.0);
+            cum[0] = 0.0;
+            for (int j = 0; j + 1 < n; ++j) {
+                const double w = double(nd[j + 1]) - double(nd[j]);
+                // The longest series: orders m = s + d in [-K, K + md - 1].
+                int md = 0, order = 0;
+                for (int c = j - 1; c <= j + 2; ++c)
+                    if (c >= 0 && c < n) {
+                        const TableData::Pair &p = t.pair(i, c);
+                        md = std::max(md, int(p.md));
+                        if (p.md > 0)
+                            order = std::max(order, int(p.ms / 2) + int(p.md));
                     }
-                    std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
-                    for (int d = 0; d < md; ++d)
-                        x[size_t(d) % N] += series[size_t(d)];
-                    fft.forward_sized(x.data(), N);
-                    for (int k = 0; k <= 2 * B; ++k)
-                        val[size_t(m) * size_t(2 * bmax + 1) + size_t(k)] =
-                            std::max(0.0, x[size_t(k)].real());
+                const double want = std::min(4096.0, std::max(1.0, order * o.bins_per_order));
+                const int B = circle * std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
+                double rows[16] = {0};
+                if (md > 0 && w > 0) {
+                    // F at the 2S + 1 points mu_o = x_j + w m / 2S and the
+                    // 2B + 1 azimuths: Re of an FFT with the coefficients
+                    // folded modulo N (exact values at the N points).
+                    const size_t N = size_t(aniso ? 2 * B : 4 * B);
+                    if (aniso)
+                        cm.assign(size_t(2 * K + md), 0.0);
+                    else
+                        series.assign(size_t(md), 0.0);
+                    for (int m = 0; m <= 2 * S; ++m) {
+                        if (aniso)
+                            std::fill(cm.begin(), cm.end(), 0.0);
+                        else
+                            std::fill(series.begin(), series.end(), 0.0);
+                        int off;
+                        double cw[4];
+                        catmull_rom_segment_weights(nd, n, j, double(nd[j]) + w * m / (2 * S),
+                                                    off, cw);
+                        for (int c = 0; c < 4; ++c) {
+                            const int oo = off + c;
+                            if (oo < 0 || oo >= n || cw[c] == 0.0)
+                                continue;
+                            const TableData::Pair &p = t.pair(i, oo);
+                            if (p.md == 0)
+                                continue;
+                            const float *a = t.pair_coeffs(p, scratch);
+                            if (!aniso) {
+                                for (int d = 0; d < p.md; ++d)
+                                    series[size_t(d)] += cw[c] * double(a[d]);
+                                continue;
+                            }
+                            // C_m += A[s, d] exp(2 i s phi_i), m = s + d
+                            // (channel 0, rows s = -Kp .. Kp).
+                            const int Kp = int(p.ms / 2);
+                            for (int s2 = -Kp; s2 <= Kp; ++s2) {
+                                const std::complex<double> e =
+                                    s2 >= 0 ? rot[size_t(s2)] : std::conj(rot[size_t(-s2)]);
+                                const float *row = a + size_t(s2 + Kp) * p.md;
+                                for (int d = 0; d < p.md; ++d)
+                                    cm[size_t(s2 + d + K)] += (cw[c] * double(row[d])) * e;
+                            }
+                        }
+                        std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
+                        if (aniso) {
+                            // The FFT's kernel is exp(-i ...): conj(C_m) gives
+                            // Re sum C_m exp(i m phi) at phi = 2 pi k / N.
+                            const std::ptrdiff_t NN = std::ptrdiff_t(N);
+                            for (int mm = -K; mm < K + md; ++mm)
+                                x[size_t(((mm % NN) + NN) % NN)] += std::conj(cm[size_t(mm + K)]);
+                        } else {
+                            for (int d = 0; d < md; ++d)
+                                x[size_t(d) % N] += series[size_t(d)];
+                        }
+                        fft.forward_sized(x.data(), N);
+                        for (int k = 0; k <= 2 * B; ++k)
+                            val[size_t(m) * stride + size_t(k)] =
+                                std::max(0.0, x[size_t(k) % N].real());
+                    }
+                    // Simpson means over the bins, times the bins' solid
+                    // angle (dmu = w / S, dphi = 2 pi / B: with the mirror
+                    // half for an isotropic row).
+                    static const double sw[3] = {1.0, 4.0, 1.0};
+                    const double area = (w / S) * (kTwoPi / B);
+                    for (int s = 0; s < S; ++s) {
+                        double row = 0.0;
+                        for (int b = 0; b < B; ++b) {
+                            double v = 0.0;
+                            for (int a = 0; a < 3; ++a)
+                                for (int c = 0; c < 3; ++c)
+                                    v += sw[a] * sw[c] *
+                                         val[size_t(2 * s + a) * stride + size_t(2 * b + c)];
+                            v = std::isfinite(v) ? v / 36.0 * area : 0.0;
+                            mass[size_t(s * B + b)] = v;
+                            row += v;
+                        }
+                        rows[s] = row;
+                    }
                 }
-                // Simpson means over the bins, times the bins' solid angle
-                // (dmu = w / S, dphi = 2 pi / B with the mirror half).
-                static const double sw[3] = {1.0, 4.0, 1.0};
-                const double area = (w / S) * (kTwoPi / B);
                 for (int s = 0; s < S; ++s) {
-                    double row = 0.0;
-                    for (int b = 0; b < B; ++b) {
-                        double v = 0.0;
-                        for (int a = 0; a < 3; ++a)
-                            for (int c = 0; c < 3; ++c)
-                                v += sw[a] * sw[c] *
-                                     val[size_t(2 * s + a) * size_t(2 * bmax + 1) +
-                                         size_t(2 * b + c)];
-                        v = std::isfinite(v) ? v / 36.0 * area : 0.0;
-                        mass[size_t(s * B + b)] = v;
-                        row += v;
+                    const int jb = j * S + s;
+                    cum[size_t(jb + 1)] = cum[size_t(jb)] + rows[s];
+                    if (!(rows[s] > 0.0))
+                        continue;
+                    int lb = 0;
+                    while ((1 << lb) < B)
+                        ++lb;
+                    if (cdf_.size() + size_t(B) > kMaxGridBins) {
+                        *this = SamplingGrid();
+                        return;
                     }
-                    rows[s] = row;
+                    rows_[cell(comp, jb)] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
+                    // Exclusive sums: P[b] = mass before bin b, P[0] = 0
+                    // (P[B] = 1 implied), so that the sampler's search starts
+                    // at a bound.
+                    double acc = 0.0;
+                    for (int b = 0; b < B; ++b) {
+                        cdf_.push_back(float(acc / rows[s]));
+                        acc += mass[size_t(s * B + b)];
+                    }
                 }
             }
-            for (int s = 0; s < S; ++s) {
-                const int jb = j * S + s;
-                cum[size_t(jb + 1)] = cum[size_t(jb)] + rows[s];
-                if (!(rows[s] > 0.0))
-                    continue;
-                int lb = 0;
-                while ((1 << lb) < B)
-                    ++lb;
-                if (cdf_.size() + size_t(B) > kMaxGridBins) {
-                    *this = SamplingGrid();
-                    return;
-                }
-                rows_[cell(i, jb)] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
-                // Exclusive sums: P[b] = mass before bin b, P[0] = 0 (P[B] = 1
-                // implied), so that the sampler's search starts at a bound.
-                double acc = 0.0;
-                for (int b = 0; b < B; ++b) {
-                    cdf_.push_back(float(acc / rows[s]));
-                    acc += mass[size_t(s * B + b)];
-                }
-            }
+            const double total = cum[size_t(nb)];
+            if (!(total > 0.0) || !std::isfinite(total))
+                continue;
+            ok_[size_t(comp)] = 1;
+            float *m = marg_.data() + size_t(comp) * size_t(nb + 1);
+            for (int jb = 0; jb < nb; ++jb)
+                m[jb] = float(cum[size_t(jb)] / total);
+            m[nb] = 1.0f;
         }
-        const double total = cum[size_t(nb)];
-        if (!(total > 0.0) || !std::isfinite(total))
-            continue;
-        ok_[size_t(i)] = 1;
-        float *m = marg_.data() + size_t(i) * size_t(nb + 1);
-        for (int jb = 0; jb < nb; ++jb)
-            m[jb] = float(cum[size_t(jb)] / total);
-        m[nb] = 1.0f;
-    }
 }
 
 }  // namespace fbsdf
