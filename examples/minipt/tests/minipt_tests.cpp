@@ -235,13 +235,16 @@ TEST_CASE("MIS consistency: BSDF-only, light-only and MIS agree (rough gold, gla
     run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48");
 }
 
-TEST_CASE("MIS consistency with the grid sampler (rough gold, glass)", "[mis]") {
+TEST_CASE("MIS consistency with the grid sampler (rough gold, glass, anisotropic gold)", "[mis]") {
     if (!have_projection()) {
         WARN("skipped: minipt built without fourierbsdf/project.hpp");
         return;
     }
     run_mis("material m conductor metal Au alpha 0.25 nodes 64 order_d 64", true);
     run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48", true);
+    run_mis("material m conductor metal Au alpha_u 0.15 alpha_v 0.35 nodes 32 order_d 32 "
+            "order_s 4",
+            true);
 }
 
 TEST_CASE("MIS consistency under an EXR environment map with a bright spot", "[mis]") {
