@@ -312,11 +312,11 @@ Bytes query_bytes(const fbsdf::Table &t, const std::string &call, const bench::Q
 }
 
 // Bytes a grid query reads (impl "grid"), an estimate as query_bytes' is:
-// grid pdf() reads per incident node of mu_i's segment with a density its
-// row word, two marginal floats and (when the row has mass) two cumulative
-// floats; sample() searches the marginal (log2 of the mu_o bins + 1 floats)
-// and a row (log2 B floats) of the lower node, reads its row word, then
-// takes eval_pdf at the direction. eval is the library's.
+// grid pdf() reads per component of the mixture its row word, two marginal
+// floats and (when the row has mass) two cumulative floats; sample()
+// searches the marginal (log2 of the mu_o bins + 1 floats) and a row (log2 B
+// floats) of the lower node, reads its row word, then takes eval_pdf at the
+// direction. eval is the library's.
 template <typename T>
 double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
                         const std::string &call, const bench::Queries<T> &q, size_t count,
@@ -348,13 +348,17 @@ double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
             continue;
         const double u = (mu_o - double(t.nodes()[j])) * g.inv_bin_width(j * S);
         const int jb = j * S + std::min(S - 1, std::max(0, int(u)));
+        // (An anisotropic grid mixes two phi_i components per node: both
+        // counted as the first.)
         double pdf = 0.0;
         for (int node = i; node <= i + 1; ++node)
-            if (g.node_ok(node))
-                pdf += 4 + 2 * sizeof(float) + (g.phi_bits(node, jb) ? 2 * sizeof(float) : 0);
+            if (g.node_ok(g.component(node)))
+                pdf += (g.full_circle() ? 2 : 1) *
+                       (4 + 2 * sizeof(float) +
+                        (g.phi_bits(g.component(node), jb) ? 2 * sizeof(float) : 0));
         double b = call == "pdf" ? pdf : call == "eval" ? eval_bytes : eval_bytes + pdf;
         if (call == "sample")
-            b += 4 + sizeof(float) * (log2_ceil(nb + 1) + g.phi_bits(i, jb));
+            b += 4 + sizeof(float) * (log2_ceil(nb + 1) + g.phi_bits(g.component(i), jb));
         total += b;
         ++used;
     }
