@@ -283,33 +283,12 @@ TEST_CASE("grid sampler: importance sampling about as good as the Fourier densit
 // The grid's density is the lobe's, in place and oriented: per (cos theta_o,
 // phi_o) cell of 32 x 64 its mass is that of the luminance F+ (eval's
 // 0.2126 R + 0.7152 G + 0.0722 B) over its integral, to an L1 distance of
-// 0.1 in all: measured 0.03 - 0.073 on these tables. An anisotropic grid
-// whose phi_i rotation had the wrong sign measured 0.086 - 0.24 at three of
-// the four phi_i. (The Fourier
-// density is farther on tables that ring: 0.14 - 0.74 on these, 0.43 - 0.58
-// on the anisotropic gold reference file; 0.004 on rough gold.)
+// 0.1 in all: measured 0.018 - 0.060 on these tables. An anisotropic grid
+// whose phi_i rotation had the wrong sign measured 0.15 and 0.24 at two of
+// the four phi_i (0.098 at a third). (The Fourier density is farther on
+// tables that ring: 0.14 - 0.74 on these, 0.43 - 0.58 on the anisotropic
+// gold reference file; 0.004 on rough gold.)
 TEST_CASE("grid sampler: the density is the lobe's in place and oriented", "[grid]") {
-    auto cells = [](auto &&value, const Vec3 &wi) {
-        std::vector<double> e(32 * 64);
-        double total = 0;
-        for (int a = 0; a < 32; ++a)
-            for (int b = 0; b < 64; ++b) {
-                double sum = 0;
-                for (int p = 0; p < 6; ++p)
-                    for (int q = 0; q < 6; ++q) {
-                        const double mu = -1 + (a + (p + 0.5) / 6) / 16,
-                                     ph = (b + (q + 0.5) / 6) * 2 * kPi / 64,
-                                     st = std::sqrt(1 - mu * mu);
-                        sum += value(wi, Vec3{float(st * std::cos(ph)), float(st * std::sin(ph)),
-                                              float(mu)});
-                    }
-                e[size_t(a * 64 + b)] = sum;
-                total += sum;
-            }
-        for (double &x : e)
-            x /= total;
-        return e;
-    };
     for (const GridCase &c : grid_cases()) {
         // Not the ringing table: its F+ has kinks and narrow lobes where the
         // series crosses zero, which bins of 2 per order average out (0.13 -
@@ -319,19 +298,25 @@ TEST_CASE("grid sampler: the density is the lobe's in place and oriented", "[gri
         const fbsdf::Table table = c.table.table();
         const fbsdf::SamplingGrid grid(table);
         const fbsdf::BSDF<double> g(table, grid);
-        auto pdf = [&](const Vec3 &wi, const Vec3 &wo) { return g.pdf(wi, wo); };
-        auto lum = [&](const Vec3 &wi, const Vec3 &wo) {
-            const auto v = g.eval(wi, wo);
-            return 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2];
-        };
         for (int side : c.sides)
             for (double phi : {0.4, 1.3, 2.1, 4.7})
                 for (double mu : {0.9, 0.5, 0.2}) {
                     const Vec3 wi = direction<Vec3>(side * mu, phi);
-                    const std::vector<double> eg = cells(pdf, wi), ef = cells(lum, wi);
+                    const std::vector<double> eg = integrate_pdf_cells(g, wi, 32, 64, 1);
+                    const std::vector<double> ef = integrate_cells<Vec3>(
+                        [&](const Vec3 &wo) {
+                            const auto v = g.eval(wi, wo);
+                            return 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2];
+                        },
+                        32, 64, 1);
+                    double tg = 0, tf = 0;
+                    for (size_t k = 0; k < eg.size(); ++k) {
+                        tg += eg[k];
+                        tf += ef[k];
+                    }
                     double l1 = 0;
                     for (size_t k = 0; k < eg.size(); ++k)
-                        l1 += std::fabs(eg[k] - ef[k]);
+                        l1 += std::fabs(eg[k] / tg - ef[k] / tf);
                     INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi << ": L1 " << l1);
                     CHECK(l1 < 0.1);
                 }

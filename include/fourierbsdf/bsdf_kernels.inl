@@ -1443,29 +1443,13 @@ private:
     }
 
     // The grid sampler (sampling_grid.hpp, docs/sampling.md "The grid
-    // sampler"): the mixture weights of incident nodes k and k + 1 on mu_i's
-    // segment, linear in mu_i, zero for a node without density; false where
-    // neither has one.
-    bool grid_nodes(T mu_i, int &k, double &a0, double &a1) const noexcept {
-        k = t_->segment(mu_i);
-        if (k < 0)
-            return false;
-        const double x = (double(mu_i) - double(t_->nodes()[k])) *
-                         t_->spline_scales<double>()[k].inv_width;
-        const double tt = std::min(1.0, std::max(0.0, x));
-        const bool ok0 = g_->node_ok(k), ok1 = g_->node_ok(k + 1);
-        a0 = ok0 ? (ok1 ? 1.0 - tt : 1.0) : 0.0;
-        a1 = ok1 ? (ok0 ? tt : 1.0) : 0.0;
-        // A node without density leaves the whole weight to the other, but
-        // where mu_i sits on it (t = 0 or 1) there is none (F+ = 0 there).
-        return (ok0 && tt < 1.0) || (ok1 && tt > 0.0);
-    }
-    // The grid's mixture at an incident direction: its components with a
-    // weight above zero, weights summing to 1. Isotropic: grid_nodes'.
-    // Anisotropic: bilinear in (mu_i, phi_i) over nodes k, k + 1 and phi_i
-    // nodes q, q + 1 (cyclic, spacing pi / P), the weights of components
-    // without density dropped and the rest scaled up. sample() and pdf()
-    // call it with the same mu_i, cos phi_i, sin phi_i (those of the frame).
+    // sampler"): its mixture at an incident direction, the components with a
+    // weight above zero, weights summing to 1; false where none has one.
+    // Over incident nodes k, k + 1 of mu_i's segment, linear in mu_i (t);
+    // on an anisotropic grid also over phi_i nodes q, q + 1 (cyclic, spacing
+    // pi / P), bilinear. Components without density are dropped and the rest
+    // scaled up. sample() and pdf() call it with the same mu_i, cos phi_i,
+    // sin phi_i (those of the frame).
     struct GridMix {
         int n = 0;
         int comp[4];
@@ -1473,11 +1457,21 @@ private:
     };
     bool grid_mix(T mu_i, T ci, T si, GridMix &mx) const noexcept {
         mx.n = 0;
-        int k;
+        const int k = t_->segment(mu_i);
+        if (k < 0)
+            return false;
+        const double x = (double(mu_i) - double(t_->nodes()[k])) *
+                         t_->spline_scales<double>()[k].inv_width;
+        const double tt = std::min(1.0, std::max(0.0, x));
         if (!g_->full_circle()) {
-            double a0, a1;
-            if (!grid_nodes(mu_i, k, a0, a1))
+            const bool ok0 = g_->node_ok(k), ok1 = g_->node_ok(k + 1);
+            // A node without density leaves the whole weight to the other,
+            // but where mu_i sits on it (t = 0 or 1) there is none (F+ = 0
+            // there).
+            if (!((ok0 && tt < 1.0) || (ok1 && tt > 0.0)))
                 return false;
+            const double a0 = ok0 ? (ok1 ? 1.0 - tt : 1.0) : 0.0;
+            const double a1 = ok1 ? (ok0 ? tt : 1.0) : 0.0;
             if (a0 > 0) {
                 mx.comp[mx.n] = k;
                 mx.w[mx.n++] = a0;
@@ -1488,12 +1482,6 @@ private:
             }
             return mx.n > 0;
         }
-        k = t_->segment(mu_i);
-        if (k < 0)
-            return false;
-        const double x = (double(mu_i) - double(t_->nodes()[k])) *
-                         t_->spline_scales<double>()[k].inv_width;
-        const double tt = std::min(1.0, std::max(0.0, x));
         const int P = g_->phi_i_nodes();
         // phi_i modulo pi in units of the phi_i nodes' spacing.
         double u = std::atan2(double(si), double(ci)) * (P / kPi);
@@ -1536,7 +1524,9 @@ private:
         const float *m = g_->marginal(i), *c = g_->row_cdf(row);
         const double pm = double(m[jb + 1]) - double(m[jb]);
         const double pb = (b + 1 < B ? double(c[b + 1]) : 1.0) - double(c[b]);
-        return pm * pb * g_->inv_bin_width(jb) * (full ? bins : 0.5 * bins);
+        // A bin spans 2 pi / B of azimuth either way (an isotropic one in two
+        // mirrored halves).
+        return pm * pb * g_->inv_bin_width(jb) * (double(B) * (1.0 / kTwoPi));
     }
     int grid_bin(T mu_o) const noexcept {
         const int j = t_->segment(mu_o);
@@ -1781,11 +1771,11 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
 }
 
 // The grid sampler's main part (sample() has taken its defensive lobe and
-// rescaled u1): an incident node by the mixture weights, then the node's
+// rescaled u1): a component by the mixture weights, then the component's
 // mu_o bin, its phi_d bin and a uniform point of the bin (uniform in mu_o
 // and phi_d is uniform in solid angle), for an isotropic grid mirrored to
-// (pi, 2 pi) by half of u2. The returned direction's value and density come from eval() and
-// pdf() at the direction as returned, as in sample().
+// (pi, 2 pi) by half of u2. The returned direction's value and density come
+// from eval() and pdf() at the direction as returned, as in sample().
 template <typename T>
 template <typename V>
 BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double sz, T u1,

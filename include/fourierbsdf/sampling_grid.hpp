@@ -181,7 +181,7 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
     std::vector<std::complex<double>> x(size_t(4 * bmax)), cm;
     std::vector<std::complex<double>> rot(size_t(K + 1));
     std::vector<double> val(size_t(2 * S + 1) * stride), mass(size_t(S * row_max));
-    std::vector<double> series, cum(size_t(nb + 1));
+    std::vector<double> cum(size_t(nb + 1));
     std::vector<float> scratch;
     for (int i = 0; i < n; ++i)
         for (int q = 0; q < P; ++q) {
@@ -209,16 +209,11 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
                     // F at the 2S + 1 points mu_o = x_j + w m / 2S and the
                     // 2B + 1 azimuths: Re of an FFT with the coefficients
                     // folded modulo N (exact values at the N points).
+                    // (An isotropic table is the case K = 0: C_m = A[0, m].)
                     const size_t N = size_t(aniso ? 2 * B : 4 * B);
-                    if (aniso)
-                        cm.assign(size_t(2 * K + md), 0.0);
-                    else
-                        series.assign(size_t(md), 0.0);
+                    cm.assign(size_t(2 * K + md), 0.0);
                     for (int m = 0; m <= 2 * S; ++m) {
-                        if (aniso)
-                            std::fill(cm.begin(), cm.end(), 0.0);
-                        else
-                            std::fill(series.begin(), series.end(), 0.0);
+                        std::fill(cm.begin(), cm.end(), 0.0);
                         int off;
                         double cw[4];
                         catmull_rom_segment_weights(nd, n, j, double(nd[j]) + w * m / (2 * S),
@@ -231,11 +226,6 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
                             if (p.md == 0)
                                 continue;
                             const float *a = t.pair_coeffs(p, scratch);
-                            if (!aniso) {
-                                for (int d = 0; d < p.md; ++d)
-                                    series[size_t(d)] += cw[c] * double(a[d]);
-                                continue;
-                            }
                             // C_m += A[s, d] exp(2 i s phi_i), m = s + d
                             // (channel 0, rows s = -Kp .. Kp).
                             const int Kp = int(p.ms / 2);
@@ -248,16 +238,11 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
                             }
                         }
                         std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
-                        if (aniso) {
-                            // The FFT's kernel is exp(-i ...): conj(C_m) gives
-                            // Re sum C_m exp(i m phi) at phi = 2 pi k / N.
-                            const std::ptrdiff_t NN = std::ptrdiff_t(N);
-                            for (int mm = -K; mm < K + md; ++mm)
-                                x[size_t(((mm % NN) + NN) % NN)] += std::conj(cm[size_t(mm + K)]);
-                        } else {
-                            for (int d = 0; d < md; ++d)
-                                x[size_t(d) % N] += series[size_t(d)];
-                        }
+                        // The FFT's kernel is exp(-i ...): conj(C_m) gives
+                        // Re sum C_m exp(i m phi) at phi = 2 pi k / N.
+                        const std::ptrdiff_t NN = std::ptrdiff_t(N);
+                        for (int mm = -K; mm < K + md; ++mm)
+                            x[size_t(((mm % NN) + NN) % NN)] += std::conj(cm[size_t(mm + K)]);
                         fft.forward_sized(x.data(), N);
                         for (int k = 0; k <= 2 * B; ++k)
                             val[size_t(m) * stride + size_t(k)] =

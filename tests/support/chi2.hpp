@@ -105,11 +105,10 @@ inline const double *gl8_weights() {
     return w;
 }
 
-// Integral of pdf over each (cos theta_o, phi_o) cell: nt x np cells, each
-// split into sub x sub pieces of 8 x 8 Gauss-Legendre points.
-template <typename T, typename V>
-std::vector<double> integrate_pdf_cells(const fbsdf::BSDF<T> &bsdf, const V &wi, int nt, int np,
-                                        int sub = 2) {
+// Integral of value(wo) over each (cos theta_o, phi_o) cell: nt x np cells,
+// each split into sub x sub pieces of 8 x 8 Gauss-Legendre points.
+template <typename V, typename F>
+std::vector<double> integrate_cells(const F &value, int nt, int np, int sub) {
     std::vector<double> e(size_t(nt) * np, 0.0);
     const double *gx = gl8_nodes(), *gw = gl8_weights();
     const double dmu = 2.0 / nt, dphi = 2 * kPi / np;
@@ -128,12 +127,19 @@ std::vector<double> integrate_pdf_cells(const fbsdf::BSDF<T> &bsdf, const V &wi,
                             wo.x = decltype(wo.x)(st * std::cos(ph));
                             wo.y = decltype(wo.y)(st * std::sin(ph));
                             wo.z = decltype(wo.z)(mu);
-                            sum += gw[p] * gw[q] * hm * hp * double(bsdf.pdf(wi, wo));
+                            sum += gw[p] * gw[q] * hm * hp * double(value(wo));
                         }
                 }
             e[size_t(a) * np + b] = sum;
         }
     return e;
+}
+
+// The same of pdf(wi, wo).
+template <typename T, typename V>
+std::vector<double> integrate_pdf_cells(const fbsdf::BSDF<T> &bsdf, const V &wi, int nt, int np,
+                                        int sub = 2) {
+    return integrate_cells<V>([&](const V &wo) { return bsdf.pdf(wi, wo); }, nt, np, sub);
 }
 
 // Integral of pdf over the whole sphere (32 x 64 cells, 2 x 2 pieces each).
