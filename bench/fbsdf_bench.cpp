@@ -47,7 +47,7 @@ struct Options {
     std::vector<Stream> streams = {Stream::Incoherent, Stream::Coherent};
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
-    bool grid = false;  // also time BSDF(table, SamplingGrid(table)): impl "grid"
+    bool grid = false;  // also time BSDF(table, grid), grid = SamplingGrid(table): impl "grid"
     bool widen_f16 = false;  // f16 .fbsdf files widened to float at load (LoadOptions)
     bool default_isa = false;  // --isa default: not the AVX2 copy of the queries
     bool selftest = false;
@@ -313,10 +313,10 @@ Bytes query_bytes(const fbsdf::Table &t, const std::string &call, const bench::Q
 
 // Bytes a grid query reads (impl "grid"), an estimate as query_bytes' is:
 // grid pdf() reads per component of the mixture its row word, two marginal
-// floats and (when the row has mass) two cumulative floats; sample()
+// floats and (when the row has mass) two 16-bit cumulative masses; sample()
 // searches the marginal (log2 of the mu_o bins + 1 floats) and a row (log2 B
-// floats) of the lower node, reads its row word, then takes eval_pdf at the
-// direction. eval is the library's.
+// 16-bit masses) of the lower node, reads its row word, then takes eval_pdf
+// at the direction. eval is the library's.
 template <typename T>
 double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
                         const std::string &call, const bench::Queries<T> &q, size_t count,
@@ -355,10 +355,11 @@ double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
             if (g.node_ok(g.component(node)))
                 pdf += (g.full_circle() ? 2 : 1) *
                        (4 + 2 * sizeof(float) +
-                        (g.phi_bits(g.component(node), jb) ? 2 * sizeof(float) : 0));
+                        (g.phi_bits(g.component(node), jb) ? 2 * sizeof(uint16_t) : 0));
         double b = call == "pdf" ? pdf : call == "eval" ? eval_bytes : eval_bytes + pdf;
         if (call == "sample")
-            b += 4 + sizeof(float) * (log2_ceil(nb + 1) + g.phi_bits(g.component(i), jb));
+            b += 4 + sizeof(float) * log2_ceil(nb + 1) +
+                 sizeof(uint16_t) * g.phi_bits(g.component(i), jb);
         total += b;
         ++used;
     }

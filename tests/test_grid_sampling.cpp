@@ -1,5 +1,6 @@
 // The grid sampler (sampling_grid.hpp, docs/sampling.md "The grid sampler"):
-// BSDF(table, SamplingGrid(table)) draws from and reports one density.
+// BSDF(table, grid) with a SamplingGrid grid(table) draws from and reports
+// one density.
 //
 // Chi-square: 1e6 samples per case, fixed seeds, overall significance 0.01
 // over the kGridChi2Cases cases of this file with the Sidak correction. The
@@ -89,8 +90,10 @@ double row_pdf(const fbsdf::SamplingGrid &g, int c, int jb, double phi, double s
         return 0.0;
     const int B = 1 << lb;
     const int b = std::min(B - 1, int(std::floor(phi * (double(B) * (1.0 / span)))));
-    const float *m = g.marginal(c), *cdf = g.phi_cdf(c, jb);
-    const double pb = (b + 1 < B ? double(cdf[b + 1]) : 1.0) - double(cdf[b]);
+    const float *m = g.marginal(c);
+    const uint16_t *cdf = g.phi_cdf(c, jb);
+    const double unit = fbsdf::SamplingGrid::kPhiCdfUnit;
+    const double pb = ((b + 1 < B ? double(cdf[b + 1]) : unit) - double(cdf[b])) / unit;
     return (double(m[jb + 1]) - double(m[jb])) * pb * g.inv_bin_width(jb) * B / (2 * kPi);
 }
 
@@ -353,6 +356,57 @@ TEST_CASE("grid sampler: phi_i nodes on anisotropic tables, an empty grid is the
         REQUIRE(sa.valid == sb.valid);
         REQUIRE(sa.pdf == sb.pdf);
         REQUIRE(sa.wo.z == sb.wo.z);
+    }
+}
+
+// A row's cumulative masses are 16-bit units from 0, non-decreasing (what
+// the sampler's search needs), and no bin that carries a share of the row
+// is left without units: every bin whose F+ at its centre is at least 4
+// units' worth of the row's (the sum of F+ over the bin centres) has one.
+TEST_CASE("grid sampler: rows of 16-bit cumulative units", "[grid]") {
+    const double unit = fbsdf::SamplingGrid::kPhiCdfUnit;
+    for (const GridCase &c : grid_cases()) {
+        const fbsdf::Table table = c.table.table();
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<double> bsdf(table);
+        const int P = grid.phi_i_nodes();
+        const double span = grid.full_circle() ? 2 * kPi : kPi;
+        long rows = 0, shares = 0, empty = 0, decreasing = 0;
+        for (int i = 0; i < grid.node_count(); ++i)
+            for (int q = 0; q < P; ++q)
+                for (int jb = 0; jb < grid.outgoing_bins(); ++jb) {
+                    const int comp = grid.component(i, q), lb = grid.phi_bits(comp, jb);
+                    if (!lb)
+                        continue;
+                    const int B = 1 << lb;
+                    const uint16_t *u = grid.phi_cdf(comp, jb);
+                    REQUIRE(u[0] == 0);
+                    ++rows;
+                    const double mu_i = table.nodes()[i], phi_i = q * kPi / P;
+                    const double mu_o = grid.bin_lower(jb) + 0.5 / grid.inv_bin_width(jb);
+                    std::vector<double> y(static_cast<size_t>(B));
+                    double sum = 0.0;
+                    for (int b = 0; b < B; ++b) {
+                        const auto v =
+                            bsdf.eval_table(mu_i, phi_i, mu_o, phi_i + (b + 0.5) * span / B);
+                        y[size_t(b)] =
+                            std::max(0.0, 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2]);
+                        sum += y[size_t(b)];
+                    }
+                    for (int b = 0; b < B; ++b) {
+                        const double width = (b + 1 < B ? double(u[b + 1]) : unit) - double(u[b]);
+                        decreasing += width < 0;
+                        if (sum > 0 && y[size_t(b)] / sum * unit >= 4) {
+                            ++shares;
+                            empty += width < 1;
+                        }
+                    }
+                }
+        INFO(c.name << ": " << rows << " rows, " << shares << " bins with a share");
+        CHECK(rows > 0);
+        CHECK(shares > 0);
+        CHECK(decreasing == 0);
+        CHECK(empty == 0);
     }
 }
 

@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
+#include <utility>
 #include <vector>
 
 #include "support/chi2.hpp"
@@ -155,6 +157,47 @@ TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[robu
             }
         }
     }
+}
+
+// What a renderer may hand the library by mistake: a Table never loaded, a
+// grid built from another table, a NaN azimuth for rho. No value, and no
+// read outside the objects (this file also runs under ASan + UBSan).
+TEST_CASE("an empty table, a grid of another table, rho of a NaN azimuth", "[robust][grid]") {
+    const fbsdf::Table empty;
+    const fbsdf::BSDF<double> e(empty);
+    const Vec3 wi = direction<Vec3>(0.7, 0.3), wo = direction<Vec3>(0.4, 2.0);
+    CHECK(e.eval(wi, wo).is_black());
+    CHECK(e.pdf(wi, wo) == 0.0);
+    CHECK(!e.sample(wi, 0.3, 0.6).valid);
+    CHECK(e.rho(0.5, 0.0) == 0.0);
+
+    LobeTable coarse = iso_reflection_table(1);
+    coarse.nodes = make_nodes(9, true);
+    const fbsdf::Table small = iso_reflection_table(1).table(),
+                       aniso = aniso_reflection_table(1).table(), other = coarse.table();
+    REQUIRE(other.node_count() != small.node_count());
+    const fbsdf::SamplingGrid of_aniso(aniso), of_small(small), of_other(other);
+    // Another table's grid (another node count, or the other kind) is not
+    // used: the Fourier density, bit for bit.
+    const std::pair<const fbsdf::Table *, const fbsdf::SamplingGrid *> pairs[] = {
+        {&small, &of_aniso}, {&small, &of_other}, {&aniso, &of_small}, {&aniso, &of_other}};
+    for (const auto &tg : pairs) {
+        const fbsdf::BSDF<double> g(*tg.first, *tg.second), f(*tg.first);
+        std::mt19937_64 rng(11);
+        for (int k = 0; k < 2000; ++k) {
+            const Vec3 a = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
+            const Vec3 b = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
+            REQUIRE(g.pdf(a, b) == f.pdf(a, b));
+        }
+    }
+    for (double phi : {std::nan(""), std::numeric_limits<double>::infinity(),
+                       -std::numeric_limits<double>::infinity()}) {
+        CHECK(fbsdf::BSDF<double>(aniso).rho(0.5, phi) == 0.0);
+        CHECK(fbsdf::BSDF<float>(aniso).rho(0.5f, float(phi)) == 0.0f);
+    }
+    CHECK(fbsdf::BSDF<double>(aniso).rho(0.5, 1.0) > 0.0);
+    // The node count of a lobe too narrow for an int of 11 / width.
+    CHECK(fbsdf::automatic_nodes_per_hemisphere(1e-300) == 200);
 }
 
 }  // namespace test_nan_sweep

@@ -177,6 +177,23 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     CHECK(ss.str().find("unknown command") != std::string::npos);
 }
 
+// Option values beyond an int are usage errors (no undefined cast), and a
+// write that fails when the file is flushed (a full disk) is an error too.
+TEST_CASE("fbsdf make rejects integers out of range and reports a failed write", "[tool]") {
+    std::string out;
+    const std::string x = " -o \"" + out_path("tool_range.fbsdf") + "\"";
+    CHECK(run_tool("range", "make lambert --nodes 8" + x, "", out) == 0);
+    CHECK(run_tool("range", "make lambert --nodes 1e30" + x, "", out) != 0);
+    std::ifstream err(out_path("tool_range_out.txt.err"));
+    std::stringstream ss;
+    ss << err.rdbuf();
+    CHECK(ss.str().find("--nodes") != std::string::npos);
+    CHECK(run_tool("range", "make lambert --max-orders 1e30,5" + x, "", out) != 0);
+    CHECK(run_tool("range", "make lambert --max-orders 0,1e30" + x, "", out) != 0);
+    if (std::ifstream("/dev/full").good())
+        CHECK(run_tool("range", "make lambert --nodes 8 -o /dev/full", "", out) != 0);
+}
+
 }  // namespace test_tool
 
 #endif  // FBSDF_TOOL_PATH

@@ -29,7 +29,8 @@ inline double parse_number(const std::string &option, const std::string &text) {
 
 inline int parse_int(const std::string &option, const std::string &text) {
     double v = parse_number(option, text);
-    if (v != double(int(v)))
+    // (Range first: casting a double beyond int's range is undefined.)
+    if (!(std::fabs(v) <= 2147483647.0) || v != double(int(v)))
         throw UsageError{option + ": expected an integer, got '" + text + "'"};
     return int(v);
 }

@@ -133,6 +133,9 @@ public:
         if (!out)
             throw Error(path + ": cannot open for writing");
         out.write(reinterpret_cast<const char *>(bytes.data()), std::streamsize(bytes.size()));
+        // A small file may still be in the stream's buffer: the error (a
+        // full disk) only shows when it is written out.
+        out.close();
         if (!out)
             throw Error(path + ": write error");
     }

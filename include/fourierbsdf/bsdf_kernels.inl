@@ -113,12 +113,25 @@ public:
     // sample() and pdf() use the grid's density; an empty grid or nullptr
     // keeps the Fourier density. Both objects must outlive the BSDF.
     BSDF(const Table &table, const SamplingGrid &grid) noexcept : BSDF(table, &grid) {}
+    // A grid whose shape is not the table's (built from another table) is
+    // not used: its arrays are sized by its own node count.
     BSDF(const Table &table, const SamplingGrid *grid) noexcept
-        : t_(&table), g_(grid && !grid->empty() ? grid : nullptr) {
+        : t_(&table),
+          g_(grid && !grid->empty() && grid->node_count() == table.node_count() &&
+                     grid->full_circle() == table.anisotropic()
+                 ? grid
+                 : nullptr) {
 #if FBSDF_KERNELS_DISPATCH
         avx2_ = simd::avx2_available();
 #endif
     }
+    // A BSDF keeps pointers: a temporary table or grid would be gone before
+    // the first query, so binding one does not compile.
+    explicit BSDF(const Table &&) = delete;
+    BSDF(const Table &&, const SamplingGrid &) = delete;
+    BSDF(const Table &, const SamplingGrid &&) = delete;
+    BSDF(const Table &&, const SamplingGrid &&) = delete;
+    BSDF(const Table &&, const SamplingGrid *) = delete;
     const Table &table() const noexcept { return *t_; }
     // The code the queries run: "avx2" for the copy compiled for AVX2, which
     // bsdf.hpp adds to a GCC x86-64 build without AVX2 and picks on a CPU
@@ -214,7 +227,8 @@ public:
     // the positive part (docs/sampling.md), equal to it where no ringing is.
     T rho(T mu_i, T phi_i) const noexcept {
         detail::Incident<T> z;
-        if (!weights(mu_i, z.off, z.w))
+        // (A NaN or infinite phi_i has no cosine: no value, as for mu_i.)
+        if (!std::isfinite(phi_i) || !weights(mu_i, z.off, z.w))
             return T(0);
         z.nm = marginal_cosines(std::cos(phi_i), std::sin(phi_i), z.c2, z.s2);
         set_incident_rows(z);
@@ -1509,9 +1523,9 @@ private:
     }
     // Component i's density per unit solid angle in mu_o bin jb, azimuth
     // phi in [0, pi] (isotropic) or [0, 2 pi) (anisotropic): bin masses as
-    // differences of the cumulative floats (exact in double, and the sampler
-    // picks a bin with exactly that probability) over the bin's solid angle
-    // (w / S) (2 pi / B).
+    // differences of the cumulative floats and 16-bit units (exact in
+    // double, and the sampler picks a bin with exactly that probability)
+    // over the bin's solid angle (w / S) (2 pi / B).
     double grid_node_pdf(int i, int jb, double phi) const noexcept {
         const uint32_t row = g_->row(i, jb);
         const int lb = SamplingGrid::row_bits(row);
@@ -1521,9 +1535,11 @@ private:
         const bool full = g_->full_circle();
         const double bins = double(B) * (full ? 1.0 / kTwoPi : 1.0 / kPi);
         const int b = std::min(B - 1, std::max(0, int(phi * bins)));
-        const float *m = g_->marginal(i), *c = g_->row_cdf(row);
+        const float *m = g_->marginal(i);
+        const uint16_t *c = g_->row_cdf(row);
+        constexpr double unit = SamplingGrid::kPhiCdfUnit;
         const double pm = double(m[jb + 1]) - double(m[jb]);
-        const double pb = (b + 1 < B ? double(c[b + 1]) : 1.0) - double(c[b]);
+        const double pb = ((b + 1 < B ? double(c[b + 1]) : unit) - double(c[b])) * (1.0 / unit);
         // A bin spans 2 pi / B of azimuth either way (an isotropic one in two
         // mirrored halves).
         return pm * pb * g_->inv_bin_width(jb) * (double(B) * (1.0 / kTwoPi));
@@ -1813,14 +1829,17 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     const double mu_o = detail::clamp1(g_->bin_lower(jb) + fr / inv_w);
 
     const int B = 1 << lb;
-    const float *c = g_->row_cdf(row);
+    const uint16_t *c = g_->row_cdf(row);
     // Isotropic: [0, pi] mirrored by half of u2. Anisotropic: all of u2 over
-    // [0, 2 pi).
+    // [0, 2 pi). In the row's 16-bit units, below the last (a bin of no
+    // units is then never picked).
+    constexpr double unit = SamplingGrid::kPhiCdfUnit;
     const bool full = g_->full_circle(), mirror = !full && u2 >= T(0.5);
     const double v = std::min(
-        full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2), one_minus);
+        (full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2)) * unit,
+        unit - 0x1p-20);
     const int b = last_not_above(c, B, v);
-    const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : 1.0;
+    const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : unit;
     const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
     const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);
     // cos and sin in T: a float query's direction is rounded to float anyway.

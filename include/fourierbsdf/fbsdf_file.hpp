@@ -25,6 +25,9 @@
 #include "load.hpp"
 #include "table.hpp"
 
+#include "fp_contract.hpp"
+
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 enum class Precision { f32, f16 };
@@ -769,3 +772,4 @@ inline FbsdfHeader read_fbsdf_header(const std::string &path) {
 }
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END

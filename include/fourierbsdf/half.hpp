@@ -10,6 +10,9 @@
 #include <cstdint>
 #include <cstring>
 
+#include "fp_contract.hpp"
+
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 inline uint16_t float_to_half(float f) noexcept {
@@ -92,3 +95,4 @@ inline float as_float(float x) noexcept { return x; }
 inline float as_float(uint16_t h) noexcept { return finite_half_to_float(h); }
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END

@@ -56,8 +56,9 @@ inline double luminance(double r, double g, double b) {
 // stay within |mu| < 0.1; at most 200.
 inline int automatic_nodes_per_hemisphere(double width) {
     double w = std::isfinite(width) && width > 0.0 ? width : 1.0;
-    int m = int(std::ceil(11.0 / w)) + 1;
-    return std::max(32, std::min(m, 200));
+    // (In double first: 11 / w overflows an int for w below 5e-9.)
+    const double m = std::ceil(11.0 / w) + 1.0;
+    return std::max(32, int(std::min(m, 200.0)));
 }
 
 // Anisotropic tables cost (2K + 1) md per pair and a 2D grid per pair, so

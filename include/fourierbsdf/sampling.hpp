@@ -25,9 +25,11 @@
 #include <stdexcept>
 #include <vector>
 
+#include "error.hpp"
 #include "fft.hpp"
 #include "fourier.hpp"
 
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Envelope bins per pi of phi_d: an isotropic series is even, so its
@@ -1010,7 +1012,7 @@ inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) 
     // 32-bit group offsets: 7 bytes per pair at least, so only a table of
     // over 600 million stored pairs (7 GB of pair entries) could overflow.
     if (total >= 0xffffffffu)
-        throw std::length_error("fbsdf: sampling envelopes exceed 4 GiB");
+        throw Error("fbsdf: sampling envelopes exceed 4 GiB");
     r.env_at.assign(npairs, RingingData::kNoEnvelope);
     r.env_base.assign((npairs + G - 1) / G, 0);
     r.env.assign(total, 0);
@@ -1296,3 +1298,4 @@ inline RingingData build_ringing_data(
 }
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END

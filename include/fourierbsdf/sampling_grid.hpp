@@ -47,6 +47,7 @@
 #include "spline.hpp"
 #include "table.hpp"
 
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Limits of what a grid holds (SamplingGrid::build leaves it empty beyond):
@@ -98,21 +99,24 @@ public:
         return marg_.data() + size_t(c) * size_t(outgoing_bins() + 1);
     }
     // Component c's phi_d bins of mu_o bin jb: log2 B (0 where the bin has
-    // no mass) and the cumulative masses before each bin, P[0 .. B-1] from
-    // P[0] = 0 (P[B] = 1 is not stored).
+    // no mass) and the cumulative masses before each bin in units of
+    // 1 / kPhiCdfUnit, P[0 .. B-1] from P[0] = 0 (P[B] = kPhiCdfUnit is not
+    // stored). 16 bits: half the memory of floats, and the queries use the
+    // rounded masses, so sample() still draws exactly the density pdf() gives.
+    static constexpr double kPhiCdfUnit = 65535.0;
     int phi_bits(int c, int jb) const noexcept { return row_bits(row(c, jb)); }
-    const float *phi_cdf(int c, int jb) const noexcept { return row_cdf(row(c, jb)); }
+    const uint16_t *phi_cdf(int c, int jb) const noexcept { return row_cdf(row(c, jb)); }
     // The same from one read: the row's offset << 4 | log2 B.
     uint32_t row(int c, int jb) const noexcept { return rows_[cell(c, jb)]; }
     static int row_bits(uint32_t row) noexcept { return int(row & 15u); }
-    const float *row_cdf(uint32_t row) const noexcept { return cdf_.data() + (row >> 4); }
+    const uint16_t *row_cdf(uint32_t row) const noexcept { return cdf_.data() + (row >> 4); }
     // S / width of the mu_o bin's segment (0 for a zero-width segment).
     double inv_bin_width(int jb) const noexcept { return inv_dmu_[size_t(jb)]; }
     double bin_lower(int jb) const noexcept { return lo_[size_t(jb)]; }
 
     size_t memory_bytes() const noexcept {
         return ok_.size() + marg_.size() * sizeof(float) + rows_.size() * 4 +
-               cdf_.size() * sizeof(float) + inv_dmu_.size() * 8 + lo_.size() * 8;
+               cdf_.size() * sizeof(uint16_t) + inv_dmu_.size() * 8 + lo_.size() * 8;
     }
 
 private:
@@ -128,7 +132,7 @@ private:
     std::vector<float> marg_;       // per component: outgoing_bins() + 1
     std::vector<uint32_t> rows_;    // per (component, mu_o bin): offset into cdf_ << 4 | log2 B
                                     // (log2 B = 0: no mass)
-    std::vector<float> cdf_;
+    std::vector<uint16_t> cdf_;
     std::vector<double> inv_dmu_, lo_;  // per mu_o bin
 };
 
@@ -283,11 +287,31 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
                     rows_[cell(comp, jb)] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
                     // Exclusive sums: P[b] = mass before bin b, P[0] = 0
                     // (P[B] = 1 implied), so that the sampler's search starts
-                    // at a bound.
-                    double acc = 0.0;
+                    // at a bound; in units of 1 / kPhiCdfUnit, rounded
+                    // (non-decreasing, as the sums are). A bin of a quarter
+                    // unit up to one gets exactly one, the others share the
+                    // rest by rounding: a bin rounded to none is left to the
+                    // defensive lobe, whose weights there cost variance as
+                    // the square of the bin's mass.
+                    const double *mb = mass.data() + size_t(s * B);
+                    const double units = kPhiCdfUnit / rows[s];
+                    auto forced = [&](int b) {
+                        return mb[b] * units >= 0.25 && mb[b] * units < 1.0;
+                    };
+                    int nf = 0;
+                    double rest = 0.0;
                     for (int b = 0; b < B; ++b) {
-                        cdf_.push_back(float(acc / rows[s]));
-                        acc += mass[size_t(s * B + b)];
+                        nf += forced(b);
+                        rest += forced(b) ? 0.0 : mb[b];
+                    }
+                    const double scale = rest > 0.0 ? (kPhiCdfUnit - nf) / rest : 0.0;
+                    double acc = 0.0;
+                    int before = 0;
+                    for (int b = 0; b < B; ++b) {
+                        cdf_.push_back(uint16_t(
+                            std::min(kPhiCdfUnit, before + std::floor(acc * scale + 0.5))));
+                        before += forced(b);
+                        acc += forced(b) ? 0.0 : mb[b];
                     }
                 }
             }
@@ -303,3 +327,4 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
 }
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END

@@ -26,8 +26,14 @@
 #include <vector>
 
 #include "binary_io.hpp"
+#ifndef FBSDF_TABLE_HPP_DONE
+#define FBSDF_SCATFUN_FIRST
+#endif
 #include "table.hpp"
 
+#include "fp_contract.hpp"
+
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 namespace detail {
@@ -332,3 +338,9 @@ inline void save_scatfun(const Table &t, const std::string &path) {
 }
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END
+
+#ifdef FBSDF_SCATFUN_FIRST
+#undef FBSDF_SCATFUN_FIRST
+#include "load.hpp"
+#endif

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <type_traits>
 
+#include "fp_contract.hpp"
 #include "half.hpp"
 
 // Builds without F16C (the x86-64 baseline) still convert binary16 with
@@ -54,23 +55,6 @@
 #define FBSDF_INLINE inline
 #endif
 
-// FBSDF_NO_CONTRACT_BEGIN ... _END: no FMA contraction in the code between,
-// whatever the build's flags. GCC chooses per function which products it
-// contracts (-mfma -mtune=znver3, as -march=native on a Zen CPU, rounds the
-// luminance series of pdf() and of eval_pdf() differently), while
-// sample().pdf must be pdf() bit for bit; uncontracted, such a build also
-// gives the answers of the default and AVX2 copies.
-#if defined(__clang__)
-#define FBSDF_NO_CONTRACT_BEGIN _Pragma("float_control(push)") _Pragma("clang fp contract(off)")
-#define FBSDF_NO_CONTRACT_END _Pragma("float_control(pop)")
-#elif defined(__GNUC__)
-#define FBSDF_NO_CONTRACT_BEGIN \
-    _Pragma("GCC push_options") _Pragma("GCC optimize(\"fp-contract=off\")")
-#define FBSDF_NO_CONTRACT_END _Pragma("GCC pop_options")
-#else
-#define FBSDF_NO_CONTRACT_BEGIN
-#define FBSDF_NO_CONTRACT_END
-#endif
 
 namespace fbsdf {
 namespace simd {

@@ -9,6 +9,9 @@
 #include <cstdint>
 #include <limits>
 
+#include "fp_contract.hpp"
+
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Weights of the four node values f[offset .. offset+3] whose blend is the
@@ -26,9 +29,9 @@ inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x, i
 // The last k in [0, n) with T(a[k]) <= x, for non-decreasing a with
 // T(a[0]) <= x: branch-free halving, so the search costs log2(n) conditional
 // moves and no mispredicted branch (node search; the grid sampler's searches
-// of its cumulative masses).
-template <typename T>
-inline int last_not_above(const float *a, int n, T x) noexcept {
+// of its cumulative masses, floats and 16-bit units).
+template <typename T, typename A>
+inline int last_not_above(const A *a, int n, T x) noexcept {
     int base = 0, len = n;
     while (len > 1) {
         const int half = len >> 1;
@@ -352,3 +355,4 @@ inline T invert_positive_cubic(const PositiveCubic<T> &pc, T y, T &density,
 }
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END

@@ -19,6 +19,9 @@
 #include "sampling.hpp"
 #include "spline.hpp"
 
+#include "fp_contract.hpp"
+
+FBSDF_CLANG_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Limits of what the queries' stack buffers hold (see bsdf.hpp): orders in
@@ -196,7 +199,8 @@ public:
     template <typename T>
     int segment(T x) const noexcept {
         const float *nd = nodes();
-        if (!(x >= T(nd[0]) && x <= T(nd[n_ - 1])))
+        // (A default-constructed Table has no nodes: no segment.)
+        if (n_ < 2 || !(x >= T(nd[0]) && x <= T(nd[n_ - 1])))
             return -1;
         const int nb = int(bucket_.size());
         int b = int((x + T(1)) * T(bucket_half_)) - 1;
@@ -411,7 +415,7 @@ inline void Table::build_sampling_tables() {
         rows_[size_t(i)] = {uint32_t(slots), uint16_t(lo), uint16_t(hi)};
         slots += hi - lo + 1;
         if (slots > 0x7fffffffu)  // (queries index slots with an int)
-            throw std::length_error("fbsdf: more than 2^31 pair slots");
+            throw Error("fbsdf: more than 2^31 pair slots");
     }
     for (int i = 0; i < n_; ++i) {
         const RowSlots &r = rows_[size_t(i)];
@@ -498,5 +502,12 @@ Table read_fbsdf(const std::string &path, const LoadOptions &options);
 bool is_scatfun_file(const std::string &path);
 
 }  // namespace fbsdf
+FBSDF_CLANG_NO_CONTRACT_END
 
+// Table::load's readers. scatfun.hpp, which needs the Table above, includes
+// load.hpp itself at its end when it is the first header included (load.hpp
+// needs scatfun.hpp complete).
+#define FBSDF_TABLE_HPP_DONE
+#ifndef FBSDF_SCATFUN_FIRST
 #include "load.hpp"
+#endif
