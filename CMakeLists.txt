@@ -54,7 +54,15 @@ include(GNUInstallDirs)
 # The library: header-only.
 add_library(fourierbsdf INTERFACE)
 add_library(fourierbsdf::fourierbsdf ALIAS fourierbsdf)
-target_include_directories(fourierbsdf INTERFACE
+# Under add_subdirectory the headers are system headers to the parent, as an
+# installed package's are: a renderer's stricter warnings stay on its own
+# code. (Built on its own, the project's targets see their warnings.)
+if(FBSDF_IS_TOP_LEVEL)
+    set(fbsdf_system_includes "")
+else()
+    set(fbsdf_system_includes SYSTEM)
+endif()
+target_include_directories(fourierbsdf ${fbsdf_system_includes} INTERFACE
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(fourierbsdf INTERFACE cxx_std_17)

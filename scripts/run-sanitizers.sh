@@ -6,6 +6,8 @@
 #     processes side by side), and the dispatch test: Clang's AVX2 copy of
 #     the queries against its default copy, bit for bit (ctest builds that
 #     test with GCC only).
+#     Then tests/bits/query_bits.cpp built by Clang with the default flags
+#     and with -mavx2 -mfma: the same bits (docs/api.md).
 #  2. ThreadSanitizer: tests/test_threads.cpp alone (many threads querying one
 #     table), compiled directly with -fsanitize=thread.
 # Exits non-zero on any failure or sanitizer report.
@@ -99,6 +101,27 @@ for pid in "${pids[@]}"; do
 done
 asan_run "fbsdf_dispatch_tests (77: no AVX2 copy or CPU)" asan-dispatch.log 77 -- \
     ./fbsdf_dispatch_tests || status=1
+# The same bits whatever the flags, built with Clang (ctest builds
+# fma_build_same_bits with the project's compiler): the default flags against
+# -mavx2 -mfma, no sanitizer; 77: the CPU has no AVX2 + FMA.
+mkdir -p "$ASAN_DIR/bits"
+rm -f "$ASAN_DIR/bits/query_bits" "$ASAN_DIR/bits/query_bits_fma"
+"$CLANG" -std=c++17 -O2 -DFBSDF_NO_DISPATCH -Iinclude tests/bits/query_bits.cpp \
+    -o "$ASAN_DIR/bits/query_bits" &
+b1=$!
+"$CLANG" -std=c++17 -O2 -mavx2 -mfma -mf16c -Iinclude tests/bits/query_bits.cpp \
+    -o "$ASAN_DIR/bits/query_bits_fma" &
+b2=$!
+rc=0
+if wait "$b1" && wait "$b2"; then
+    "$ASAN_DIR/bits/query_bits" --compare "$ASAN_DIR/bits/query_bits_fma" || rc=$?
+else
+    rc=1
+fi
+if [ "$rc" -ne 0 ] && [ "$rc" -ne 77 ]; then
+    echo "run-sanitizers: Clang's default and -mavx2 -mfma builds give different bits" >&2
+    status=1
+fi
 ran=$(date +%s)
 
 # 2. TSan on the threads test alone.

@@ -143,6 +143,26 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID
     set_tests_properties(avx2_query_paths PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")
 endif()
 
+# The same bits whatever the flags (docs/api.md): tests/bits/query_bits.cpp
+# built with the default flags and with -mavx2 -mfma (where the compiler may
+# fuse multiply-adds outside the library's no-contraction regions) must
+# print the same hash of many queries; skipped (77) on a CPU without AVX2 +
+# FMA. The default build leaves out the AVX2 copy (avx2_dispatch_copy
+# compares that one), which halves its compile.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    add_executable(fbsdf_query_bits ${CMAKE_CURRENT_SOURCE_DIR}/bits/query_bits.cpp)
+    add_executable(fbsdf_query_bits_fma ${CMAKE_CURRENT_SOURCE_DIR}/bits/query_bits.cpp)
+    target_compile_definitions(fbsdf_query_bits PRIVATE FBSDF_NO_DISPATCH)
+    target_compile_options(fbsdf_query_bits_fma PRIVATE -mavx2 -mfma -mf16c -mtune=znver3)
+    foreach(t fbsdf_query_bits fbsdf_query_bits_fma)
+        target_link_libraries(${t} PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings)
+        target_compile_features(${t} PRIVATE cxx_std_17)
+    endforeach()
+    add_test(NAME fma_build_same_bits
+        COMMAND fbsdf_query_bits --compare $<TARGET_FILE:fbsdf_query_bits_fma>)
+    set_tests_properties(fma_build_same_bits PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")
+endif()
+
 # The AVX2 copy of the queries against the default copy (bsdf.hpp), built with
 # the default flags; main exits with 77 (skipped) where the build has no copy
 # or the CPU does not run it.

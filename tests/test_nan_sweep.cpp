@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -163,6 +164,17 @@ TEST_CASE("grid sampler: no NaN or Inf on edge directions and bad input", "[robu
 // grid built from another table, a NaN azimuth for rho. No value, and no
 // read outside the objects (this file also runs under ASan + UBSan).
 TEST_CASE("an empty table, a grid of another table, rho of a NaN azimuth", "[robust][grid]") {
+    // A BSDF keeps pointers: it is not made from temporaries.
+    static_assert(!std::is_constructible<fbsdf::BSDF<float>, fbsdf::Table &&>::value, "");
+    static_assert(!std::is_constructible<fbsdf::BSDF<float>, const fbsdf::Table &,
+                                         fbsdf::SamplingGrid &&>::value, "");
+    static_assert(std::is_constructible<fbsdf::BSDF<float>, const fbsdf::Table &,
+                                        const fbsdf::SamplingGrid &>::value, "");
+    // A default BSDF views an empty table.
+    std::vector<fbsdf::BSDF<double>> materials(2);
+    CHECK(materials[0].pdf(direction<Vec3>(0.7, 0.3), direction<Vec3>(0.4, 2.0)) == 0.0);
+    CHECK(!materials[1].sample(direction<Vec3>(0.7, 0.3), 0.3, 0.6).valid);
+
     const fbsdf::Table empty;
     const fbsdf::BSDF<double> e(empty);
     const Vec3 wi = direction<Vec3>(0.7, 0.3), wo = direction<Vec3>(0.4, 2.0);

@@ -169,6 +169,11 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     CHECK(out.find("\"coefficient_storage\": \"f16\"") != std::string::npos);
     CHECK(run_tool("info", "eval \"" + path + "\"", "1 2 3\n", out) != 0);
     CHECK(run_tool("info", "sample \"" + path + "\"", "1 2 3 x 5\n", out) != 0);
+    // A number beyond double's range, a NUL inside the line.
+    CHECK(run_tool("info", "eval \"" + path + "\"", "1e999 0 1 0 0 1\n", out) != 0);
+    const std::string nul("0 0 1 0 0 1\0 5\n", 14);
+    CHECK(run_tool("info", "eval \"" + path + "\"", nul, out) != 0);
+    CHECK(run_tool("info", "eval \"" + path + "\"", "0 0 1 0 0 1\n", out) == 0);
     CHECK(run_tool("info", "eval \"" + out_path("does_not_exist.bsdf") + "\"", "", out) != 0);
     CHECK(run_tool("info", "frobnicate", "", out) != 0);
     std::ifstream err(out_path("tool_info_out.txt.err"));

@@ -169,20 +169,22 @@ int cmd_info(int argc, char **argv) {
     return 0;
 }
 
-// Parses exactly `n` numbers from a line; false on too few, too many or junk.
+// Parses exactly `n` numbers from a line; false on too few, too many or junk,
+// on a number beyond double's range (1e999; "inf" and "nan" as written are
+// numbers, which the queries answer with zeros) and on a NUL inside the line.
 bool parse_numbers(const std::string &line, int n, double *out) {
     const char *p = line.c_str();
     for (int k = 0; k < n; ++k) {
         char *end = nullptr;
         errno = 0;
         out[k] = std::strtod(p, &end);
-        if (end == p)
+        if (end == p || (errno == ERANGE && std::isinf(out[k])))
             return false;
         p = end;
     }
     while (*p == ' ' || *p == '\t' || *p == '\r')
         ++p;
-    return *p == '\0';
+    return *p == '\0' && size_t(p - line.c_str()) == line.size();
 }
 
 bool skip_line(const std::string &line) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fourierbsdf/analytic.hpp>
@@ -75,7 +76,16 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
                bool check) {
     auto t0 = std::chrono::steady_clock::now();
     fbsdf::ProjectReport rep;
-    fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(model, opt, &rep), out);
+    fbsdf::TableData data = fbsdf::project(model, opt, &rep);
+    fbsdf::Table t;
+    try {
+        t = fbsdf::Table::from_data(std::move(data), out);
+    } catch (const fbsdf::Error &e) {
+        // The options passed their checks but the model's values did not
+        // (an overflow at extreme parameters): say so, not only the field.
+        throw fbsdf::Error(std::string("the model's parameters give no valid table (") + e.what() +
+                           "); nothing written: try less extreme --alpha, --eta, --k");
+    }
     double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     fbsdf_tool::write_table(t, out, format, precision, sampling);

@@ -92,7 +92,11 @@ class BSDF;
 #define FBSDF_KERNELS_DISPATCH 0
 #endif
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME FBSDF_F16C_AT_RUN_TIME
+#if defined(__AVX2__)
+#define FBSDF_KERNELS_ISA "avx2"
+#else
 #define FBSDF_KERNELS_ISA "default"
+#endif
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 #include "bsdf_kernels.inl"
@@ -118,6 +122,10 @@ FBSDF_NO_CONTRACT_END
 #define FBSDF_KERNELS_DISPATCH 0
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME 0
 #define FBSDF_KERNELS_ISA "avx2"
+// In a no-contraction region as the default copy (the target has no FMA
+// anyway): GCC inlines the helpers of spline.hpp, table.hpp, ..., compiled in
+// such regions, only into callers with the same optimize options.
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 namespace avx2 {
 namespace simd {
@@ -127,6 +135,7 @@ namespace simd {
 #include "bsdf_kernels.inl"
 }  // namespace avx2
 }  // namespace fbsdf
+FBSDF_NO_CONTRACT_END
 #undef FBSDF_PACK_BYTES
 #undef FBSDF_PACK_F16C
 #undef FBSDF_PACK_AVX2

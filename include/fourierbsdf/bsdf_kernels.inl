@@ -108,6 +108,9 @@ struct Floor {
 template <typename T>
 class BSDF {
 public:
+    // An empty BSDF (a default-constructed Table's): every query gives
+    // nothing. For arrays of materials filled later by assignment.
+    BSDF() noexcept : BSDF(fbsdf::detail::empty_table(), nullptr) {}
     explicit BSDF(const Table &table) noexcept : BSDF(table, nullptr) {}
     // With a sampling grid built from the same table (sampling_grid.hpp):
     // sample() and pdf() use the grid's density; an empty grid or nullptr
@@ -134,16 +137,11 @@ public:
     BSDF(const Table &&, const SamplingGrid *) = delete;
     const Table &table() const noexcept { return *t_; }
     // The code the queries run: "avx2" for the copy compiled for AVX2, which
-    // bsdf.hpp adds to a GCC x86-64 build without AVX2 and picks on a CPU
-    // that runs it, or "default", compiled for the build's own target. Both
+    // bsdf.hpp adds to a GCC or Clang x86-64 build without AVX2 and picks on
+    // a CPU that runs it, or for a build whose own target has AVX2 (-mavx2,
+    // -march=haswell); else "default", the build's own target. Both copies
     // give the same results, bit for bit.
-    const char *isa() const noexcept {
-#if FBSDF_KERNELS_DISPATCH
-        if (avx2_)
-            return "avx2";
-#endif
-        return FBSDF_KERNELS_ISA;
-    }
+    const char *isa() const noexcept { return avx2_ ? "avx2" : FBSDF_KERNELS_ISA; }
     int channels() const noexcept { return t_->channels(); }
 
     template <typename V>
@@ -1466,8 +1464,8 @@ private:
     // sin phi_i (those of the frame).
     struct GridMix {
         int n = 0;
-        int comp[4];
-        double w[4];
+        int comp[4] = {0, 0, 0, 0};
+        double w[4] = {0, 0, 0, 0};
     };
     bool grid_mix(T mu_i, T ci, T si, GridMix &mx) const noexcept {
         mx.n = 0;
@@ -1618,9 +1616,10 @@ private:
 
     const Table *t_;
     const SamplingGrid *g_ = nullptr;  // non-empty, or nullptr
-#if FBSDF_KERNELS_DISPATCH
-    bool avx2_ = false;  // the CPU runs the AVX2 copy
-#endif
+    // The CPU runs the AVX2 copy. Present in every build, so that files
+    // compiled with and without -mavx2 or FBSDF_NO_DISPATCH agree on the
+    // layout of a BSDF.
+    bool avx2_ = false;
 };
 
 template <typename T>

@@ -9,7 +9,7 @@
 
 #include "fourier.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Angles of one query in the table convention.
@@ -66,4 +66,4 @@ inline V from_table_incident(T mu_i, T phi_i) noexcept {
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

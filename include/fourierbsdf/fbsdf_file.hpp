@@ -27,7 +27,7 @@
 
 #include "fp_contract.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 enum class Precision { f32, f16 };
@@ -772,4 +772,4 @@ inline FbsdfHeader read_fbsdf_header(const std::string &path) {
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

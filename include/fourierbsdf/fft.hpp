@@ -12,7 +12,7 @@
 
 #include "fourier.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // out[d] = e^{-2 pi i d r / m} for d < count: exact values every 64 steps,
@@ -117,4 +117,4 @@ inline size_t next_pow2(size_t n) {
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

@@ -1,17 +1,28 @@
 #pragma once
 
-// Regions compiled without FMA contraction (docs/api.md, "the same bits
-// whatever the flags").
-
 // FBSDF_NO_CONTRACT_BEGIN ... _END: no FMA contraction in the code between,
-// whatever the build's flags. GCC chooses per function which products it
-// contracts (-mfma -mtune=znver3, as -march=native on a Zen CPU, rounds the
+// whatever the build's flags (docs/api.md: the queries give the same bits in
+// a build with -mfma or -march=native as in the default build). Around the
+// queries (bsdf.hpp, fourier.hpp) and around every header whose code they
+// inline or whose load-time sums give a table, a grid, its bits (spline.hpp,
+// table.hpp, sampling.hpp, ...). GCC chooses per function which products it
+// contracts (-mfma -mtune=znver3, as -march=native on a Zen CPU, rounded the
 // luminance series of pdf() and of eval_pdf() differently), while
-// sample().pdf must be pdf() bit for bit; uncontracted, such a build also
-// gives the answers of the default and AVX2 copies.
+// sample().pdf must be pdf() bit for bit; Clang marks a product as fusable
+// where it parses it, so the helpers must be parsed in a region too.
+// tests/bits/query_bits.cpp checks both compilers.
 #if defined(__clang__)
 #define FBSDF_NO_CONTRACT_BEGIN _Pragma("float_control(push)") _Pragma("clang fp contract(off)")
 #define FBSDF_NO_CONTRACT_END _Pragma("float_control(pop)")
+#elif defined(__GNUC__) && defined(__FMA__)
+// GCC 12 also fuses the products of a complex multiply that its SLP
+// vectorizer recognizes (a vfmaddsub), whatever fp-contract says: the
+// rotation of wo in sample() in double did. Only builds with FMA lose that
+// vectorizer here; without FMA there is nothing to fuse.
+#define FBSDF_NO_CONTRACT_BEGIN       \
+    _Pragma("GCC push_options")       \
+    _Pragma("GCC optimize(\"fp-contract=off\", \"no-tree-slp-vectorize\")")
+#define FBSDF_NO_CONTRACT_END _Pragma("GCC pop_options")
 #elif defined(__GNUC__)
 #define FBSDF_NO_CONTRACT_BEGIN \
     _Pragma("GCC push_options") _Pragma("GCC optimize(\"fp-contract=off\")")
@@ -19,18 +30,4 @@
 #else
 #define FBSDF_NO_CONTRACT_BEGIN
 #define FBSDF_NO_CONTRACT_END
-#endif
-// The same for Clang alone, around whole headers (spline.hpp, table.hpp,
-// ...): Clang marks a product as fusable where it parses it, so the helpers
-// that the queries inline, and the load-time sums that give a table its
-// bits, must be parsed in such a region too. GCC fuses per function, with
-// the options of the function the code is inlined into (the queries'), and
-// its optimize pragma would keep these helpers from being inlined into
-// callers compiled without it.
-#if defined(__clang__)
-#define FBSDF_CLANG_NO_CONTRACT_BEGIN FBSDF_NO_CONTRACT_BEGIN
-#define FBSDF_CLANG_NO_CONTRACT_END FBSDF_NO_CONTRACT_END
-#else
-#define FBSDF_CLANG_NO_CONTRACT_BEGIN
-#define FBSDF_CLANG_NO_CONTRACT_END
 #endif

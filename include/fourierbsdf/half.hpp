@@ -12,7 +12,7 @@
 
 #include "fp_contract.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 inline uint16_t float_to_half(float f) noexcept {
@@ -95,4 +95,4 @@ inline float as_float(float x) noexcept { return x; }
 inline float as_float(uint16_t h) noexcept { return finite_half_to_float(h); }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

@@ -29,7 +29,7 @@
 #include "fft.hpp"
 #include "fourier.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Envelope bins per pi of phi_d: an isotropic series is even, so its
@@ -1298,4 +1298,4 @@ inline RingingData build_ringing_data(
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

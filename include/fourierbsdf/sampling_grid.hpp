@@ -47,7 +47,7 @@
 #include "spline.hpp"
 #include "table.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Limits of what a grid holds (SamplingGrid::build leaves it empty beyond):
@@ -327,4 +327,4 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

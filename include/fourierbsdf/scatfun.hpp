@@ -33,7 +33,7 @@
 
 #include "fp_contract.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 namespace detail {
@@ -338,7 +338,7 @@ inline void save_scatfun(const Table &t, const std::string &path) {
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END
 
 #ifdef FBSDF_SCATFUN_FIRST
 #undef FBSDF_SCATFUN_FIRST

@@ -11,7 +11,7 @@
 
 #include "fp_contract.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Weights of the four node values f[offset .. offset+3] whose blend is the
@@ -355,4 +355,4 @@ inline T invert_positive_cubic(const PositiveCubic<T> &pc, T y, T &density,
 }
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END

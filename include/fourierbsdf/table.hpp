@@ -21,7 +21,7 @@
 
 #include "fp_contract.hpp"
 
-FBSDF_CLANG_NO_CONTRACT_BEGIN
+FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 // Limits of what the queries' stack buffers hold (see bsdf.hpp): orders in
@@ -497,12 +497,20 @@ inline void Table::build_sampling_tables() {
 
 // Defined in scatfun.hpp (included below) so that including this header is
 // enough to call Table::load.
+namespace detail {
+// The Table of a default-constructed BSDF: no nodes, no values.
+inline const Table &empty_table() noexcept {
+    static const Table empty;
+    return empty;
+}
+}  // namespace detail
+
 Table read_scatfun(const std::string &path);
 Table read_fbsdf(const std::string &path, const LoadOptions &options);
 bool is_scatfun_file(const std::string &path);
 
 }  // namespace fbsdf
-FBSDF_CLANG_NO_CONTRACT_END
+FBSDF_NO_CONTRACT_END
 
 // Table::load's readers. scatfun.hpp, which needs the Table above, includes
 // load.hpp itself at its end when it is the first header included (load.hpp
