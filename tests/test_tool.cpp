@@ -167,6 +167,22 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     fbsdf::save_fbsdf(table, f16_path, f16);
     REQUIRE(run_tool("info", "info \"" + f16_path + "\" --json", "", out) == 0);
     CHECK(out.find("\"coefficient_storage\": \"f16\"") != std::string::npos);
+    // Every node pair, also of an .fbsdf file (which keeps no pair list).
+    const std::string pairs =
+        "\"pairs\": " + std::to_string(table.node_count() * table.node_count()) + ",";
+    CHECK(out.find(pairs) != std::string::npos);
+    REQUIRE(run_tool("info", "info \"" + path + "\" --json", "", out) == 0);
+    CHECK(out.find(pairs) != std::string::npos);
+    // An empty file is said to be one.
+    const std::string empty_path = out_path("tool_empty.bsdf");
+    std::ofstream(empty_path).close();
+    CHECK(run_tool("empty", "info \"" + empty_path + "\"", "", out) != 0);
+    {
+        std::ifstream e(out_path("tool_empty_out.txt.err"));
+        std::stringstream es;
+        es << e.rdbuf();
+        CHECK(es.str().find("no bytes to read") != std::string::npos);
+    }
     CHECK(run_tool("info", "eval \"" + path + "\"", "1 2 3\n", out) != 0);
     CHECK(run_tool("info", "sample \"" + path + "\"", "1 2 3 x 5\n", out) != 0);
     // A number beyond double's range, a NUL inside the line.

@@ -2,7 +2,9 @@
 // precision or the format of a table (docs/format.md section 7).
 
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <fourierbsdf/fbsdf_file.hpp>
@@ -121,8 +123,10 @@ int run(int argc, char **argv) {
     if (pos.size() != 2)
         throw UsageError{"expected IN and OUT"};
     const std::string &in_path = pos[0], &out_path = pos[1];
-    if (in_path == out_path)
-        throw UsageError{"IN and OUT must differ"};
+    std::error_code ec;
+    if (in_path == out_path ||
+        (std::filesystem::exists(out_path, ec) && std::filesystem::equivalent(in_path, out_path, ec)))
+        throw UsageError{"IN and OUT must differ (they name the same file)"};
     if (!have_format)
         format = fbsdf_tool::format_for_path(out_path);
 

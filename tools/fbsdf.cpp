@@ -118,6 +118,8 @@ int cmd_info(int argc, char **argv) {
     fbsdf::Table t = fbsdf::Table::load(path);
     FileKind k = file_kind(path);
     const auto &d = t.data();
+    // Every (mu_i, mu_o) node pair (an .fbsdf table keeps no pair list).
+    const size_t all_pairs = size_t(t.node_count()) * size_t(t.node_count());
     const char *kind = t.anisotropic() ? "anisotropic" : "isotropic";
     if (json) {
         std::printf("{\n");
@@ -131,7 +133,7 @@ int cmd_info(int argc, char **argv) {
         std::printf("  \"channels\": %d,\n", t.channels());
         std::printf("  \"eta\": %.9g,\n", double(t.eta()));
         std::printf("  \"alpha\": [%.9g, %.9g],\n", double(d.alpha[0]), double(d.alpha[1]));
-        std::printf("  \"pairs\": %zu,\n", d.pairs.size());
+        std::printf("  \"pairs\": %zu,\n", all_pairs);
         std::printf("  \"nonempty_pairs\": %zu,\n", nonempty_pairs(t));
         std::printf("  \"coefficients\": %zu,\n", t.coeff_count());
         std::printf("  \"coefficient_storage\": \"%s\",\n", t.f16() ? "f16" : "f32");
@@ -154,7 +156,7 @@ int cmd_info(int argc, char **argv) {
         std::printf("channels      %d%s\n", t.channels(), t.channels() == 3 ? " (Y, R, B)" : " (Y)");
         std::printf("eta           %.9g\n", double(t.eta()));
         std::printf("alpha         %.9g %.9g\n", double(d.alpha[0]), double(d.alpha[1]));
-        std::printf("pairs         %zu (%zu non-empty)\n", d.pairs.size(), nonempty_pairs(t));
+        std::printf("pairs         %zu (%zu non-empty)\n", all_pairs, nonempty_pairs(t));
         std::printf("coefficients  %zu\n", t.coeff_count());
         std::printf("storage       %s in memory\n", t.f16() ? "f16 (binary16)" : "f32");
         std::printf("bytes         %llu (file), %zu (in memory)\n", k.bytes, t.memory_bytes());

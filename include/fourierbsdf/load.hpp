@@ -27,6 +27,9 @@ inline Table Table::load(const std::string &path, const LoadOptions &options) {
         in.read(magic, 8);
         got = in.gcount();
     }
+    // (A directory opens on Linux but reads nothing.)
+    if (got == 0)
+        throw Error(path + ": header: no bytes to read (an empty file, or a directory)");
     if (got >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
         return read_scatfun(path);
     if (got == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
