@@ -94,13 +94,8 @@ int run(int argc, char **argv) {
             if (!(opt.tolerance >= 0.0 && opt.tolerance < 1.0))
                 throw UsageError{"--tolerance: expected a value in [0, 1)"};
         } else if (arg == "--max-orders") {
-            std::vector<double> m = fbsdf_tool::parse_list(arg, value(), 2);
-            if (!(m[0] >= 0 && m[0] <= 1e9 && m[1] >= 1 && m[1] <= 1e9))
-                throw UsageError{"--max-orders: expected integers K >= 0, L >= 1"};
-            opt.max_order_s = int(m[0]);
-            opt.max_order_d = int(m[1]);
-            if (m[0] != opt.max_order_s || m[1] != opt.max_order_d)
-                throw UsageError{"--max-orders: expected integers K >= 0, L >= 1"};
+            fbsdf_tool::parse_max_orders(fbsdf_tool::parse_list(arg, value(), 2),
+                                         opt.max_order_s, opt.max_order_d);
         } else if (arg == "--channels") {
             opt.channels = fbsdf_tool::parse_int(arg, value());
             if (opt.channels != 1 && opt.channels != 3)

@@ -35,6 +35,16 @@ inline int parse_int(const std::string &option, const std::string &text) {
     return int(v);
 }
 
+// --max-orders "K,L": integers K >= 0, L >= 1 (range first: casting a
+// double beyond int's range is undefined). make and convert take it alike.
+inline void parse_max_orders(const std::vector<double> &m, int &K, int &L) {
+    if (!(m[0] >= 0 && m[0] <= 1e9 && m[1] >= 1 && m[1] <= 1e9) || m[0] != double(int(m[0])) ||
+        m[1] != double(int(m[1])))
+        throw UsageError{"--max-orders: expected integers K >= 0, L >= 1"};
+    K = int(m[0]);
+    L = int(m[1]);
+}
+
 // "a,b,c" (or one value, repeated `count` times).
 inline std::vector<double> parse_list(const std::string &option, const std::string &text,
                                       size_t count) {
