@@ -163,6 +163,18 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID
     set_tests_properties(fma_build_same_bits PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")
 endif()
 
+# Every public header compiles as the first include of a translation unit
+# (tests/headers/check_headers.cmake): GCC and Clang, syntax only.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    add_test(NAME headers_self_contained
+        COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER}
+            -DINCLUDE_DIR=${fourierbsdf_SOURCE_DIR}/include
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/headers
+            "-DFLAGS=-std=c++17;-Wall;-Wextra;-Wpedantic;-Werror"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/headers/check_headers.cmake)
+    set_tests_properties(headers_self_contained PROPERTIES LABELS "unit")
+endif()
+
 # The AVX2 copy of the queries against the default copy (bsdf.hpp), built with
 # the default flags; main exits with 77 (skipped) where the build has no copy
 # or the CPU does not run it.

@@ -20,9 +20,9 @@
 #include "binary_io.hpp"
 #include "crc32.hpp"
 #include "error.hpp"
+#include "file_magic.hpp"
 #include "half.hpp"
 #include "json.hpp"
-#include "load.hpp"
 #include "table.hpp"
 
 #include "fp_contract.hpp"

@@ -2,18 +2,14 @@
 
 // Table::load: the file format is detected by its magic bytes.
 
+#include <cstring>
 #include <fstream>
 #include <string>
 
-#include "scatfun.hpp"
+#include "file_magic.hpp"
 #include "table.hpp"
 
 namespace fbsdf {
-
-namespace detail {
-// The magic of .fbsdf files (docs/format.md section 3).
-constexpr char kFbsdfMagic[8] = {'\x89', 'F', 'B', 'S', 'D', 'F', '\r', '\n'};
-}  // namespace detail
 
 inline Table Table::load(const std::string &path, const LoadOptions &options) {
     char magic[8] = {};
@@ -40,4 +36,9 @@ inline Table Table::load(const std::string &path, const LoadOptions &options) {
 
 }  // namespace fbsdf
 
+// The readers Table::load calls (declared in table.hpp). Whichever of
+// table.hpp, scatfun.hpp, fbsdf_file.hpp and this file comes first, each
+// reader's header finds Table complete: table.hpp includes this file only
+// at its end.
 #include "fbsdf_file.hpp"
+#include "scatfun.hpp"

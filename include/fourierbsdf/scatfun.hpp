@@ -26,9 +26,7 @@
 #include <vector>
 
 #include "binary_io.hpp"
-#ifndef FBSDF_TABLE_HPP_DONE
-#define FBSDF_SCATFUN_FIRST
-#endif
+#include "file_magic.hpp"
 #include "table.hpp"
 
 #include "fp_contract.hpp"
@@ -37,7 +35,6 @@ FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 
 namespace detail {
-constexpr char kScatfunMagic[7] = {'S', 'C', 'A', 'T', 'F', 'U', 'N'};
 constexpr uint32_t kScatfunFlagBSDF = 1, kScatfunFlagExtrapolated = 2;
 
 // Calls each(pair) once per distinct non-empty coefficient range, in offset
@@ -339,8 +336,3 @@ inline void save_scatfun(const Table &t, const std::string &path) {
 
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END
-
-#ifdef FBSDF_SCATFUN_FIRST
-#undef FBSDF_SCATFUN_FIRST
-#include "load.hpp"
-#endif

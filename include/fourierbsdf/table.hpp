@@ -512,10 +512,5 @@ bool is_scatfun_file(const std::string &path);
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END
 
-// Table::load's readers. scatfun.hpp, which needs the Table above, includes
-// load.hpp itself at its end when it is the first header included (load.hpp
-// needs scatfun.hpp complete).
-#define FBSDF_TABLE_HPP_DONE
-#ifndef FBSDF_SCATFUN_FIRST
+// Table::load and its readers, which need the Table above.
 #include "load.hpp"
-#endif
