@@ -586,21 +586,22 @@ private:
         using P = simd::pack8<T>;
         alignas(64) T cd[kChunk], sd[kChunk];
         T cs[kMaxOrderS + 1], ss[kMaxOrderS + 1];
-        P acc[C];
+        P acc[size_t(C)];  // size_t(C): GCC's -Wsign-conversion flags a dependent int bound
         for (int c = 0; c < C; ++c)
             acc[c] = simd::zero8<T>();
         if (K > 0) {
             // phi_s = phi_d + 2 phi_i
-            const double c2 = double(f.ci) * f.ci - double(f.si) * f.si,
-                         s2 = 2.0 * double(f.si) * f.ci;
-            multiples_cs(f.cd * c2 - f.sd * s2, f.sd * c2 + f.cd * s2, K, cs, ss);
+            const double c2 = double(f.ci) * double(f.ci) - double(f.si) * double(f.si),
+                         s2 = 2.0 * double(f.si) * double(f.ci);
+            multiples_cs(double(f.cd) * c2 - double(f.sd) * s2,
+                         double(f.sd) * c2 + double(f.cd) * s2, K, cs, ss);
         }
         // cos / sin(d phi_d) in eight double lanes rotated by 8 phi_d. For an
         // anisotropic table, the block of cos(s phi_s + d phi_d) for every s
         // (shared by the 16 pairs: each stored row is then one dot product);
         // its length shrinks with K so that it stays on the stack.
         using PD = simd::pack8<double>;
-        const TrigLanesCS<> lanes(f.cd, f.sd);
+        const TrigLanesCS<> lanes(double(f.cd), double(f.sd));
         PD lc = simd::load8t<double>(lanes.c), ls = simd::load8t<double>(lanes.s);
         const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
         alignas(64) T tab[detail::kTrigTable];
@@ -636,14 +637,14 @@ private:
                 // the block widened to float).
                 auto rows = [&](const auto *c) {
                     if (p.K == 0) {
-                        P v[C];
+                        P v[size_t(C)];
                         row_dot<C>(c + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
                         for (int ch = 0; ch < C; ++ch)
                             acc[ch] += w * v[ch];
                         return;
                     }
                     if (m >= 8) {
-                        P v[C];
+                        P v[size_t(C)];
                         rows_dot<C>(c + d0, p.md, 2 * p.K + 1, p.stride(), m,
                                     tab + (K - p.K) * len8, len8, v);
                         for (int ch = 0; ch < C; ++ch)
@@ -651,7 +652,7 @@ private:
                         return;
                     }
                     for (int s = -p.K; s <= p.K; ++s) {
-                        P v[C];
+                        P v[size_t(C)];
                         row_dot<C>(c + (s + p.K) * p.md + d0, p.stride(), m, tab + (s + K) * len8,
                                    v);
                         for (int ch = 0; ch < C; ++ch)
@@ -684,7 +685,7 @@ private:
         alignas(64) T cd_mem[8 + detail::kChunk];
         T *const cd = cd_mem + 8;
         std::fill(cd_mem, cd, T(0));
-        const TrigLanesCS<> lanes(f.cd, f.sd);
+        const TrigLanesCS<> lanes(double(f.cd), double(f.sd));
         alignas(64) const double back[8] = {lanes.c8,   lanes.c[7], lanes.c[6], lanes.c[5],
                                             lanes.c[4], lanes.c[3], lanes.c[2], lanes.c[1]};
         PD cur = simd::load8t<double>(lanes.c), prev = simd::load8t<double>(back);
@@ -695,7 +696,7 @@ private:
             prev = cur;
             cur = next;
         }
-        P acc[C];
+        P acc[size_t(C)];
         for (int c = 0; c < C; ++c)
             acc[c] = simd::zero8<T>();
         alignas(64) float block_mem[8 + kWideBlock];
@@ -704,7 +705,7 @@ private:
         const S *base = coefficient_base<S>();
         for (int k = 0; k < np; ++k) {
             const detail::PairRef<T> &p = pr[k];
-            P v[C];
+            P v[size_t(C)];
             if (const float *wide = widened<C, S>(p, block)) {
                 if (p.md < 8)
                     short_row<C>(wide, p.md, p.md, cd, v);
@@ -733,7 +734,7 @@ private:
     // fewer than eight orders.
     template <int C, typename S>
     FBSDF_INLINE static void short_row(const S *row, int stride, int m, const T *t,
-                                       simd::pack8<T> v[C]) noexcept {
+                                       simd::pack8<T> v[size_t(C)]) noexcept {
         const simd::pack8<T> tm = simd::load8t<T>(t + m - 8);
         for (int c = 0; c < C; ++c)
             v[c] = simd::load8<T>(row + c * stride + m - 8) * tm;
@@ -789,14 +790,14 @@ private:
     // inside the row.
     template <int C, typename S>
     FBSDF_INLINE static void row_dot(const S *row, int stride, int m, const T *t,
-                                     simd::pack8<T> v[C]) noexcept {
+                                     simd::pack8<T> v[size_t(C)]) noexcept {
         static_assert(C == 1 || C == 3, "one or three channels");
 #if FBSDF_KERNELS_F16C_AT_RUN_TIME
         if constexpr (std::is_same<S, uint16_t>::value) {
             // F16C converts the rows into floats on the stack (m <= kChunk:
             // the callers' blocks), read back as a float row.
             if (m >= 8 && simd::f16c_available()) {
-                alignas(64) float buf[C * detail::kChunk];
+                alignas(64) float buf[size_t(C * detail::kChunk)];
                 simd::halves_to_floats(row, stride, m, C, buf, detail::kChunk);
                 return row_dot<C, float>(buf, detail::kChunk, m, t, v);
             }
@@ -808,7 +809,7 @@ private:
         if (m < 8) {
             // Short rows (grazing pairs): lane 8 - m + j holds term j, as
             // in short_row, so that both give the same sums.
-            alignas(64) T x[C][8] = {};
+            alignas(64) T x[size_t(C)][8] = {};
             for (int j = 0; j < m; ++j)
                 for (int c = 0; c < C; ++c)
                     x[c][8 - m + j] = T(as_float(row[c * stride + j])) * t[j];
@@ -849,7 +850,8 @@ private:
     // masked last window are set up once per pair instead of once per row.
     template <int C, typename S>
     FBSDF_INLINE static void rows_dot(const S *row, int row_step, int rows, int stride, int m,
-                                      const T *t, int t_step, simd::pack8<T> v[C]) noexcept {
+                                      const T *t, int t_step,
+                                      simd::pack8<T> v[size_t(C)]) noexcept {
         static_assert(C == 1 || C == 3, "one or three channels");
         using P = simd::pack8<T>;
         alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
@@ -998,7 +1000,8 @@ private:
         c2[0] = T(1);
         s2[0] = T(0);
         if (nm > 1)
-            multiples_cs(double(ci) * ci - double(si) * si, 2.0 * double(si) * ci, nm - 1, c2, s2);
+            multiples_cs(double(ci) * double(ci) - double(si) * double(si),
+                         2.0 * double(si) * double(ci), nm - 1, c2, s2);
         for (int j = nm; j < 8; ++j)
             c2[j] = s2[j] = T(0);  // blend_rows reads eight
         return nm;
@@ -1080,7 +1083,7 @@ private:
         s.f0 = g(k);
         s.f1 = g(k + 1);
         catmull_rom_derivatives<T>(nodes, n, k, g, s.f0, s.f1, s.d0, s.d1);
-        s.proved = t_->ringing().marginal_ok[size_t(z.seg) * (n - 1) + k] != 0;
+        s.proved = t_->ringing().marginal_ok[size_t(z.seg) * size_t(n - 1) + size_t(k)] != 0;
         return s;
     }
     // A zenith cell not proved non-negative: the integral of max(0, g) over
@@ -1289,7 +1292,7 @@ private:
     int floor_lower_bounds_packs(const detail::PairRef<T> *pr, int np, T *L) const noexcept {
         using P = simd::pack8<T>;
         constexpr int bins = 8 * NB;
-        P acc[NB];
+        P acc[size_t(NB)];
         for (int j = 0; j < NB; ++j)
             acc[j] = simd::zero8<T>();
         for (int k = 0; k < np; ++k) {
@@ -1304,7 +1307,7 @@ private:
                     acc[j] += w8 * simd::load8_squares<T>(env + 8 * j);
                 continue;
             }
-            alignas(64) T x[bins];
+            alignas(64) T x[size_t(bins)];
             weighted_bounds(env, w, shift, bins, x);
             for (int j = 0; j < NB; ++j)
                 acc[j] += simd::load8t<T>(x + 8 * j);
@@ -1431,7 +1434,8 @@ private:
         const T hp = h > T(0) ? h : T(0);
         T main = T(0);
         if (z.total > T(0)) {
-            const bool az_ok = t_->ringing().azimuth_ok[size_t(z.seg) * (n - 1) + seg_o] != 0;
+            const bool az_ok =
+                t_->ringing().azimuth_ok[size_t(z.seg) * size_t(n - 1) + size_t(seg_o)] != 0;
             if (az_ok && z.exact) {
                 main = hp / (T(kTwoPi) * z.total);
             } else {
@@ -1656,13 +1660,13 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
             const T zo = T(1) - T(2) * v, so = std::sqrt(std::fmax(T(0), T(1) - zo * zo));
             const T ph = T(kTwoPi) * u2;
             V wo;
-            wo.x = so * std::cos(ph);
-            wo.y = so * std::sin(ph);
-            wo.z = zo;
+            wo.x = decltype(wo.x)(so * std::cos(ph));
+            wo.y = decltype(wo.y)(so * std::sin(ph));
+            wo.z = decltype(wo.z)(zo);
             r.wo = wo;
             if (!take_value(eval_pdf(wi, wo), r))
                 return BSDFSample<T, V>();
-            r.reflection = (zo > T(0) && z > T(0)) || (zo < T(0) && z < T(0));
+            r.reflection = (zo > T(0) && z > 0.0) || (zo < T(0) && z < 0.0);
             return r;
         }
         u1 = std::fmin((u1 - eps) / (T(1) - eps), one_minus);
@@ -1693,7 +1697,7 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!(a0 > T(0)))
         return r;
     detail::Floor<T> fl;
-    if (!t_->ringing().azimuth_ok[size_t(zi.seg) * (n - 1) + seg_o])
+    if (!t_->ringing().azimuth_ok[size_t(zi.seg) * size_t(n - 1) + size_t(seg_o)])
         azimuth_floor(pr, np, fl);
     // An isotropic series is even: sample [0, pi] and mirror with half of u2.
     const bool sym = t_->ringing().symmetric;
@@ -1754,9 +1758,9 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     // mu_o for most samples.
     const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
     const double mo = double(f.mu_o), sin_o = std::sqrt(std::fmax(0.0, 1.0 - mo * mo));
-    r.wo.x = -sin_o * co;
-    r.wo.y = -sin_o * so_;
-    r.wo.z = -f.mu_o;
+    r.wo.x = decltype(r.wo.x)(-sin_o * co);
+    r.wo.y = decltype(r.wo.y)(-sin_o * so_);
+    r.wo.z = decltype(r.wo.z)(-f.mu_o);
     // Value and density of the direction as returned (rounded to V's type):
     // exactly what eval(wi, wo) and pdf(wi, wo) give, so that MIS weights
     // computed either way agree.
@@ -1849,9 +1853,9 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     // in sample()).
     const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
     const double sin_o = std::sqrt(std::fmax(0.0, 1.0 - mu_o * mu_o));
-    r.wo.x = -sin_o * co;
-    r.wo.y = -sin_o * so_;
-    r.wo.z = -mu_o;
+    r.wo.x = decltype(r.wo.x)(-sin_o * co);
+    r.wo.y = decltype(r.wo.y)(-sin_o * so_);
+    r.wo.z = decltype(r.wo.z)(-mu_o);
     double zv, cv, sv, zw, cw, sw;
     if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
         return BSDFSample<T, V>();

@@ -48,9 +48,9 @@ template <typename V, typename T>
 inline V from_table_outgoing(T mu_o, T phi_o) noexcept {
     T sin_o = std::sqrt(std::fmax(T(0), T(1) - mu_o * mu_o));
     V v;
-    v.x = -sin_o * std::cos(phi_o);
-    v.y = -sin_o * std::sin(phi_o);
-    v.z = -mu_o;
+    v.x = decltype(v.x)(-sin_o * std::cos(phi_o));
+    v.y = decltype(v.y)(-sin_o * std::sin(phi_o));
+    v.z = decltype(v.z)(-mu_o);
     return v;
 }
 
@@ -59,9 +59,9 @@ template <typename V, typename T>
 inline V from_table_incident(T mu_i, T phi_i) noexcept {
     T sin_i = std::sqrt(std::fmax(T(0), T(1) - mu_i * mu_i));
     V v;
-    v.x = sin_i * std::cos(phi_i);
-    v.y = sin_i * std::sin(phi_i);
-    v.z = mu_i;
+    v.x = decltype(v.x)(sin_i * std::cos(phi_i));
+    v.y = decltype(v.y)(sin_i * std::sin(phi_i));
+    v.z = decltype(v.z)(mu_i);
     return v;
 }
 

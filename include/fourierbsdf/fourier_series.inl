@@ -182,8 +182,8 @@ inline void series_integral_grid(const T *re, const T *im, const T *recip, int n
     const int st = step == 1 ? 0 : 1;
     // The per-residue sums (q = r mod 32), eight residues per pack, in
     // registers; residues >= n are zero.
-    alignas(64) T b[R], c[R];
-    P b8[R / 8], c8[R / 8];
+    alignas(64) T b[size_t(R)], c[size_t(R)];
+    P b8[size_t(R / 8)], c8[size_t(R / 8)];
     for (int j = 0; j < R / 8; ++j)
         b8[j] = c8[j] = simd::zero8<T>();
     for (int q = 0; q < n; q += R)

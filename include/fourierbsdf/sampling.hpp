@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -166,7 +167,7 @@ namespace detail {
 inline void weight_bernstein(const float *nodes, int n, int k, double beta[4][4]) noexcept {
     const double h00[4] = {1, 1, 0, 0}, h01[4] = {0, 0, 1, 1};
     const double h10[4] = {0, 1.0 / 3.0, 0, 0}, h11[4] = {0, 0, -1.0 / 3.0, 0};
-    const double x0 = nodes[k], x1 = nodes[k + 1], width = x1 - x0;
+    const double x0 = double(nodes[k]), x1 = double(nodes[k + 1]), width = x1 - x0;
     for (int m = 0; m < 4; ++m) {
         beta[0][m] = 0;
         beta[1][m] = h00[m];
@@ -209,7 +210,7 @@ inline double cell_lower_bound(const double bi[4][4], const double bo[4][4],
                 s += bo[b][m] * e[a][b];
             d[a][m] = s;
         }
-    double lowest = INFINITY;
+    double lowest = double(INFINITY);
     for (int l = 0; l < 4; ++l)
         for (int m = 0; m < 4; ++m) {
             double s = 0;
@@ -238,7 +239,7 @@ inline void outward_bounds(double mn, double mx, double margin, float &lo, float
 inline void envelope_bins(const double *values_lo, const double *values_hi, int per_bin, int bins,
                           double margin, float *lo, float *hi) {
     for (int b = 0; b < bins; ++b) {
-        double mn = INFINITY, mx = -INFINITY;
+        double mn = double(INFINITY), mx = double(-INFINITY);
         for (int j = b * per_bin; j <= (b + 1) * per_bin; ++j) {
             mn = std::min(mn, values_lo[j]);
             mx = std::max(mx, values_hi[j]);
@@ -267,8 +268,8 @@ inline void marginal_bounds(const float *m, int nm, double &lo, double &hi) noex
     double rest = 0;
     for (int j = 1; j < nm; ++j)
         rest += std::fabs(double(m[j]));
-    lo = m[0] - rest;
-    hi = m[0] + rest;
+    lo = double(m[0]) - rest;
+    hi = double(m[0]) + rest;
 }
 
 // Writes an envelope block of RingingData: bounds lo / hi of `bins` bins as
@@ -337,14 +338,17 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
     const int npts = bins * per_bin + 1;
     // The curvature margin makes the sampled bounds rigorous.
     const double delta = span / (npts - 1), margin = envelope_margin(A, K, md, delta);
-    std::vector<double> values_lo(npts), values_hi(npts), cr(md), ci(md);
+    // (static_cast: `v(size_t(n))` would declare a function.)
+    std::vector<double> values_lo(static_cast<size_t>(npts)),
+        values_hi(static_cast<size_t>(npts)), cr(static_cast<size_t>(md)),
+        ci(static_cast<size_t>(md));
     for (int j = 0; j < npts; ++j) {
         const double phi = span * j / (npts - 1);
         const double c1 = std::cos(phi), s1 = std::sin(phi);
         double ck = 1.0, sk = 0.0;
         for (int d = 0; d < md; ++d) {
-            cr[d] = ck;
-            ci[d] = sk;
+            cr[size_t(d)] = ck;
+            ci[size_t(d)] = sk;
             const double cn = ck * c1 - sk * s1;
             sk = sk * c1 + ck * s1;
             ck = cn;
@@ -354,21 +358,21 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
             double pr = 0, pi = 0, qr = 0, qi = 0;
             const float *rp = A + (K + s) * md, *rm = A + (K - s) * md;
             for (int d = 0; d < md; ++d) {
-                pr += rp[d] * cr[d];
-                pi += rp[d] * ci[d];
+                pr += double(rp[d]) * cr[size_t(d)];
+                pi += double(rp[d]) * ci[size_t(d)];
             }
             if (s == 0) {
                 t0 = pr;
                 continue;
             }
             for (int d = 0; d < md; ++d) {
-                qr += rm[d] * cr[d];
-                qi += rm[d] * ci[d];
+                qr += double(rm[d]) * cr[size_t(d)];
+                qi += double(rm[d]) * ci[size_t(d)];
             }
             rest += std::hypot(pr + qr, pi - qi);
         }
-        values_lo[j] = t0 - rest;
-        values_hi[j] = t0 + rest;
+        values_lo[size_t(j)] = t0 - rest;
+        values_hi[size_t(j)] = t0 + rest;
     }
     envelope_bins(values_lo.data(), values_hi.data(), per_bin, bins, margin, lo, hi);
 }
@@ -404,9 +408,9 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
 class SeriesMinimum {
 public:
     double operator()(const double *A, int K, int md) {
-        const double *c0 = A + size_t(K) * md;
+        const double *c0 = A + size_t(K) * size_t(md);
         double norm = 0;
-        for (size_t k = 0; k < size_t(2 * K + 1) * md; ++k)
+        for (size_t k = 0; k < size_t(2 * K + 1) * size_t(md); ++k)
             norm += std::fabs(A[k]);
         const double cheap = c0[0] - (norm - std::fabs(c0[0]));
         if (cheap >= 0 || md <= 1)
@@ -416,7 +420,7 @@ public:
         // curvature terms alone: a negative sample of G_0 refutes, and a
         // negative sample of B would stay negative on a finer grid.
         bool final = false;
-        double lowest = -INFINITY;
+        double lowest = double(-INFINITY);
         for (int per_order : {2, 4, 8, 32}) {
             lowest = bound(A, K, md, norm, per_order, final);
             if (lowest >= 0 || final)
@@ -524,7 +528,7 @@ private:
     }
 
     double bound(const double *A, int K, int md, double norm, int per_order, bool &final) {
-        const double *c0 = A + size_t(K) * md;
+        const double *c0 = A + size_t(K) * size_t(md);
         const size_t M = next_pow2(size_t(std::max(16, per_order * md)));
         const size_t P = grid(M, md), Q = M / P;
         const double delta = kTwoPi / double(M), a = 0.5 * delta;
@@ -532,13 +536,14 @@ private:
         const double r5 = moment(c0, nullptr, md, 5);
         r4_.resize(size_t(K) + 1);
         for (int s = 1; s <= K; ++s)
-            r4_[size_t(s)] = moment(A + size_t(K + s) * md, A + size_t(K - s) * md, md, 4);
+            r4_[size_t(s)] =
+                moment(A + size_t(K + s) * size_t(md), A + size_t(K - s) * size_t(md), md, 4);
         // Value and curvature bounds of class 0 (the last class's right
         // neighbours), of the previous class and of this one.
         zeroed(values_, 6 * P);
         double *const first_v = values_.data(), *const first_c = first_v + P;
         const double *prev_v = first_v, *prev_c = first_c;
-        double lowest = INFINITY;
+        double lowest = double(INFINITY);
         auto chords = [&](const double *vj, const double *cj, const double *vk, const double *ck,
                           size_t shift) {
             for (size_t p = 0; p < P; ++p) {
@@ -551,7 +556,7 @@ private:
             double *v = r == 0 ? first_v : values_.data() + (r & 1 ? 2 : 4) * P, *cv = v + P;
             residue(r);
             even_transform(c0, 0, 2);
-            double low = INFINITY;
+            double low = double(INFINITY);
             for (size_t p = 0; p < P; ++p) {
                 v[p] = w_[p].real();
                 cv[p] = w_[p].imag();
@@ -566,9 +571,10 @@ private:
                 cv[p] += -std::fabs(w_[p].real()) * a + std::min(0.0, w_[p].imag()) * a * a / 2 -
                          r5 * a * a * a / 6;
             for (int s = 1; s <= K; ++s) {
-                const double *ap = A + size_t(K + s) * md, *am = A + size_t(K - s) * md;
+                const double *ap = A + size_t(K + s) * size_t(md),
+                             *am = A + size_t(K - s) * size_t(md);
                 odd_transform(ap, am, 0);
-                low = INFINITY;
+                low = double(INFINITY);
                 for (size_t p = 0; p < P; ++p) {
                     v[p] -= std::abs(w_[p]);
                     low = std::min(low, v[p]);
@@ -626,11 +632,12 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
     int per_bin = 1;
     while (per_bin < need)
         per_bin *= 2;
-    const size_t npts = size_t(bins) * per_bin + 1;
-    const size_t M = size_t(bins) * per_bin * (symmetric ? 2 : 1);
+    const size_t npts = size_t(bins) * size_t(per_bin) + 1;
+    const size_t M = size_t(bins) * size_t(per_bin) * (symmetric ? 2 : 1);
     const double margin = envelope_margin(A, K, md, span / double(npts - 1));
-    std::vector<double> a(A, A + size_t(2 * K + 1) * md), mn(size_t(bins), INFINITY),
-        mx(size_t(bins), -INFINITY);
+    std::vector<double> a(A, A + size_t(2 * K + 1) * size_t(md)),
+        mn(size_t(bins), static_cast<double>(INFINITY)),
+        mx(size_t(bins), static_cast<double>(-INFINITY));
     const size_t P = grid.grid(M, md), Q = M / P;
     // Grid point e is phi = 2 pi j / M with j = M - e (mod M); sample j
     // bounds bin j / per_bin and, at a bin's start, the bin before.
@@ -653,7 +660,7 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
         if (j == 0)
             put(M, vlo, vhi);  // phi = 2 pi, the last sample of [0, 2 pi]
     };
-    const double *c0 = a.data() + size_t(K) * md;
+    const double *c0 = a.data() + size_t(K) * size_t(md);
     if (K == 0) {
         // Real samples: two classes per transform.
         for (size_t r = 0; r < Q; r += 2) {
@@ -674,8 +681,8 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
             for (size_t p = 0; p < P; ++p)
                 vlo[p] = vhi[p] = grid.samples()[p].real();
             for (int s = 1; s <= K; ++s) {
-                grid.odd_transform(a.data() + size_t(K + s) * md, a.data() + size_t(K - s) * md,
-                                   0);
+                grid.odd_transform(a.data() + size_t(K + s) * size_t(md),
+                                   a.data() + size_t(K - s) * size_t(md), 0);
                 for (size_t p = 0; p < P; ++p) {
                     const double x = std::abs(grid.samples()[p]);
                     vlo[p] -= x;
@@ -729,10 +736,10 @@ public:
         // Control points can be negative where the marginal is not: halve
         // the cell in t and u (de Casteljau) and prove the quarters. Cheap:
         // the marginal has max_k + 1 coefficients.
-        std::vector<double> net(size_t(16) * nm_);
+        std::vector<double> net(size_t(16) * size_t(nm_));
         for (int l = 0; l < 4; ++l)
             for (int m = 0; m < 4; ++m)
-                marginal_control(ki, ko, l, m, net.data() + size_t(l * 4 + m) * nm_);
+                marginal_control(ki, ko, l, m, net.data() + size_t(l * 4 + m) * size_t(nm_));
         return prove_subdivided(net.data(), kSubdivisions);
     }
 
@@ -743,7 +750,7 @@ private:
     bool prove_subdivided(const double *net, int depth) {
         bool all = true;
         for (int lm = 0; lm < 16; ++lm) {
-            if (minimum_(net + size_t(lm) * nm_, 0, nm_) >= 0)
+            if (minimum_(net + size_t(lm) * size_t(nm_), 0, nm_) >= 0)
                 continue;
             all = false;
             const int l = lm / 4, m = lm % 4;
@@ -781,8 +788,10 @@ private:
                     double lo[4], hi[4];
                     split(t_half[ht][l], lo, hi);
                     for (int m = 0; m < 4; ++m) {
-                        quarters[(size_t(ht * 2 + 0) * 16 + l * 4 + m) * L + j] = lo[m];
-                        quarters[(size_t(ht * 2 + 1) * 16 + l * 4 + m) * L + j] = hi[m];
+                        quarters[(size_t(ht * 2 + 0) * 16 + size_t(l * 4) + size_t(m)) * L + j] =
+                            lo[m];
+                        quarters[(size_t(ht * 2 + 1) * 16 + size_t(l * 4) + size_t(m)) * L + j] =
+                            hi[m];
                     }
                 }
         }
@@ -805,7 +814,7 @@ private:
                     continue;
                 const float *mg = t_.marginal(i, o);
                 for (int j = 0; j < nm_; ++j)
-                    out[j] += w * mg[j];
+                    out[j] += w * double(mg[j]);
             }
     }
     enum : uint8_t { kUnknown = 0, kProved = 1, kRefuted = 2 };
@@ -863,7 +872,7 @@ private:
         }
         if (md == 0)
             return 0;
-        q_.assign(size_t(2 * K + 1) * md, 0.0);
+        q_.assign(size_t(2 * K + 1) * size_t(md), 0.0);
         for (int a = 0; a < 4; ++a)
             for (int b = 0; b < 4; ++b) {
                 const int i = ki - 1 + a, o = ko - 1 + b;
@@ -873,10 +882,10 @@ private:
                 const int pk = int(p.ms / 2), pmd = int(p.md);
                 const float *c = t_.pair_coeffs(p, pair_scratch_);
                 for (int s = -pk; s <= pk; ++s) {
-                    double *row = q_.data() + size_t(K + s) * md;
-                    const float *src = c + size_t(pk + s) * pmd;
+                    double *row = q_.data() + size_t(K + s) * size_t(md);
+                    const float *src = c + size_t(pk + s) * size_t(pmd);
                     for (int d = 0; d < pmd; ++d)
-                        row[d] += wt[a][b] * src[d];
+                        row[d] += wt[a][b] * double(src[d]);
                 }
             }
         return minimum_(q_.data(), K, md);
@@ -898,11 +907,12 @@ private:
         uint8_t *row(int r) {
             const int slot = r & 1;
             if (tag_[slot] != r) {
-                std::fill(v_.begin() + slot * width_, v_.begin() + (slot + 1) * width_,
+                std::fill(v_.begin() + std::ptrdiff_t(size_t(slot) * width_),
+                          v_.begin() + std::ptrdiff_t(size_t(slot + 1) * width_),
                           uint8_t(kUnknown));
                 tag_[slot] = r;
             }
-            return v_.data() + slot * width_;
+            return v_.data() + size_t(slot) * width_;
         }
 
     private:
@@ -1133,8 +1143,8 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
                         Window &window) {
     const int n = table.node_count(), ns = n - 1, nm = max_k + 1;
     const float *nodes = table.nodes();
-    r.azimuth_ok.assign(size_t(ns) * ns);
-    r.marginal_ok.assign(size_t(ns) * ns);
+    r.azimuth_ok.assign(size_t(ns) * size_t(ns));
+    r.marginal_ok.assign(size_t(ns) * size_t(ns));
     r.marginal_row_ok.assign(size_t(ns), 0);
     CellProver<Tab> prover(table, max_k, grid);
     r.all_marginal_ok = true;
@@ -1150,8 +1160,8 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
         for (int ko = 0; ko < ns; ++ko) {
             if (nodes[ki + 1] == nodes[ki] || nodes[ko + 1] == nodes[ko]) {
                 // Zero-width segments are never interpolated on.
-                r.azimuth_ok.set(size_t(ki) * ns + ko, true);
-                r.marginal_ok.set(size_t(ki) * ns + ko, true);
+                r.azimuth_ok.set(size_t(ki) * size_t(ns) + size_t(ko), true);
+                r.marginal_ok.set(size_t(ki) * size_t(ns) + size_t(ko), true);
                 continue;
             }
             weight_bernstein(nodes, n, ko, bo);
@@ -1165,7 +1175,7 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
             bool m_ok = cell_lower_bound(bi, bo, lo, hi) >= 0;
             if (!m_ok)
                 m_ok = prover.marginal(ki, ko, bi, bo);
-            r.marginal_ok.set(size_t(ki) * ns + ko, m_ok);
+            r.marginal_ok.set(size_t(ki) * size_t(ns) + size_t(ko), m_ok);
             if (!m_ok)
                 r.unproved_ko.push_back(uint16_t(ko));
             row_ok = row_ok && m_ok;
@@ -1178,7 +1188,7 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
             }
             if (!a_ok)
                 a_ok = prover.azimuth(ki, ko, bi, bo);
-            r.azimuth_ok.set(size_t(ki) * ns + ko, a_ok);
+            r.azimuth_ok.set(size_t(ki) * size_t(ns) + size_t(ko), a_ok);
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
@@ -1203,7 +1213,7 @@ inline std::vector<uint8_t> read_envelopes(const Tab &table, const RingingData &
             bool any = false;
             for (int ki = std::max(0, i - 2); ki <= std::min(ns - 1, i + 1) && !any; ++ki)
                 for (int ko = std::max(0, o - 2); ko <= std::min(ns - 1, o + 1) && !any; ++ko)
-                    any = !r.azimuth_ok[size_t(ki) * ns + ko];
+                    any = !r.azimuth_ok[size_t(ki) * size_t(ns) + size_t(ko)];
             read[size_t(k)] = any;
         }
     }

@@ -35,7 +35,7 @@ struct pack8 {
     typedef typename Vec<T>::type V;
     static constexpr int N = int(8 * sizeof(T) / kVectorBytes);  // vectors
     static constexpr int L = 8 / N;                              // lanes per vector
-    V v[N];
+    V v[size_t(N)];
     T operator[](int j) const noexcept { return v[j / L][j % L]; }
 };
 template <typename T>
@@ -171,15 +171,15 @@ FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
 #if FBSDF_PACK_F16C && FBSDF_PACK_BYTES == 32
     if constexpr (std::is_same<T, float>::value && pack8<T>::L == 8) {
         pack8<T> r;
-        r.v[0] = (typename pack8<T>::V)_mm256_cvtph_ps((__m128i)h);  // all eight at once
+        r.v[0] = typename pack8<T>::V(_mm256_cvtph_ps(__m128i(h)));  // all eight at once
         return r;
     }
 #endif
     f32x4 q[2];
 #if FBSDF_PACK_F16C
-    const __m128i v = (__m128i)h;
-    q[0] = (f32x4)_mm_cvtph_ps(v);
-    q[1] = (f32x4)_mm_cvtph_ps(_mm_unpackhi_epi64(v, v));
+    const __m128i v = __m128i(h);
+    q[0] = f32x4(_mm_cvtph_ps(v));
+    q[1] = f32x4(_mm_cvtph_ps(_mm_unpackhi_epi64(v, v)));
 #else
     typedef uint32_t U32 __attribute__((vector_size(16)));
     typedef int32_t I32 __attribute__((vector_size(16)));
@@ -188,17 +188,17 @@ FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
     for (int k = 0; k < 2; ++k) {
         // Lane j: half j << 16 (the interleave is punpcklwd / punpckhwd).
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
-        const U32 x = k == 0 ? (U32)__builtin_shufflevector(h, zero, 0, 8, 1, 9, 2, 10, 3, 11)
-                             : (U32)__builtin_shufflevector(h, zero, 4, 12, 5, 13, 6, 14, 7, 15);
+        const U32 x = k == 0 ? U32(__builtin_shufflevector(h, zero, 0, 8, 1, 9, 2, 10, 3, 11))
+                             : U32(__builtin_shufflevector(h, zero, 4, 12, 5, 13, 6, 14, 7, 15));
 #else
-        const U32 x = k == 0 ? (U32)__builtin_shufflevector(zero, h, 0, 8, 1, 9, 2, 10, 3, 11)
-                             : (U32)__builtin_shufflevector(zero, h, 4, 12, 5, 13, 6, 14, 7, 15);
+        const U32 x = k == 0 ? U32(__builtin_shufflevector(zero, h, 0, 8, 1, 9, 2, 10, 3, 11))
+                             : U32(__builtin_shufflevector(zero, h, 4, 12, 5, 13, 6, 14, 7, 15));
 #endif
         const U32 mag = (x >> 3) & 0x0fffe000u;                    // exponent, mantissa
-        const U32 sub = (U32)(normal_min > (I32)mag);              // exponent 0
-        const f32x4 f = (f32x4)(mag + 0x38000000u);
-        const f32x4 fix = (f32x4)((U32)(f - 0x1p-14f) & sub);
-        q[k] = (f32x4)((U32)(f + fix) | (x & 0x80000000u));
+        const U32 sub = U32(normal_min > I32(mag));                // exponent 0
+        const f32x4 f = f32x4(mag + 0x38000000u);
+        const f32x4 fix = f32x4(U32(f - 0x1p-14f) & sub);
+        q[k] = f32x4(U32(f + fix) | (x & 0x80000000u));
     }
 #endif
     return from_quads<T>(q[0], q[1]);
@@ -232,14 +232,15 @@ inline pack8<T> load8_squares(const int8_t *p) noexcept {
     typedef int64_t I64 __attribute__((vector_size(16)));
     int64_t bytes;
     std::memcpy(&bytes, p, 8);
-    const I8 v = (I8)(I64{bytes, 0});
-    const I16 h = (I16)__builtin_shufflevector(v, v, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7) >> 8;
+    const I8 v = I8(I64{bytes, 0});
+    const I16 h =
+        I16(__builtin_shufflevector(v, v, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7)) >> 8;
     f32x4 sq[2];  // lanes 0..3, 4..7
     for (int k = 0; k < 2; ++k) {
-        const I32 q = k == 0 ? (I32)__builtin_shufflevector(h, h, 0, 0, 1, 1, 2, 2, 3, 3) >> 16
-                             : (I32)__builtin_shufflevector(h, h, 4, 4, 5, 5, 6, 6, 7, 7) >> 16;
+        const I32 q = k == 0 ? I32(__builtin_shufflevector(h, h, 0, 0, 1, 1, 2, 2, 3, 3)) >> 16
+                             : I32(__builtin_shufflevector(h, h, 4, 4, 5, 5, 6, 6, 7, 7)) >> 16;
         const f32x4 f = __builtin_convertvector(q, f32x4);
-        sq[k] = f * (f32x4)((I32)f & 0x7fffffff);  // f |f|
+        sq[k] = f * f32x4(I32(f) & 0x7fffffff);  // f |f|
     }
     return from_quads<T>(sq[0], sq[1]);
 #endif

@@ -382,13 +382,14 @@ inline void Table::build_sampling_tables() {
             const auto &p = pair_of(i, o);
             const int K = int(p.ms / 2), md = int(p.md);
             for (int j = 0; j <= K && j < md; ++j) {
-                const size_t at = p.offset + size_t(K - j) * md + j;
-                mrow[o * w + j] = d_.f16() ? half_to_float(d_.coeffs_f16[at]) : d_.coeffs[at];
+                const size_t at = p.offset + size_t(K - j) * size_t(md) + size_t(j);
+                mrow[o * w + size_t(j)] =
+                    d_.f16() ? half_to_float(d_.coeffs_f16[at]) : d_.coeffs[at];
             }
         }
         for (size_t j = 0; j < w; ++j) {
             for (size_t o = 0; o < n; ++o)
-                values[o] = mrow[o * w + j];
+                values[o] = double(mrow[o * w + j]);
             integrate_catmull_rom(nodes(), n_, values.data(), cum.data());
             for (size_t o = 0; o < n; ++o)
                 crow[o * w + j] = float(cum[o]);
@@ -443,7 +444,7 @@ inline void Table::build_sampling_tables() {
     int nq = max_k_ + max_md_;
     recip_.assign(size_t((nq + 7) / 8 * 8 + 8), 0.0);
     for (int q = 1; q < nq; ++q)
-        recip_[q] = 1.0 / q;
+        recip_[size_t(q)] = 1.0 / q;
     recip_f_.assign(recip_.begin(), recip_.end());
     // Segment lookup: a power of two of buckets, at least 4 per node (and
     // 64), doubled (up to 2^14) until no two neighbouring buckets hold more
