@@ -101,9 +101,9 @@ struct RowRanges {
 inline RowRanges row_ranges(const Table &t) {
     const int n = t.node_count();
     RowRanges r;
-    r.first.resize(n);
-    r.begin.resize(n);
-    r.end.resize(n);
+    r.first.resize(size_t(n));
+    r.begin.resize(size_t(n));
+    r.end.resize(size_t(n));
     for (int i = 0; i < n; ++i) {
         int b = n, e = 0;
         for (int o = 0; o < n; ++o)
@@ -113,9 +113,9 @@ inline RowRanges row_ranges(const Table &t) {
             }
         if (e == 0)
             b = 0;
-        r.first[i] = uint32_t(r.entries);
-        r.begin[i] = uint16_t(b);
-        r.end[i] = uint16_t(e);
+        r.first[size_t(i)] = uint32_t(r.entries);
+        r.begin[size_t(i)] = uint16_t(b);
+        r.end[size_t(i)] = uint16_t(e);
         r.entries += uint64_t(e - b);
     }
     return r;
@@ -202,9 +202,9 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
         sec.back().w.f32(t.nodes()[k]);
     sec.push_back({kTagRows, {}});
     for (int i = 0; i < n; ++i) {
-        sec.back().w.u32(rows.first[i]);
-        sec.back().w.u16(rows.begin[i]);
-        sec.back().w.u16(rows.end[i]);
+        sec.back().w.u32(rows.first[size_t(i)]);
+        sec.back().w.u16(rows.begin[size_t(i)]);
+        sec.back().w.u16(rows.end[size_t(i)]);
     }
     sec.push_back({kTagPair, {}});
     sec.push_back({kTagCoef, {}});
@@ -212,7 +212,7 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
     std::vector<float> scratch;
     uint32_t offset = 0;
     for (int i = 0; i < n; ++i)
-        for (int o = rows.begin[i]; o < rows.end[i]; ++o) {
+        for (int o = rows.begin[size_t(i)]; o < rows.end[size_t(i)]; ++o) {
             const auto &p = t.pair(i, o);
             pw.u32(p.md ? offset : 0);
             pw.u16(uint16_t(p.ms));
@@ -248,14 +248,16 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
                     sw.f32(stored(t.marginal(i, o)[j]));
         while (sw.bytes.size() % 8)
             sw.u8(0);
-        std::vector<double> cdf(size_t(n) * n * nm), values(n), cum(n);
+        std::vector<double> cdf(size_t(n) * size_t(n) * size_t(nm)),
+            values(static_cast<size_t>(n)), cum(static_cast<size_t>(n));
         for (int i = 0; i < n; ++i)
             for (int j = 0; j < nm; ++j) {
                 for (int o = 0; o < n; ++o)
-                    values[o] = stored(t.marginal(i, o)[j]);
+                    values[size_t(o)] = double(stored(t.marginal(i, o)[j]));
                 integrate_catmull_rom(t.nodes(), n, values.data(), cum.data());
                 for (int o = 0; o < n; ++o)
-                    cdf[(size_t(i) * n + o) * nm + j] = cum[o];
+                    cdf[(size_t(i) * size_t(n) + size_t(o)) * size_t(nm) + size_t(j)] =
+                        cum[size_t(o)];
             }
         for (double v : cdf) {
             uint64_t bits;
@@ -694,15 +696,15 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
             const uint64_t pair_index = k / nm, j = k % nm;
             const int i = int(pair_index / n), o = int(pair_index % n);
             if (!is_cdf) {
-                const double m = get_f32(p), m0 = t.marginal(i, o)[j];
+                const double m = double(get_f32(p)), m0 = double(t.marginal(i, o)[j]);
                 return std::abs(m - m0) <= 1e-5 * (std::abs(m0) + 1e-30);
             }
             const uint64_t bits = get_u64(p);
             double c;
             std::memcpy(&c, &bits, 8);
             // (The table keeps its CDF as float: relative to the entry too.)
-            const double c0 = t.cdf(i, o)[j];
-            const double scale = std::abs(t.cdf(i, int(n) - 1)[0]) + std::abs(c0) + 1e-30;
+            const double c0 = double(t.cdf(i, o)[j]);
+            const double scale = double(std::abs(t.cdf(i, int(n) - 1)[0])) + std::abs(c0) + 1e-30;
             return std::abs(c - c0) <= 1e-5 * scale;
         };
         stream_section(src, samp, "SAMP", name,

@@ -113,7 +113,7 @@ ModelCheck check_against_model(const Model &model, const Table &table, int incid
                 ref.back() = {y, y, y};
             }
             for (int c = 0; c < 3; ++c)
-                peak[c] = std::max(peak[c], ref.back()[c]);
+                peak[size_t(c)] = std::max(peak[size_t(c)], ref.back()[size_t(c)]);
         }
         for (size_t k = 0; k < wos.size(); ++k) {
             if (near_model_feature(wi, wos[k], eta))
@@ -121,8 +121,9 @@ ModelCheck check_against_model(const Model &model, const Table &table, int incid
             Spectrum<double> v = b.eval(wi, wos[k]);
             ++r.queries;
             for (int c = 0; c < 3; ++c)
-                if (peak[c] > 0)
-                    r.max_error = std::max(r.max_error, std::abs(v[c] - ref[k][c]) / peak[c]);
+                if (peak[size_t(c)] > 0)
+                    r.max_error = std::max(r.max_error,
+                                           std::abs(v[c] - ref[k][size_t(c)]) / peak[size_t(c)]);
         }
     }
     return r;

@@ -78,16 +78,16 @@ inline int automatic_nodes_per_hemisphere_anisotropic(const std::array<double, 2
 // so the node set is ascending with 0 twice (DESIGN.md section 5).
 inline std::vector<float> hemisphere_nodes(int per_hemisphere) {
     const int m = std::max(2, per_hemisphere);
-    std::vector<float> pos(m);
+    std::vector<float> pos(static_cast<size_t>(m));
     for (int k = 0; k < m; ++k)
-        pos[k] = k == m - 1 ? 0.0f : float(std::cos(0.5 * kPi * double(k) / double(m - 1)));
+        pos[size_t(k)] = k == m - 1 ? 0.0f : float(std::cos(0.5 * kPi * double(k) / double(m - 1)));
     std::vector<float> nodes;
-    nodes.reserve(2 * m);
+    nodes.reserve(size_t(2 * m));
     for (int k = 0; k < m; ++k)
-        nodes.push_back(-pos[k]);
+        nodes.push_back(-pos[size_t(k)]);
     for (int k = m - 1; k >= 0; --k)
-        nodes.push_back(pos[k]);
-    nodes[m - 1] = 0.0f;  // -0.0f -> 0.0f
+        nodes.push_back(pos[size_t(k)]);
+    nodes[size_t(m - 1)] = 0.0f;  // -0.0f -> 0.0f
     return nodes;
 }
 
@@ -191,7 +191,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     data.alpha[0] = float(model.roughness()[0]);
     data.alpha[1] = float(model.roughness()[1]);
     const int n = int(data.nodes.size());
-    data.pairs.resize(size_t(n) * n);
+    data.pairs.resize(size_t(n) * size_t(n));
 
     // Automatic cap: the narrowest lobes (grazing pairs, order ~ 1 / (alpha mu))
     // and the kinks of total internal reflection (coefficients ~ d^-1.5) would
@@ -226,7 +226,8 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     // hemispheres. F carries |wo.z| and vanishes at mu_o = 0 anyway.
     std::vector<double> row_error;  // per pair of the row and channel: E_c
     for (int i = 0; i < n; ++i) {
-        const double mu_i = data.nodes[i], s_i = std::sqrt(std::max(0.0, 1.0 - mu_i * mu_i));
+        const double mu_i = double(data.nodes[size_t(i)]),
+                     s_i = std::sqrt(std::max(0.0, 1.0 - mu_i * mu_i));
         size_t ns = iso ? 1 : 8, nd = 32;
         // The tolerance is relative to the row's reference R_c(i), the largest
         // pair peak of the row (docs/format.md section 7). A first estimate
@@ -234,7 +235,8 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         // grid) never exceeds R, so bounds kept against it hold against R.
         double ref[3] = {0.0, 0.0, 0.0}, row_peak[3] = {0.0, 0.0, 0.0};
         for (int o = 0; o < n && mu_i != 0.0; ++o) {
-            const double mu_o = data.nodes[o], s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
+            const double mu_o = double(data.nodes[size_t(o)]),
+                         s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
             if (mu_o == 0.0)
                 continue;
             for (int a = 0; a < (iso ? 1 : 4); ++a)
@@ -250,9 +252,10 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         }
         row_error.assign(size_t(n) * 3, 0.0);
         for (int o = 0; o < n; ++o) {
-            if (mu_i == 0.0 || data.nodes[o] == 0.0f)
+            if (mu_i == 0.0 || data.nodes[size_t(o)] == 0.0f)
                 continue;
-            const double mu_o = data.nodes[o], s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
+            const double mu_o = double(data.nodes[size_t(o)]),
+                         s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
             // Start from the previous pair's grid (neighbours are alike), halved
             // where that pair kept less than an eighth of it.
             for (;;) {
@@ -290,7 +293,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                     }
                 const int K = int(ns / 2) - (iso ? 0 : 1), D = int(nd / 2);
                 const int ms = 2 * K + 1;
-                dense.assign(size_t(C) * ms * D, 0.0f);
+                dense.assign(size_t(C) * size_t(ms) * size_t(D), 0.0f);
                 const FFT &fs = proj.fft(ns), &fd = proj.fft(nd);
                 const double norm = 1.0 / double(ns * nd);
                 // Two channels per transform: the samples are real and mirror
@@ -319,7 +322,8 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                                 // A[s,0] = c[s,0]; A[s,d>0] = 2 c[s,d] (the (-s,-d) twin).
                                 double val =
                                     (c == c0 ? X.real() : X.imag()) * norm * (d ? 2.0 : 1.0);
-                                dense[(size_t(c) * ms + (s + K)) * D + d] = float(val);
+                                dense[(size_t(c) * size_t(ms) + size_t(s + K)) * size_t(D) +
+                                      size_t(d)] = float(val);
                                 if (!iso && 2 * std::abs(s) >= int(ns / 2))
                                     tail_s[c] += std::abs(val);
                                 if (2 * d >= int(nd / 2))
@@ -346,14 +350,15 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                                                         cap_K, cap_md);
                     // E_c, divided by the final reference when the row is done.
                     for (int c = 0; c < C; ++c)
-                        row_error[size_t(o) * 3 + c] = keep.dropped[c];
-                    TableData::Pair &p = data.pairs[size_t(i) * n + o];
+                        row_error[size_t(o) * 3 + size_t(c)] = keep.dropped[c];
+                    TableData::Pair &p = data.pairs[size_t(i) * size_t(n) + size_t(o)];
                     if (keep.md > 0) {
-                        if (data.coeffs.size() > UINT32_MAX - uint64_t(C) * (2 * keep.K + 1) * keep.md)
+                        if (data.coeffs.size() >
+                            UINT32_MAX - uint64_t(C) * uint64_t(2 * keep.K + 1) * uint64_t(keep.md))
                             throw Error("project: the table exceeds 2^32 coefficients");
                         p.offset = uint32_t(data.coeffs.size());
-                        p.ms = uint32_t(2 * keep.K + 1);
-                        p.md = uint32_t(keep.md);
+                        p.ms = uint16_t(2 * keep.K + 1);
+                        p.md = uint16_t(keep.md);
                         append_block(dense.data(), C, K, D, keep, data.coeffs);
                         rep.max_order_s = std::max(rep.max_order_s, keep.K);
                         rep.max_order_d = std::max(rep.max_order_d, keep.md);
@@ -373,9 +378,10 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         // Errors relative to R_c(i) = row_peak_c.
         for (int o = 0; o < n; ++o)
             for (int c = 0; c < C; ++c)
-                if (row_error[size_t(o) * 3 + c] > 0.0 && row_peak[c] > 0.0)
-                    rep.max_truncation_error = std::max(rep.max_truncation_error,
-                                                        row_error[size_t(o) * 3 + c] / row_peak[c]);
+                if (row_error[size_t(o) * 3 + size_t(c)] > 0.0 && row_peak[c] > 0.0)
+                    rep.max_truncation_error =
+                        std::max(rep.max_truncation_error,
+                                 row_error[size_t(o) * 3 + size_t(c)] / row_peak[c]);
     }
     rep.coefficients = data.coeffs.size();
     std::ostringstream meta;

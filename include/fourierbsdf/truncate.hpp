@@ -44,7 +44,7 @@ inline void pair_peaks(const float *a, int channels, int K, int md, double *peak
     const int ms = 2 * K + 1;
     for (int c = 0; c < channels; ++c) {
         std::fill(x.begin(), x.end(), std::complex<double>(0.0, 0.0));
-        const float *ac = a + size_t(c) * ms * md;
+        const float *ac = a + size_t(c) * size_t(ms) * size_t(md);
         // cos(u) = (e^{iu} + e^{-iu}) / 2: each term lands on (s, d) and (-s, -d).
         for (int s = -K; s <= K; ++s)
             for (int d = 0; d < md; ++d) {
@@ -76,16 +76,17 @@ inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
     max_K = std::max(0, std::min(max_K, K));
     max_md = std::max(0, std::min(max_md, md));
     // Row sums of |A| and the total per channel.
-    std::vector<double> total(channels, 0.0), row(size_t(channels) * ms, 0.0);
+    std::vector<double> total(size_t(channels), 0.0), row(size_t(channels) * size_t(ms), 0.0);
     for (int c = 0; c < channels; ++c)
         for (int r = 0; r < ms; ++r) {
             double s = 0.0;
             for (int d = 0; d < md; ++d)
-                s += std::abs(double(a[(size_t(c) * ms + r) * md + d]));
-            row[size_t(c) * ms + r] = s;
-            total[c] += s;
+                s += std::abs(
+                    double(a[(size_t(c) * size_t(ms) + size_t(r)) * size_t(md) + size_t(d)]));
+            row[size_t(c) * size_t(ms) + size_t(r)] = s;
+            total[size_t(c)] += s;
         }
-    std::vector<double> kept_rows(channels, 0.0), col(size_t(channels) * md, 0.0);
+    std::vector<double> kept_rows(size_t(channels), 0.0), col(size_t(channels) * size_t(md), 0.0);
     auto error_of = [&](int c, double dropped) {
         if (dropped <= 0.0)
             return 0.0;
@@ -97,9 +98,11 @@ inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
         // Add rows s = -k and s = k to the kept set.
         auto add_row = [&](int r) {
             for (int c = 0; c < channels; ++c) {
-                kept_rows[c] += row[size_t(c) * ms + r];
+                kept_rows[size_t(c)] += row[size_t(c) * size_t(ms) + size_t(r)];
                 for (int d = 0; d < md; ++d)
-                    col[size_t(c) * md + d] += std::abs(double(a[(size_t(c) * ms + r) * md + d]));
+                    col[size_t(c) * size_t(md) + size_t(d)] +=
+                        std::abs(double(a[(size_t(c) * size_t(ms) + size_t(r)) * size_t(md) +
+                                          size_t(d)]));
             }
         };
         add_row(K - k);
@@ -107,31 +110,33 @@ inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
             add_row(K + k);
         // Smallest m with every channel's dropped sum within tolerance.
         int m = max_md;
-        std::vector<double> tail(channels, 0.0);  // sum over kept rows of columns >= m
+        std::vector<double> tail(size_t(channels), 0.0);  // sum over kept rows of columns >= m
         bool all_ok = true;
         for (int c = 0; c < channels; ++c) {
             for (int d = max_md; d < md; ++d)
-                tail[c] += col[size_t(c) * md + d];
-            all_ok = all_ok && error_of(c, total[c] - kept_rows[c] + tail[c]) <= tolerance;
+                tail[size_t(c)] += col[size_t(c) * size_t(md) + size_t(d)];
+            all_ok = all_ok && error_of(c, total[size_t(c)] - kept_rows[size_t(c)] +
+                                               tail[size_t(c)]) <= tolerance;
         }
         if (all_ok) {
             while (m > 0) {
                 bool next_ok = true;
                 for (int c = 0; c < channels && next_ok; ++c) {
-                    double t = tail[c] + col[size_t(c) * md + m - 1];
-                    next_ok = error_of(c, total[c] - kept_rows[c] + t) <= tolerance;
+                    double t = tail[size_t(c)] + col[size_t(c) * size_t(md) + size_t(m) - 1];
+                    next_ok = error_of(c, total[size_t(c)] - kept_rows[size_t(c)] + t) <= tolerance;
                 }
                 if (!next_ok)
                     break;
                 --m;
                 for (int c = 0; c < channels; ++c)
-                    tail[c] += col[size_t(c) * md + m];
+                    tail[size_t(c)] += col[size_t(c) * size_t(md) + size_t(m)];
             }
         }
         double err = 0.0;
         PairTruncation here;
         for (int c = 0; c < channels && c < 3; ++c) {
-            here.dropped[c] = std::max(0.0, total[c] - kept_rows[c] + tail[c]);
+            here.dropped[c] =
+                std::max(0.0, total[size_t(c)] - kept_rows[size_t(c)] + tail[size_t(c)]);
             err = std::max(err, error_of(c, here.dropped[c]));
         }
         here.K = m == 0 ? 0 : k;
@@ -166,7 +171,7 @@ inline void append_block(const float *a, int channels, int K, int md, const Pair
     for (int c = 0; c < channels; ++c)
         for (int s = -keep.K; s <= keep.K; ++s)
             for (int d = 0; d < keep.md; ++d)
-                out.push_back(a[(size_t(c) * ms + (s + K)) * md + d]);
+                out.push_back(a[(size_t(c) * size_t(ms) + size_t(s + K)) * size_t(md) + size_t(d)]);
 }
 
 // Re-truncation of a whole table (`fbsdf convert`).
@@ -180,14 +185,14 @@ struct RetruncateOptions {
 // Peak |F_c| of every pair of a table (pair_peaks), [pair][channel].
 inline std::vector<double> table_peaks(const Table &t) {
     const int n = t.node_count(), C = t.channels();
-    std::vector<double> peaks(size_t(n) * n * C, 0.0);
+    std::vector<double> peaks(size_t(n) * size_t(n) * size_t(C), 0.0);
     std::vector<float> scratch;
     for (int i = 0; i < n; ++i)
         for (int o = 0; o < n; ++o) {
             const auto &p = t.pair(i, o);
             if (p.md)
                 pair_peaks(t.pair_coeffs(p, scratch), C, int(p.ms / 2), int(p.md),
-                           peaks.data() + (size_t(i) * n + o) * C);
+                           peaks.data() + (size_t(i) * size_t(n) + size_t(o)) * size_t(C));
         }
     return peaks;
 }
@@ -198,7 +203,8 @@ inline std::vector<double> row_references(const std::vector<double> &peaks, int 
     std::vector<double> ref(size_t(channels), 0.0);
     for (int o = 0; o < n; ++o)
         for (int c = 0; c < channels; ++c)
-            ref[c] = std::max(ref[c], peaks[(size_t(i) * n + o) * channels + c]);
+            ref[size_t(c)] = std::max(ref[size_t(c)], peaks[(size_t(i) * size_t(n) + size_t(o)) *
+                                                                size_t(channels) + size_t(c)]);
     return ref;
 }
 
@@ -219,7 +225,7 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
     d.alpha[0] = t.data().alpha[0];
     d.alpha[1] = t.data().alpha[1];
     d.metadata = t.metadata();
-    d.pairs.resize(size_t(n) * n);
+    d.pairs.resize(size_t(n) * size_t(n));
     std::vector<float> scratch;
     for (int i = 0; i < n; ++i) {
         const std::vector<double> ref = row_references(peaks, n, C, i);
@@ -236,10 +242,10 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
                                                 opt.tolerance, capK, capD);
             if (!keep.md)
                 continue;
-            TableData::Pair &q = d.pairs[size_t(i) * n + o];
+            TableData::Pair &q = d.pairs[size_t(i) * size_t(n) + size_t(o)];
             q.offset = uint32_t(d.coeffs.size());
-            q.ms = uint32_t(2 * keep.K + 1);
-            q.md = uint32_t(keep.md);
+            q.ms = uint16_t(2 * keep.K + 1);
+            q.md = uint16_t(keep.md);
             append_block(c, Cout, K, md, keep, d.coeffs);
         }
     }
@@ -274,17 +280,20 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
                 for (int s = -std::max(K, Kq); s <= std::max(K, Kq); ++s)
                     for (int dd = 0; dd < std::max(md, mdq); ++dd) {
                         double a = (std::abs(s) <= K && dd < md)
-                                       ? cin[(size_t(c) * p.ms + (s + K)) * md + dd]
+                                       ? double(cin[(size_t(c) * p.ms + size_t(s + K)) *
+                                                        size_t(md) + size_t(dd)])
                                        : 0.0;
                         double b = (std::abs(s) <= Kq && dd < mdq)
-                                       ? cout[(size_t(c) * q.ms + (s + Kq)) * mdq + dd]
+                                       ? double(cout[(size_t(c) * q.ms + size_t(s + Kq)) *
+                                                         size_t(mdq) + size_t(dd)])
                                        : 0.0;
                         sum += std::abs(a - b);
                     }
                 e.max_absolute = std::max(e.max_absolute, sum);
                 if (sum > 0.0)
                     e.max_relative =
-                        std::max(e.max_relative, ref[c] > 0.0 ? sum / ref[c] : HUGE_VAL);
+                        std::max(e.max_relative,
+                                 ref[size_t(c)] > 0.0 ? sum / ref[size_t(c)] : HUGE_VAL);
             }
         }
     }
