@@ -173,3 +173,30 @@ target_link_libraries(fbsdf_dispatch_tests PRIVATE fourierbsdf::fourierbsdf fbsd
 target_compile_features(fbsdf_dispatch_tests PRIVATE cxx_std_17)
 add_test(NAME avx2_dispatch_copy COMMAND fbsdf_dispatch_tests)
 set_tests_properties(avx2_dispatch_copy PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")
+
+# The headers compile without a warning under the extra flags renderer builds
+# often use: tests/strict/all_headers.cpp includes every public header and
+# instantiates the queries, the loaders and the tools' helpers; the compiler
+# checks it (-fsyntax-only) with the warnings as errors. A test, not part of
+# the build, so that a new compiler's new warning fails here and not in a
+# user's build. Also without the AVX2 copy, and compiled for AVX2 + F16C
+# (simd.hpp's and half.hpp's other paths).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    set(_fbsdf_strict_flags -std=c++17 -fsyntax-only -Wall -Wextra -Wpedantic -Wconversion
+        -Wsign-conversion -Wold-style-cast -Wdouble-promotion -Wshadow -Werror
+        -I${fourierbsdf_SOURCE_DIR}/include)
+    set(_fbsdf_strict_source ${CMAKE_CURRENT_SOURCE_DIR}/strict/all_headers.cpp)
+    add_test(NAME strict_header_warnings
+        COMMAND ${CMAKE_CXX_COMPILER} ${_fbsdf_strict_flags} ${_fbsdf_strict_source})
+    add_test(NAME strict_header_warnings_no_dispatch
+        COMMAND ${CMAKE_CXX_COMPILER} ${_fbsdf_strict_flags} -DFBSDF_NO_DISPATCH
+            ${_fbsdf_strict_source})
+    set(_fbsdf_strict_tests strict_header_warnings strict_header_warnings_no_dispatch)
+    if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+        add_test(NAME strict_header_warnings_avx2
+            COMMAND ${CMAKE_CXX_COMPILER} ${_fbsdf_strict_flags} -mavx2 -mfma -mf16c
+                ${_fbsdf_strict_source})
+        list(APPEND _fbsdf_strict_tests strict_header_warnings_avx2)
+    endif()
+    set_tests_properties(${_fbsdf_strict_tests} PROPERTIES LABELS "unit" TIMEOUT 300)
+endif()
