@@ -163,16 +163,19 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID
     set_tests_properties(fma_build_same_bits PROPERTIES SKIP_RETURN_CODE 77 LABELS "unit")
 endif()
 
-# Every public header compiles as the first include of a translation unit
-# (tests/headers/check_headers.cmake): GCC and Clang, syntax only.
+# A program built with -fno-exceptions (tests/noexcept/): tables load and
+# answer as written, and a bad file aborts with the library's message
+# (FBSDF_THROW, error.hpp; docs/api.md).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-    add_test(NAME headers_self_contained
-        COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER}
-            -DINCLUDE_DIR=${fourierbsdf_SOURCE_DIR}/include
-            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/headers
-            "-DFLAGS=-std=c++17;-Wall;-Wextra;-Wpedantic;-Werror"
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/headers/check_headers.cmake)
-    set_tests_properties(headers_self_contained PROPERTIES LABELS "unit")
+    add_executable(fbsdf_no_exceptions ${CMAKE_CURRENT_SOURCE_DIR}/noexcept/no_exceptions.cpp)
+    target_compile_options(fbsdf_no_exceptions PRIVATE -fno-exceptions)
+    target_link_libraries(fbsdf_no_exceptions PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings)
+    target_compile_features(fbsdf_no_exceptions PRIVATE cxx_std_17)
+    add_test(NAME no_exceptions_build
+        COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:fbsdf_no_exceptions>
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/output/no_exceptions
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/noexcept/run_no_exceptions.cmake)
+    set_tests_properties(no_exceptions_build PROPERTIES LABELS "unit")
 endif()
 
 # The AVX2 copy of the queries against the default copy (bsdf.hpp), built with
@@ -210,5 +213,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
                 ${_fbsdf_strict_source})
         list(APPEND _fbsdf_strict_tests strict_header_warnings_avx2)
     endif()
+    # And every public header alone, as the only include of a translation
+    # unit, with the same flags (tests/headers/check_headers.cmake).
+    add_test(NAME headers_self_contained
+        COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER}
+            -DINCLUDE_DIR=${fourierbsdf_SOURCE_DIR}/include
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/headers
+            "-DFLAGS=${_fbsdf_strict_flags}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/headers/check_headers.cmake)
+    list(APPEND _fbsdf_strict_tests headers_self_contained)
     set_tests_properties(${_fbsdf_strict_tests} PROPERTIES LABELS "unit" TIMEOUT 300)
 endif()

@@ -42,11 +42,11 @@ class FileReader {
 public:
     explicit FileReader(const std::string &path) : path_(path), in_(path, std::ios::binary) {
         if (!in_)
-            throw Error(path + ": cannot open file");
+            FBSDF_THROW Error(path + ": cannot open file");
         in_.seekg(0, std::ios::end);
         const std::streamoff end = in_.tellg();
         if (end < 0)
-            throw Error(path + ": cannot determine the file's size (not a regular file?)");
+            FBSDF_THROW Error(path + ": cannot determine the file's size (not a regular file?)");
         size_ = uint64_t(end);
         in_.seekg(0, std::ios::beg);
     }
@@ -56,11 +56,11 @@ public:
 
     void read_bytes(void *dst, uint64_t bytes, const std::string &field) {
         if (bytes > size_ - pos_)
-            throw Error(path_ + ": " + field + ": file ends at byte " + std::to_string(size_) +
-                        ", " + std::to_string(bytes) + " bytes expected at " +
-                        std::to_string(pos_));
+            FBSDF_THROW Error(path_ + ": " + field + ": file ends at byte " +
+                              std::to_string(size_) + ", " + std::to_string(bytes) +
+                              " bytes expected at " + std::to_string(pos_));
         if (bytes > 0 && !in_.read(static_cast<char *>(dst), std::streamsize(bytes)))
-            throw Error(path_ + ": " + field + ": read error");
+            FBSDF_THROW Error(path_ + ": " + field + ": read error");
         pos_ += bytes;
     }
     // count 4-byte little-endian words (uint32 or float)
@@ -75,16 +75,17 @@ public:
     // at a time, at the offsets of its directory).
     void seek(uint64_t at, const std::string &field) {
         if (at > size_)
-            throw Error(path_ + ": " + field + ": offset " + std::to_string(at) +
-                        " lies past the end of the file (" + std::to_string(size_) + " bytes)");
+            FBSDF_THROW Error(path_ + ": " + field + ": offset " + std::to_string(at) +
+                              " lies past the end of the file (" + std::to_string(size_) +
+                              " bytes)");
         if (!in_.seekg(std::streamoff(at), std::ios::beg))
-            throw Error(path_ + ": " + field + ": seek error");
+            FBSDF_THROW Error(path_ + ": " + field + ": seek error");
         pos_ = at;
     }
     void skip(uint64_t bytes, const std::string &field) {
         if (bytes > size_ - pos_)
-            throw Error(path_ + ": " + field + ": file ends before the section's " +
-                        std::to_string(bytes) + " bytes");
+            FBSDF_THROW Error(path_ + ": " + field + ": file ends before the section's " +
+                              std::to_string(bytes) + " bytes");
         pos_ += bytes;
         in_.seekg(std::streamoff(pos_), std::ios::beg);
     }
@@ -131,13 +132,13 @@ public:
     void save(const std::string &path) const {
         std::ofstream out(path, std::ios::binary | std::ios::trunc);
         if (!out)
-            throw Error(path + ": cannot open for writing");
+            FBSDF_THROW Error(path + ": cannot open for writing");
         out.write(reinterpret_cast<const char *>(bytes.data()), std::streamsize(bytes.size()));
         // A small file may still be in the stream's buffer: the error (a
         // full disk) only shows when it is written out.
         out.close();
         if (!out)
-            throw Error(path + ": write error");
+            FBSDF_THROW Error(path + ": write error");
     }
 };
 

@@ -186,11 +186,11 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
     const RowRanges rows = row_ranges(t);
     const uint64_t ncoef = coefficient_count(t);
     if (n > 65535)
-        throw Error(t.name() + ": .fbsdf holds at most 65535 nodes, the table has " +
-                    std::to_string(n));
+        FBSDF_THROW Error(t.name() + ": .fbsdf holds at most 65535 nodes, the table has " +
+                          std::to_string(n));
     if (ncoef > UINT32_MAX)
-        throw Error(t.name() + ": too many coefficients for .fbsdf (" + std::to_string(ncoef) +
-                    ", at most 2^32 - 1)");
+        FBSDF_THROW Error(t.name() + ": too many coefficients for .fbsdf (" +
+                          std::to_string(ncoef) + ", at most 2^32 - 1)");
 
     struct Section {
         uint32_t tag;
@@ -223,9 +223,10 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
                 if (f16) {
                     uint16_t h = float_to_half(c[k]);
                     if (!is_finite_half(h))
-                        throw Error(t.name() + ": coefficient " + std::to_string(c[k]) +
-                                    " of pair (" + std::to_string(i) + ", " + std::to_string(o) +
-                                    ") exceeds the float16 range (65504); use f32");
+                        FBSDF_THROW Error(t.name() + ": coefficient " + std::to_string(c[k]) +
+                                          " of pair (" + std::to_string(i) + ", " +
+                                          std::to_string(o) +
+                                          ") exceeds the float16 range (65504); use f32");
                     cw.u16(h);
                 } else {
                     cw.f32(c[k]);
@@ -381,7 +382,7 @@ void read_section(Source &src, const Span &s, void *dst, const std::string &tag,
                   const std::string &name) {
     src.read(s.offset, dst, s.size, "section " + tag);
     if (crc32(dst, size_t(s.size)) != s.crc)
-        throw crc_error(name, tag);
+        FBSDF_THROW crc_error(name, tag);
 }
 
 // Reads a section piece by piece, handing each to each(bytes, count, position
@@ -400,7 +401,7 @@ void stream_section(Source &src, const Span &s, const std::string &tag, const st
         done += len;
     }
     if (crc != s.crc)
-        throw crc_error(name, tag);
+        FBSDF_THROW crc_error(name, tag);
 }
 
 // Reads and checks the header and the directory (sections 3, 4); `dir`
@@ -412,12 +413,13 @@ FbsdfHeader read_header(Source &src, const std::string &name, std::vector<unsign
     };
     const uint64_t size = src.size();
     if (size < kFbsdfHeaderBytes)
-        throw fail("header", "file has " + std::to_string(size) +
-                                 " bytes, the .fbsdf header alone needs 64");
+        FBSDF_THROW fail("header", "file has " + std::to_string(size) +
+                                       " bytes, the .fbsdf header alone needs 64");
     unsigned char b[kFbsdfHeaderBytes];
     src.read(0, b, kFbsdfHeaderBytes, "header");
     if (std::memcmp(b, kFbsdfMagic, 8) != 0)
-        throw fail("magic", "not an .fbsdf file (expected the bytes 89 46 42 53 44 46 0D 0A)");
+        FBSDF_THROW fail("magic",
+                         "not an .fbsdf file (expected the bytes 89 46 42 53 44 46 0D 0A)");
     FbsdfHeader h;
     h.version_major = get_u16(b + 8);
     h.version_minor = get_u16(b + 10);
@@ -432,49 +434,52 @@ FbsdfHeader read_header(Source &src, const std::string &name, std::vector<unsign
     h.alpha[1] = get_f32(b + 48);
     h.sections = get_u32(b + 52);
     if (h.version_major != kFbsdfMajor)
-        throw fail("version", "major version " + std::to_string(h.version_major) +
-                                  " is not supported (this reader reads 1.x)");
+        FBSDF_THROW fail("version", "major version " + std::to_string(h.version_major) +
+                                        " is not supported (this reader reads 1.x)");
     if (h.flags & ~kFlagsKnown)
-        throw fail("flags", "unknown flag bits in " + std::to_string(h.flags));
+        FBSDF_THROW fail("flags", "unknown flag bits in " + std::to_string(h.flags));
     if (h.flags & kFlagComplex)
-        throw fail("flags", "complex coefficients (flag 4) are not supported by this reader");
+        FBSDF_THROW fail("flags", "complex coefficients (flag 4) are not supported by this reader");
     if (h.channels != 1 && h.channels != 3)
-        throw fail("channels", "expected 1 or 3, got " + std::to_string(h.channels));
+        FBSDF_THROW fail("channels", "expected 1 or 3, got " + std::to_string(h.channels));
     if (h.nodes < 2 || h.nodes > 65535)
-        throw fail("nodes", "expected 2 .. 65535, got " + std::to_string(h.nodes));
+        FBSDF_THROW fail("nodes", "expected 2 .. 65535, got " + std::to_string(h.nodes));
     if (h.max_order_s > uint32_t(kMaxOrderS))
-        throw fail("max_order_s", "expected at most " + std::to_string(kMaxOrderS) + ", got " +
-                                      std::to_string(h.max_order_s));
+        FBSDF_THROW fail("max_order_s", "expected at most " + std::to_string(kMaxOrderS) +
+                         ", got " +
+                                            std::to_string(h.max_order_s));
     if (h.max_order_d > uint32_t(kMaxOrderD))
-        throw fail("max_order_d", "expected at most " + std::to_string(kMaxOrderD) + ", got " +
-                                      std::to_string(h.max_order_d));
+        FBSDF_THROW fail("max_order_d", "expected at most " + std::to_string(kMaxOrderD) +
+                         ", got " +
+                                            std::to_string(h.max_order_d));
     if (((h.flags & kFlagAnisotropic) != 0) != (h.max_order_s > 0))
-        throw fail("flags", "the anisotropic flag disagrees with max_order_s = " +
-                                std::to_string(h.max_order_s));
+        FBSDF_THROW fail("flags", "the anisotropic flag disagrees with max_order_s = " +
+                                      std::to_string(h.max_order_s));
     if (h.coefficients > UINT32_MAX)
-        throw fail("coefficients", "expected at most 2^32 - 1, got " +
-                                       std::to_string(h.coefficients));
+        FBSDF_THROW fail("coefficients", "expected at most 2^32 - 1, got " +
+                                             std::to_string(h.coefficients));
     if (!(std::isfinite(h.eta) && h.eta > 0.0f))
-        throw fail("eta", "expected a finite positive value");
+        FBSDF_THROW fail("eta", "expected a finite positive value");
     if (!(std::isfinite(h.alpha[0]) && std::isfinite(h.alpha[1])))
-        throw fail("alpha", "expected finite values");
+        FBSDF_THROW fail("alpha", "expected finite values");
     if (h.sections < 5 || h.sections > 64)
-        throw fail("sections", "expected 5 .. 64 directory entries, got " +
-                                   std::to_string(h.sections));
+        FBSDF_THROW fail("sections", "expected 5 .. 64 directory entries, got " +
+                                         std::to_string(h.sections));
     if (get_u32(b + 60) != 0)
-        throw fail("reserved", "header bytes 60 .. 63 must be zero, got " +
-                                   std::to_string(get_u32(b + 60)));
+        FBSDF_THROW fail("reserved", "header bytes 60 .. 63 must be zero, got " +
+                                         std::to_string(get_u32(b + 60)));
     const uint64_t dir_end = kFbsdfHeaderBytes + uint64_t(h.sections) * kFbsdfEntryBytes;
     if (dir_end > size)
-        throw fail("directory", "file ends at byte " + std::to_string(size) +
-                                    ", the section directory needs " + std::to_string(dir_end));
+        FBSDF_THROW fail("directory", "file ends at byte " + std::to_string(size) +
+                                          ", the section directory needs " +
+                         std::to_string(dir_end));
     dir.resize(size_t(dir_end - kFbsdfHeaderBytes));  // <= 64 entries
     src.read(kFbsdfHeaderBytes, dir.data(), dir.size(), "directory");
     uint32_t crc = crc32(b, 56);
     crc = crc32(dir.data(), dir.size(), crc);
     if (crc != get_u32(b + 56))
-        throw fail("header checksum", "CRC-32 of the header and directory does not match "
-                                      "(file corrupt)");
+        FBSDF_THROW fail("header checksum", "CRC-32 of the header and directory does not match "
+                                            "(file corrupt)");
     return h;
 }
 
@@ -501,14 +506,14 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         const uint64_t off = get_u64(e + 8), len = get_u64(e + 16);
         const std::string where = "section " + tag_name(tag);
         if (off % kFbsdfAlign != 0)
-            throw fail(where, "offset " + std::to_string(off) + " is not a multiple of 64");
+            FBSDF_THROW fail(where, "offset " + std::to_string(off) + " is not a multiple of 64");
         if (off < dir_end || off > size || len > size - off)
-            throw fail(where, "bytes [" + std::to_string(off) + ", +" + std::to_string(len) +
-                                  ") lie outside the file's " + std::to_string(size) +
-                                  " bytes (after the directory)");
+            FBSDF_THROW fail(where, "bytes [" + std::to_string(off) + ", +" + std::to_string(len) +
+                                        ") lie outside the file's " + std::to_string(size) +
+                                        " bytes (after the directory)");
         for (const auto &s : spans)
             if (off < s.first + s.second && s.first < off + len)
-                throw fail(where, "overlaps another section");
+                FBSDF_THROW fail(where, "overlaps another section");
         spans.push_back({off, len});
         Span *dst = tag == kTagNode   ? &node
                     : tag == kTagRows ? &rows
@@ -523,25 +528,25 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
             continue;
         }
         if (dst->present)
-            throw fail(where, "appears twice");
+            FBSDF_THROW fail(where, "appears twice");
         *dst = {off, len, crc, true};
     }
     const char *names[] = {"NODE", "ROWS", "PAIR", "COEF", "META"};
     const Span *req[] = {&node, &rows, &pair, &coef, &meta};
     for (int k = 0; k < 5; ++k)
         if (!req[k]->present)
-            throw fail("section " + std::string(names[k]), "missing");
+            FBSDF_THROW fail("section " + std::string(names[k]), "missing");
     if (samp.present != ((h.flags & kFlagSampling) != 0))
-        throw fail("section SAMP", samp.present ? "present but flag 8 is not set"
-                                                : "flag 8 is set but the section is missing");
+        FBSDF_THROW fail("section SAMP", samp.present ? "present but flag 8 is not set"
+                                                      : "flag 8 is set but the section is missing");
 
     // Every size follows from the header (and ROWS for PAIR) and is checked
     // before anything is allocated; all sections lie inside the file, so no
     // buffer exceeds the file's length.
     auto expect_size = [&](const Span &s, uint64_t bytes, const char *tag) {
         if (s.size != bytes)
-            throw fail(std::string("section ") + tag,
-                       std::to_string(s.size) + " bytes, expected " + std::to_string(bytes));
+            FBSDF_THROW fail(std::string("section ") + tag, std::to_string(s.size) +
+                             " bytes, expected " + std::to_string(bytes));
     };
     expect_size(node, 4 * n, "NODE");
     expect_size(rows, 8 * n, "ROWS");
@@ -555,12 +560,15 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
     const uint64_t grid = grid_bytes(n, h.max_order_s);
     if (grid > kGridBytesFloor &&
         (grid - kGridBytesFloor + kGridBytesPerFileByte - 1) / kGridBytesPerFileByte > size)
-        throw fail("nodes", std::to_string(n) + " nodes and max K " +
-                                std::to_string(h.max_order_s) + " need " + std::to_string(grid) +
-                                " bytes of per-pair tables for a file of " +
-                                std::to_string(size) + " bytes; this reader accepts at most " +
-                                std::to_string(kGridBytesPerFileByte) + " x the file size + " +
-                                std::to_string(kGridBytesFloor >> 20) + " MiB");
+        FBSDF_THROW fail("nodes", std::to_string(n) + " nodes and max K " +
+                                      std::to_string(h.max_order_s) + " need " +
+                                      std::to_string(grid) +
+                                      " bytes of per-pair tables for a file of " +
+                                      std::to_string(size) +
+                                      " bytes; this reader accepts at most " +
+                                      std::to_string(kGridBytesPerFileByte) +
+                                      " x the file size + " +
+                                      std::to_string(kGridBytesFloor >> 20) + " MiB");
 
     TableData d;
     d.channels = int(C);
@@ -585,12 +593,13 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         const uint16_t begin = get_u16(r + 4), end = get_u16(r + 6);
         const std::string where = "ROWS[" + std::to_string(i) + "]";
         if (begin > end || end > n || (begin == end && begin != 0))
-            throw fail(where, "column range [" + std::to_string(begin) + ", " +
-                                  std::to_string(end) + ") is invalid for " + std::to_string(n) +
-                                  " nodes");
+            FBSDF_THROW fail(where, "column range [" + std::to_string(begin) + ", " +
+                                        std::to_string(end) + ") is invalid for " +
+                             std::to_string(n) +
+                                        " nodes");
         if (first != entries)
-            throw fail(where, "first entry " + std::to_string(first) + ", expected " +
-                                  std::to_string(entries) + " (rows are stored in order)");
+            FBSDF_THROW fail(where, "first entry " + std::to_string(first) + ", expected " +
+                                        std::to_string(entries) + " (rows are stored in order)");
         entries += end - begin;
     }
     expect_size(pair, 8 * entries, "PAIR");
@@ -609,27 +618,28 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
                 const std::string where =
                     "PAIR (" + std::to_string(i) + ", " + std::to_string(o) + ")";
                 if ((ms == 0) != (md == 0))
-                    throw fail(where, "ms and md must both be zero or both positive");
+                    FBSDF_THROW fail(where, "ms and md must both be zero or both positive");
                 if (ms % 2 == 0 && ms != 0)
-                    throw fail(where, "ms = " + std::to_string(ms) + " is even");
+                    FBSDF_THROW fail(where, "ms = " + std::to_string(ms) + " is even");
                 if (ms > 2 * h.max_order_s + 1 || md > h.max_order_d)
-                    throw fail(where, "orders " + std::to_string(ms) + " x " + std::to_string(md) +
-                                          " exceed the header's maxima " +
-                                          std::to_string(2 * h.max_order_s + 1) + " x " +
-                                          std::to_string(h.max_order_d));
+                    FBSDF_THROW fail(where, "orders " + std::to_string(ms) + " x " +
+                                     std::to_string(md) +
+                                                " exceed the header's maxima " +
+                                                std::to_string(2 * h.max_order_s + 1) + " x " +
+                                                std::to_string(h.max_order_d));
                 if (md == 0) {
                     if (off != 0)
-                        throw fail(where, "empty pair with a non-zero offset");
+                        FBSDF_THROW fail(where, "empty pair with a non-zero offset");
                     continue;
                 }
                 if (off != running)
-                    throw fail(where, "offset " + std::to_string(off) + ", expected " +
-                                          std::to_string(running) +
-                                          " (blocks are stored in order)");
+                    FBSDF_THROW fail(where, "offset " + std::to_string(off) + ", expected " +
+                                                std::to_string(running) +
+                                                " (blocks are stored in order)");
                 running += C * ms * md;
                 if (running > h.coefficients)
-                    throw fail(where, "coefficients run past the header's count " +
-                                          std::to_string(h.coefficients));
+                    FBSDF_THROW fail(where, "coefficients run past the header's count " +
+                                                std::to_string(h.coefficients));
                 d.pairs[size_t(i * n + o)] = {off, uint16_t(ms), uint16_t(md)};
                 seen_ms = std::max(seen_ms, ms);
                 seen_md = std::max(seen_md, md);
@@ -637,12 +647,13 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         }
     }
     if (running != h.coefficients)
-        throw fail("coefficients", "header says " + std::to_string(h.coefficients) +
-                                       ", the pairs use " + std::to_string(running));
+        FBSDF_THROW fail("coefficients", "header says " + std::to_string(h.coefficients) +
+                                             ", the pairs use " + std::to_string(running));
     if (seen_ms / 2 != h.max_order_s || seen_md != h.max_order_d)
-        throw fail("max orders", "header says " + std::to_string(h.max_order_s) + " x " +
-                                     std::to_string(h.max_order_d) + ", the pairs reach " +
-                                     std::to_string(seen_ms / 2) + " x " + std::to_string(seen_md));
+        FBSDF_THROW fail("max orders", "header says " + std::to_string(h.max_order_s) + " x " +
+                                           std::to_string(h.max_order_d) + ", the pairs reach " +
+                                           std::to_string(seen_ms / 2) + " x " +
+                         std::to_string(seen_md));
 
     if (f16 && options.keep_f16) {
         // Kept as binary16 (LoadOptions): the table holds the file's bytes.
@@ -655,7 +666,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
                        });
         for (size_t k = 0; k < d.coeffs_f16.size(); ++k)
             if (!is_finite_half(d.coeffs_f16[k]))
-                throw fail("COEF[" + std::to_string(k) + "]", "not a finite number");
+                FBSDF_THROW fail("COEF[" + std::to_string(k) + "]", "not a finite number");
     } else if (f16) {
         d.coeffs.resize(size_t(h.coefficients));
         float *out = d.coeffs.data();
@@ -672,16 +683,16 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
     }
     for (size_t k = 0; k < d.coeffs.size(); ++k)
         if (!std::isfinite(d.coeffs[k]))
-            throw fail("COEF[" + std::to_string(k) + "]", "not a finite number");
+            FBSDF_THROW fail("COEF[" + std::to_string(k) + "]", "not a finite number");
 
     d.metadata.resize(size_t(meta.size));
     read_section(src, meta, &d.metadata[0], "META", name);
     size_t at = 0;
     if (!json::valid_utf8(d.metadata, at))
-        throw fail("section META", "invalid UTF-8 at byte " + std::to_string(at));
+        FBSDF_THROW fail("section META", "invalid UTF-8 at byte " + std::to_string(at));
     if (!json::valid_object(d.metadata, at))
-        throw fail("section META", "not a JSON object (parse stops at byte " +
-                                       std::to_string(at) + ")");
+        FBSDF_THROW fail("section META", "not a JSON object (parse stops at byte " +
+                                             std::to_string(at) + ")");
 
     if (!samp.present)
         src.release();  // (SAMP is read after the table is built)
@@ -727,10 +738,10 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
                            }
                        });
         if (bad_padding)
-            throw fail("section SAMP", "padding after the marginals must be zero");
+            FBSDF_THROW fail("section SAMP", "padding after the marginals must be zero");
         if (bad != UINT64_MAX)
-            throw fail("section SAMP", "entry " + std::to_string(bad) +
-                                           " disagrees with the coefficients");
+            FBSDF_THROW fail("section SAMP", "entry " + std::to_string(bad) +
+                                                 " disagrees with the coefficients");
     }
     return t;
 }

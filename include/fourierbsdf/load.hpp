@@ -6,6 +6,7 @@
 #include <fstream>
 #include <string>
 
+#include "error.hpp"
 #include "file_magic.hpp"
 #include "table.hpp"
 
@@ -19,19 +20,19 @@ inline Table Table::load(const std::string &path, const LoadOptions &options) {
         // would be held through the load.
         std::ifstream in(path, std::ios::binary);
         if (!in)
-            throw Error(path + ": cannot open file");
+            FBSDF_THROW Error(path + ": cannot open file");
         in.read(magic, 8);
         got = in.gcount();
     }
     // (A directory opens on Linux but reads nothing.)
     if (got == 0)
-        throw Error(path + ": header: no bytes to read (an empty file, or a directory)");
+        FBSDF_THROW Error(path + ": header: no bytes to read (an empty file, or a directory)");
     if (got >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
         return read_scatfun(path);
     if (got == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
         return read_fbsdf(path, options);
-    throw Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN "
-                       "or .fbsdf)");
+    FBSDF_THROW Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN "
+                             "or .fbsdf)");
 }
 
 }  // namespace fbsdf

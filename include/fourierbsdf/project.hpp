@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "error.hpp"
 #include "fft.hpp"
 #include "table.hpp"
 #include "truncate.hpp"
@@ -168,16 +169,18 @@ inline void eval_channels(const Model &model, double mu_i, double si, double ci_
 template <class Model>
 TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *report = nullptr) {
     if (opt.channels != 1 && opt.channels != 3)
-        throw Error("project: channels: expected 1 or 3, got " + std::to_string(opt.channels));
+        FBSDF_THROW Error("project: channels: expected 1 or 3, got " +
+                          std::to_string(opt.channels));
     if (!(opt.tolerance > 0.0 && opt.tolerance < 1.0))
-        throw Error("project: tolerance: expected a value in (0, 1)");
+        FBSDF_THROW Error("project: tolerance: expected a value in (0, 1)");
     if (opt.nodes != 0 && (opt.nodes < 4 || opt.nodes % 2 != 0 || opt.nodes > 1024))
-        throw Error("project: nodes: expected an even count in 4 .. 1024 (or 0: automatic), got " +
-                    std::to_string(opt.nodes));
+        FBSDF_THROW Error(
+            "project: nodes: expected an even count in 4 .. 1024 (or 0: automatic), got " +
+            std::to_string(opt.nodes));
     if (opt.max_order_d < 0 || opt.max_order_d > kMaxOrderD || opt.max_order_s < 0 ||
         opt.max_order_s > kMaxOrderS)
-        throw Error("project: max orders: expected 0 .. " + std::to_string(kMaxOrderS) +
-                    " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
+        FBSDF_THROW Error("project: max orders: expected 0 .. " + std::to_string(kMaxOrderS) +
+                          " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
     const int C = opt.channels;
     const bool iso = model.isotropic();
     const int per_h =
@@ -355,7 +358,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                     if (keep.md > 0) {
                         if (data.coeffs.size() >
                             UINT32_MAX - uint64_t(C) * uint64_t(2 * keep.K + 1) * uint64_t(keep.md))
-                            throw Error("project: the table exceeds 2^32 coefficients");
+                            FBSDF_THROW Error("project: the table exceeds 2^32 coefficients");
                         p.offset = uint32_t(data.coeffs.size());
                         p.ms = uint16_t(2 * keep.K + 1);
                         p.md = uint16_t(keep.md);

@@ -1022,7 +1022,7 @@ inline void store_envelopes(const Tab &table, RingingData &r, const Keep &keep) 
     // 32-bit group offsets: 7 bytes per pair at least, so only a table of
     // over 600 million stored pairs (7 GB of pair entries) could overflow.
     if (total >= 0xffffffffu)
-        throw Error("fbsdf: sampling envelopes exceed 4 GiB");
+        FBSDF_THROW Error("fbsdf: sampling envelopes exceed 4 GiB");
     r.env_at.assign(npairs, RingingData::kNoEnvelope);
     r.env_base.assign((npairs + G - 1) / G, 0);
     r.env.assign(total, 0);

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "binary_io.hpp"
+#include "error.hpp"
 #include "file_magic.hpp"
 #include "table.hpp"
 
@@ -55,11 +56,11 @@ inline void check_pair_ranges(const std::vector<TableData::Pair> &pairs, uint32_
         if (prev != none && q.offset == pairs[prev].offset) {
             const TableData::Pair &r = pairs[prev];
             if (q.ms != r.ms || q.md != r.md)
-                throw overlap(p, prev);
+                FBSDF_THROW overlap(p, prev);
             return;  // the same range again
         }
         if (prev != none && q.offset < max_end)
-            throw overlap(p, widest);
+            FBSDF_THROW overlap(p, widest);
         each(q);
         prev = p;
         if (end_of(q) > max_end) {
@@ -104,15 +105,15 @@ inline Table read_scatfun(const std::string &path) {
         return Error(path + ": " + field + ": " + msg);
     };
     if (in.size() < 64)
-        throw fail("header", "file has " + std::to_string(in.size()) +
-                                 " bytes, the SCATFUN header alone needs 64");
+        FBSDF_THROW fail("header", "file has " + std::to_string(in.size()) +
+                                       " bytes, the SCATFUN header alone needs 64");
     unsigned char magic[8];
     in.read_bytes(magic, 8, "header");
     if (std::memcmp(magic, detail::kScatfunMagic, 7) != 0)
-        throw fail("header", "not a SCATFUN file (magic bytes differ)");
+        FBSDF_THROW fail("header", "not a SCATFUN file (magic bytes differ)");
     const int version = magic[7];
     if (version != 1 && version != 2)
-        throw fail("version", "expected 1 or 2, got " + std::to_string(version));
+        FBSDF_THROW fail("version", "expected 1 or 2, got " + std::to_string(version));
 
     uint32_t h[10];
     in.read_words(h, version == 1 ? 9 : 10, "header");
@@ -127,43 +128,46 @@ inline Table read_scatfun(const std::string &path) {
     const uint32_t n_params = h[k++], n_param_values = h[k++];
 
     if (flags & detail::kScatfunFlagExtrapolated)
-        throw fail("flags", "harmonic extrapolation (flag 2) is not supported");
+        FBSDF_THROW fail("flags", "harmonic extrapolation (flag 2) is not supported");
     if (!(flags & detail::kScatfunFlagBSDF))
-        throw fail("flags", "expected flag 1 (file contains a BSDF), got " + std::to_string(flags));
+        FBSDF_THROW fail("flags", "expected flag 1 (file contains a BSDF), got " +
+                         std::to_string(flags));
     if (flags & ~(detail::kScatfunFlagBSDF | detail::kScatfunFlagExtrapolated))
-        throw fail("flags", "unknown flag bits in " + std::to_string(flags));
+        FBSDF_THROW fail("flags", "unknown flag bits in " + std::to_string(flags));
     if (n_nodes < 2 || n_nodes > 65536)
-        throw fail("nNodes", "expected 2 .. 65536, got " + std::to_string(n_nodes));
+        FBSDF_THROW fail("nNodes", "expected 2 .. 65536, got " + std::to_string(n_nodes));
     if (n_channels != 1 && n_channels != 3)
-        throw fail("nChannels", "expected 1 or 3, got " + std::to_string(n_channels));
+        FBSDF_THROW fail("nChannels", "expected 1 or 3, got " + std::to_string(n_channels));
     if (n_bases != 1)
-        throw fail("nBases", "textured BSDFs (nBases = " + std::to_string(n_bases) +
-                                 ") are not supported; expected 1");
+        FBSDF_THROW fail("nBases", "textured BSDFs (nBases = " + std::to_string(n_bases) +
+                                       ") are not supported; expected 1");
     if (version == 2 && (max_order_s % 2 != 1 || max_order_s > uint32_t(2 * kMaxOrderS + 1)))
-        throw fail("nMaxOrderS", "expected an odd count <= " + std::to_string(2 * kMaxOrderS + 1) +
-                                     ", got " + std::to_string(max_order_s));
+        FBSDF_THROW fail("nMaxOrderS", "expected an odd count <= " +
+                         std::to_string(2 * kMaxOrderS + 1) +
+                                           ", got " + std::to_string(max_order_s));
     if (max_order_d > uint32_t(kMaxOrderD))
-        throw fail(version == 1 ? "nMaxOrder" : "nMaxOrderD",
-                   "expected at most " + std::to_string(kMaxOrderD) + ", got " +
-                       std::to_string(max_order_d));
+        FBSDF_THROW fail(version == 1 ? "nMaxOrder" : "nMaxOrderD",
+                         "expected at most " + std::to_string(kMaxOrderD) + ", got " +
+                             std::to_string(max_order_d));
 
     // Expected size, with every product checked against uint64 overflow.
     const uint64_t n = n_nodes, nn = n * n;
     uint64_t cdf_words = 0, expected = 64, tmp = 0;
     const uint64_t marginal_orders = version == 1 ? 1 : max_order_s / 2 + 1;
     if (!mul_u64(nn, marginal_orders, tmp) || !mul_u64(tmp, n_bases, cdf_words))
-        throw fail("nNodes", "size of the CDF table overflows");
+        FBSDF_THROW fail("nNodes", "size of the CDF table overflows");
     const uint64_t offset_words = nn * (version == 1 ? 2 : 3);
     const uint64_t parts[] = {4 * n, 4ull * n_params, 4ull * n_param_values, 4 * cdf_words,
                               4 * offset_words, 4ull * n_coeffs, n_meta};
     for (uint64_t part : parts) {
         if (part > UINT64_MAX - expected)
-            throw fail("header", "section sizes overflow");
+            FBSDF_THROW fail("header", "section sizes overflow");
         expected += part;
     }
     if (expected != in.size())
-        throw fail("size", "header implies " + std::to_string(expected) + " bytes, file has " +
-                               std::to_string(in.size()) + " (truncated or corrupt)");
+        FBSDF_THROW fail("size", "header implies " + std::to_string(expected) +
+                         " bytes, file has " +
+                                     std::to_string(in.size()) + " (truncated or corrupt)");
 
     TableData d;
     d.channels = int(n_channels);
@@ -171,7 +175,7 @@ inline Table read_scatfun(const std::string &path) {
     d.alpha[0] = std::isfinite(fh[1]) ? fh[1] : 0.0f;
     d.alpha[1] = std::isfinite(fh[2]) ? fh[2] : 0.0f;
     if (!std::isfinite(d.eta) || !(d.eta > 0.0f))
-        throw fail("eta", "expected a finite positive value, got " + std::to_string(d.eta));
+        FBSDF_THROW fail("eta", "expected a finite positive value, got " + std::to_string(d.eta));
 
     d.nodes.resize(n_nodes);
     in.read_words(d.nodes.data(), n, "nodes");
@@ -179,8 +183,8 @@ inline Table read_scatfun(const std::string &path) {
     for (float x : d.nodes)
         zeros += x == 0.0f;
     if (zeros != 2)
-        throw fail("nodes", "expected the doubled mu = 0 node of SCATFUN files, found " +
-                                std::to_string(zeros) + " zeros");
+        FBSDF_THROW fail("nodes", "expected the doubled mu = 0 node of SCATFUN files, found " +
+                                      std::to_string(zeros) + " zeros");
     in.skip(4ull * n_params + 4ull * n_param_values, "parameters");
     in.skip(4 * cdf_words, "CDF table");
     // The offset table is read a chunk at a time straight into the pairs,
@@ -206,25 +210,27 @@ inline Table read_scatfun(const std::string &path) {
                     md = x[1];
                     ms = md ? 1 : 0;
                     if (md > max_order_d)
-                        throw fail(where(p), "length " + std::to_string(md) +
-                                                 " exceeds nMaxOrder " +
-                                                 std::to_string(max_order_d));
+                        FBSDF_THROW fail(where(p), "length " + std::to_string(md) +
+                                                       " exceeds nMaxOrder " +
+                                                       std::to_string(max_order_d));
                 } else {
                     ms = x[1];
                     md = x[2];
                     if (ms == 0 || md == 0)
                         ms = md = 0;
                     else if (ms % 2 != 1 || ms > max_order_s || md > max_order_d)
-                        throw fail(where(p), "orders " + std::to_string(ms) + " x " +
-                                                 std::to_string(md) + " exceed the header's " +
-                                                 std::to_string(max_order_s) + " x " +
-                                                 std::to_string(max_order_d) + " or ms is even");
+                        FBSDF_THROW fail(where(p), "orders " + std::to_string(ms) + " x " +
+                                                       std::to_string(md) +
+                                         " exceed the header's " +
+                                                       std::to_string(max_order_s) + " x " +
+                                                       std::to_string(max_order_d) +
+                                         " or ms is even");
                 }
                 const uint64_t end = uint64_t(offset) + uint64_t(n_channels) * ms * md;
                 if (ms && end > n_coeffs)
-                    throw fail(where(p), "coefficients [" + std::to_string(offset) + ", " +
-                                             std::to_string(end) + ") run past nCoeffs = " +
-                                             std::to_string(n_coeffs));
+                    FBSDF_THROW fail(where(p), "coefficients [" + std::to_string(offset) + ", " +
+                                                   std::to_string(end) + ") run past nCoeffs = " +
+                                                   std::to_string(n_coeffs));
                 TableData::Pair &q = d.pairs[size_t(p)];
                 q.offset = ms ? offset : 0;
                 q.ms = uint16_t(ms);
@@ -239,7 +245,8 @@ inline Table read_scatfun(const std::string &path) {
 
     for (uint64_t c = 0; c < n_coeffs; ++c)
         if (!std::isfinite(d.coeffs[size_t(c)]))
-            throw fail("coefficients", "entry " + std::to_string(c) + " is not a finite number");
+            FBSDF_THROW fail("coefficients", "entry " + std::to_string(c) +
+                             " is not a finite number");
     detail::check_pair_ranges(d.pairs, n_channels, [&](size_t p, size_t other) {
         const auto &a = d.pairs[p], &b = d.pairs[other];
         const uint64_t ea = a.offset + uint64_t(n_channels) * a.ms * a.md;
@@ -278,8 +285,8 @@ inline void save_scatfun(const Table &t, const std::string &path) {
             max_md = std::max<uint32_t>(max_md, p.md);
         }
     if (total > UINT32_MAX)
-        throw Error(path + ": table has too many coefficients for SCATFUN (" +
-                    std::to_string(total) + ")");
+        FBSDF_THROW Error(path + ": table has too many coefficients for SCATFUN (" +
+                          std::to_string(total) + ")");
     w.raw(detail::kScatfunMagic, 7);
     w.u8(v2 ? 2 : 1);
     w.u32(detail::kScatfunFlagBSDF);

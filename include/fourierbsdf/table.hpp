@@ -275,29 +275,29 @@ inline Table Table::from_data(TableData data, const std::string &name) {
     };
     const size_t n = data.nodes.size();
     if (n < 2 || n > 65536)
-        throw fail("nodes", "expected 2 .. 65536 nodes, got " + std::to_string(n));
+        FBSDF_THROW fail("nodes", "expected 2 .. 65536 nodes, got " + std::to_string(n));
     int zeros_doubled = 0;
     for (size_t k = 0; k < n; ++k) {
         float x = data.nodes[k];
         if (!std::isfinite(x) || x < -1.0f || x > 1.0f)
-            throw fail("nodes[" + std::to_string(k) + "]",
-                       "expected a finite value in [-1, 1], got " + std::to_string(x));
+            FBSDF_THROW fail("nodes[" + std::to_string(k) +
+                             "]", "expected a finite value in [-1, 1], got " + std::to_string(x));
         if (k > 0) {
             float p = data.nodes[k - 1];
             if (x < p || (x == p && (x != 0.0f || ++zeros_doubled > 1)))
-                throw fail("nodes[" + std::to_string(k) + "]",
-                           "expected ascending nodes (only 0 may appear twice)");
+                FBSDF_THROW fail("nodes[" + std::to_string(k) +
+                                 "]", "expected ascending nodes (only 0 may appear twice)");
         }
     }
     if (data.channels != 1 && data.channels != 3)
-        throw fail("channels", "expected 1 or 3, got " + std::to_string(data.channels));
+        FBSDF_THROW fail("channels", "expected 1 or 3, got " + std::to_string(data.channels));
     if (!(std::isfinite(data.eta) && data.eta > 0.0f))
-        throw fail("eta", "expected a finite positive value");
+        FBSDF_THROW fail("eta", "expected a finite positive value");
     if (data.pairs.size() != n * n)
-        throw fail("pairs", "expected " + std::to_string(n * n) + " entries (nodes^2), got " +
-                                std::to_string(data.pairs.size()));
+        FBSDF_THROW fail("pairs", "expected " + std::to_string(n * n) + " entries (nodes^2), got " +
+                                      std::to_string(data.pairs.size()));
     if (!data.coeffs.empty() && !data.coeffs_f16.empty())
-        throw fail("coeffs", "both the float and the binary16 arrays hold coefficients");
+        FBSDF_THROW fail("coeffs", "both the float and the binary16 arrays hold coefficients");
     const uint64_t ncoeffs = data.coeff_count();
     for (size_t k = 0; k < data.pairs.size(); ++k) {
         const auto &p = data.pairs[k];
@@ -305,33 +305,34 @@ inline Table Table::from_data(TableData data, const std::string &name) {
             return "pair (" + std::to_string(k / n) + ", " + std::to_string(k % n) + ")";
         };
         if ((p.ms == 0) != (p.md == 0))
-            throw fail(where(), "ms and md must both be zero or both positive");
+            FBSDF_THROW fail(where(), "ms and md must both be zero or both positive");
         if (p.ms == 0)
             continue;
         if (p.ms % 2 != 1 || p.ms > uint32_t(2 * kMaxOrderS + 1))
-            throw fail(where(), "ms = " + std::to_string(p.ms) + ": expected an odd count <= " +
-                                    std::to_string(2 * kMaxOrderS + 1));
+            FBSDF_THROW fail(where(), "ms = " + std::to_string(p.ms) +
+                             ": expected an odd count <= " +
+                                          std::to_string(2 * kMaxOrderS + 1));
         if (p.md > uint32_t(kMaxOrderD))
-            throw fail(where(), "md = " + std::to_string(p.md) + ": expected at most " +
-                                    std::to_string(kMaxOrderD));
+            FBSDF_THROW fail(where(), "md = " + std::to_string(p.md) + ": expected at most " +
+                                          std::to_string(kMaxOrderD));
         uint64_t end = uint64_t(p.offset) + uint64_t(data.channels) * p.ms * p.md;
         if (end > ncoeffs)
-            throw fail(where(), "coefficients [" + std::to_string(p.offset) + ", " +
-                                    std::to_string(end) + ") run past the " +
-                                    std::to_string(ncoeffs) + " stored");
+            FBSDF_THROW fail(where(), "coefficients [" + std::to_string(p.offset) + ", " +
+                                          std::to_string(end) + ") run past the " +
+                                          std::to_string(ncoeffs) + " stored");
     }
     for (size_t k = 0; k < data.coeffs.size(); ++k)
         if (!(std::fabs(data.coeffs[k]) <= kMaxCoefficient))
-            throw fail("coeffs[" + std::to_string(k) + "]",
-                       std::isfinite(data.coeffs[k])
-                           ? "magnitude " + std::to_string(data.coeffs[k]) + " exceeds " +
-                                 std::to_string(kMaxCoefficient)
-                           : std::string("not a finite number"));
+            FBSDF_THROW fail("coeffs[" + std::to_string(k) + "]",
+                             std::isfinite(data.coeffs[k])
+                                 ? "magnitude " + std::to_string(data.coeffs[k]) + " exceeds " +
+                                       std::to_string(kMaxCoefficient)
+                                 : std::string("not a finite number"));
     for (size_t k = 0; k < data.coeffs_f16.size(); ++k)
         if (!is_finite_half(data.coeffs_f16[k]))
-            throw fail("coeffs_f16[" + std::to_string(k) + "]", "not a finite number");
+            FBSDF_THROW fail("coeffs_f16[" + std::to_string(k) + "]", "not a finite number");
     if (!(std::isfinite(data.alpha[0]) && std::isfinite(data.alpha[1])))
-        throw fail("alpha", "not a finite number");
+        FBSDF_THROW fail("alpha", "not a finite number");
 
     Table t;
     t.d_ = std::move(data);
@@ -416,7 +417,7 @@ inline void Table::build_sampling_tables() {
         rows_[size_t(i)] = {uint32_t(slots), uint16_t(lo), uint16_t(hi)};
         slots += hi - lo + 1;
         if (slots > 0x7fffffffu)  // (queries index slots with an int)
-            throw Error("fbsdf: more than 2^31 pair slots");
+            FBSDF_THROW Error("fbsdf: more than 2^31 pair slots");
     }
     for (int i = 0; i < n_; ++i) {
         const RowSlots &r = rows_[size_t(i)];

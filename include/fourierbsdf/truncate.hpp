@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "error.hpp"
 #include "fft.hpp"
 #include "table.hpp"
 
@@ -214,10 +215,10 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
     const int n = t.node_count(), C = t.channels();
     const int Cout = opt.channels == 1 ? 1 : C;
     if (opt.channels != 0 && opt.channels != 1 && opt.channels != C)
-        throw Error(t.name() + ": channels: can keep 1 (Y) or all " + std::to_string(C) +
-                    ", not " + std::to_string(opt.channels));
+        FBSDF_THROW Error(t.name() + ": channels: can keep 1 (Y) or all " + std::to_string(C) +
+                          ", not " + std::to_string(opt.channels));
     if (!(opt.tolerance >= 0.0 && opt.tolerance < 1.0))
-        throw Error("tolerance: expected a value in [0, 1)");
+        FBSDF_THROW Error("tolerance: expected a value in [0, 1)");
     TableData d;
     d.nodes = t.data().nodes;
     d.channels = Cout;
@@ -266,7 +267,7 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
     ConversionError e;
     const int n = in.node_count(), C = out.channels(), Cin = in.channels();
     if (out.node_count() != n || C > Cin)
-        throw Error("conversion_error: tables do not correspond");
+        FBSDF_THROW Error("conversion_error: tables do not correspond");
     std::vector<float> scratch_in, scratch_out;
     for (int i = 0; i < n; ++i) {
         const std::vector<double> ref = row_references(peaks_in, n, Cin, i);

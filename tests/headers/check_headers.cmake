@@ -1,7 +1,8 @@
 # ctest script (tests/CMakeLists.txt, test headers_self_contained): every
 # public header compiles alone, as the only include of a translation unit,
-# warnings as errors. (An include cycle that works only in the umbrella's
-# order shows here: scatfun.hpp alone did not compile before 2026-12-24.)
+# with the flags of strict_header_warnings (warnings as errors). An include
+# cycle that works only in the umbrella's order shows here: scatfun.hpp alone
+# did not compile before 2026-12-24.
 #   CXX          the C++ compiler
 #   INCLUDE_DIR  include/ of the source tree
 #   WORK_DIR     where the one-line sources go

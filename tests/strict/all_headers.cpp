@@ -18,6 +18,7 @@
 #include <fourierbsdf/error.hpp>
 #include <fourierbsdf/fbsdf_file.hpp>
 #include <fourierbsdf/fft.hpp>
+#include <fourierbsdf/file_magic.hpp>
 #include <fourierbsdf/fourier.hpp>
 #include <fourierbsdf/fp_contract.hpp>
 #include <fourierbsdf/half.hpp>
