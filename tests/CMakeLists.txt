@@ -223,4 +223,7 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
             -P ${CMAKE_CURRENT_SOURCE_DIR}/headers/check_headers.cmake)
     list(APPEND _fbsdf_strict_tests headers_self_contained)
     set_tests_properties(${_fbsdf_strict_tests} PROPERTIES LABELS "unit" TIMEOUT 300)
+    # About 25 s of one core: started first (ctest -j runs the costliest
+    # first), so that it does not run alone at the end of a clean build's run.
+    set_tests_properties(headers_self_contained PROPERTIES COST 30)
 endif()
