@@ -446,12 +446,10 @@ FbsdfHeader read_header(Source &src, const std::string &name, std::vector<unsign
         FBSDF_THROW fail("nodes", "expected 2 .. 65535, got " + std::to_string(h.nodes));
     if (h.max_order_s > uint32_t(kMaxOrderS))
         FBSDF_THROW fail("max_order_s", "expected at most " + std::to_string(kMaxOrderS) +
-                         ", got " +
-                                            std::to_string(h.max_order_s));
+                                            ", got " + std::to_string(h.max_order_s));
     if (h.max_order_d > uint32_t(kMaxOrderD))
         FBSDF_THROW fail("max_order_d", "expected at most " + std::to_string(kMaxOrderD) +
-                         ", got " +
-                                            std::to_string(h.max_order_d));
+                                            ", got " + std::to_string(h.max_order_d));
     if (((h.flags & kFlagAnisotropic) != 0) != (h.max_order_s > 0))
         FBSDF_THROW fail("flags", "the anisotropic flag disagrees with max_order_s = " +
                                       std::to_string(h.max_order_s));
@@ -472,7 +470,7 @@ FbsdfHeader read_header(Source &src, const std::string &name, std::vector<unsign
     if (dir_end > size)
         FBSDF_THROW fail("directory", "file ends at byte " + std::to_string(size) +
                                           ", the section directory needs " +
-                         std::to_string(dir_end));
+                                          std::to_string(dir_end));
     dir.resize(size_t(dir_end - kFbsdfHeaderBytes));  // <= 64 entries
     src.read(kFbsdfHeaderBytes, dir.data(), dir.size(), "directory");
     uint32_t crc = crc32(b, 56);
@@ -595,8 +593,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         if (begin > end || end > n || (begin == end && begin != 0))
             FBSDF_THROW fail(where, "column range [" + std::to_string(begin) + ", " +
                                         std::to_string(end) + ") is invalid for " +
-                             std::to_string(n) +
-                                        " nodes");
+                                        std::to_string(n) + " nodes");
         if (first != entries)
             FBSDF_THROW fail(where, "first entry " + std::to_string(first) + ", expected " +
                                         std::to_string(entries) + " (rows are stored in order)");
@@ -623,7 +620,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
                     FBSDF_THROW fail(where, "ms = " + std::to_string(ms) + " is even");
                 if (ms > 2 * h.max_order_s + 1 || md > h.max_order_d)
                     FBSDF_THROW fail(where, "orders " + std::to_string(ms) + " x " +
-                                     std::to_string(md) +
+                                                std::to_string(md) +
                                                 " exceed the header's maxima " +
                                                 std::to_string(2 * h.max_order_s + 1) + " x " +
                                                 std::to_string(h.max_order_d));
@@ -653,7 +650,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         FBSDF_THROW fail("max orders", "header says " + std::to_string(h.max_order_s) + " x " +
                                            std::to_string(h.max_order_d) + ", the pairs reach " +
                                            std::to_string(seen_ms / 2) + " x " +
-                         std::to_string(seen_md));
+                                           std::to_string(seen_md));
 
     if (f16 && options.keep_f16) {
         // Kept as binary16 (LoadOptions): the table holds the file's bytes.

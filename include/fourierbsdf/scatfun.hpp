@@ -131,7 +131,7 @@ inline Table read_scatfun(const std::string &path) {
         FBSDF_THROW fail("flags", "harmonic extrapolation (flag 2) is not supported");
     if (!(flags & detail::kScatfunFlagBSDF))
         FBSDF_THROW fail("flags", "expected flag 1 (file contains a BSDF), got " +
-                         std::to_string(flags));
+                                      std::to_string(flags));
     if (flags & ~(detail::kScatfunFlagBSDF | detail::kScatfunFlagExtrapolated))
         FBSDF_THROW fail("flags", "unknown flag bits in " + std::to_string(flags));
     if (n_nodes < 2 || n_nodes > 65536)
@@ -143,8 +143,8 @@ inline Table read_scatfun(const std::string &path) {
                                        ") are not supported; expected 1");
     if (version == 2 && (max_order_s % 2 != 1 || max_order_s > uint32_t(2 * kMaxOrderS + 1)))
         FBSDF_THROW fail("nMaxOrderS", "expected an odd count <= " +
-                         std::to_string(2 * kMaxOrderS + 1) +
-                                           ", got " + std::to_string(max_order_s));
+                                           std::to_string(2 * kMaxOrderS + 1) + ", got " +
+                                           std::to_string(max_order_s));
     if (max_order_d > uint32_t(kMaxOrderD))
         FBSDF_THROW fail(version == 1 ? "nMaxOrder" : "nMaxOrderD",
                          "expected at most " + std::to_string(kMaxOrderD) + ", got " +
@@ -166,8 +166,8 @@ inline Table read_scatfun(const std::string &path) {
     }
     if (expected != in.size())
         FBSDF_THROW fail("size", "header implies " + std::to_string(expected) +
-                         " bytes, file has " +
-                                     std::to_string(in.size()) + " (truncated or corrupt)");
+                                     " bytes, file has " + std::to_string(in.size()) +
+                                     " (truncated or corrupt)");
 
     TableData d;
     d.channels = int(n_channels);
@@ -221,10 +221,10 @@ inline Table read_scatfun(const std::string &path) {
                     else if (ms % 2 != 1 || ms > max_order_s || md > max_order_d)
                         FBSDF_THROW fail(where(p), "orders " + std::to_string(ms) + " x " +
                                                        std::to_string(md) +
-                                         " exceed the header's " +
+                                                       " exceed the header's " +
                                                        std::to_string(max_order_s) + " x " +
                                                        std::to_string(max_order_d) +
-                                         " or ms is even");
+                                                       " or ms is even");
                 }
                 const uint64_t end = uint64_t(offset) + uint64_t(n_channels) * ms * md;
                 if (ms && end > n_coeffs)
@@ -245,8 +245,8 @@ inline Table read_scatfun(const std::string &path) {
 
     for (uint64_t c = 0; c < n_coeffs; ++c)
         if (!std::isfinite(d.coeffs[size_t(c)]))
-            FBSDF_THROW fail("coefficients", "entry " + std::to_string(c) +
-                             " is not a finite number");
+            FBSDF_THROW fail("coefficients",
+                             "entry " + std::to_string(c) + " is not a finite number");
     detail::check_pair_ranges(d.pairs, n_channels, [&](size_t p, size_t other) {
         const auto &a = d.pairs[p], &b = d.pairs[other];
         const uint64_t ea = a.offset + uint64_t(n_channels) * a.ms * a.md;

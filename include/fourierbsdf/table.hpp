@@ -280,13 +280,13 @@ inline Table Table::from_data(TableData data, const std::string &name) {
     for (size_t k = 0; k < n; ++k) {
         float x = data.nodes[k];
         if (!std::isfinite(x) || x < -1.0f || x > 1.0f)
-            FBSDF_THROW fail("nodes[" + std::to_string(k) +
-                             "]", "expected a finite value in [-1, 1], got " + std::to_string(x));
+            FBSDF_THROW fail("nodes[" + std::to_string(k) + "]",
+                             "expected a finite value in [-1, 1], got " + std::to_string(x));
         if (k > 0) {
             float p = data.nodes[k - 1];
             if (x < p || (x == p && (x != 0.0f || ++zeros_doubled > 1)))
-                FBSDF_THROW fail("nodes[" + std::to_string(k) +
-                                 "]", "expected ascending nodes (only 0 may appear twice)");
+                FBSDF_THROW fail("nodes[" + std::to_string(k) + "]",
+                                 "expected ascending nodes (only 0 may appear twice)");
         }
     }
     if (data.channels != 1 && data.channels != 3)
@@ -310,7 +310,7 @@ inline Table Table::from_data(TableData data, const std::string &name) {
             continue;
         if (p.ms % 2 != 1 || p.ms > uint32_t(2 * kMaxOrderS + 1))
             FBSDF_THROW fail(where(), "ms = " + std::to_string(p.ms) +
-                             ": expected an odd count <= " +
+                                          ": expected an odd count <= " +
                                           std::to_string(2 * kMaxOrderS + 1));
         if (p.md > uint32_t(kMaxOrderD))
             FBSDF_THROW fail(where(), "md = " + std::to_string(p.md) + ": expected at most " +
