@@ -25,6 +25,14 @@ namespace {
 
 std::string out_path(const std::string &name) { return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" + name; }
 
+// The whole text of a file ("" if it cannot be read).
+std::string read_text(const std::string &path) {
+    std::ifstream r(path);
+    std::stringstream ss;
+    ss << r.rdbuf();
+    return ss.str();
+}
+
 // Runs `fbsdf ARGS < input`, returns the exit status and stdout. `tag` keeps
 // the files of test cases that ctest runs in parallel apart.
 int run_tool(const std::string &tag, const std::string &args, const std::string &input,
@@ -34,11 +42,13 @@ int run_tool(const std::string &tag, const std::string &args, const std::string 
     std::string cmd = std::string("\"") + FBSDF_TOOL_PATH + "\" " + args + " < \"" + in + "\" > \"" +
                       res + "\" 2> \"" + res + ".err\"";
     int status = std::system(cmd.c_str());
-    std::ifstream r(res);
-    std::stringstream ss;
-    ss << r.rdbuf();
-    out = ss.str();
+    out = read_text(res);
     return status;
+}
+
+// The stderr of the last run_tool with this tag.
+std::string tool_stderr(const std::string &tag) {
+    return read_text(out_path("tool_" + tag + "_out.txt.err"));
 }
 
 std::vector<std::vector<double>> parse_lines(const std::string &text) {
@@ -177,12 +187,7 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     const std::string empty_path = out_path("tool_empty.bsdf");
     std::ofstream(empty_path).close();
     CHECK(run_tool("empty", "info \"" + empty_path + "\"", "", out) != 0);
-    {
-        std::ifstream e(out_path("tool_empty_out.txt.err"));
-        std::stringstream es;
-        es << e.rdbuf();
-        CHECK(es.str().find("no bytes to read") != std::string::npos);
-    }
+    CHECK(tool_stderr("empty").find("no bytes to read") != std::string::npos);
     CHECK(run_tool("info", "eval \"" + path + "\"", "1 2 3\n", out) != 0);
     CHECK(run_tool("info", "sample \"" + path + "\"", "1 2 3 x 5\n", out) != 0);
     // A number beyond double's range, a NUL inside the line.
@@ -192,10 +197,7 @@ TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[t
     CHECK(run_tool("info", "eval \"" + path + "\"", "0 0 1 0 0 1\n", out) == 0);
     CHECK(run_tool("info", "eval \"" + out_path("does_not_exist.bsdf") + "\"", "", out) != 0);
     CHECK(run_tool("info", "frobnicate", "", out) != 0);
-    std::ifstream err(out_path("tool_info_out.txt.err"));
-    std::stringstream ss;
-    ss << err.rdbuf();
-    CHECK(ss.str().find("unknown command") != std::string::npos);
+    CHECK(tool_stderr("info").find("unknown command") != std::string::npos);
 }
 
 // Option values beyond an int are usage errors (no undefined cast), and a
@@ -205,10 +207,7 @@ TEST_CASE("fbsdf make rejects integers out of range and reports a failed write",
     const std::string x = " -o \"" + out_path("tool_range.fbsdf") + "\"";
     CHECK(run_tool("range", "make lambert --nodes 8" + x, "", out) == 0);
     CHECK(run_tool("range", "make lambert --nodes 1e30" + x, "", out) != 0);
-    std::ifstream err(out_path("tool_range_out.txt.err"));
-    std::stringstream ss;
-    ss << err.rdbuf();
-    CHECK(ss.str().find("--nodes") != std::string::npos);
+    CHECK(tool_stderr("range").find("--nodes") != std::string::npos);
     CHECK(run_tool("range", "make lambert --max-orders 1e30,5" + x, "", out) != 0);
     CHECK(run_tool("range", "make lambert --max-orders 0,1e30" + x, "", out) != 0);
     if (std::ifstream("/dev/full").good())
