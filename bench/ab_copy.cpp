@@ -28,9 +28,13 @@ struct Dir {
 
 struct Loaded {
     fbsdf::Table table;
+    fbsdf::SamplingGrid grid;  // empty without --grid: the Fourier density
     fbsdf::BSDF<float> f;
     fbsdf::BSDF<double> d;
-    explicit Loaded(fbsdf::Table t) : table(std::move(t)), f(table), d(table) {}
+    Loaded(fbsdf::Table t, bool with_grid)
+        : table(std::move(t)),
+          grid(with_grid ? fbsdf::SamplingGrid(table) : fbsdf::SamplingGrid()),
+          f(table, grid), d(table, grid) {}
 };
 
 // Sum of every output (the timed loop: nothing is optimized away), or with
@@ -70,9 +74,9 @@ double run(const fbsdf::BSDF<T> &b, int call, const T *q, size_t n, uint64_t *ha
     return sum;
 }
 
-void *load(const char *path, char *err, size_t err_size) {
+void *load(const char *path, bool grid, char *err, size_t err_size) {
     try {
-        return new Loaded(fbsdf::Table::load(path));
+        return new Loaded(fbsdf::Table::load(path), grid);
     } catch (const std::exception &e) {
         std::strncpy(err, e.what(), err_size - 1);
         err[err_size - 1] = 0;

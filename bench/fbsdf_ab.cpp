@@ -35,6 +35,8 @@ namespace {
                  "  --streams LIST   incoherent,coherent,transmission,repeated (default\n"
                  "                   incoherent)\n"
                  "  --seed N         query seed (default 20140701)\n"
+                 "  --grid           both copies sample and give the pdf with a SamplingGrid\n"
+                 "                   built at load (the grid sampler; eval is unchanged)\n"
                  "  --expect-same    exit status 1 unless both copies agree bit for bit (an\n"
                  "                   a/a build: the check that the two copies are kept apart)\n"
                  "Exit status 1 when a table does not load in either copy.\n");
@@ -70,7 +72,7 @@ struct Options {
     std::vector<std::string> tables, calls{"eval", "pdf", "eval_pdf", "sample"}, types{"f32"};
     std::vector<bench::Stream> streams{bench::Stream::Incoherent};
     size_t rounds = 300, chunk = 4000, queries = 200000, seed = 20140701;
-    bool expect_same = false;
+    bool expect_same = false, grid = false;
 };
 
 // Returns the number of calls whose outputs differ between the copies.
@@ -139,6 +141,8 @@ int main(int argc, char **argv) {
             o.seed = args.count(i);
         else if (a == "--expect-same")
             o.expect_same = true;
+        else if (a == "--grid")
+            o.grid = true;
         else if (a == "--calls") {
             o.calls = bench::split_list(args.value(i));
             for (const auto &c : o.calls)
@@ -165,18 +169,18 @@ int main(int argc, char **argv) {
     }
     if (o.tables.empty() || o.calls.empty() || o.types.empty() || o.streams.empty())
         usage(2);
-    std::printf("# fbsdf_ab: %zu rounds of %zu queries per copy, a and b alternating first\n",
-                o.rounds, std::min(o.chunk, o.queries));
+    std::printf("# fbsdf_ab: %zu rounds of %zu queries per copy, a and b alternating first%s\n",
+                o.rounds, std::min(o.chunk, o.queries), o.grid ? ", grid sampler" : "");
     int status = 0, differ = 0;
     for (const std::string &path : o.tables) {
         char err[512] = {0};
-        void *ha = fbsdf_ab_copy_a()->load(path.c_str(), err, sizeof err);
+        void *ha = fbsdf_ab_copy_a()->load(path.c_str(), o.grid, err, sizeof err);
         if (!ha) {
             std::fprintf(stderr, "fbsdf_ab: copy a: %s\n", err);
             status = 1;
             continue;
         }
-        void *hb = fbsdf_ab_copy_b()->load(path.c_str(), err, sizeof err);
+        void *hb = fbsdf_ab_copy_b()->load(path.c_str(), o.grid, err, sizeof err);
         if (!hb) {
             std::fprintf(stderr, "fbsdf_ab: copy b: %s\n", err);
             fbsdf_ab_copy_a()->release(ha);

@@ -13,6 +13,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -496,6 +497,105 @@ TEST_CASE("grid sampler: anisotropic pdf is the documented bilinear mixture", "[
         REQUIRE(got == Approx(want).epsilon(1e-9));
     }
     CHECK(positive > 15000);
+}
+
+// sample() inverts the grid's cumulative masses: mu_o from the marginal's
+// bin and the linear map within it, phi_d from the row's bin of 16-bit
+// units and the linear map within that, the bins found here by
+// std::upper_bound. At normal incidence (wi = +-z: the end node's component
+// alone, weight 1, phi_i = 0) the numbers sample() inverts are known: u1
+// rescaled past the defensive lobe, and u2 times the row's units (doubled
+// over [0, pi] and its mirror). The targets sit on and next to the
+// cumulative values, where a search taken one off, or the marginal guide's
+// bucket one off, moves the direction.
+TEST_CASE("grid sampler: sample() inverts the grid's cumulative masses", "[grid]") {
+    const double unit = fbsdf::SamplingGrid::kPhiCdfUnit;
+    struct Case {
+        const char *name;
+        LobeTable lobes;
+        double wz;
+    };
+    const Case cases[] = {{"isotropic", iso_reflection_table(3), 1.0},
+                          {"transmissive, from above", transmissive_table(1), 1.0},
+                          {"transmissive, from below", transmissive_table(1), -1.0},
+                          {"anisotropic", aniso_reflection_table(1), 1.0}};
+    std::mt19937_64 rng(12);
+    for (const Case &cs : cases) {
+        const fbsdf::Table table = cs.lobes.table();
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<double> bsdf(table, grid);
+        const int n = table.node_count(), nb = grid.outgoing_bins();
+        REQUIRE(double(table.nodes()[cs.wz > 0 ? n - 1 : 0]) == cs.wz);
+        const int comp = grid.component(cs.wz > 0 ? n - 1 : 0, 0);
+        REQUIRE(grid.node_ok(comp));
+        const float *m = grid.marginal(comp);
+        const bool full = grid.full_circle();
+        const double eps = grid.defensive(), one_minus = 1.0 - 0x1p-52;
+        long checked = 0, azimuths = 0;
+        for (int jb = 0; jb < nb; ++jb) {
+            if (!(m[jb + 1] > m[jb]))
+                continue;
+            const double w = double(m[jb + 1]) - double(m[jb]);
+            // On the bin's lower edge, just above it, inside, just below the
+            // next; and on the guide's bucket edges k / 64 inside the bin.
+            std::vector<double> targets = {double(m[jb]), double(m[jb]) + 1e-12 * w,
+                                           double(m[jb]) + 0.37 * w, double(m[jb + 1]) - 1e-12 * w};
+            for (int k = int(double(m[jb]) * 64); k <= int(double(m[jb + 1]) * 64); ++k)
+                if (k / 64.0 >= double(m[jb]) && k / 64.0 < double(m[jb + 1]))
+                    targets.push_back(k / 64.0);
+            for (const double target : targets) {
+                const double u1 = std::min(eps + target * (1 - eps), one_minus);
+                // The u the grid's search gets.
+                const double u = std::min((u1 - eps) / (1 - eps), one_minus);
+                const int j = int(std::upper_bound(m, m + nb, u) - m) - 1;
+                const double m0 = double(m[j]), m1 = double(m[j + 1]);
+                const double fr = std::min(1.0, std::max(0.0, (u - m0) / (m1 - m0)));
+                const double want_mu =
+                    std::min(1.0, std::max(-1.0, grid.bin_lower(j) + fr / grid.inv_bin_width(j)));
+                const int lb = grid.phi_bits(comp, j);
+                REQUIRE(lb > 0);
+                const int B = 1 << lb;
+                const uint16_t *c = grid.phi_cdf(comp, j);
+                // A random bin of the row with units: on its first unit, half
+                // a unit in, and a quarter unit before its end.
+                int b0 = int(uniform01<double>(rng) * B);
+                while ((b0 + 1 < B ? double(c[b0 + 1]) : unit) <= double(c[b0]))
+                    b0 = (b0 + 1) % B;
+                const double e0 = double(c[b0]), e1 = b0 + 1 < B ? double(c[b0 + 1]) : unit;
+                for (const double vt : {e0, e0 + 0.5, e1 - 0.25})
+                    for (const bool mirror : {false, true}) {
+                        if (full && mirror)
+                            continue;
+                        const double u2 = full ? vt / unit : mirror ? (vt / unit + 1) / 2
+                                                                    : vt / unit / 2;
+                        const double v =
+                            std::min((full ? u2 : mirror ? 2.0 * u2 - 1.0 : 2.0 * u2) * unit,
+                                     unit - 0x1p-20);
+                        const int b = int(std::upper_bound(c, c + B, v) - c) - 1;
+                        const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : unit;
+                        const double fr2 = std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0)));
+                        const double phi = (b + fr2) * ((full ? 2 * kPi : kPi) / B);
+                        const auto s = bsdf.sample(fbsdf_test::Vec3{0.0, 0.0, cs.wz}, u1, u2);
+                        INFO(cs.name << ": bin " << jb << " u " << u << " v " << v);
+                        REQUIRE(s.valid);
+                        CHECK(-s.wo.z == Approx(want_mu).margin(1e-12));
+                        ++checked;
+                        if (1 - want_mu * want_mu < 1e-6)
+                            continue;
+                        // phi_o of -wo, = phi_d (phi_i = 0).
+                        double got = std::atan2(-s.wo.y, -s.wo.x);
+                        if (got < 0)
+                            got += 2 * kPi;
+                        const double want = mirror ? 2 * kPi - phi : phi;
+                        CHECK(std::fabs(std::remainder(got - want, 2 * kPi)) < 1e-9);
+                        ++azimuths;
+                    }
+            }
+        }
+        INFO(cs.name);
+        CHECK(checked > 100);
+        CHECK(azimuths > 100);
+    }
 }
 
 }  // namespace test_grid_sampling

@@ -1546,6 +1546,25 @@ private:
         // mirrored halves).
         return pm * pb * g_->inv_bin_width(jb) * (double(B) * (1.0 / kTwoPi));
     }
+    // last_not_above (spline.hpp) on the grid's cumulative masses, the same
+    // index: the binary search stops at a window of 32 and counts the
+    // window's entries not above x, a loop without a dependent load per step
+    // that the compiler vectorizes. a[0 .. n-1] non-decreasing, a[0] <= x;
+    // X double for the marginal's floats, int for a row's 16-bit units (a
+    // unit count c is not above v exactly where it is not above int(v)).
+    template <typename A, typename X>
+    static int grid_search(const A *a, int n, X x) noexcept {
+        int base = 0, len = n;
+        while (len > 32) {
+            const int half = len >> 1;
+            base = X(a[base + half]) <= x ? base + half : base;
+            len -= half;
+        }
+        int count = 0;
+        for (int j = 1; j < len; ++j)
+            count += X(a[base + j]) <= x;
+        return base + count;
+    }
     int grid_bin(T mu_o) const noexcept {
         const int j = t_->segment(mu_o);
         if (j < 0)
@@ -1582,11 +1601,13 @@ private:
         const double e = r * (4096.0 / kPi), d = e - std::floor(e + 0.5);
         return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
     }
-    T grid_pdf(const detail::Frame<T> &f) const noexcept {
+    // `known`: grid_mix of f's mu_i, ci, si, already computed (sample()).
+    T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr) const noexcept {
         const int jb = grid_bin(f.mu_o);
-        GridMix mx;
-        if (jb < 0 || !grid_mix(f.mu_i, f.ci, f.si, mx))
+        GridMix own;
+        if (jb < 0 || (!known && !grid_mix(f.mu_i, f.ci, f.si, own)))
             return T(0);
+        const GridMix &mx = known ? *known : own;
         // phi_d folded onto [0, pi] (an isotropic density is even in phi_d),
         // or in [0, 2 pi).
         double phi = grid_azimuth(std::fabs(double(f.sd)), double(f.cd));
@@ -1821,7 +1842,11 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     const float *m = g_->marginal(i);
     // m[0] = 0 <= u < m[nb] = 1: the bin with m[jb] <= u < m[jb + 1] (never
     // one without mass).
-    const int jb = last_not_above(m, nb, u);
+    const uint32_t *guide = g_->marginal_guide(i);
+    const int gk = int(u * SamplingGrid::kMarginalGuide);  // exact: G is a power of two
+    const int g0 = int(guide[gk]);
+    const int g1 = gk + 1 < SamplingGrid::kMarginalGuide ? int(guide[gk + 1]) : nb - 1;
+    const int jb = g0 + grid_search(m + g0, g1 - g0 + 1, u);
     const uint32_t row = g_->row(i, jb);
     const int lb = SamplingGrid::row_bits(row);
     const double inv_w = g_->inv_bin_width(jb);
@@ -1841,7 +1866,7 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     const double v = std::min(
         (full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2)) * unit,
         unit - 0x1p-20);
-    const int b = last_not_above(c, B, v);
+    const int b = grid_search(c, B, int(v));  // v >= 0
     const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : unit;
     const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
     const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);
@@ -1856,10 +1881,18 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     r.wo.x = decltype(r.wo.x)(-sin_o * co);
     r.wo.y = decltype(r.wo.y)(-sin_o * so_);
     r.wo.z = decltype(r.wo.z)(-mu_o);
+    // What eval_pdf(wi, r.wo) gives. Where directions() gives wi's unit
+    // vector bit for bit as direction() did (unless a -mfma build contracted
+    // the two differently), the frame's mu_i, ci, si are those above and
+    // the mixture is mx.
     double zv, cv, sv, zw, cw, sw;
     if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
         return BSDFSample<T, V>();
-    if (!take_value(eval_pdf_frame(direction_frame(zv, cv, sv, zw, cw, sw)), r))
+    const detail::Frame<T> fo = direction_frame(zv, cv, sv, zw, cw, sw);
+    EvalPdf<T> ep;
+    ep.value = eval_frame(fo);
+    ep.pdf = fo.valid ? grid_pdf(fo, zv == z && cv == cz && sv == sz ? &mx : nullptr) : T(0);
+    if (!take_value(ep, r))
         return BSDFSample<T, V>();
     r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
     return r;

@@ -98,6 +98,15 @@ public:
     const float *marginal(int c) const noexcept {
         return marg_.data() + size_t(c) * size_t(outgoing_bins() + 1);
     }
+    // Where to start looking for u in marginal(c): entry k of the
+    // kMarginalGuide entries is the last mu_o bin jb with marginal(c)[jb] <=
+    // k / kMarginalGuide, so the bin of u lies between entries floor(u G) and
+    // floor(u G) + 1 (nb - 1 after the last): a bucket of about 1 / G of the
+    // mass, a few bins where the density is high.
+    static constexpr int kMarginalGuide = 64;
+    const uint32_t *marginal_guide(int c) const noexcept {
+        return guide_.data() + size_t(c) * size_t(kMarginalGuide);
+    }
     // Component c's phi_d bins of mu_o bin jb: log2 B (0 where the bin has
     // no mass) and the cumulative masses before each bin in units of
     // 1 / kPhiCdfUnit, P[0 .. B-1] from P[0] = 0 (P[B] = kPhiCdfUnit is not
@@ -115,7 +124,7 @@ public:
     double bin_lower(int jb) const noexcept { return lo_[size_t(jb)]; }
 
     size_t memory_bytes() const noexcept {
-        return ok_.size() + marg_.size() * sizeof(float) + rows_.size() * 4 +
+        return ok_.size() + marg_.size() * sizeof(float) + guide_.size() * 4 + rows_.size() * 4 +
                cdf_.size() * sizeof(uint16_t) + inv_dmu_.size() * 8 + lo_.size() * 8;
     }
 
@@ -130,6 +139,7 @@ private:
     double eps_ = 1e-3;
     std::vector<uint8_t> ok_;       // per component
     std::vector<float> marg_;       // per component: outgoing_bins() + 1
+    std::vector<uint32_t> guide_;   // per component: kMarginalGuide
     std::vector<uint32_t> rows_;    // per (component, mu_o bin): offset into cdf_ << 4 | log2 B
                                     // (log2 B = 0: no mass)
     std::vector<uint16_t> cdf_;
@@ -166,6 +176,7 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
     const size_t comps = size_t(n) * size_t(P);
     ok_.assign(comps, 0);
     marg_.assign(comps * size_t(nb + 1), 0.0f);
+    guide_.assign(comps * size_t(kMarginalGuide), 0);
     rows_.assign(comps * size_t(nb), 0);
     inv_dmu_.assign(size_t(nb), 0.0);
     lo_.assign(size_t(nb), 0.0);
@@ -323,6 +334,9 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
             for (int jb = 0; jb < nb; ++jb)
                 m[jb] = float(cum[size_t(jb)] / total);
             m[nb] = 1.0f;
+            uint32_t *g = guide_.data() + size_t(comp) * size_t(kMarginalGuide);
+            for (int k = 0; k < kMarginalGuide; ++k)
+                g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
         }
 }
 
