@@ -342,10 +342,16 @@ private:
         return f;
     }
 
-    Spectrum<T> eval_frame(const detail::Frame<T> &f) const noexcept {
+    // segs: where not null, mu_i's and mu_o's spline segments as collect
+    // found them (-1 where it found none), for the grid's density.
+    Spectrum<T> eval_frame(const detail::Frame<T> &f, int *segs = nullptr) const noexcept {
         detail::PairRef<T> pr[16];
-        int K, md, si, so;
+        int K, md, si = -1, so = -1;
         const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        if (segs) {
+            segs[0] = si;
+            segs[1] = so;
+        }
         T raw[3] = {T(0), T(0), T(0)};
         if (np)
             series(pr, np, K, md, f, raw);
@@ -371,8 +377,9 @@ private:
                               const detail::Incident<T> *known = nullptr) const noexcept {
         if (g_) {
             EvalPdf<T> r;
-            r.value = eval_frame(f);
-            r.pdf = f.valid ? grid_pdf(f) : T(0);
+            int segs[2];
+            r.value = eval_frame(f, segs);
+            r.pdf = f.valid ? grid_pdf(f, nullptr, segs) : T(0);
             return r;
         }
         detail::PairRef<T> pr[16];
@@ -1471,9 +1478,11 @@ private:
         int comp[4] = {0, 0, 0, 0};
         double w[4] = {0, 0, 0, 0};
     };
-    bool grid_mix(T mu_i, T ci, T si, GridMix &mx) const noexcept {
+    // k: mu_i's segment where the caller has it (-1: look it up).
+    bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
         mx.n = 0;
-        const int k = t_->segment(mu_i);
+        if (k < 0)
+            k = t_->segment(mu_i);
         if (k < 0)
             return false;
         const double x = (double(mu_i) - double(t_->nodes()[k])) *
@@ -1565,8 +1574,10 @@ private:
             count += X(a[base + j]) <= x;
         return base + count;
     }
-    int grid_bin(T mu_o) const noexcept {
-        const int j = t_->segment(mu_o);
+    // j: mu_o's segment where the caller has it (-1: look it up).
+    int grid_bin(T mu_o, int j = -1) const noexcept {
+        if (j < 0)
+            j = t_->segment(mu_o);
         if (j < 0)
             return -1;
         const int S = g_->mu_bins();
@@ -1601,11 +1612,13 @@ private:
         const double e = r * (4096.0 / kPi), d = e - std::floor(e + 0.5);
         return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
     }
-    // `known`: grid_mix of f's mu_i, ci, si, already computed (sample()).
-    T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr) const noexcept {
-        const int jb = grid_bin(f.mu_o);
+    // `known`: grid_mix of f's mu_i, ci, si, already computed (sample());
+    // `segs`: f's mu_i and mu_o segments from eval_frame (-1: look them up).
+    T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr,
+               const int *segs = nullptr) const noexcept {
+        const int jb = grid_bin(f.mu_o, segs ? segs[1] : -1);
         GridMix own;
-        if (jb < 0 || (!known && !grid_mix(f.mu_i, f.ci, f.si, own)))
+        if (jb < 0 || (!known && !grid_mix(f.mu_i, f.ci, f.si, own, segs ? segs[0] : -1)))
             return T(0);
         const GridMix &mx = known ? *known : own;
         // phi_d folded onto [0, pi] (an isotropic density is even in phi_d),
@@ -1890,8 +1903,10 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
         return BSDFSample<T, V>();
     const detail::Frame<T> fo = direction_frame(zv, cv, sv, zw, cw, sw);
     EvalPdf<T> ep;
-    ep.value = eval_frame(fo);
-    ep.pdf = fo.valid ? grid_pdf(fo, zv == z && cv == cz && sv == sz ? &mx : nullptr) : T(0);
+    int segs[2];
+    ep.value = eval_frame(fo, segs);
+    ep.pdf = fo.valid ? grid_pdf(fo, zv == z && cv == cz && sv == sz ? &mx : nullptr, segs)
+                      : T(0);
     if (!take_value(ep, r))
         return BSDFSample<T, V>();
     r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
