@@ -598,4 +598,127 @@ TEST_CASE("grid sampler: sample() inverts the grid's cumulative masses", "[grid]
     }
 }
 
+// A table whose pairs in the band |mu_o| < 0.5 keep only 3 orders: the
+// segments there get rows of fewer phi_d bins than their neighbours, and
+// the pairs at the band's edges serve segments of both sizes.
+fbsdf::Table banded_orders_table(const LobeTable &lobes) {
+    const fbsdf::TableData full = lobes.data();
+    fbsdf::TableData td = full;
+    td.coeffs.clear();
+    const int n = int(td.nodes.size());
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            const fbsdf::TableData::Pair &src = full.pairs[size_t(i * n + o)];
+            fbsdf::TableData::Pair &p = td.pairs[size_t(i * n + o)];
+            if (!src.md)
+                continue;
+            p.md = std::fabs(td.nodes[size_t(o)]) < 0.5f ? uint16_t(std::min(3, int(src.md)))
+                                                          : src.md;
+            p.offset = uint32_t(td.coeffs.size());
+            for (int ch = 0; ch < td.channels; ++ch)
+                for (int r = 0; r < src.ms; ++r)
+                    for (int d = 0; d < p.md; ++d)
+                        td.coeffs.push_back(
+                            full.coeffs[src.offset + size_t((ch * src.ms + r) * src.md + d)]);
+        }
+    return fbsdf::Table::from_data(td, "<banded orders>");
+}
+
+// Every phi_d bin's share of its row and every mu_o bin's share of the
+// marginal are the Simpson means of F+ (the luminance, at the incident node,
+// phi_i = 0 on an anisotropic grid) over 3 x 3 points of the bin, as
+// docs/sampling.md defines them, from eval_table here: on a table whose
+// pairs' orders differ from segment to segment, so that rows of different
+// bin counts take their values from the same pairs.
+TEST_CASE("grid sampler: bins hold the Simpson mean of F+ where the orders change",
+          "[grid]") {
+    const double unit = fbsdf::SamplingGrid::kPhiCdfUnit;
+    for (const bool aniso : {false, true}) {
+        const fbsdf::Table table =
+            banded_orders_table(aniso ? aniso_reflection_table(1) : iso_reflection_table(1));
+        const fbsdf::SamplingGrid grid(table);
+        const fbsdf::BSDF<double> bsdf(table);
+        REQUIRE(grid.full_circle() == aniso);
+        const double span = aniso ? 2 * kPi : kPi;
+        const int n = table.node_count(), nb = grid.outgoing_bins();
+        int sizes_lo = 1 << 30, sizes_hi = 0;
+        long rows = 0, worst_units = 0;
+        double worst_marginal = 0;
+        for (const int i : {1, n / 2 - 2, n / 2 + 3, n - 2}) {
+            const int comp = grid.component(i, 0);
+            if (!grid.node_ok(comp))
+                continue;
+            const double mu_i = table.nodes()[i];
+            std::vector<double> row_mass(size_t(nb), 0.0);
+            std::vector<std::vector<double>> bin_mass(static_cast<size_t>(nb));
+            for (int jb = 0; jb < nb; ++jb) {
+                const int lb = grid.phi_bits(comp, jb);
+                if (!lb || !(grid.inv_bin_width(jb) > 0))
+                    continue;
+                const int B = 1 << lb;
+                sizes_lo = std::min(sizes_lo, B);
+                sizes_hi = std::max(sizes_hi, B);
+                const double dmu = 1.0 / grid.inv_bin_width(jb), lo = grid.bin_lower(jb);
+                auto &m = bin_mass[size_t(jb)];
+                m.assign(size_t(B), 0.0);
+                static const double sw[3] = {1, 4, 1};
+                for (int b = 0; b < B; ++b) {
+                    for (int a = 0; a < 3; ++a)
+                        for (int c = 0; c < 3; ++c) {
+                            const auto v = bsdf.eval_table(mu_i, 0.0, lo + dmu * a / 2,
+                                                           (b + c / 2.0) * span / B);
+                            m[size_t(b)] += sw[a] * sw[c] * std::max(0.0, double(v[0]));
+                        }
+                    m[size_t(b)] *= dmu * (2 * kPi / B) / 36;
+                    row_mass[size_t(jb)] += m[size_t(b)];
+                }
+            }
+            double total = 0;
+            for (double r : row_mass)
+                total += r;
+            REQUIRE(total > 0);
+            const float *marg = grid.marginal(comp);
+            for (int jb = 0; jb < nb; ++jb) {
+                const double got = double(marg[jb + 1]) - double(marg[jb]);
+                worst_marginal =
+                    std::max(worst_marginal, std::fabs(got - row_mass[size_t(jb)] / total));
+                if (bin_mass[size_t(jb)].empty() || !(row_mass[size_t(jb)] > 0))
+                    continue;
+                // The units as docs/sampling.md rounds them: a bin of a
+                // quarter unit up to one gets exactly one, the others share
+                // the rest by their rounded cumulative masses. (One unit of
+                // slack: the last bits of the masses may round either way.)
+                const std::vector<double> &m = bin_mass[size_t(jb)];
+                const double per = unit / row_mass[size_t(jb)];
+                auto forced = [&](size_t b) { return m[b] * per >= 0.25 && m[b] * per < 1.0; };
+                double rest = 0;
+                long nf = 0;
+                for (size_t b = 0; b < m.size(); ++b) {
+                    nf += forced(b);
+                    rest += forced(b) ? 0.0 : m[b];
+                }
+                const double scale = (unit - double(nf)) / rest;
+                const uint16_t *u = grid.phi_cdf(comp, jb);
+                double acc = 0;
+                long before = 0;
+                for (size_t b = 0; b < m.size(); ++b) {
+                    const double want =
+                        std::min(unit, double(before) + std::floor(acc * scale + 0.5));
+                    worst_units =
+                        std::max(worst_units, std::lround(std::fabs(double(u[b]) - want)));
+                    before += forced(b);
+                    acc += forced(b) ? 0.0 : m[b];
+                }
+                ++rows;
+            }
+        }
+        INFO((aniso ? "anisotropic" : "isotropic") << ": " << rows << " rows, B " << sizes_lo
+                                                   << " to " << sizes_hi);
+        CHECK(rows > 20);
+        CHECK(sizes_lo < sizes_hi);
+        CHECK(worst_marginal < 1e-6);
+        CHECK(worst_units <= 1);
+    }
+}
+
 }  // namespace test_grid_sampling

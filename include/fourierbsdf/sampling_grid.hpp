@@ -13,7 +13,8 @@
 // (pi, 2 pi) (an isotropic series is even), B a power of two from the
 // longest series of the segment's pairs. A bin's height is the Simpson mean
 // of the luminance F+ = max(0, F) over 3 x 3 points of the bin, the series
-// summed on the phi grid by one FFT per mu_o point. Between incident nodes
+// summed on the phi grid by one FFT per pair (blended at the mu_o points
+// afterwards: the transform is linear). Between incident nodes
 // the density is the mixture (1 - t) p_i + t p_{i+1} (t linear in mu_i on
 // the segment), which follows the Catmull-Rom blend of eval to first order,
 // and a uniform-sphere lobe of weight eps (GridOptions::defensive) keeps
@@ -30,7 +31,7 @@
 // components around the incident direction. At fixed phi_i the series is
 //   F(phi_d) = Re sum_m C_m exp(i m phi_d),  C_m = sum_{s + d = m} A[s, d] exp(2 i s phi_i)
 // (s phi_s + d phi_d = 2 s phi_i + (s + d) phi_d), summed by one FFT per
-// mu_o point as in the isotropic case.
+// pair as in the isotropic case.
 //
 // Immutable after construction; the queries only read it (thread-safe). It
 // keeps no pointer to the table, but must be built from the table the BSDF
@@ -188,80 +189,120 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
         }
     }
     // An isotropic row of B bins over [0, pi] takes F at 2B + 1 points
-    // m pi / 2B from an FFT of size 4B; an anisotropic row of B bins over
-    // [0, 2 pi) at 2B + 1 points m pi / B (the last the first again) from
-    // one of size 2B. Both at most 4 bmax.
-    const size_t stride = size_t(2 * row_max + 1);
-    const FFT fft(size_t(4 * bmax));
-    std::vector<std::complex<double>> x(size_t(4 * bmax)), cm;
+    // m pi / 2B, the values of an FFT of size N = 4B; an anisotropic row of
+    // B bins over [0, 2 pi) at 2B + 1 points m pi / B (the last the first
+    // again), N = 2B. Both at most 4 bmax. F at a mu_o point is the
+    // Catmull-Rom blend of its segment's four pairs, and the transform is
+    // linear: each pair's series is transformed once per component, at the
+    // largest N of the segments that use it (the powers of two below it
+    // take every (N' / N)-th value), and the segments blend the four pairs'
+    // values, instead of one transform per mu_o point.
+    const size_t stride = size_t(2 * row_max + 1), nmax = size_t(4 * bmax);
+    const FFT fft(nmax);
+    std::vector<std::complex<double>> x(nmax), cm;
     std::vector<std::complex<double>> rot(size_t(K + 1));
     std::vector<double> val(size_t(2 * S + 1) * stride), mass(size_t(S * row_max));
     std::vector<double> cum(size_t(nb + 1));
     std::vector<float> scratch;
-    for (int i = 0; i < n; ++i)
+    // Per segment j of the incident node: its row's B and N (0: no row).
+    std::vector<int> seg_b(size_t(n - 1)), seg_n(size_t(n - 1));
+    // The transforms of pairs j - 1 .. j + 2 (slot o % 4): Re of the pair's
+    // series at N points, N = slot_n (0: a pair without coefficients).
+    std::vector<double> re(4 * nmax);
+    int slot_pair[4], slot_n[4];
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j + 1 < n; ++j) {
+            // The longest series: orders m = s + d in [-K, K + md - 1].
+            int md = 0, order = 0;
+            for (int c = j - 1; c <= j + 2; ++c)
+                if (c >= 0 && c < n) {
+                    const TableData::Pair &p = t.pair(i, c);
+                    md = std::max(md, int(p.md));
+                    if (p.md > 0)
+                        order = std::max(order, int(p.ms / 2) + int(p.md));
+                }
+            const double want = std::min(4096.0, std::max(1.0, order * o.bins_per_order));
+            const int B = circle * std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
+            seg_b[size_t(j)] = B;
+            seg_n[size_t(j)] = md > 0 && double(nd[j + 1]) - double(nd[j]) > 0
+                                   ? (aniso ? 2 * B : 4 * B)
+                                   : 0;
+        }
         for (int q = 0; q < P; ++q) {
             const int comp = i * P + q;
             // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
             const std::complex<double> r1 = std::polar(1.0, 2.0 * kPi * q / P);
             for (int k = 0; k <= K; ++k)
                 rot[size_t(k)] = k ? rot[size_t(k - 1)] * r1 : std::complex<double>(1.0, 0.0);
+            for (int c = 0; c < 4; ++c)
+                slot_pair[c] = -1;
+            // Pair (i, oo)'s transform into its slot, at the largest N of
+            // segments oo - 2 .. oo + 1.
+            auto transform = [&](int oo) {
+                const int sl = oo & 3;
+                slot_pair[sl] = oo;
+                slot_n[sl] = 0;
+                const TableData::Pair &p = t.pair(i, oo);
+                int N = 0;
+                for (int j = std::max(0, oo - 2); j <= std::min(n - 2, oo + 1); ++j)
+                    N = std::max(N, seg_n[size_t(j)]);
+                if (p.md == 0 || N == 0)
+                    return;
+                slot_n[sl] = N;
+                const float *a = t.pair_coeffs(p, scratch);
+                // C_m = sum A[s, d] exp(2 i s phi_i), m = s + d (channel 0,
+                // rows s = -Kp .. Kp). (An isotropic table is the case K = 0:
+                // C_m = A[0, m].)
+                const int Kp = int(p.ms / 2);
+                cm.assign(size_t(2 * K + p.md), 0.0);
+                for (int s2 = -Kp; s2 <= Kp; ++s2) {
+                    const std::complex<double> e =
+                        s2 >= 0 ? rot[size_t(s2)] : std::conj(rot[size_t(-s2)]);
+                    const float *row = a + size_t(s2 + Kp) * p.md;
+                    for (int d = 0; d < p.md; ++d)
+                        cm[size_t(s2 + d + K)] += double(row[d]) * e;
+                }
+                // Folded modulo N (exact values at the N points). The FFT's
+                // kernel is exp(-i ...): conj(C_m) gives Re sum C_m
+                // exp(i m phi) at phi = 2 pi k / N.
+                std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
+                const std::ptrdiff_t NN = std::ptrdiff_t(N);
+                for (int mm = -K; mm < K + int(p.md); ++mm)
+                    x[size_t(((mm % NN) + NN) % NN)] += std::conj(cm[size_t(mm + K)]);
+                fft.forward_sized(x.data(), size_t(N));
+                double *r = re.data() + size_t(sl) * nmax;
+                for (int k = 0; k < N; ++k)
+                    r[k] = x[size_t(k)].real();
+            };
             cum[0] = 0.0;
             for (int j = 0; j + 1 < n; ++j) {
                 const double w = double(nd[j + 1]) - double(nd[j]);
-                // The longest series: orders m = s + d in [-K, K + md - 1].
-                int md = 0, order = 0;
-                for (int c = j - 1; c <= j + 2; ++c)
-                    if (c >= 0 && c < n) {
-                        const TableData::Pair &p = t.pair(i, c);
-                        md = std::max(md, int(p.md));
-                        if (p.md > 0)
-                            order = std::max(order, int(p.ms / 2) + int(p.md));
-                    }
-                const double want = std::min(4096.0, std::max(1.0, order * o.bins_per_order));
-                const int B = circle * std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
+                const int B = seg_b[size_t(j)], N = seg_n[size_t(j)];
                 double rows[16] = {0};
-                if (md > 0 && w > 0) {
+                if (N > 0) {
+                    for (int oo = std::max(0, j - 1); oo <= std::min(n - 1, j + 2); ++oo)
+                        if (slot_pair[oo & 3] != oo)
+                            transform(oo);
                     // F at the 2S + 1 points mu_o = x_j + w m / 2S and the
-                    // 2B + 1 azimuths: Re of an FFT with the coefficients
-                    // folded modulo N (exact values at the N points).
-                    // (An isotropic table is the case K = 0: C_m = A[0, m].)
-                    const size_t N = size_t(aniso ? 2 * B : 4 * B);
-                    cm.assign(size_t(2 * K + md), 0.0);
+                    // 2B + 1 azimuths.
                     for (int m = 0; m <= 2 * S; ++m) {
-                        std::fill(cm.begin(), cm.end(), 0.0);
+                        double *v = val.data() + size_t(m) * stride;
+                        std::fill(v, v + 2 * B + 1, 0.0);
                         int off;
                         double cw[4];
                         catmull_rom_segment_weights(nd, n, j, double(nd[j]) + w * m / (2 * S),
                                                     off, cw);
                         for (int c = 0; c < 4; ++c) {
                             const int oo = off + c;
-                            if (oo < 0 || oo >= n || cw[c] == 0.0)
+                            if (oo < 0 || oo >= n || cw[c] == 0.0 || !slot_n[oo & 3])
                                 continue;
-                            const TableData::Pair &p = t.pair(i, oo);
-                            if (p.md == 0)
-                                continue;
-                            const float *a = t.pair_coeffs(p, scratch);
-                            // C_m += A[s, d] exp(2 i s phi_i), m = s + d
-                            // (channel 0, rows s = -Kp .. Kp).
-                            const int Kp = int(p.ms / 2);
-                            for (int s2 = -Kp; s2 <= Kp; ++s2) {
-                                const std::complex<double> e =
-                                    s2 >= 0 ? rot[size_t(s2)] : std::conj(rot[size_t(-s2)]);
-                                const float *row = a + size_t(s2 + Kp) * p.md;
-                                for (int d = 0; d < p.md; ++d)
-                                    cm[size_t(s2 + d + K)] += (cw[c] * double(row[d])) * e;
-                            }
+                            const double *r = re.data() + size_t(oo & 3) * nmax;
+                            const int step = slot_n[oo & 3] / N;
+                            for (int k = 0; k <= 2 * B; ++k)
+                                v[k] += cw[c] * r[size_t((k % N) * step)];
                         }
-                        std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
-                        // The FFT's kernel is exp(-i ...): conj(C_m) gives
-                        // Re sum C_m exp(i m phi) at phi = 2 pi k / N.
-                        const std::ptrdiff_t NN = std::ptrdiff_t(N);
-                        for (int mm = -K; mm < K + md; ++mm)
-                            x[size_t(((mm % NN) + NN) % NN)] += std::conj(cm[size_t(mm + K)]);
-                        fft.forward_sized(x.data(), N);
                         for (int k = 0; k <= 2 * B; ++k)
-                            val[size_t(m) * stride + size_t(k)] =
-                                std::max(0.0, x[size_t(k) % N].real());
+                            v[k] = std::max(0.0, v[k]);
                     }
                     // Simpson means over the bins, times the bins' solid
                     // angle (dmu = w / S, dphi = 2 pi / B: with the mirror
@@ -338,6 +379,7 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
             for (int k = 0; k < kMarginalGuide; ++k)
                 g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
         }
+    }
 }
 
 }  // namespace fbsdf
