@@ -297,9 +297,14 @@ inline void SamplingGrid::build(const Table &t, const GridOptions &o) {
                             if (oo < 0 || oo >= n || cw[c] == 0.0 || !slot_n[oo & 3])
                                 continue;
                             const double *r = re.data() + size_t(oo & 3) * nmax;
-                            const int step = slot_n[oo & 3] / N;
-                            for (int k = 0; k <= 2 * B; ++k)
-                                v[k] += cw[c] * r[size_t((k % N) * step)];
+                            // Point k at index k step, the last of an
+                            // anisotropic row (k = N, 2 pi) at 0.
+                            const size_t step = size_t(slot_n[oo & 3] / N);
+                            const int last = std::min(2 * B, N - 1);
+                            for (int k = 0; k <= last; ++k)
+                                v[k] += cw[c] * r[size_t(k) * step];
+                            for (int k = last + 1; k <= 2 * B; ++k)
+                                v[k] += cw[c] * r[size_t(k - N) * step];
                         }
                         for (int k = 0; k <= 2 * B; ++k)
                             v[k] = std::max(0.0, v[k]);
