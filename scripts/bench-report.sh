@@ -202,11 +202,12 @@ if want sweep; then
         --threads 2 "${SWEEP_ARGS[@]}" | tee "$OUT/sweep.txt"
 fi
 
-# 4. The headline: issue 2's measurement on rough gold.
+# 4. The headline: issue 2's measurement on rough gold, with the grid
+# sampler's rows (impl grid) beside the library's.
 if want headline && [ -f "$DATA/roughgold_alpha_0.2.bsdf" ]; then
     stage headline "roughgold_alpha_0.2 (fbsdf_bench)"
     "$BENCH" --table "$DATA/roughgold_alpha_0.2.bsdf" --types f32,f64 --streams incoherent \
-        --threads 1 "${HEAD_ARGS[@]}" --csv "$OUT/headline.csv" --markdown "$OUT/headline.md" |
+        --threads 1 --grid "${HEAD_ARGS[@]}" --csv "$OUT/headline.csv" --markdown "$OUT/headline.md" |
         tee "$OUT/headline.txt"
 fi
 
