@@ -375,13 +375,8 @@ private:
     // `known`: the incident data of the same wi, already computed (sample()).
     EvalPdf<T> eval_pdf_frame(const detail::Frame<T> &f,
                               const detail::Incident<T> *known = nullptr) const noexcept {
-        if (g_) {
-            EvalPdf<T> r;
-            int segs[2];
-            r.value = eval_frame(f, segs);
-            r.pdf = f.valid ? grid_pdf(f, nullptr, segs) : T(0);
-            return r;
-        }
+        if (g_)
+            return grid_eval_pdf(f);
         detail::PairRef<T> pr[16];
         int K, md, si, so;
         detail::Incident<T> z;
@@ -1632,6 +1627,17 @@ private:
         const double eps = g_->defensive();
         return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
     }
+    // eval_pdf with the grid's density, which takes mu_i's and mu_o's
+    // segments from eval's pair walk; `mix`: grid_mix of f's incident
+    // direction where the caller has it (sample()).
+    EvalPdf<T> grid_eval_pdf(const detail::Frame<T> &f,
+                             const GridMix *mix = nullptr) const noexcept {
+        EvalPdf<T> r;
+        int segs[2];
+        r.value = eval_frame(f, segs);
+        r.pdf = f.valid ? grid_pdf(f, mix, segs) : T(0);
+        return r;
+    }
     template <typename V>
     BSDFSample<T, V> grid_sample(const V &wi, double z, double cz, double sz, T u1,
                                  T u2) const noexcept;
@@ -1901,13 +1907,9 @@ BSDFSample<T, V> BSDF<T>::grid_sample(const V &wi, double z, double cz, double s
     double zv, cv, sv, zw, cw, sw;
     if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
         return BSDFSample<T, V>();
-    const detail::Frame<T> fo = direction_frame(zv, cv, sv, zw, cw, sw);
-    EvalPdf<T> ep;
-    int segs[2];
-    ep.value = eval_frame(fo, segs);
-    ep.pdf = fo.valid ? grid_pdf(fo, zv == z && cv == cz && sv == sz ? &mx : nullptr, segs)
-                      : T(0);
-    if (!take_value(ep, r))
+    if (!take_value(grid_eval_pdf(direction_frame(zv, cv, sv, zw, cw, sw),
+                                  zv == z && cv == cz && sv == sz ? &mx : nullptr),
+                    r))
         return BSDFSample<T, V>();
     r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
     return r;
