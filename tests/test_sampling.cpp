@@ -8,7 +8,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -99,6 +101,72 @@ TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[s
                                         });
         INFO(c.name << ": " << valid << " of " << total << " valid");
         CHECK(valid >= total * 999 / 1000);
+    }
+}
+
+// A transmissive table whose lobes end: pairs where the Gaussian ridge is
+// below 1e-3 of its peak are empty, so the density has edges inside each
+// hemisphere, not only at mu_o = 0.
+LobeTable cut_lobe_table() {
+    LobeTable t = transmissive_table(1, 12);
+    std::vector<float> x = t.nodes;
+    t.radial = [x](int i, int o) {
+        const int si = node_side(x, size_t(i)), so = node_side(x, size_t(o));
+        const double mi = x[size_t(i)], mo = x[size_t(o)];
+        const double eta = si > 0 ? 1.5 : 1.0 / 1.5;
+        const double mt = si * std::sqrt(std::max(0.0, 1 - (1 - mi * mi) / (eta * eta)));
+        const double d = si != so ? mo + mi : mo - mt;
+        const double v = std::exp(-d * d / (2 * 0.1 * 0.1));
+        return v < 1e-3 ? 0.0 : std::fabs(mi * mo) * v;
+    };
+    return t;
+}
+
+// u1 at the ends of its range: rounding in the stored CDF leaves a sliver of
+// mass past the last mu_o with azimuthal mass (docs/sampling.md), which
+// gave no direction for about 2e-3 of these u1 before sample() retried
+// there. Every query here has density, so every sample must be valid.
+TEMPLATE_TEST_CASE("sample() gives a direction for u1 within 1e-5 of 0 and of 1",
+                   "[sampling]", double, float) {
+    using T = TestType;
+    const double tol = sizeof(T) == 4 ? 1e-4 : 1e-5;
+    fbsdf::ProjectOptions opt;
+    opt.channels = 1;
+    opt.nodes = 40;
+    opt.max_order_d = 64;
+    fbsdf::analytic::Dielectric glass;
+    glass.alpha = 0.1;
+    const struct {
+        const char *name;
+        fbsdf::Table table;
+    } tables[] = {{"isotropic", iso_reflection_table(3).table()},
+                  {"cut lobes", cut_lobe_table().table()},
+                  {"projected dielectric", fbsdf::Table::from_data(fbsdf::project(glass, opt))}};
+    for (const auto &c : tables) {
+        const fbsdf::SamplingGrid grid(c.table);
+        for (const fbsdf::BSDF<T> &bsdf : {fbsdf::BSDF<T>(c.table), fbsdf::BSDF<T>(c.table, grid)})
+            for (const bool top : {true, false}) {
+                std::mt19937_64 rng(top ? 21 : 22);
+                long valid = 0;
+                const long total = 20000;
+                for (long k = 0; k < total; ++k) {
+                    const double side = c.table.eta() != 1.0f && k % 2 ? -1.0 : 1.0;
+                    const double mu = std::max(1e-3, uniform01<double>(rng));
+                    const Vec3 wi = direction<Vec3>(side * mu, 2 * kPi * uniform01<double>(rng));
+                    const double v = 1e-5 * uniform01<double>(rng);
+                    const T u1 = T(top ? 1.0 - v : v), u2 = uniform01<T>(rng);
+                    const auto s = bsdf.sample(wi, u1, u2);
+                    INFO(c.name << (top ? " u1 = 1 - " : " u1 = ") << v << " u2 = " << u2
+                                << " wi = " << wi.x << " " << wi.y << " " << wi.z);
+                    if (!s.valid)
+                        continue;
+                    ++valid;
+                    require_consistent_sample(bsdf, wi, s, tol);
+                }
+                INFO(c.name << (top ? " top" : " bottom") << ": " << valid << " of " << total
+                            << " valid");
+                CHECK(valid == total);
+            }
     }
 }
 

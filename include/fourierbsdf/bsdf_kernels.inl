@@ -1641,6 +1641,17 @@ private:
     template <typename V>
     BSDFSample<T, V> grid_sample(const V &wi, double z, double cz, double sz, T u1,
                                  T u2) const noexcept;
+    // The two-step sampler's main part (docs/sampling.md), and its retry
+    // where that finds no direction for u1 (fourier_sample_edge).
+    template <typename V>
+    BSDFSample<T, V> fourier_sample(const V &wi, double z, double cz, double sz,
+                                    detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
+                                    T u2) const noexcept;
+    template <typename V>
+    BSDFSample<T, V> fourier_sample_edge(const V &wi, double z, double cz, double sz,
+                                         const detail::Frame<T> &f,
+                                         const detail::Incident<T> &zi, T u1,
+                                         T u2) const noexcept;
     // A sample's pdf and weights eval / pdf from the value and density at its
     // direction, and valid; false where it has none to use (pdf 0, or a
     // value / pdf that overflows T).
@@ -1713,7 +1724,52 @@ BSDFSample<T, V> BSDF<T>::sample(const V &wi, T u1, T u2) const noexcept {
     }
     if (g_)
         return grid_sample(wi, z, cz, sz, u1, u2);
+    const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2);
+    return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2);
+}
 
+// Rounding in the stored CDF (floats, blended with the spline's negative
+// outer weights) leaves a sliver of mass, about 2e-8 of u1's range on
+// rough_dielectric, beyond the last mu_o with azimuthal mass (next to a
+// node where the table falls to zero, e.g. mu_o = 0 of a reflection-only
+// table): there the zenith step lands where the pairs are empty or a_0 <= 0
+// (docs/sampling.md, "The edge of the lobe"). A u1 that gives no direction
+// takes the sample of the last u1 that does in a bisection between it and
+// 0.5. So every u1 gives a direction when 0.5 does; the sliver's
+// probability goes to one direction at the edge of the lobe.
+template <typename T>
+template <typename V>
+BSDFSample<T, V> BSDF<T>::fourier_sample_edge(const V &wi, double z, double cz, double sz,
+                                              const detail::Frame<T> &f,
+                                              const detail::Incident<T> &zi, T u1,
+                                              T u2) const noexcept {
+    T good = T(0.5), bad = u1;
+    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2);
+    if (!r.valid || bad == good)
+        return BSDFSample<T, V>();
+    // At most one step per bit of the mantissa: then good and bad are adjacent.
+    for (int it = 0; it < std::numeric_limits<T>::digits; ++it) {
+        const T mid = T(0.5) * (good + bad);
+        if (mid == good || mid == bad)
+            break;
+        const BSDFSample<T, V> m = fourier_sample(wi, z, cz, sz, f, zi, mid, u2);
+        if (m.valid) {
+            good = mid;
+            r = m;
+        } else {
+            bad = mid;
+        }
+    }
+    return r;
+}
+
+template <typename T>
+template <typename V>
+BSDFSample<T, V> BSDF<T>::fourier_sample(const V &wi, double z, double cz, double sz,
+                                         detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
+                                         T u2) const noexcept {
+    BSDFSample<T, V> r;
+    const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
     // Zenith: invert the CDF of max(0, g) along mu_o.
     const int n = t_->node_count();
     const float *nodes = t_->nodes();
