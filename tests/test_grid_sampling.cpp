@@ -233,7 +233,7 @@ TEMPLATE_TEST_CASE("grid sampler: sample's pdf and weight are pdf() and eval() /
                     REQUIRE(ep.value[ch] == ev[ch]);
             });
         INFO(c.name << ": " << valid << " of " << total << " valid");
-        CHECK(valid >= total * 999 / 1000);
+        CHECK(valid == total);
     }
 }
 

@@ -179,7 +179,7 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
         }
         INFO(c.name << ": " << valid << " of " << total << " valid, " << zero_value
                     << " samples where F+ = 0, " << unreachable << " unreachable directions");
-        CHECK(valid >= total * 999 / 1000);
+        CHECK(valid == total);
         CHECK(unreachable == 0);
         // The floor sends few samples where F+ = 0.
         CHECK(zero_value < valid / 10);

@@ -100,7 +100,7 @@ TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[s
                                             require_consistent_sample(bsdf, wi, s, tol);
                                         });
         INFO(c.name << ": " << valid << " of " << total << " valid");
-        CHECK(valid >= total * 999 / 1000);
+        CHECK(valid == total);
     }
 }
 
