@@ -1085,7 +1085,7 @@ private:
         s.f0 = g(k);
         s.f1 = g(k + 1);
         catmull_rom_derivatives<T>(nodes, n, k, g, s.f0, s.f1, s.d0, s.d1);
-        s.proved = t_->ringing().marginal_ok[size_t(z.seg) * size_t(n - 1) + size_t(k)] != 0;
+        s.proved = t_->ringing().marginal_ok.cell(z.seg, k);
         return s;
     }
     // A zenith cell not proved non-negative: the integral of max(0, g) over
@@ -1432,12 +1432,10 @@ private:
     T density(const detail::Incident<T> &z, const detail::PairRef<T> *pr, int np, int seg_o,
               const detail::Frame<T> &f, T h,
               const detail::Floor<T> *known_floor = nullptr) const noexcept {
-        const int n = t_->node_count();
         const T hp = h > T(0) ? h : T(0);
         T main = T(0);
         if (z.total > T(0)) {
-            const bool az_ok =
-                t_->ringing().azimuth_ok[size_t(z.seg) * size_t(n - 1) + size_t(seg_o)] != 0;
+            const bool az_ok = t_->ringing().azimuth_ok.cell(z.seg, seg_o);
             if (az_ok && z.exact) {
                 main = hp / (T(kTwoPi) * z.total);
             } else {
@@ -1771,7 +1769,6 @@ BSDFSample<T, V> BSDF<T>::fourier_sample(const V &wi, double z, double cz, doubl
     BSDFSample<T, V> r;
     const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
     // Zenith: invert the CDF of max(0, g) along mu_o.
-    const int n = t_->node_count();
     const float *nodes = t_->nodes();
     int lo = 0;
     T tt = T(0);
@@ -1793,7 +1790,7 @@ BSDFSample<T, V> BSDF<T>::fourier_sample(const V &wi, double z, double cz, doubl
     if (!(a0 > T(0)))
         return r;
     detail::Floor<T> fl;
-    if (!t_->ringing().azimuth_ok[size_t(zi.seg) * size_t(n - 1) + size_t(seg_o)])
+    if (!t_->ringing().azimuth_ok.cell(zi.seg, seg_o))
         azimuth_floor(pr, np, fl);
     // An isotropic series is even: sample [0, pi] and mirror with half of u2.
     const bool sym = t_->ringing().symmetric;

@@ -56,23 +56,28 @@ struct EnvelopeView {
 };
 
 // A bit per spline cell (a byte per cell weighed as much as the
-// coefficients of a table of a few orders, issue 6).
+// coefficients of a table of a few orders, issue 6): cell (ki, ko) of
+// mu_i segment ki and mu_o segment ko is bit ki * cols + ko.
 struct CellBits {
     std::vector<uint64_t> words;
-    size_t count = 0;
-    void assign(size_t n) {
-        count = n;
-        words.assign((n + 63) / 64, 0);
+    size_t count = 0, cols = 0;
+    void assign(size_t rows, size_t columns) {
+        count = rows * columns;
+        cols = columns;
+        words.assign((count + 63) / 64, 0);
     }
     bool operator[](size_t k) const noexcept { return (words[k >> 6] >> (k & 63)) & 1u; }
-    void set(size_t k, bool v) noexcept {
+    bool cell(int ki, int ko) const noexcept { return (*this)[index(ki, ko)]; }
+    void set(int ki, int ko, bool v) noexcept {
+        const size_t k = index(ki, ko);
         const uint64_t m = uint64_t(1) << (k & 63);
         words[k >> 6] = v ? words[k >> 6] | m : words[k >> 6] & ~m;
     }
+    size_t index(int ki, int ko) const noexcept { return size_t(ki) * cols + size_t(ko); }
     size_t size() const noexcept { return count; }
     size_t bytes() const noexcept { return words.size() * sizeof(uint64_t); }
     bool operator==(const CellBits &o) const noexcept {
-        return count == o.count && words == o.words;
+        return count == o.count && cols == o.cols && words == o.words;
     }
 };
 
@@ -95,7 +100,7 @@ struct RingingData {
     std::vector<uint16_t> env_at;
     std::vector<uint32_t> env_base;
     std::vector<int8_t> env;
-    CellBits azimuth_ok;     // per cell ki * (n-1) + ko: h >= 0 proved
+    CellBits azimuth_ok;     // per cell (ki, ko): h >= 0 proved
     CellBits marginal_ok;    // per cell: marginal >= 0 proved
     std::vector<uint8_t> marginal_row_ok;  // per mu_i segment: every cell proved
     bool all_marginal_ok = true;
@@ -1143,8 +1148,8 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
                         Window &window) {
     const int n = table.node_count(), ns = n - 1, nm = max_k + 1;
     const float *nodes = table.nodes();
-    r.azimuth_ok.assign(size_t(ns) * size_t(ns));
-    r.marginal_ok.assign(size_t(ns) * size_t(ns));
+    r.azimuth_ok.assign(size_t(ns), size_t(ns));
+    r.marginal_ok.assign(size_t(ns), size_t(ns));
     r.marginal_row_ok.assign(size_t(ns), 0);
     CellProver<Tab> prover(table, max_k, grid);
     r.all_marginal_ok = true;
@@ -1160,8 +1165,8 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
         for (int ko = 0; ko < ns; ++ko) {
             if (nodes[ki + 1] == nodes[ki] || nodes[ko + 1] == nodes[ko]) {
                 // Zero-width segments are never interpolated on.
-                r.azimuth_ok.set(size_t(ki) * size_t(ns) + size_t(ko), true);
-                r.marginal_ok.set(size_t(ki) * size_t(ns) + size_t(ko), true);
+                r.azimuth_ok.set(ki, ko, true);
+                r.marginal_ok.set(ki, ko, true);
                 continue;
             }
             weight_bernstein(nodes, n, ko, bo);
@@ -1175,7 +1180,7 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
             bool m_ok = cell_lower_bound(bi, bo, lo, hi) >= 0;
             if (!m_ok)
                 m_ok = prover.marginal(ki, ko, bi, bo);
-            r.marginal_ok.set(size_t(ki) * size_t(ns) + size_t(ko), m_ok);
+            r.marginal_ok.set(ki, ko, m_ok);
             if (!m_ok)
                 r.unproved_ko.push_back(uint16_t(ko));
             row_ok = row_ok && m_ok;
@@ -1188,7 +1193,7 @@ inline void prove_cells(const Tab &table, int max_k, RingingData &r, SeriesMinim
             }
             if (!a_ok)
                 a_ok = prover.azimuth(ki, ko, bi, bo);
-            r.azimuth_ok.set(size_t(ki) * size_t(ns) + size_t(ko), a_ok);
+            r.azimuth_ok.set(ki, ko, a_ok);
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
@@ -1213,7 +1218,7 @@ inline std::vector<uint8_t> read_envelopes(const Tab &table, const RingingData &
             bool any = false;
             for (int ki = std::max(0, i - 2); ki <= std::min(ns - 1, i + 1) && !any; ++ki)
                 for (int ko = std::max(0, o - 2); ko <= std::min(ns - 1, o + 1) && !any; ++ko)
-                    any = !r.azimuth_ok[size_t(ki) * size_t(ns) + size_t(ko)];
+                    any = !r.azimuth_ok.cell(ki, ko);
             read[size_t(k)] = any;
         }
     }

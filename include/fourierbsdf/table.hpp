@@ -137,7 +137,7 @@ public:
     // neighbouring pairs (nodes ki - 1 .. ki + 2 by ko - 1 .. ko + 2) stored
     // and not empty: the queries then take them without a test per pair.
     bool full_cell(int ki, int ko) const noexcept {
-        return full_[size_t(ki) * size_t(n_ - 1) + size_t(ko)];
+        return full_.cell(ki, ko);
     }
     const TableData::Pair &pair(int i, int o) const noexcept { return pairs_[slot(i, o)]; }
     // Pair p's float coefficients; nullptr for a table held as binary16
@@ -478,7 +478,7 @@ inline void Table::build_sampling_tables() {
         scales_[size_t(k)] = catmull_rom_scales<double>(nodes(), n_, k);
         scales_f_[size_t(k)] = catmull_rom_scales<float>(nodes(), n_, k);
     }
-    full_.assign(size_t(segs) * size_t(segs));
+    full_.assign(size_t(segs), size_t(segs));
     for (int ki = 1; ki + 2 < n_; ++ki)
         for (int ko = 1; ko + 2 < n_; ++ko) {
             bool full = true;
@@ -488,7 +488,7 @@ inline void Table::build_sampling_tables() {
                 for (int o = ko - 1; o <= ko + 2 && full; ++o)
                     full = pairs_[r.base + size_t(o - r.lo)].ms != 0;
             }
-            full_.set(size_t(ki) * size_t(segs) + size_t(ko), full);
+            full_.set(ki, ko, full);
         }
     ring_ = build_ringing_data(*this, max_k_);
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
