@@ -28,7 +28,7 @@ void usage(std::FILE *f) {
                  "  --threads N      worker threads (default: all hardware threads)\n"
                  "  --seed N         random seed (default 1); same seed + scene = same image\n"
                  "  --sampler S      fourier (default): sample the tables' Fourier density;\n"
-                 "                   grid: the grid sampler (docs/sampling.md), isotropic tables\n"
+                 "                   grid: the grid sampler (docs/sampling.md), one per table\n"
                  "  -o, --output F   OpenEXR output (default minipt.exr); a tonemapped PNG is\n"
                  "                   written beside it (F with .png instead of .exr)\n"
                  "  -h, --help       this text\n"
