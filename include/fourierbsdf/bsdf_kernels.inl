@@ -1742,9 +1742,11 @@ BSDFSample<T, V> BSDF<T>::fourier_sample_edge(const V &wi, double z, double cz, 
                                               const detail::Incident<T> &zi, T u1,
                                               T u2) const noexcept {
     T good = T(0.5), bad = u1;
-    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2);
-    if (!r.valid || bad == good)
+    if (bad == good)
         return BSDFSample<T, V>();
+    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2);
+    if (!r.valid)
+        return r;
     // At most one step per bit of the mantissa: then good and bad are adjacent.
     for (int it = 0; it < std::numeric_limits<T>::digits; ++it) {
         const T mid = T(0.5) * (good + bad);
