@@ -146,23 +146,20 @@ TEMPLATE_TEST_CASE("sample() gives a direction for u1 within 1e-5 of 0 and of 1"
         const fbsdf::SamplingGrid grid(c.table);
         for (const fbsdf::BSDF<T> &bsdf : {fbsdf::BSDF<T>(c.table), fbsdf::BSDF<T>(c.table, grid)})
             for (const bool top : {true, false}) {
-                std::mt19937_64 rng(top ? 21 : 22);
-                long valid = 0;
-                const long total = 20000;
-                for (long k = 0; k < total; ++k) {
-                    const double side = c.table.eta() != 1.0f && k % 2 ? -1.0 : 1.0;
-                    const double mu = std::max(1e-3, uniform01<double>(rng));
-                    const Vec3 wi = direction<Vec3>(side * mu, 2 * kPi * uniform01<double>(rng));
-                    const double v = 1e-5 * uniform01<double>(rng);
-                    const T u1 = T(top ? 1.0 - v : v), u2 = uniform01<T>(rng);
-                    const auto s = bsdf.sample(wi, u1, u2);
-                    INFO(c.name << (top ? " u1 = 1 - " : " u1 = ") << v << " u2 = " << u2
-                                << " wi = " << wi.x << " " << wi.y << " " << wi.z);
-                    if (!s.valid)
-                        continue;
-                    ++valid;
-                    require_consistent_sample(bsdf, wi, s, tol);
-                }
+                const std::vector<int> sides =
+                    c.table.eta() != 1.0f ? std::vector<int>{1, -1} : std::vector<int>{1};
+                const int total = 20000;
+                const long valid = sample_sweep_u1(
+                    bsdf, sides, kIncidentCosines, top ? 21 : 22, total,
+                    [top](std::mt19937_64 &rng) {
+                        const double v = 1e-5 * uniform01<double>(rng);
+                        return T(top ? 1.0 - v : v);
+                    },
+                    [&](const Vec3 &wi, const auto &s) {
+                        INFO(c.name << (top ? " u1 near 1" : " u1 near 0") << " wi = " << wi.x
+                                    << " " << wi.y << " " << wi.z);
+                        require_consistent_sample(bsdf, wi, s, tol);
+                    });
                 INFO(c.name << (top ? " top" : " bottom") << ": " << valid << " of " << total
                             << " valid");
                 CHECK(valid == total);

@@ -19,11 +19,11 @@ namespace fbsdf_test {
 
 // `count` samples of bsdf, wi on the sides given in turn (+1 above, -1
 // below): the first 100 at cosines[k % 4], the others uniform in mu (at
-// least 1e-3), the azimuth uniform. check(wi, s) sees each valid sample;
-// returns how many were valid.
-template <typename T, typename F>
-long sample_sweep(const fbsdf::BSDF<T> &bsdf, const std::vector<int> &sides,
-                  const double *cosines, uint64_t seed, int count, F check) {
+// least 1e-3), the azimuth uniform; u1 = draw_u1(rng), u2 uniform.
+// check(wi, s) sees each valid sample; returns how many were valid.
+template <typename T, typename U1, typename F>
+long sample_sweep_u1(const fbsdf::BSDF<T> &bsdf, const std::vector<int> &sides,
+                     const double *cosines, uint64_t seed, int count, U1 draw_u1, F check) {
     std::mt19937_64 rng(seed);
     long valid = 0;
     for (int k = 0; k < count; ++k) {
@@ -31,13 +31,21 @@ long sample_sweep(const fbsdf::BSDF<T> &bsdf, const std::vector<int> &sides,
         const double mu = k < 100 ? cosines[k % 4] : uniform01<double>(rng);
         const Vec3 wi =
             direction<Vec3>(side * std::max(mu, 1e-3), 2 * kPi * uniform01<double>(rng));
-        const auto s = bsdf.sample(wi, uniform01<T>(rng), uniform01<T>(rng));
+        const auto s = bsdf.sample(wi, draw_u1(rng), uniform01<T>(rng));
         if (!s.valid)
             continue;
         ++valid;
         check(wi, s);
     }
     return valid;
+}
+// The same with u1 uniform.
+template <typename T, typename F>
+long sample_sweep(const fbsdf::BSDF<T> &bsdf, const std::vector<int> &sides,
+                  const double *cosines, uint64_t seed, int count, F check) {
+    return sample_sweep_u1(
+        bsdf, sides, cosines, seed, count, [](std::mt19937_64 &r) { return uniform01<T>(r); },
+        check);
 }
 
 // A valid sample is a unit direction on the side it says, its pdf is
