@@ -65,6 +65,11 @@ endif()
 target_include_directories(fourierbsdf ${fbsdf_system_includes} INTERFACE
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The flat include paths of 0.1 (<fourierbsdf/spline.hpp>, ...): one-line
+# forwarding headers to the headers' new folders, kept until 0.3.
+target_include_directories(fourierbsdf ${fbsdf_system_includes} INTERFACE
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include/compat>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/fourierbsdf_compat>)
 target_compile_features(fourierbsdf INTERFACE cxx_std_17)
 
 # ---------------------------------------------------------------------------
@@ -122,7 +127,8 @@ if(FBSDF_INSTALL)
     set(FBSDF_CMAKE_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/cmake/fourierbsdf"
         CACHE STRING "Where fourierbsdfConfig.cmake is installed (relative to the prefix)")
 
-    install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    install(DIRECTORY include/fourierbsdf DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    install(DIRECTORY include/compat/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fourierbsdf_compat)
     install(TARGETS fourierbsdf EXPORT fourierbsdfTargets)
     install(EXPORT fourierbsdfTargets
             NAMESPACE fourierbsdf::

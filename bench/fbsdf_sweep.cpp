@@ -23,7 +23,7 @@
 #include "png_plot.hpp"
 #include "tables.hpp"
 
-#include <fourierbsdf/fbsdf_file.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
 
 namespace {
 

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/build/analytic.hpp>
 #include <fourierbsdf/fourierbsdf.hpp>
-#include <fourierbsdf/half.hpp>
-#include <fourierbsdf/project.hpp>
-#include <fourierbsdf/truncate.hpp>
+#include <fourierbsdf/detail/math/half.hpp>
+#include <fourierbsdf/build/project.hpp>
+#include <fourierbsdf/build/truncate.hpp>
 
 namespace bench {
 

@@ -7,7 +7,7 @@
 #include <limits>
 #include <random>
 
-#include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/build/analytic.hpp>
 
 namespace test_analytic {
 

@@ -8,11 +8,11 @@
 #include <random>
 #include <vector>
 
-#include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/build/analytic.hpp>
 #include <fourierbsdf/bsdf.hpp>
-#include <fourierbsdf/fbsdf_file.hpp>
-#include <fourierbsdf/project.hpp>
-#include <fourierbsdf/truncate.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
+#include <fourierbsdf/build/project.hpp>
+#include <fourierbsdf/build/truncate.hpp>
 
 namespace test_convert {
 

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/build/analytic.hpp>
 #include <fourierbsdf/bsdf.hpp>
-#include <fourierbsdf/fbsdf_file.hpp>
-#include <fourierbsdf/project.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
+#include <fourierbsdf/build/project.hpp>
 
 #include "support/fbsdf_bytes.hpp"
 

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include <fourierbsdf/bsdf.hpp>
-#include <fourierbsdf/fbsdf_file.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
 
 #include "support/fbsdf_bytes.hpp"
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include <fourierbsdf/fourier.hpp>
+#include <fourierbsdf/detail/math/fourier.hpp>
 
 namespace test_fourier {
 

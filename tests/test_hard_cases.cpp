@@ -23,8 +23,8 @@
 #include <vector>
 
 #if __has_include(<fourierbsdf/project.hpp>)
-#include <fourierbsdf/analytic.hpp>
-#include <fourierbsdf/project.hpp>
+#include <fourierbsdf/build/analytic.hpp>
+#include <fourierbsdf/build/project.hpp>
 #define FBSDF_HARD_HAVE_PROJECT 1
 #endif
 

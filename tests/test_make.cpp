@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include <fourierbsdf/analytic.hpp>
+#include <fourierbsdf/build/analytic.hpp>
 #include <fourierbsdf/bsdf.hpp>
-#include <fourierbsdf/model_check.hpp>
-#include <fourierbsdf/project.hpp>
+#include <fourierbsdf/build/model_check.hpp>
+#include <fourierbsdf/build/project.hpp>
 
 namespace test_make {
 

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include <fourierbsdf/bsdf.hpp>
-#include <fourierbsdf/spline.hpp>
+#include <fourierbsdf/detail/math/spline.hpp>
 #include <fourierbsdf/table.hpp>
 
 #include "support/test_tables.hpp"

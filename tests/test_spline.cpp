@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include <fourierbsdf/spline.hpp>
+#include <fourierbsdf/detail/math/spline.hpp>
 
 namespace test_spline {
 

@@ -7,9 +7,9 @@
 #include <system_error>
 #include <vector>
 
-#include <fourierbsdf/fbsdf_file.hpp>
-#include <fourierbsdf/load.hpp>
-#include <fourierbsdf/truncate.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
+#include <fourierbsdf/io/load.hpp>
+#include <fourierbsdf/build/truncate.hpp>
 #include <fourierbsdf/version.hpp>
 
 #include "commands.hpp"

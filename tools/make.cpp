@@ -7,10 +7,10 @@
 #include <utility>
 #include <vector>
 
-#include <fourierbsdf/analytic.hpp>
-#include <fourierbsdf/load.hpp>
-#include <fourierbsdf/model_check.hpp>
-#include <fourierbsdf/project.hpp>
+#include <fourierbsdf/build/analytic.hpp>
+#include <fourierbsdf/io/load.hpp>
+#include <fourierbsdf/build/model_check.hpp>
+#include <fourierbsdf/build/project.hpp>
 
 #include "commands.hpp"
 #include "table_output.hpp"

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include <fourierbsdf/fbsdf_file.hpp>
-#include <fourierbsdf/scatfun.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
+#include <fourierbsdf/io/scatfun.hpp>
 
 namespace fbsdf_tool {
 

@@ -40,11 +40,11 @@
 #include <limits>
 
 #include "directions.hpp"
-#include "fourier.hpp"
-#include "sampling.hpp"
+#include "detail/math/fourier.hpp"
+#include "detail/ringing/ringing.hpp"
 #include "sampling_grid.hpp"
-#include "simd.hpp"
-#include "spline.hpp"
+#include "detail/simd/simd.hpp"
+#include "detail/math/spline.hpp"
 #include "table.hpp"
 
 namespace fbsdf {
@@ -99,7 +99,7 @@ class BSDF;
 #endif
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
-#include "bsdf_kernels.inl"
+#include "detail/query/query.inl"
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END
 #undef FBSDF_KERNELS_DISPATCH
@@ -129,10 +129,10 @@ FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 namespace avx2 {
 namespace simd {
-#include "simd_pack.inl"
+#include "detail/simd/pack.inl"
 }  // namespace simd
-#include "fourier_series.inl"
-#include "bsdf_kernels.inl"
+#include "detail/math/fourier_series.inl"
+#include "detail/query/query.inl"
 }  // namespace avx2
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END

@@ -7,7 +7,7 @@
 
 #include <cmath>
 
-#include "fourier.hpp"
+#include "detail/math/fourier.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {

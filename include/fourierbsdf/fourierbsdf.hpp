@@ -1,23 +1,19 @@
 #pragma once
 
 // Umbrella header of fourierbsdf: tabulated Fourier-basis layered BSDFs.
+// The public API only; the implementation under detail/ comes with it.
 
 #include "version.hpp"
 #include "error.hpp"
-#include "spline.hpp"
-#include "fourier.hpp"
-#include "sampling.hpp"
-#include "sampling_grid.hpp"
 #include "directions.hpp"
 #include "table.hpp"
-#include "scatfun.hpp"
-#include "load.hpp"
-#include "half.hpp"
-#include "crc32.hpp"
-#include "json.hpp"
-#include "fbsdf_file.hpp"
-#include "fft.hpp"
-#include "truncate.hpp"
-#include "analytic.hpp"
-#include "project.hpp"
+#include "sampling_grid.hpp"
 #include "bsdf.hpp"
+
+#include "io/load.hpp"
+#include "io/scatfun.hpp"
+#include "io/fbsdf.hpp"
+
+#include "build/analytic.hpp"
+#include "build/truncate.hpp"
+#include "build/project.hpp"

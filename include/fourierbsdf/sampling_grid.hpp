@@ -43,9 +43,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "fft.hpp"
-#include "fourier.hpp"
-#include "spline.hpp"
+#include "detail/math/fft.hpp"
+#include "detail/math/fourier.hpp"
+#include "detail/math/spline.hpp"
 #include "table.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN

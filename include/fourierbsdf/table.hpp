@@ -15,11 +15,11 @@
 #include <vector>
 
 #include "error.hpp"
-#include "half.hpp"
-#include "sampling.hpp"
-#include "spline.hpp"
+#include "detail/math/half.hpp"
+#include "detail/ringing/ringing.hpp"
+#include "detail/math/spline.hpp"
 
-#include "fp_contract.hpp"
+#include "detail/fp_contract.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
@@ -95,8 +95,10 @@ public:
     // error messages (a file name, or "<memory>").
     static Table from_data(TableData data, const std::string &name = "<memory>");
 
-    // Reads a SCATFUN v1 / v2 file (and .fbsdf), detected by its magic.
-    static Table load(const std::string &path, const LoadOptions &options = LoadOptions());
+    // Reads a SCATFUN v1 / v2 or .fbsdf file, told apart by its magic bytes:
+    // defined in io/load.hpp (the umbrella header includes it), so that this
+    // header and the readers need not include each other.
+    static inline Table load(const std::string &path, const LoadOptions &options = LoadOptions());
 
     // The arrays it was built from, but for the pair entries, which pair(i,
     // o) gives (data().pairs is empty; copy_data() and float_data() fill it).
@@ -497,8 +499,6 @@ inline void Table::build_sampling_tables() {
     edges_f_.assign(edges_.begin(), edges_.end());
 }
 
-// Defined in scatfun.hpp (included below) so that including this header is
-// enough to call Table::load.
 namespace detail {
 // The Table of a default-constructed BSDF: no nodes, no values.
 inline const Table &empty_table() noexcept {
@@ -507,12 +507,5 @@ inline const Table &empty_table() noexcept {
 }
 }  // namespace detail
 
-Table read_scatfun(const std::string &path);
-Table read_fbsdf(const std::string &path, const LoadOptions &options);
-bool is_scatfun_file(const std::string &path);
-
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END
-
-// Table::load and its readers, which need the Table above.
-#include "load.hpp"

@@ -10,29 +10,29 @@
 // the re-truncation, the direction conversions and the spline helpers.
 // Nothing here runs.
 
-#include <fourierbsdf/analytic.hpp>
-#include <fourierbsdf/binary_io.hpp>
+#include <fourierbsdf/build/analytic.hpp>
+#include <fourierbsdf/detail/io/bytes.hpp>
 #include <fourierbsdf/bsdf.hpp>
-#include <fourierbsdf/crc32.hpp>
+#include <fourierbsdf/detail/io/crc32.hpp>
 #include <fourierbsdf/directions.hpp>
 #include <fourierbsdf/error.hpp>
-#include <fourierbsdf/fbsdf_file.hpp>
-#include <fourierbsdf/fft.hpp>
-#include <fourierbsdf/file_magic.hpp>
-#include <fourierbsdf/fourier.hpp>
-#include <fourierbsdf/fp_contract.hpp>
-#include <fourierbsdf/half.hpp>
-#include <fourierbsdf/json.hpp>
-#include <fourierbsdf/load.hpp>
-#include <fourierbsdf/model_check.hpp>
-#include <fourierbsdf/project.hpp>
-#include <fourierbsdf/sampling.hpp>
+#include <fourierbsdf/io/fbsdf.hpp>
+#include <fourierbsdf/detail/math/fft.hpp>
+#include <fourierbsdf/detail/io/file_magic.hpp>
+#include <fourierbsdf/detail/math/fourier.hpp>
+#include <fourierbsdf/detail/fp_contract.hpp>
+#include <fourierbsdf/detail/math/half.hpp>
+#include <fourierbsdf/detail/io/json.hpp>
+#include <fourierbsdf/io/load.hpp>
+#include <fourierbsdf/build/model_check.hpp>
+#include <fourierbsdf/build/project.hpp>
+#include <fourierbsdf/detail/ringing/ringing.hpp>
 #include <fourierbsdf/sampling_grid.hpp>
-#include <fourierbsdf/scatfun.hpp>
-#include <fourierbsdf/simd.hpp>
-#include <fourierbsdf/spline.hpp>
+#include <fourierbsdf/io/scatfun.hpp>
+#include <fourierbsdf/detail/simd/simd.hpp>
+#include <fourierbsdf/detail/math/spline.hpp>
 #include <fourierbsdf/table.hpp>
-#include <fourierbsdf/truncate.hpp>
+#include <fourierbsdf/build/truncate.hpp>
 #include <fourierbsdf/version.hpp>
 
 #include <fourierbsdf/fourierbsdf.hpp>

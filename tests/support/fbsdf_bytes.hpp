@@ -12,7 +12,7 @@
 #include <cstring>
 #include <vector>
 
-#include <fourierbsdf/crc32.hpp>
+#include <fourierbsdf/detail/io/crc32.hpp>
 
 namespace fbsdf_test {
 

@@ -14,8 +14,8 @@
 #endif
 
 #if __has_include(<fourierbsdf/project.hpp>)
-#include <fourierbsdf/analytic.hpp>
-#include <fourierbsdf/project.hpp>
+#include <fourierbsdf/build/analytic.hpp>
+#include <fourierbsdf/build/project.hpp>
 #define MINIPT_HAVE_PROJECT 1
 #else
 #define MINIPT_HAVE_PROJECT 0

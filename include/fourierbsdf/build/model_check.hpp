@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "analytic.hpp"
-#include "bsdf.hpp"
+#include "../bsdf.hpp"
 #include "project.hpp"
 
 namespace fbsdf {

@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "fp_contract.hpp"
+#include "../fp_contract.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {

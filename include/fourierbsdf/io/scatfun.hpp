@@ -25,12 +25,12 @@
 #include <string>
 #include <vector>
 
-#include "binary_io.hpp"
-#include "error.hpp"
-#include "file_magic.hpp"
-#include "table.hpp"
+#include "../detail/io/bytes.hpp"
+#include "../error.hpp"
+#include "../detail/io/file_magic.hpp"
+#include "../table.hpp"
 
-#include "fp_contract.hpp"
+#include "../detail/fp_contract.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {

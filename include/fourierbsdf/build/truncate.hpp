@@ -17,9 +17,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "error.hpp"
-#include "fft.hpp"
-#include "table.hpp"
+#include "../error.hpp"
+#include "../detail/math/fft.hpp"
+#include "../table.hpp"
 
 namespace fbsdf {
 

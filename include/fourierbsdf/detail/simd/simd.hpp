@@ -13,8 +13,8 @@
 #include <cstring>
 #include <type_traits>
 
-#include "fp_contract.hpp"
-#include "half.hpp"
+#include "../fp_contract.hpp"
+#include "../math/half.hpp"
 
 // Builds without F16C (the x86-64 baseline) still convert binary16 with
 // F16C when the CPU has it (every x86-64 CPU since 2012): one function
@@ -139,7 +139,7 @@ inline bool &avx2_available() noexcept {
 #endif
 namespace fbsdf {
 namespace simd {
-#include "simd_pack.inl"
+#include "pack.inl"
 }  // namespace simd
 }  // namespace fbsdf
 #undef FBSDF_PACK_BYTES

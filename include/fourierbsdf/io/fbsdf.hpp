@@ -17,15 +17,15 @@
 #include <string>
 #include <vector>
 
-#include "binary_io.hpp"
-#include "crc32.hpp"
-#include "error.hpp"
-#include "file_magic.hpp"
-#include "half.hpp"
-#include "json.hpp"
-#include "table.hpp"
+#include "../detail/io/bytes.hpp"
+#include "../detail/io/crc32.hpp"
+#include "../error.hpp"
+#include "../detail/io/file_magic.hpp"
+#include "../detail/math/half.hpp"
+#include "../detail/io/json.hpp"
+#include "../table.hpp"
 
-#include "fp_contract.hpp"
+#include "../detail/fp_contract.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {

@@ -6,9 +6,11 @@
 #include <fstream>
 #include <string>
 
-#include "error.hpp"
-#include "file_magic.hpp"
-#include "table.hpp"
+#include "../detail/io/file_magic.hpp"
+#include "../error.hpp"
+#include "../table.hpp"
+#include "fbsdf.hpp"
+#include "scatfun.hpp"
 
 namespace fbsdf {
 
@@ -37,9 +39,3 @@ inline Table Table::load(const std::string &path, const LoadOptions &options) {
 
 }  // namespace fbsdf
 
-// The readers Table::load calls (declared in table.hpp). Whichever of
-// table.hpp, scatfun.hpp, fbsdf_file.hpp and this file comes first, each
-// reader's header finds Table complete: table.hpp includes this file only
-// at its end.
-#include "fbsdf_file.hpp"
-#include "scatfun.hpp"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "error.hpp"
+#include "../../error.hpp"
 
 namespace fbsdf {
 namespace detail {

@@ -18,11 +18,11 @@
 #include <string>
 #include <vector>
 
-#include "error.hpp"
-#include "fft.hpp"
-#include "table.hpp"
+#include "../error.hpp"
+#include "../detail/math/fft.hpp"
+#include "../table.hpp"
 #include "truncate.hpp"
-#include "version.hpp"
+#include "../version.hpp"
 
 namespace fbsdf {
 

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <limits>
 
-#include "fp_contract.hpp"
+#include "../fp_contract.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <limits>
 
-#include "simd.hpp"
+#include "../simd/simd.hpp"
 
 namespace fbsdf {
 

@@ -26,9 +26,9 @@
 #include <stdexcept>
 #include <vector>
 
-#include "error.hpp"
-#include "fft.hpp"
-#include "fourier.hpp"
+#include "../../error.hpp"
+#include "../math/fft.hpp"
+#include "../math/fourier.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {

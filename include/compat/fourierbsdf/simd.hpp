@@ -1,0 +1,4 @@
+#pragma once
+// Deprecated include path (fourierbsdf 0.1 kept every header in one folder);
+// removed in 0.3. Include <fourierbsdf/detail/simd/simd.hpp> instead.
+#include <fourierbsdf/detail/simd/simd.hpp>
