@@ -1,20 +1,21 @@
 #pragma once
 
-// The BSDF queries a renderer calls: eval, pdf, eval_pdf, sample
-// (DESIGN.md sections 2-4, conventions in docs/api.md).
+// BSDF<T>: the queries a renderer calls, eval, pdf, eval_pdf and sample
+// (docs/representation.md sections 2-4; conventions in docs/api.md).
 //
-// The class and its query code (eval_frame, pdf_frame, sample, density,
-// the series sums) are in bsdf_kernels.inl, which this header includes once
-// for the build's own target and once more as an AVX2 copy (end of file).
+// BSDF<T> is a light view of a Table (which must outlive it), with an
+// optional SamplingGrid; T is the floating-point type of the queries (float
+// or double). Every query is const, thread-safe, allocates nothing, calls no
+// virtual function and no trig function per coefficient. Stack use per call
+// stays below ~56 KiB for eval / pdf in double, ~36 KiB in float (12 KiB of
+// it for a binary16 pair block widened to float; 4096 * sizeof(T) for the
+// rows s of an anisotropic table) and ~(2 * (kMaxOrderD + kMaxOrderS) +
+// 4096) * sizeof(T) more for sample.
 //
-// BSDF<T> is a light view of a Table (which must outlive it); T is the
-// floating-point type of the queries (float or double). Every query is const,
-// thread-safe, allocates nothing, calls no virtual function and no trig
-// function per coefficient. Stack use per call stays below ~56 KiB for eval /
-// pdf in double, ~36 KiB in float (12 KiB of it for a binary16 pair block
-// widened to float, widened(); 4096 * sizeof(T) for the rows s of an
-// anisotropic table, kTrigTable) and ~(2 * (kMaxOrderD + kMaxOrderS) + 4096)
-// * sizeof(T) more for sample.
+// The queries' code is detail::Kernels<T> (detail/query/kernels.inl and the
+// files it includes; sample() is in detail/query/sample.inl), compiled here
+// once for the build's own target and once more as an AVX2 copy that BSDF
+// picks on a CPU that runs it (the end of this file's kernel section).
 //
 // Radiance across an interface: eval() returns the table's own value
 // f * |wo.z|. For transmission, radiance flowing from the side of wo to the
@@ -39,12 +40,10 @@
 #include <cmath>
 #include <limits>
 
-#include "directions.hpp"
 #include "detail/math/fourier.hpp"
-#include "detail/ringing/ringing.hpp"
-#include "sampling_grid.hpp"
-#include "detail/simd/simd.hpp"
 #include "detail/math/spline.hpp"
+#include "detail/simd/simd.hpp"
+#include "sampling_grid.hpp"
 #include "table.hpp"
 
 namespace fbsdf {
@@ -75,36 +74,18 @@ struct BSDFSample {
 
 }  // namespace fbsdf
 
-// The queries for this translation unit's target, then their AVX2 copy:
-// the same code (and fourier.hpp's series kernels) with eight-float vectors
-// (simd_pack.inl at 32 bytes) and F16C inlined, and without FMA, whose
-// contraction would change the rounding: both copies give the same values
-// bit for bit (tests/dispatch/test_dispatch.cpp). docs/api.md.
-#if FBSDF_DISPATCH_AVX2
-namespace fbsdf {
-namespace avx2 {
-template <typename T>
-class BSDF;
-}  // namespace avx2
-}  // namespace fbsdf
-#define FBSDF_KERNELS_DISPATCH 1
-#else
-#define FBSDF_KERNELS_DISPATCH 0
-#endif
+// The kernels for this translation unit's target, then their AVX2 copy: the
+// same code (and the series kernels of detail/math/fourier_series.inl) with
+// eight-float vectors (detail/simd/pack.inl at 32 bytes) and F16C inlined,
+// and without FMA, whose contraction would change the rounding: both copies
+// give the same values bit for bit (tests/dispatch/test_dispatch.cpp).
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME FBSDF_F16C_AT_RUN_TIME
-#if defined(__AVX2__)
-#define FBSDF_KERNELS_ISA "avx2"
-#else
-#define FBSDF_KERNELS_ISA "default"
-#endif
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
-#include "detail/query/query.inl"
+#include "detail/query/kernels.inl"
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END
-#undef FBSDF_KERNELS_DISPATCH
 #undef FBSDF_KERNELS_F16C_AT_RUN_TIME
-#undef FBSDF_KERNELS_ISA
 
 #if FBSDF_DISPATCH_AVX2
 // Every function of the copy compiled for AVX2 and F16C: GCC's target
@@ -119,9 +100,7 @@ FBSDF_NO_CONTRACT_END
 #define FBSDF_PACK_BYTES 32
 #define FBSDF_PACK_F16C 1
 #define FBSDF_PACK_AVX2 1
-#define FBSDF_KERNELS_DISPATCH 0
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME 0
-#define FBSDF_KERNELS_ISA "avx2"
 // In a no-contraction region as the default copy (the target has no FMA
 // anyway): GCC inlines the helpers of spline.hpp, table.hpp, ..., compiled in
 // such regions, only into callers with the same optimize options.
@@ -132,19 +111,151 @@ namespace simd {
 #include "detail/simd/pack.inl"
 }  // namespace simd
 #include "detail/math/fourier_series.inl"
-#include "detail/query/query.inl"
+#include "detail/query/kernels.inl"
 }  // namespace avx2
 }  // namespace fbsdf
 FBSDF_NO_CONTRACT_END
 #undef FBSDF_PACK_BYTES
 #undef FBSDF_PACK_F16C
 #undef FBSDF_PACK_AVX2
-#undef FBSDF_KERNELS_DISPATCH
 #undef FBSDF_KERNELS_F16C_AT_RUN_TIME
-#undef FBSDF_KERNELS_ISA
 #if defined(__clang__)
 #pragma clang attribute pop
 #else
 #pragma GCC pop_options
 #endif
 #endif
+
+FBSDF_NO_CONTRACT_BEGIN
+namespace fbsdf {
+
+template <typename T>
+class BSDF {
+public:
+    // An empty BSDF (a default-constructed Table's): every query gives
+    // nothing. For arrays of materials filled later by assignment.
+    BSDF() noexcept : BSDF(detail::empty_table(), nullptr) {}
+    explicit BSDF(const Table &table) noexcept : BSDF(table, nullptr) {}
+    // With a sampling grid built from the same table (sampling_grid.hpp):
+    // sample() and pdf() use the grid's density; an empty grid or nullptr
+    // keeps the Fourier density. Both objects must outlive the BSDF.
+    BSDF(const Table &table, const SamplingGrid &grid) noexcept : BSDF(table, &grid) {}
+    // A grid whose shape is not the table's (built from another table) is
+    // not used: its arrays are sized by its own node count.
+    BSDF(const Table &table, const SamplingGrid *grid) noexcept
+        : t_(&table),
+          g_(grid && !grid->empty() && grid->node_count() == table.node_count() &&
+                     grid->full_circle() == table.anisotropic()
+                 ? grid
+                 : nullptr) {
+#if FBSDF_DISPATCH_AVX2
+        avx2_ = simd::avx2_available();
+#endif
+    }
+    // A BSDF keeps pointers: a temporary table or grid would be gone before
+    // the first query, so binding one does not compile.
+    explicit BSDF(const Table &&) = delete;
+    BSDF(const Table &&, const SamplingGrid &) = delete;
+    BSDF(const Table &, const SamplingGrid &&) = delete;
+    BSDF(const Table &&, const SamplingGrid &&) = delete;
+    BSDF(const Table &&, const SamplingGrid *) = delete;
+
+    const Table &table() const noexcept { return *t_; }
+    int channels() const noexcept { return t_->channels(); }
+    // The code the queries run: "avx2" for the copy compiled for AVX2, which
+    // this header adds to a GCC or Clang x86-64 build without AVX2 and picks
+    // on a CPU that runs it, or for a build whose own target has AVX2
+    // (-mavx2, -march=haswell); else "default", the build's own target. Both
+    // copies give the same results, bit for bit.
+    const char *isa() const noexcept {
+#if defined(__AVX2__)
+        return "avx2";
+#else
+        return avx2_ ? "avx2" : "default";
+#endif
+    }
+
+    // f * |wo.z| per channel (R, G, B), and the density of sample() per unit
+    // solid angle; wi and wo point away from the surface (docs/api.md).
+    template <typename V>
+    Spectrum<T> eval(const V &wi, const V &wo) const noexcept {
+        return run([&](const auto &k) { return k.eval(wi, wo); });
+    }
+    template <typename V>
+    T pdf(const V &wi, const V &wo) const noexcept {
+        return run([&](const auto &k) { return k.pdf(wi, wo); });
+    }
+    template <typename V>
+    EvalPdf<T> eval_pdf(const V &wi, const V &wo) const noexcept {
+        return run([&](const auto &k) { return k.eval_pdf(wi, wo); });
+    }
+
+    // Two-step sampling of the density documented in docs/sampling.md (for a
+    // table that does not ring: f * |wo.z| / rho): u1 picks the zenith
+    // cosine, u2 the azimuth; both in [0, 1). detail/query/sample.inl.
+    template <typename V>
+    BSDFSample<T, V> sample(const V &wi, T u1, T u2) const noexcept {
+        return run([&](const auto &k) { return k.sample(wi, u1, u2); });
+    }
+
+    // See the header comment: 1 for reflection, 1/eta^2 when wi is outside
+    // (z > 0) and wo inside, eta^2 the other way round.
+    template <typename V>
+    T radiance_scale(const V &wi, const V &wo) const noexcept {
+        // Signs, not the product zi * zo: it underflows for tiny components.
+        const T zi = T(wi.z), zo = T(wo.z);
+        if (!((zi > T(0) && zo < T(0)) || (zi < T(0) && zo > T(0))))
+            return T(1);
+        const T eta = T(t_->eta());
+        return zi > T(0) ? T(1) / (eta * eta) : eta * eta;
+    }
+
+    // Angle-level API in the API convention: mu = z and phi = atan2(y, x) of
+    // each direction (wo pointing away from the surface).
+    Spectrum<T> eval_angles(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
+        return eval_table(mu_i, phi_i, -mu_o, phi_o + T(kPi));
+    }
+    T pdf_angles(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
+        return pdf_table(mu_i, phi_i, -mu_o, phi_o + T(kPi));
+    }
+
+    // Table-convention queries (docs/api.md): mu_o, phi_o of -wo.
+    Spectrum<T> eval_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
+        return run([&](const auto &k) { return k.eval_table(mu_i, phi_i, mu_o, phi_o); });
+    }
+    T pdf_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
+        return run([&](const auto &k) { return k.pdf_table(mu_i, phi_i, mu_o, phi_o); });
+    }
+    EvalPdf<T> eval_pdf_table(T mu_i, T phi_i, T mu_o, T phi_o) const noexcept {
+        return run([&](const auto &k) { return k.eval_pdf_table(mu_i, phi_i, mu_o, phi_o); });
+    }
+
+    // Normalisation rho(mu_i, phi_i) = integral of F over the outgoing
+    // sphere (docs/representation.md section 4). The signed integral; the
+    // sampling density uses the integral of the positive part
+    // (docs/sampling.md), equal to it where no ringing is.
+    T rho(T mu_i, T phi_i) const noexcept {
+        return detail::Kernels<T>(*t_, g_).rho(mu_i, phi_i);
+    }
+
+private:
+    // f(kernels) with the kernels of the copy this CPU runs.
+    template <typename F>
+    auto run(const F &f) const noexcept {
+#if FBSDF_DISPATCH_AVX2
+        if (avx2_)
+            return f(avx2::detail::Kernels<T>(*t_, g_));
+#endif
+        return f(detail::Kernels<T>(*t_, g_));
+    }
+
+    const Table *t_;
+    const SamplingGrid *g_ = nullptr;  // non-empty, or nullptr
+    // The CPU runs the AVX2 copy. Present in every build, so that files
+    // compiled with and without -mavx2 or FBSDF_NO_DISPATCH agree on the
+    // layout of a BSDF.
+    bool avx2_ = false;
+};
+
+}  // namespace fbsdf
+FBSDF_NO_CONTRACT_END

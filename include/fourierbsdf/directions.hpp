@@ -2,12 +2,13 @@
 
 // The mapping between the API convention (both directions point away from the
 // surface, z = normal) and the table convention of the SCATFUN files
-// (../docs/api.md "Table convention"): mu_i = wi.z, mu_o = -wo.z, azimuths
-// of wi and of -wo.
+// (docs/api.md "Table convention", docs/representation.md section 5):
+// mu_i = wi.z, mu_o = -wo.z, azimuths of wi and of -wo. to_table gives the
+// queries' own mapping as angles; from_table_* are its inverse.
 
 #include <cmath>
 
-#include "detail/math/fourier.hpp"
+#include "bsdf.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
@@ -26,20 +27,23 @@ inline T azimuth(T y, T x) noexcept {
     return p < T(0) ? p + T(kTwoPi) : p;
 }
 
-// Normalizes both directions; invalid when either is NaN, infinite or zero.
+// The table angles of a query, by the mapping every query uses
+// (detail/query/frame.inl: the directions normalized in double, the cosines
+// and sines of phi_i and phi_d taken from their components); invalid when
+// either direction is NaN, infinite or zero. For tests and tools: the queries
+// themselves never compute the angles.
 template <typename T, typename V>
 inline TableAngles<T> to_table(const V &wi, const V &wo) noexcept {
+    const detail::Frame<T> f = detail::Kernels<T>::frame(wi, wo);
     TableAngles<T> a{T(0), T(0), T(0), T(0), false};
-    T xi = T(wi.x), yi = T(wi.y), zi = T(wi.z), xo = T(wo.x), yo = T(wo.y), zo = T(wo.z);
-    T li = std::sqrt(xi * xi + yi * yi + zi * zi), lo = std::sqrt(xo * xo + yo * yo + zo * zo);
-    if (!(li > T(0) && li <= std::numeric_limits<T>::max() && lo > T(0) &&
-          lo <= std::numeric_limits<T>::max()))
+    if (!f.valid)
         return a;
-    a.mu_i = std::fmin(T(1), std::fmax(T(-1), zi / li));
-    a.mu_o = std::fmin(T(1), std::fmax(T(-1), -zo / lo));
-    a.phi_i = azimuth(yi, xi);
-    a.phi_o = azimuth(-yo, -xo);
-    a.valid = a.mu_i == a.mu_i && a.mu_o == a.mu_o;
+    a.mu_i = f.mu_i;
+    a.mu_o = f.mu_o;
+    a.phi_i = azimuth(f.si, f.ci);
+    const T phi_o = a.phi_i + std::atan2(f.sd, f.cd);
+    a.phi_o = phi_o < T(0) ? phi_o + T(kTwoPi) : (phi_o >= T(kTwoPi) ? phi_o - T(kTwoPi) : phi_o);
+    a.valid = true;
     return a;
 }
 

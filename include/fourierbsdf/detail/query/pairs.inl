@@ -1,0 +1,94 @@
+// Members of detail::Kernels<T> (kernels.inl), included inside its class
+// body: the walk over the up to 16 stored pairs that the Catmull-Rom
+// weights blend around (mu_i, mu_o) (docs/representation.md section 2).
+
+    // The non-zero weights and non-empty pairs around (mu_i, mu_o); seg_i,
+    // seg_o receive the spline segments (the cell).
+    // z, when given, receives the incident weights (for incident_weights).
+    // `known`: the incident weights of mu_i, already computed (sample()).
+    int collect(T mu_i, T mu_o, detail::PairRef<T> *out, int &K, int &md, int &seg_i,
+                int &seg_o, detail::Incident<T> *z = nullptr,
+                const detail::Incident<T> *known = nullptr) const noexcept {
+        K = md = 0;
+        int oi, oo;
+        T wi[4], wo[4];
+        if (known) {
+            oi = known->off;
+            for (int a = 0; a < 4; ++a)
+                wi[a] = known->w[a];
+        } else if (!weights(mu_i, oi, wi)) {
+            return 0;
+        }
+        if (!weights(mu_o, oo, wo))
+            return 0;
+        if (z) {
+            z->off = oi;
+            for (int a = 0; a < 4; ++a)
+                z->w[a] = wi[a];
+        }
+        seg_i = oi + 1;
+        seg_o = oo + 1;
+        return t_->f16() ? collect_pairs<uint16_t>(oi, oo, wi, wo, out, K, md)
+                         : collect_pairs<float>(oi, oo, wi, wo, out, K, md);
+    }
+    // collect()'s walk over the pairs of the cell at node offsets oi, oo,
+    // for coefficients stored as S.
+    template <typename S>
+    int collect_pairs(int oi, int oo, const T wi[4], const T wo[4], detail::PairRef<T> *out,
+                      int &K, int &md) const noexcept {
+        // The neighbours in range: [a0, a1) x [b0, b1) (edge segments have
+        // fewer than four). The maxima stay in locals: K and md are
+        // references that the stores to `out` could alias.
+        const int n = t_->node_count();
+        const int a0 = std::max(0, -oi), a1 = std::min(4, n - oi);
+        const int b0 = std::max(0, -oo), b1 = std::min(4, n - oo);
+        const S *coeffs = coefficient_base<S>();
+        // (Table pointers in locals too: the stores to `out` could alias
+        // the table's vectors, whose data would be reloaded per pair.)
+        const Table::RowSlots *rows = t_->row_slot_data();
+        const TableData::Pair *pairs = t_->pair_slot_data();
+        int np = 0, kmax = 0, mdmax = 0;
+        // Pair p of `slot` with weight w as entry `at`.
+        auto put = [&](int at, size_t slot, const TableData::Pair &p, T w) {
+            const int k = int(p.ms / 2), m = int(p.md);
+            out[at] = {coeffs + p.offset, k, m, int(slot), w};
+            kmax = k > kmax ? k : kmax;
+            mdmax = m > mdmax ? m : mdmax;
+        };
+        if (a0 == 0 && a1 == 4 && b0 == 0 && b1 == 4 && t_->full_cell(oi + 1, oo + 1)) {
+            // Most queries (83 % of rough gold's): the sixteen pairs in the
+            // walk's order, as straight-line code with no branch per pair,
+            // which alone is 3-4 % of eval and pdf. Unlike the walk it keeps
+            // a row whose weight is zero (mu_i at a node): its terms add
+            // zeros, and testing the four weights costs every query more.
+            for (int a = 0; a < 4; ++a) {
+                const Table::RowSlots r = rows[oi + a];
+                const size_t first = size_t(r.base) + size_t(oo - int(r.lo));
+                for (int b = 0; b < 4; ++b)
+                    put(4 * a + b, first + size_t(b), pairs[first + size_t(b)], wi[a] * wo[b]);
+            }
+            np = 16;
+        } else {
+            for (int a = a0; a < a1; ++a) {
+                if (wi[a] == T(0))
+                    continue;
+                // Row oi + a holds slots for o in [lo, hi] (an o outside is
+                // an empty pair): the columns b in [c0, c1).
+                const Table::RowSlots r = rows[oi + a];
+                const int c0 = std::max(b0, int(r.lo) - oo),
+                          c1 = std::min(b1, int(r.hi) - oo + 1);
+                const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));
+                for (int b = c0; b < c1; ++b) {
+                    // (A zero weight wo[b], at a node, is kept: it adds
+                    // zeros, and testing it costs every pair a float compare.)
+                    const size_t slot = first + size_t(b - c0);
+                    const TableData::Pair &p = pairs[slot];
+                    if (p.ms != 0)
+                        put(np++, slot, p, wi[a] * wo[b]);
+                }
+            }
+        }
+        K = kmax;
+        md = mdmax;
+        return np;
+    }

@@ -1,0 +1,295 @@
+// detail::Kernels<T>::sample and its parts (kernels.inl): the defensive
+// lobe, the two-step Fourier sampler (docs/representation.md section 3,
+// docs/sampling.md), its retry at the ends of u1's range, and the grid
+// sampler. Included after the class, inside the same namespace.
+
+template <typename T>
+template <typename V>
+BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
+    BSDFSample<T, V> r;
+    double z, cz, sz;
+    if (!direction(wi, z, cz, sz) || !(u1 == u1) || !(u2 == u2))
+        return r;
+    const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
+    u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
+    u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
+    detail::Frame<T> f;
+    f.mu_i = T(detail::clamp1(z));
+    f.ci = T(cz);
+    f.si = T(sz);
+    if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
+        return r;
+    detail::Incident<T> zi;
+    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi))
+        return r;
+
+    // Defensive lobe (the grid sampler's, or on incident segments whose
+    // marginal may ring): uniform over the sphere, its density counted in
+    // pdf().
+    const T eps = g_ ? T(g_->defensive()) : zi.eps;
+    if (eps > T(0)) {
+        if (u1 < eps) {
+            const T v = u1 / eps;
+            const T zo = T(1) - T(2) * v, so = std::sqrt(std::fmax(T(0), T(1) - zo * zo));
+            const T ph = T(kTwoPi) * u2;
+            V wo;
+            wo.x = decltype(wo.x)(so * std::cos(ph));
+            wo.y = decltype(wo.y)(so * std::sin(ph));
+            wo.z = decltype(wo.z)(zo);
+            r.wo = wo;
+            if (!take_value(eval_pdf(wi, wo), r))
+                return BSDFSample<T, V>();
+            r.reflection = (zo > T(0) && z > 0.0) || (zo < T(0) && z < 0.0);
+            return r;
+        }
+        u1 = std::fmin((u1 - eps) / (T(1) - eps), one_minus);
+    }
+    if (g_)
+        return grid_sample(wi, z, cz, sz, u1, u2);
+    const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2);
+    return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2);
+}
+
+// Rounding in the stored CDF (floats, blended with the spline's negative
+// outer weights) leaves a sliver of mass, about 2e-8 of u1's range on
+// rough_dielectric, beyond the last mu_o with azimuthal mass (next to a
+// node where the table falls to zero, e.g. mu_o = 0 of a reflection-only
+// table): there the zenith step lands where the pairs are empty or a_0 <= 0
+// (docs/sampling.md, "The edge of the lobe"). A u1 that gives no direction
+// takes the sample of the last u1 that does in a bisection between it and
+// 0.5. So every u1 gives a direction when 0.5 does; the sliver's
+// probability goes to one direction at the edge of the lobe.
+template <typename T>
+template <typename V>
+BSDFSample<T, V> Kernels<T>::fourier_sample_edge(const V &wi, double z, double cz, double sz,
+                                              const detail::Frame<T> &f,
+                                              const detail::Incident<T> &zi, T u1,
+                                              T u2) const noexcept {
+    T good = T(0.5), bad = u1;
+    if (bad == good)
+        return BSDFSample<T, V>();
+    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2);
+    if (!r.valid)
+        return r;
+    // At most one step per bit of the mantissa: then good and bad are adjacent.
+    for (int it = 0; it < std::numeric_limits<T>::digits; ++it) {
+        const T mid = T(0.5) * (good + bad);
+        if (mid == good || mid == bad)
+            break;
+        const BSDFSample<T, V> m = fourier_sample(wi, z, cz, sz, f, zi, mid, u2);
+        if (m.valid) {
+            good = mid;
+            r = m;
+        } else {
+            bad = mid;
+        }
+    }
+    return r;
+}
+
+template <typename T>
+template <typename V>
+BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, double sz,
+                                         detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
+                                         T u2) const noexcept {
+    BSDFSample<T, V> r;
+    const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
+    // Zenith: invert the CDF of max(0, g) along mu_o.
+    const float *nodes = t_->nodes();
+    int lo = 0;
+    T tt = T(0);
+    if (!sample_zenith(zi, u1 * zi.total, lo, tt))
+        return r;
+    const T x0 = T(nodes[lo]), width = T(nodes[lo + 1]) - x0;
+    f.mu_o = std::fmin(T(1), std::fmax(T(-1), x0 + tt * width));
+
+    // Azimuth: the luminance series in phi_d at (mu_i, mu_o, phi_i), plus the
+    // floor where the cell is not proved non-negative.
+    detail::PairRef<T> pr[16];
+    int K, md, seg_i, seg_o;
+    const int np = collect(f.mu_i, f.mu_o, pr, K, md, seg_i, seg_o, nullptr, &zi);
+    if (!np)
+        return r;
+    alignas(64) T re[kMaxOrderD + kMaxOrderS + 8], im[kMaxOrderD + kMaxOrderS + 8];
+    const int nq8 = azimuth_series(pr, np, K, md, zi, re, im);
+    const T a0 = re[0];
+    if (!(a0 > T(0)))
+        return r;
+    detail::Floor<T> fl;
+    if (!t_->ringing().azimuth_ok.cell(zi.seg, seg_o))
+        azimuth_floor(pr, np, fl);
+    // An isotropic series is even: sample [0, pi] and mirror with half of u2.
+    const bool sym = t_->ringing().symmetric;
+    bool mirror = false;
+    T u = u2;
+    if (sym) {
+        mirror = u2 >= T(0.5);
+        u = std::fmin(mirror ? T(2) * u2 - T(1) : T(2) * u2, one_minus);
+    }
+    const T span = sym ? T(kPi) : T(kTwoPi);
+    const T total = a0 * span + fl.integral(span);
+    const T yt = u * total;
+    const T tol = (sizeof(T) == 4 ? T(1e-6) : T(1e-11)) * total;
+    const T *recip = t_->reciprocals<T>();
+    // Bracket the root between two of 17 grid points (exact values of the
+    // CDF there, see series_integral_grid) and start Newton from the chord.
+    constexpr int G = SeriesGrid<T>::kPoints;
+    alignas(64) T Hg[SeriesGrid<T>::kLanes];
+    series_integral_grid(re, sym ? nullptr : im, recip, nq8, sym ? 1 : 2, Hg);
+    const T step = span / T(G);
+    int g = 0;
+    while (g + 1 < G && Hg[g + 1] + fl.integral(T(g + 1) * step) <= yt)
+        ++g;
+    const T ca = Hg[g] + fl.integral(T(g) * step),
+            cb = g + 1 < G ? Hg[g + 1] + fl.integral(T(g + 1) * step) : total;
+    T a = T(g) * step, b = g + 1 < G ? T(g + 1) * step : span, h = a0;
+    T phi = cb > ca ? a + (b - a) * std::min(T(1), std::max(T(0), (yt - ca) / (cb - ca)))
+                    : T(0.5) * (a + b);
+    double cph = 1.0, sph = 0.0;
+    for (int it = 0;; ++it) {
+        if (!(phi > a && phi < b))
+            phi = T(0.5) * (a + b);
+        cph = std::cos(double(phi));
+        sph = std::sin(double(phi));
+        T H, dh;
+        series_eval_cs(re, sym ? nullptr : im, recip, nq8, phi, cph, sph, h, H, dh);
+        const T val = h + fl.at(phi), res = H + fl.integral(phi) - yt;
+        if (std::abs(res) <= tol || b - a <= T(4) * std::numeric_limits<T>::epsilon() * span ||
+            it + 1 >= 64)
+            break;
+        if (res < T(0))
+            a = phi;
+        else
+            b = phi;
+        // Halley's step on H + floor integral - yt (the floor is constant
+        // within a bin: its derivative there is h's): cubic convergence,
+        // 2.8 series evaluations per sample instead of Newton's 3.5 on
+        // rough gold. Bisection where the step is not defined.
+        const T den = T(2) * val * val - res * dh;
+        phi = val > T(0) && den > T(0) ? phi - T(2) * res * val / den : T(0.5) * (a + b);
+    }
+    if (mirror)
+        sph = -sph;
+
+    // phi_o = phi_i + phi_d; wo is minus the table's outgoing direction. In
+    // double, rounded once to V's type: |wo| is then 1 to within that
+    // rounding, so that normalizing wo (below, and in pdf(wi, wo)) keeps
+    // mu_o for most samples.
+    const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
+    const double mo = double(f.mu_o), sin_o = std::sqrt(std::fmax(0.0, 1.0 - mo * mo));
+    r.wo.x = decltype(r.wo.x)(-sin_o * co);
+    r.wo.y = decltype(r.wo.y)(-sin_o * so_);
+    r.wo.z = decltype(r.wo.z)(-f.mu_o);
+    // Value and density of the direction as returned (rounded to V's type):
+    // exactly what eval(wi, wo) and pdf(wi, wo) give, so that MIS weights
+    // computed either way agree.
+    // The frame comes from directions(wi, wo), as in pdf(wi, wo). Its wi
+    // lane equals direction(wi) above bit for bit, so the unit vector,
+    // spline weights and zi are reused; unless the compiler contracted the
+    // two differently into FMAs (a -mfma build): then the incident data is
+    // computed anew, as pdf(wi, wo) does.
+    // Where the returned direction keeps the sampled mu_o bit for bit (most
+    // samples, see above), collect would return the pairs and
+    // weights above again, and the floor is the one built above: only the
+    // series is evaluated anew, at the returned azimuth.
+    double zv, cv, sv, zw, cw, sw;
+    EvalPdf<T> ep;
+    if (directions(wi, r.wo, zv, cv, sv, zw, cw, sw)) {
+        const detail::Frame<T> fo = direction_frame(zv, cv, sv, zw, cw, sw);
+        ep = !(zv == z && cv == cz && sv == sz) ? eval_pdf_frame(fo)
+             : fo.valid && fo.mu_o == f.mu_o
+                 ? eval_pdf_pairs(fo, &zi, pr, np, K, md, seg_o, fl.bins > 0 ? &fl : nullptr)
+                 : eval_pdf_frame(fo, &zi);
+    }
+    if (!take_value(ep, r))
+        return BSDFSample<T, V>();
+    // Signs, not the product: it underflows for a denormal wi.z.
+    r.reflection = (f.mu_i > T(0) && f.mu_o < T(0)) || (f.mu_i < T(0) && f.mu_o > T(0));
+    return r;
+}
+
+// The grid sampler's main part (sample() has taken its defensive lobe and
+// rescaled u1): a component by the mixture weights, then the component's
+// mu_o bin, its phi_d bin and a uniform point of the bin (uniform in mu_o
+// and phi_d is uniform in solid angle), for an isotropic grid mirrored to
+// (pi, 2 pi) by half of u2. The returned direction's value and density come
+// from eval() and pdf() at the direction as returned, as in sample().
+template <typename T>
+template <typename V>
+BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, double sz, T u1,
+                                      T u2) const noexcept {
+    BSDFSample<T, V> r;
+    const T mu_i = T(detail::clamp1(z));
+    GridMix mx;
+    if (!grid_mix(mu_i, T(cz), T(sz), mx))
+        return r;
+    const double one_minus = 1.0 - 0x1p-53;
+    double u = double(u1);
+    // The component by its weight: the last takes what rounding leaves.
+    int i = mx.comp[mx.n - 1];
+    for (int c = 0; c < mx.n; ++c) {
+        if (u < mx.w[c] || c + 1 == mx.n) {
+            i = mx.comp[c];
+            u /= mx.w[c];
+            break;
+        }
+        u -= mx.w[c];
+    }
+    u = std::min(std::max(u, 0.0), one_minus);
+    const int nb = g_->outgoing_bins();
+    const float *m = g_->marginal(i);
+    // m[0] = 0 <= u < m[nb] = 1: the bin with m[jb] <= u < m[jb + 1] (never
+    // one without mass).
+    const uint32_t *guide = g_->marginal_guide(i);
+    const int gk = int(u * SamplingGrid::kMarginalGuide);  // exact: G is a power of two
+    const int g0 = int(guide[gk]);
+    const int g1 = gk + 1 < SamplingGrid::kMarginalGuide ? int(guide[gk + 1]) : nb - 1;
+    const int jb = g0 + grid_search(m + g0, g1 - g0 + 1, u);
+    const uint32_t row = g_->row(i, jb);
+    const int lb = SamplingGrid::row_bits(row);
+    const double inv_w = g_->inv_bin_width(jb);
+    if (!lb || !(inv_w > 0))
+        return r;
+    const double m0 = double(m[jb]), m1 = double(m[jb + 1]);
+    const double fr = m1 > m0 ? std::min(1.0, std::max(0.0, (u - m0) / (m1 - m0))) : 0.5;
+    const double mu_o = detail::clamp1(g_->bin_lower(jb) + fr / inv_w);
+
+    const int B = 1 << lb;
+    const uint16_t *c = g_->row_cdf(row);
+    // Isotropic: [0, pi] mirrored by half of u2. Anisotropic: all of u2 over
+    // [0, 2 pi). In the row's 16-bit units, below the last (a bin of no
+    // units is then never picked).
+    constexpr double unit = SamplingGrid::kPhiCdfUnit;
+    const bool full = g_->full_circle(), mirror = !full && u2 >= T(0.5);
+    const double v = std::min(
+        (full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2)) * unit,
+        unit - 0x1p-20);
+    const int b = grid_search(c, B, int(v));  // v >= 0
+    const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : unit;
+    const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
+    const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);
+    // cos and sin in T: a float query's direction is rounded to float anyway.
+    const T tc = std::cos(T(phi)), ts = std::sin(T(phi));
+    const double cph = double(tc), sph = mirror ? -double(ts) : double(ts);
+
+    // wo is minus the table's outgoing direction, phi_o = phi_i + phi_d (as
+    // in sample()).
+    const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
+    const double sin_o = std::sqrt(std::fmax(0.0, 1.0 - mu_o * mu_o));
+    r.wo.x = decltype(r.wo.x)(-sin_o * co);
+    r.wo.y = decltype(r.wo.y)(-sin_o * so_);
+    r.wo.z = decltype(r.wo.z)(-mu_o);
+    // What eval_pdf(wi, r.wo) gives. Where directions() gives wi's unit
+    // vector bit for bit as direction() did (unless a -mfma build contracted
+    // the two differently), the frame's mu_i, ci, si are those above and
+    // the mixture is mx.
+    double zv, cv, sv, zw, cw, sw;
+    if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
+        return BSDFSample<T, V>();
+    if (!take_value(grid_eval_pdf(direction_frame(zv, cv, sv, zw, cw, sw),
+                                  zv == z && cv == cz && sv == sz ? &mx : nullptr),
+                    r))
+        return BSDFSample<T, V>();
+    r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
+    return r;
+}
