@@ -258,7 +258,7 @@ double cdf_blend_bytes(const fbsdf::Table &t, const double *w, bool skip_zero, s
     int k = 0;
     for (int a = 0; a < 4; ++a)
         k += !skip_zero || w[a] != 0.0;
-    return double(k) * t.marginal_orders() * double(entry);
+    return double(k) * fbsdf::detail::table_state(t).marginal_orders() * double(entry);
 }
 
 template <typename T>
@@ -343,7 +343,7 @@ double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
                 continue;
             mu_o = -double(s.wo.z);
         }
-        const int i = t.segment(mu_i), j = t.segment(mu_o);
+        const int i = fbsdf::detail::table_state(t).segment(mu_i), j = fbsdf::detail::table_state(t).segment(mu_o);
         if (i < 0 || j < 0)
             continue;
         const double u = (mu_o - double(t.nodes()[j])) * g.inv_bin_width(j * S);

@@ -191,9 +191,9 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
         // Same certificates; the envelopes' bin count follows the bytes of
         // the coefficients (sampling.hpp), so the comparison of pdf and
         // sample needs equal counts: these tables' envelopes fit either way.
-        REQUIRE(h.ringing().bins == w.ringing().bins);
-        REQUIRE(h.ringing().azimuth_ok == w.ringing().azimuth_ok);
-        REQUIRE(h.ringing().marginal_ok == w.ringing().marginal_ok);
+        REQUIRE(fbsdf::detail::table_state(h).ringing().bins == fbsdf::detail::table_state(w).ringing().bins);
+        REQUIRE(fbsdf::detail::table_state(h).ringing().azimuth_ok == fbsdf::detail::table_state(w).ringing().azimuth_ok);
+        REQUIRE(fbsdf::detail::table_state(h).ringing().marginal_ok == fbsdf::detail::table_state(w).ringing().marginal_ok);
         const int queries = c.md_hi > 200 ? 800 : 3000;
         CHECK(compare_queries<float>(h, w, 5, queries) > queries / 10);
         CHECK(compare_queries<double>(h, w, 6, queries) > queries / 10);

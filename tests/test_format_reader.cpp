@@ -202,7 +202,7 @@ TEST_CASE("SAMP of an f16 file holds the tables of the stored coefficients", "[f
         const Bytes b = fbsdf::encode_fbsdf(t, o);
         const fbsdf::Table r = decode(b);  // its tables are rebuilt from the f16 COEF
         const Entry samp = section(b, "SAMP");
-        const int n = t.node_count(), nm = t.marginal_orders();
+        const int n = t.node_count(), nm = fbsdf::detail::table_state(t).marginal_orders();
         const size_t words = size_t(n) * n * nm, cdf_at = (4 * words + 7) / 8 * 8;
         REQUIRE(samp.size == cdf_at + 8 * words);
         size_t k = 0, differ = 0, rounded = 0;
@@ -215,9 +215,9 @@ TEST_CASE("SAMP of an f16 file holds the tables of the stored coefficients", "[f
                     std::memcpy(&cs, &c, 8);
                     // Exactly what the reader of COEF computes (same spline,
                     // same order; the table keeps the CDF rounded to float).
-                    differ += m != bits(r.marginal(i, oo)[j]) ||
-                              bits(float(cs)) != bits(r.cdf(i, oo)[j]);
-                    rounded += r.marginal(i, oo)[j] != t.marginal(i, oo)[j];
+                    differ += m != bits(fbsdf::detail::table_state(r).marginal(i, oo)[j]) ||
+                              bits(float(cs)) != bits(fbsdf::detail::table_state(r).cdf(i, oo)[j]);
+                    rounded += fbsdf::detail::table_state(r).marginal(i, oo)[j] != fbsdf::detail::table_state(t).marginal(i, oo)[j];
                 }
         REQUIRE(differ == 0);
         REQUIRE(rounded > 10);  // the f32 table's marginals are not what is stored
@@ -253,7 +253,7 @@ TEST_CASE("new checks of the .fbsdf reader each have a broken file", "[format][r
     const Bytes good = fbsdf::encode_fbsdf(t, o);
     REQUIRE_NOTHROW(decode(good));
     const Entry samp = section(good, "SAMP"), coef = section(good, "COEF");
-    const size_t words = size_t(t.node_count()) * t.node_count() * t.marginal_orders();
+    const size_t words = size_t(t.node_count()) * t.node_count() * fbsdf::detail::table_state(t).marginal_orders();
     REQUIRE((4 * words) % 8 == 4);  // the marginals are followed by 4 bytes of padding
 
     SECTION("reserved header word") {

@@ -531,7 +531,7 @@ void report_load_peak(const std::string &label, const std::string &path, double 
         peak = meter.peak();
         kept = (long long)t.memory_bytes();
         orders = t.max_order_s() + t.max_order_d();
-        samp = omits_samp ? 8.0 * double(t.slot_count()) * t.marginal_orders() : 0.0;
+        samp = omits_samp ? 8.0 * double(fbsdf::detail::table_state(t).slot_count()) * fbsdf::detail::table_state(t).marginal_orders() : 0.0;
     }
     std::printf("load peak %-34s file %10lld B, peak heap %10lld B (%.3f x), table keeps "
                 "%10lld B (%.3f x)\n",

@@ -188,7 +188,7 @@ TEST_CASE("the albedo of a k -> infinity conductor table never exceeds 1", "[mak
             // integral of its spline over mu_o (the last CDF entry).
             double best = 0;
             for (int i = 0; i < t.node_count(); ++i) {
-                double albedo = 2 * fbsdf::kPi * t.cdf(i, t.node_count() - 1)[0];
+                double albedo = 2 * fbsdf::kPi * fbsdf::detail::table_state(t).cdf(i, t.node_count() - 1)[0];
                 INFO("alpha " << alpha << " mu_i " << t.nodes()[i]);
                 REQUIRE(albedo <= 1.0 + opt.tolerance);  // docs/make.md: within the tolerance
                 best = std::max(best, albedo);

@@ -98,10 +98,10 @@ TEST_CASE("the ringing tables ring: series and marginal negative, F+ positive th
         CHECK(f_pos_where_g_neg > 0);
         // And the certificates notice it.
         size_t proved = 0;
-        for (size_t k = 0; k < table.ringing().azimuth_ok.size(); ++k)
-            proved += table.ringing().azimuth_ok[k];
-        CHECK(proved < table.ringing().azimuth_ok.size());
-        CHECK_FALSE(table.ringing().all_marginal_ok);
+        for (size_t k = 0; k < fbsdf::detail::table_state(table).ringing().azimuth_ok.size(); ++k)
+            proved += fbsdf::detail::table_state(table).ringing().azimuth_ok[k];
+        CHECK(proved < fbsdf::detail::table_state(table).ringing().azimuth_ok.size());
+        CHECK_FALSE(fbsdf::detail::table_state(table).ringing().all_marginal_ok);
     }
 }
 
@@ -264,8 +264,8 @@ T blend_marginal(const fbsdf::Table &t, double mu_i, double mu_o, double phi_i, 
             const int i = oi + a, o = oo + b;
             if (i < 0 || i >= n || o < 0 || o >= n)
                 continue;
-            const float *m = t.marginal(i, o);
-            for (int j = 0; j < t.marginal_orders(); ++j) {
+            const float *m = fbsdf::detail::table_state(t).marginal(i, o);
+            for (int j = 0; j < fbsdf::detail::table_state(t).marginal_orders(); ++j) {
                 const T x = wi[a] * wo[b] * T(m[j]) * T(std::cos(2 * j * phi_i));
                 v += x;
                 scale += std::abs(x);
@@ -280,16 +280,16 @@ T blend_marginal(const fbsdf::Table &t, double mu_i, double mu_o, double phi_i, 
 bool envelope_rule(const fbsdf::Table &t, int ki, int ko, bool marginal) {
     const int n = t.node_count();
     // Every pair's envelope (the table keeps only those a query reads).
-    const fbsdf::RingingData rd = fbsdf::ringing_envelopes(t, t.max_order_s());
+    const fbsdf::RingingData rd = fbsdf::detail::ringing_envelopes(fbsdf::detail::table_state(t), t.max_order_s());
     double bi[4][4], bo[4][4], lo[4][4], hi[4][4];
     fbsdf::detail::weight_bernstein(t.nodes(), n, ki, bi);
     fbsdf::detail::weight_bernstein(t.nodes(), n, ko, bo);
     for (int bin = 0; bin < (marginal ? 1 : rd.bins); ++bin) {
         fbsdf::detail::neighbour_bounds(ki, ko, n, lo, hi, [&](int i, int o, double &l, double &h) {
             if (marginal)
-                fbsdf::detail::marginal_bounds(t.marginal(i, o), t.marginal_orders(), l, h);
+                fbsdf::detail::marginal_bounds(fbsdf::detail::table_state(t).marginal(i, o), fbsdf::detail::table_state(t).marginal_orders(), l, h);
             else
-                rd.envelope_bounds(t.slot(i, o), bin, l, h);
+                rd.envelope_bounds(fbsdf::detail::table_state(t).slot(i, o), bin, l, h);
         });
         if (fbsdf::detail::cell_lower_bound(bi, bo, lo, hi) < 0)
             return false;
@@ -349,7 +349,7 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
     long certified_total = 0, refuted_total = 0;
     for (const auto &named : certificate_tables()) {
         const fbsdf::Table t = named.second.table();
-        const fbsdf::RingingData &rd = t.ringing();
+        const fbsdf::RingingData &rd = fbsdf::detail::table_state(t).ringing();
         const int n = t.node_count(), ns = n - 1;
         const float *x = t.nodes();
         const int order = t.max_order_s() + t.max_order_d();
@@ -413,7 +413,7 @@ TEST_CASE("the control-series certificates prove more cells than the envelope ru
           "[ringing][certificates]") {
     for (bool aniso : {false, true}) {
         const fbsdf::Table t = positive_lobe_table(aniso, aniso ? 60 : 120).table();
-        const fbsdf::RingingData &rd = t.ringing();
+        const fbsdf::RingingData &rd = fbsdf::detail::table_state(t).ringing();
         const int ns = t.node_count() - 1;
         long az_new = 0, az_old = 0, mg_new = 0, mg_old = 0, cells = 0, lost = 0;
         for (int ki = 0; ki < ns; ++ki)
@@ -504,8 +504,8 @@ TEST_CASE("both envelope passes of the load give the same ringing data", "[ringi
     for (const auto &named : certificate_tables()) {
         const fbsdf::Table t = named.second.table();
         const int k = t.max_order_s();
-        const fbsdf::RingingData w = fbsdf::build_ringing_data(t, k, EnvelopePass::window);
-        const fbsdf::RingingData s = fbsdf::build_ringing_data(t, k, EnvelopePass::stored);
+        const fbsdf::RingingData w = fbsdf::detail::build_ringing_data(fbsdf::detail::table_state(t), k, EnvelopePass::window);
+        const fbsdf::RingingData s = fbsdf::detail::build_ringing_data(fbsdf::detail::table_state(t), k, EnvelopePass::stored);
         INFO(named.first);
         CHECK(w.bins == s.bins);
         CHECK(w.symmetric == s.symmetric);
@@ -519,8 +519,8 @@ TEST_CASE("both envelope passes of the load give the same ringing data", "[ringi
         CHECK(w.unproved_at == s.unproved_at);
         CHECK(w.unproved_ko == s.unproved_ko);
         // The table keeps what one of the two gives.
-        CHECK(t.ringing().env == w.env);
-        const fbsdf::RingingData all = fbsdf::ringing_envelopes(t, k);
+        CHECK(fbsdf::detail::table_state(t).ringing().env == w.env);
+        const fbsdf::RingingData all = fbsdf::detail::ringing_envelopes(fbsdf::detail::table_state(t), k);
         with_envelopes += !w.env.empty();
         with_dropped += w.env.size() < all.env.size();
     }

@@ -84,7 +84,7 @@ void check_segments() {
     xs.push_back(T(-1.5));
     int mismatches = 0, weight_mismatches = 0;
     for (T x : xs) {
-        const int want = reference_segment(nodes, x), got = t.segment(x);
+        const int want = reference_segment(nodes, x), got = fbsdf::detail::table_state(t).segment(x);
         if (got != want) {
             ++mismatches;
             INFO("x = " << x << ": segment " << got << ", expected " << want);
@@ -150,10 +150,10 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
             bool want = ki >= 1 && ki + 2 < n && ko >= 1 && ko + 2 < n;
             for (int i = ki - 1; want && i <= ki + 2; ++i)
                 for (int o = ko - 1; want && o <= ko + 2; ++o)
-                    want = table.pair(i, o).ms != 0 && table.row_slots(i).lo <= o &&
-                           o <= table.row_slots(i).hi;
+                    want = table.pair(i, o).ms != 0 && fbsdf::detail::table_state(table).row_slots(i).lo <= o &&
+                           o <= fbsdf::detail::table_state(table).row_slots(i).hi;
             INFO("cell " << ki << ", " << ko);
-            CHECK(table.full_cell(ki, ko) == want);
+            CHECK(fbsdf::detail::table_state(table).full_cell(ki, ko) == want);
             full += want;
             partial += !want && ki >= 1 && ki + 2 < n && ko >= 1 && ko + 2 < n;
         }
@@ -185,8 +185,8 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
         const double t_i = u(rng), t_o = u(rng);
         const T mu_i = T(x[ki] + t_i * (x[ki + 1] - x[ki]));
         const T mu_o = T(x[ko] + t_o * (x[ko + 1] - x[ko]));
-        if (!(mu_i > T(0) && mu_o < T(0)) || table.segment(mu_i) != ki ||
-            table.segment(mu_o) != ko)
+        if (!(mu_i > T(0) && mu_o < T(0)) || fbsdf::detail::table_state(table).segment(mu_i) != ki ||
+            fbsdf::detail::table_state(table).segment(mu_o) != ko)
             continue;
         const T phi_i = T(two_pi * u(rng)), phi_o = T(two_pi * u(rng));
         int oi = 0, oo = 0;
@@ -212,10 +212,10 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
             continue;
         const auto got = bsdf.eval_table(mu_i, phi_i, mu_o, phi_o);
         const double tol = (sizeof(T) == 4 ? 1e-5 : 1e-9) * size;
-        INFO("cell " << ki << ", " << ko << (table.full_cell(ki, ko) ? " (full)" : " (partial)"));
+        INFO("cell " << ki << ", " << ko << (fbsdf::detail::table_state(table).full_cell(ki, ko) ? " (full)" : " (partial)"));
         for (int c = 0; c < 3; ++c)
             REQUIRE(double(got[c]) == Approx(want[c]).margin(tol));
-        ++checked[table.full_cell(ki, ko) ? 0 : 1];
+        ++checked[fbsdf::detail::table_state(table).full_cell(ki, ko) ? 0 : 1];
     }
     CHECK(checked[0] > 500);
     CHECK(checked[1] > 500);

@@ -41,6 +41,7 @@
 #include <limits>
 
 #include "detail/math/fourier.hpp"
+#include "detail/math/root.hpp"
 #include "detail/math/spline.hpp"
 #include "detail/simd/simd.hpp"
 #include "sampling_grid.hpp"
@@ -111,6 +112,9 @@ namespace simd {
 #include "detail/simd/pack.inl"
 }  // namespace simd
 #include "detail/math/fourier_series.inl"
+namespace detail {
+#include "detail/math/root.inl"
+}  // namespace detail
 #include "detail/query/kernels.inl"
 }  // namespace avx2
 }  // namespace fbsdf

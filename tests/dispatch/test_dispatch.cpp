@@ -121,8 +121,8 @@ int compare(const fbsdf::Table &table, unsigned seed, const fbsdf::SamplingGrid 
 fbsdf::Table short_first_pair(const fbsdf::TableData &d) {
     for (unsigned seed = 1; seed < 1000; ++seed) {
         fbsdf::Table t = fbsdf_test::ragged(d, seed);
-        for (size_t k = 0; k < t.slot_count(); ++k) {
-            const fbsdf::TableData::Pair &p = t.pair_slot_data()[k];
+        for (size_t k = 0; k < fbsdf::detail::table_state(t).slot_count(); ++k) {
+            const fbsdf::TableData::Pair &p = fbsdf::detail::table_state(t).pair_slot_data()[k];
             if (p.ms != 0 && p.offset == 0 && p.md >= 3 && p.md < 8)
                 return t;
         }

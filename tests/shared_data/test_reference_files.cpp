@@ -106,7 +106,7 @@ bool certified(const fbsdf::Table &t, const Vec &wi, const Vec &wo) {
     if (!a.valid || !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), T(a.mu_i), oi, w) ||
         !fbsdf::catmull_rom_weights(t.nodes(), t.node_count(), T(a.mu_o), oo, w))
         return true;
-    const auto &r = t.ringing();
+    const auto &r = fbsdf::detail::table_state(t).ringing();
     const size_t ns = size_t(t.node_count() - 1), ki = size_t(oi + 1), ko = size_t(oo + 1);
     return r.azimuth_ok[ki * ns + ko] && r.marginal_row_ok[ki];
 }

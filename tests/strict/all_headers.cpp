@@ -26,7 +26,7 @@
 #include <fourierbsdf/io/load.hpp>
 #include <fourierbsdf/build/model_check.hpp>
 #include <fourierbsdf/build/project.hpp>
-#include <fourierbsdf/detail/ringing/ringing.hpp>
+#include <fourierbsdf/detail/ringing/build.hpp>
 #include <fourierbsdf/sampling_grid.hpp>
 #include <fourierbsdf/io/scatfun.hpp>
 #include <fourierbsdf/detail/simd/simd.hpp>
@@ -43,9 +43,11 @@
 // Every non-template member of the query classes, called or not.
 template class fbsdf::BSDF<float>;
 template class fbsdf::BSDF<double>;
+template class fbsdf::detail::Kernels<float>;
+template class fbsdf::detail::Kernels<double>;
 #if FBSDF_DISPATCH_AVX2
-template class fbsdf::avx2::BSDF<float>;
-template class fbsdf::avx2::BSDF<double>;
+template class fbsdf::avx2::detail::Kernels<float>;
+template class fbsdf::avx2::detail::Kernels<double>;
 #endif
 
 namespace strict_headers {
@@ -150,7 +152,7 @@ double files(const std::string &path) {
     fbsdf::save_fbsdf(t, path, fo);
     fbsdf::save_scatfun(t, path);
     const fbsdf::SamplingGrid grid(t);
-    const fbsdf::RingingData ringing = fbsdf::ringing_envelopes(t, t.max_order_s());
+    const fbsdf::RingingData ringing = fbsdf::detail::ringing_envelopes(fbsdf::detail::table_state(t), t.max_order_s());
     const std::vector<double> peaks = fbsdf::table_peaks(t);
     const fbsdf::TableData cut = fbsdf::retruncate(t, fbsdf::RetruncateOptions(), peaks);
     const fbsdf::ConversionError e =

@@ -310,13 +310,13 @@ inline void save_scatfun(const Table &t, const std::string &path) {
     if (!v2) {
         for (int i = 0; i < n; ++i)
             for (int o = 0; o < n; ++o)
-                w.f32(float(t.cdf(i, o)[0]));
+                w.f32(float(detail::table_state(t).cdf(i, o)[0]));
     } else {
         const int file_nm = int(max_ms / 2 + 1);
         for (int o = 0; o < n; ++o)
             for (int i = 0; i < n; ++i)
                 for (int j = 0; j < file_nm; ++j)
-                    w.f32(j < nm ? float(t.cdf(i, o)[j]) : 0.0f);
+                    w.f32(j < nm ? float(detail::table_state(t).cdf(i, o)[j]) : 0.0f);
     }
     uint32_t offset = 0;
     for (int i = 0; i < n; ++i)

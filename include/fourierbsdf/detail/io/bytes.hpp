@@ -37,6 +37,21 @@ inline bool mul_u64(uint64_t a, uint64_t b, uint64_t &out) noexcept {
     return true;
 }
 
+// Little-endian values at p, whatever the host's byte order.
+inline uint16_t get_u16(const unsigned char *p) { return uint16_t(p[0] | (p[1] << 8)); }
+inline uint32_t get_u32(const unsigned char *p) {
+    return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
+}
+inline uint64_t get_u64(const unsigned char *p) {
+    return uint64_t(get_u32(p)) | uint64_t(get_u32(p + 4)) << 32;
+}
+inline float get_f32(const unsigned char *p) {
+    uint32_t v = get_u32(p);
+    float f;
+    std::memcpy(&f, &v, 4);
+    return f;
+}
+
 // Sequential reader over a file opened in binary mode.
 class FileReader {
 public:
@@ -96,6 +111,39 @@ private:
     std::string path_;
     std::ifstream in_;
     uint64_t size_ = 0, pos_ = 0;
+};
+
+// Random access to the bytes of an .fbsdf file, held in memory or read from
+// disk on demand: the reader takes one section at a time (section 6), so a
+// file is never held whole while it is decoded. Callers check the bounds.
+class MemoryBytes {
+public:
+    MemoryBytes(const unsigned char *data, uint64_t size) : data_(data), size_(size) {}
+    uint64_t size() const noexcept { return size_; }
+    void read(uint64_t at, void *dst, uint64_t bytes, const std::string &) const {
+        if (bytes > 0)
+            std::memcpy(dst, data_ + at, size_t(bytes));
+    }
+    void release() noexcept {}
+
+private:
+    const unsigned char *data_;
+    uint64_t size_;
+};
+
+class FileBytes {
+public:
+    explicit FileBytes(const std::string &path) : in_(path) {}
+    uint64_t size() const noexcept { return in_.size(); }
+    void read(uint64_t at, void *dst, uint64_t bytes, const std::string &field) {
+        in_.seek(at, field);
+        in_.read_bytes(dst, bytes, field);
+    }
+    // No more reads: the stream and its buffer go (the load's peak).
+    void release() { in_.close(); }
+
+private:
+    FileReader in_;
 };
 
 // Little-endian writer into a byte buffer.

@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "../fp_contract.hpp"
+#include "root.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
@@ -178,21 +179,16 @@ inline T invert_hermite_integral(T f0, T f1, T d0, T d1, T y, T &density,
     } else {
         t = yt;
     }
-    T value = 0, integral = 0;
-    for (int it = 0;; ++it) {
-        if (!(t > a && t < b))
-            t = T(0.5) * (a + b);
-        hermite_eval_integral(f0, f1, d0, d1, t, value, integral);
-        T r = integral - y;
-        if (std::abs(r) <= tol || b - a <= std::numeric_limits<T>::epsilon() ||
-            it + 1 >= max_iterations)
-            break;
-        if (r < T(0))
-            a = t;
-        else
-            b = t;
-        t = value != T(0) ? t - r / value : T(0.5) * (a + b);
-    }
+    T value = 0;
+    t = detail::bracketed_root(a, b, t, tol, std::numeric_limits<T>::epsilon(), max_iterations,
+                               [&](T x, T &next) {
+                                   T integral;
+                                   hermite_eval_integral(f0, f1, d0, d1, x, value, integral);
+                                   const T r = integral - y;
+                                   next = value != T(0) ? x - r / value
+                                                        : std::numeric_limits<T>::quiet_NaN();
+                                   return r;
+                               });
     density = value;
     return t;
 }
@@ -337,21 +333,14 @@ inline T invert_positive_cubic(const PositiveCubic<T> &pc, T y, T &density,
     const T tol = (sizeof(T) == 4 ? T(2e-6) : T(1e-12)) * std::max(pc.total, T(1e-300));
     T t = span > T(0) ? a + (b - a) * std::min(T(1), std::max(T(0), (y - pc.cum[k]) / span))
                       : T(0.5) * (a + b);
-    for (int it = 0;; ++it) {
-        if (!(t > a && t < b))
-            t = T(0.5) * (a + b);
-        const T v = pc.value(t), r = pc.integral(t) - base;
-        density = std::max(T(0), v);
-        if (std::abs(r) <= tol || b - a <= T(4) * std::numeric_limits<T>::epsilon() ||
-            it + 1 >= max_iterations)
-            break;
-        if (r < T(0))
-            a = t;
-        else
-            b = t;
-        t = v > T(0) ? t - r / v : T(0.5) * (a + b);
-    }
-    return t;
+    return detail::bracketed_root(a, b, t, tol, T(4) * std::numeric_limits<T>::epsilon(),
+                                  max_iterations, [&](T x, T &next) {
+                                      const T v = pc.value(x), r = pc.integral(x) - base;
+                                      density = std::max(T(0), v);
+                                      next = v > T(0) ? x - r / v
+                                                      : std::numeric_limits<T>::quiet_NaN();
+                                      return r;
+                                  });
 }
 
 }  // namespace fbsdf

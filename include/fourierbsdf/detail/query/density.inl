@@ -97,7 +97,7 @@
 
     // The envelope bin of phi_d. An even (isotropic) series folds phi_d into
     // [0, pi], where cos decreases: the bin is the number of inner bin edges
-    // whose cosine is >= cos phi_d, no atan2 needed (Table::floor_edges).
+    // whose cosine is >= cos phi_d, no atan2 needed (TableState::floor_edges).
     int floor_bin_of(const detail::Frame<T> &f) const noexcept {
         const RingingData &rd = t_->ringing();
         if (rd.symmetric) {
@@ -153,7 +153,7 @@
             // From the marginal table, the pair's slot (the same floats as
             // its rows hold): one product of eight lanes per pair, as
             // blend_rows, instead of nm strided reads of the rows. Lanes from
-            // nm on meet c2 = 0 (Table::kRowPad keeps the last slot's reads
+            // nm on meet c2 = 0 (TableState::kRowPad keeps the last slot's reads
             // inside).
             using P = simd::pack8<T>;
             const P c2 = simd::load8t<T>(z.c2);

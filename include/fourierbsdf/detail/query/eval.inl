@@ -67,8 +67,8 @@
         return r;
     }
 
-    // Spline weights of x on the table's nodes (Table::segment finds the
-    // segment without a binary search, Table::spline_scales its scales: no
+    // Spline weights of x on the table's nodes (TableState::segment finds the
+    // segment without a binary search, TableState::spline_scales its scales: no
     // division).
     bool weights(T x, int &off, T w[4]) const noexcept {
         const int k = t_->segment(x);

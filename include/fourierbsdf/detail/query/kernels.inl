@@ -20,7 +20,10 @@ namespace detail {
 template <typename T>
 class Kernels {
 public:
-    Kernels(const Table &table, const SamplingGrid *grid) noexcept : t_(&table), g_(grid) {}
+    // The kernels read the table's whole state (detail/table/state.hpp).
+    using State = fbsdf::detail::TableState;
+    Kernels(const Table &table, const SamplingGrid *grid) noexcept
+        : t_(&fbsdf::detail::table_state(table)), g_(grid) {}
 
     template <typename V>
     Spectrum<T> eval(const V &wi, const V &wo) const noexcept {
@@ -34,7 +37,8 @@ public:
     EvalPdf<T> eval_pdf(const V &wi, const V &wo) const noexcept {
         return eval_pdf_frame(frame(wi, wo));
     }
-    // sample.inl.
+    // sample.inl. Its random numbers are clamped to [0, kOneMinusEps].
+    static constexpr T kOneMinusEps = T(1) - std::numeric_limits<T>::epsilon();
     template <typename V>
     BSDFSample<T, V> sample(const V &wi, T u1, T u2) const noexcept;
 
@@ -102,7 +106,7 @@ public:
         return true;
     }
 
-    const Table *t_;
+    const State *t_;
     const SamplingGrid *g_;  // non-empty and of the table's shape, or nullptr
 };
 

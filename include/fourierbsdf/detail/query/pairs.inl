@@ -45,7 +45,7 @@
         const S *coeffs = coefficient_base<S>();
         // (Table pointers in locals too: the stores to `out` could alias
         // the table's vectors, whose data would be reloaded per pair.)
-        const Table::RowSlots *rows = t_->row_slot_data();
+        const State::RowSlots *rows = t_->row_slot_data();
         const TableData::Pair *pairs = t_->pair_slot_data();
         int np = 0, kmax = 0, mdmax = 0;
         // Pair p of `slot` with weight w as entry `at`.
@@ -62,7 +62,7 @@
             // a row whose weight is zero (mu_i at a node): its terms add
             // zeros, and testing the four weights costs every query more.
             for (int a = 0; a < 4; ++a) {
-                const Table::RowSlots r = rows[oi + a];
+                const State::RowSlots r = rows[oi + a];
                 const size_t first = size_t(r.base) + size_t(oo - int(r.lo));
                 for (int b = 0; b < 4; ++b)
                     put(4 * a + b, first + size_t(b), pairs[first + size_t(b)], wi[a] * wo[b]);
@@ -74,7 +74,7 @@
                     continue;
                 // Row oi + a holds slots for o in [lo, hi] (an o outside is
                 // an empty pair): the columns b in [c0, c1).
-                const Table::RowSlots r = rows[oi + a];
+                const State::RowSlots r = rows[oi + a];
                 const int c0 = std::max(b0, int(r.lo) - oo),
                           c1 = std::min(b1, int(r.hi) - oo + 1);
                 const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));

@@ -10,7 +10,7 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     double z, cz, sz;
     if (!direction(wi, z, cz, sz) || !(u1 == u1) || !(u2 == u2))
         return r;
-    const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
+    const T one_minus = kOneMinusEps;
     u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
     u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
     detail::Frame<T> f;
@@ -93,7 +93,7 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
                                          detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
                                          T u2) const noexcept {
     BSDFSample<T, V> r;
-    const T one_minus = T(1) - std::numeric_limits<T>::epsilon();
+    const T one_minus = kOneMinusEps;
     // Zenith: invert the CDF of max(0, g) along mu_o.
     const float *nodes = t_->nodes();
     int lo = 0;
@@ -146,28 +146,21 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     T phi = cb > ca ? a + (b - a) * std::min(T(1), std::max(T(0), (yt - ca) / (cb - ca)))
                     : T(0.5) * (a + b);
     double cph = 1.0, sph = 0.0;
-    for (int it = 0;; ++it) {
-        if (!(phi > a && phi < b))
-            phi = T(0.5) * (a + b);
-        cph = std::cos(double(phi));
-        sph = std::sin(double(phi));
-        T H, dh;
-        series_eval_cs(re, sym ? nullptr : im, recip, nq8, phi, cph, sph, h, H, dh);
-        const T val = h + fl.at(phi), res = H + fl.integral(phi) - yt;
-        if (std::abs(res) <= tol || b - a <= T(4) * std::numeric_limits<T>::epsilon() * span ||
-            it + 1 >= 64)
-            break;
-        if (res < T(0))
-            a = phi;
-        else
-            b = phi;
-        // Halley's step on H + floor integral - yt (the floor is constant
-        // within a bin: its derivative there is h's): cubic convergence,
-        // 2.8 series evaluations per sample instead of Newton's 3.5 on
-        // rough gold. Bisection where the step is not defined.
-        const T den = T(2) * val * val - res * dh;
-        phi = val > T(0) && den > T(0) ? phi - T(2) * res * val / den : T(0.5) * (a + b);
-    }
+    // Halley's step on H + floor integral - yt (the floor is constant within
+    // a bin: its derivative there is h's): cubic convergence, fewer series
+    // evaluations than Newton's. Bisection where the step is not defined.
+    phi = detail::bracketed_root(
+        a, b, phi, tol, T(4) * std::numeric_limits<T>::epsilon() * span, 64, [&](T x, T &next) {
+            cph = std::cos(double(x));
+            sph = std::sin(double(x));
+            T H, dh;
+            series_eval_cs(re, sym ? nullptr : im, recip, nq8, x, cph, sph, h, H, dh);
+            const T val = h + fl.at(x), res = H + fl.integral(x) - yt;
+            const T den = T(2) * val * val - res * dh;
+            next = val > T(0) && den > T(0) ? x - T(2) * res * val / den
+                                            : std::numeric_limits<T>::quiet_NaN();
+            return res;
+        });
     if (mirror)
         sph = -sph;
 
@@ -223,6 +216,7 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     GridMix mx;
     if (!grid_mix(mu_i, T(cz), T(sz), mx))
         return r;
+    // (u in double whatever T: clamped to the largest double below 1.)
     const double one_minus = 1.0 - 0x1p-53;
     double u = double(u1);
     // The component by its weight: the last takes what rounding leaves.

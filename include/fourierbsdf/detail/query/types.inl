@@ -12,7 +12,7 @@ struct PairRef {
     // S read them.
     const void *p;
     int K, md;
-    int index;  // its slot (Table::slot): envelope and marginal
+    int index;  // its slot (TableState::slot): envelope and marginal
     T w;
     int stride() const noexcept { return (2 * K + 1) * md; }  // between channels
     template <typename S>
@@ -60,7 +60,7 @@ struct Incident {
     // The four incident nodes' CDF and marginal rows (index clamped into
     // the table, weight zeroed where the node does not exist): blends
     // without branches. Row k holds the o in [lo[k], hi[k]] from its slot
-    // lo[k] on; the o outside read as the end they clamp to (Table::slot).
+    // lo[k] on; the o outside read as the end they clamp to (TableState::slot).
     const float *cdf[4] = {nullptr, nullptr, nullptr, nullptr};
     const float *marg[4] = {nullptr, nullptr, nullptr, nullptr};
     int lo[4] = {0, 0, 0, 0}, hi[4] = {0, 0, 0, 0};

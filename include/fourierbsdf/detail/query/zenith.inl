@@ -29,7 +29,7 @@
             return sum;
         }
         if (z.nm <= 8) {
-            // The row's entries and those after it (Table::kRowPad keeps the
+            // The row's entries and those after it (TableState::kRowPad keeps the
             // last row's eight reads inside), times c2 (zero from nm on):
             // one product per row instead of a serial sum over j.
             using P = simd::pack8<T>;
@@ -178,10 +178,10 @@
     // signed CDF at the last node.
     void set_incident_rows(detail::Incident<T> &z) const noexcept {
         const int n = t_->node_count();
-        const Table::RowSlots *rs = t_->row_slot_data();
+        const State::RowSlots *rs = t_->row_slot_data();
         for (int k = 0; k < 4; ++k) {
             const int i = std::min(n - 1, std::max(0, z.off + k));
-            const Table::RowSlots r = rs[i];
+            const State::RowSlots r = rs[i];
             z.wz[k] = z.off + k == i ? z.w[k] : T(0);
             z.cdf[k] = t_->cdf(size_t(r.base));
             z.marg[k] = t_->marginal(size_t(r.base));
@@ -191,7 +191,7 @@
         z.total = z.nm == 1 ? isotropic_total(z.off, z.w) : cdf_at(z, n - 1);
     }
     // cdf_at(z, last node) of an isotropic table, from the nodes' totals
-    // (Table::row_totals): the same products summed in the same order.
+    // (TableState::row_totals): the same products summed in the same order.
     T isotropic_total(int off, const T w[4]) const noexcept {
         const int n = t_->node_count();
         const float *tot = t_->row_totals();
