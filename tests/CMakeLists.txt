@@ -64,8 +64,13 @@ target_compile_definitions(fbsdf_tests PRIVATE
 target_compile_definitions(fbsdf_tests PRIVATE FBSDF_NO_DISPATCH)
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/output)
 
+# -w NoTests: a ctest test whose filter matches no test case fails (exit 2)
+# instead of passing with "No tests ran". A ';' in a TEST_CASE name splits it
+# into two ctest names (a CMake list), neither of which matches: two cases of
+# test_tool.cpp ran nowhere that way.
 catch_discover_tests(fbsdf_tests
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    EXTRA_ARGS -w NoTests
     PROPERTIES LABELS "unit"
     DISCOVERY_TIMEOUT 60)
 

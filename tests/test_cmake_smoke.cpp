@@ -14,6 +14,8 @@
 #include <fstream>
 #include <string>
 
+#include "support/temp_dir.hpp"
+
 namespace test_cmake_smoke {
 
 TEST_CASE("cmake smoke: the umbrella header provides the version macros", "[cmake]") {
@@ -54,7 +56,7 @@ TEST_CASE("cmake smoke: FBSDF_SOURCE_DIR points at this source tree", "[cmake]")
 TEST_CASE("cmake smoke: data and output folder definitions are set", "[cmake]") {
     // The shared data folder may be absent on a fresh checkout; tests that need it skip.
     CHECK(std::strlen(FBSDF_SHARED_DATA_DIR) > 0);
-    const std::string probe = std::string(FBSDF_TEST_OUTPUT_DIR) + "/cmake_smoke_probe.txt";
+    const std::string probe = fbsdf_test::case_temp_path("cmake_smoke_probe.txt");
     {
         std::ofstream out(probe);
         INFO("could not write " << probe);

@@ -19,6 +19,7 @@
 #include <fourierbsdf/project.hpp>
 
 #include "support/fbsdf_bytes.hpp"
+#include "support/temp_dir.hpp"
 
 namespace test_format {
 
@@ -69,9 +70,9 @@ const fbsdf::Table &dielectric_table() {
     return t;
 }
 
-std::string out_path(const std::string &name) {
-    return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" + name;
-}
+// In the running test case's own folder (support/temp_dir.hpp): ctest runs
+// the cases side by side.
+std::string out_path(const std::string &name) { return case_temp_path(name); }
 
 fbsdf::Table decode(const Bytes &b) { return fbsdf::decode_fbsdf(b.data(), b.size(), "broken"); }
 

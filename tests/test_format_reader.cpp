@@ -19,6 +19,7 @@
 #include <fourierbsdf/fbsdf_file.hpp>
 
 #include "support/fbsdf_bytes.hpp"
+#include "support/temp_dir.hpp"
 
 namespace test_format_reader {
 
@@ -26,14 +27,10 @@ namespace {
 
 using namespace fbsdf_test;
 
-// Prefixed with a hash of the running test case's name: ctest runs test
-// cases in parallel, and two of them writing one file read each other's
-// bytes (or an empty file).
-std::string out_path(const std::string &name) {
-    const std::string test = Catch::getResultCapture().getCurrentTestName();
-    return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" +
-           std::to_string(std::hash<std::string>{}(test)) + "_" + name;
-}
+// In the running test case's own folder (support/temp_dir.hpp): ctest runs
+// test cases in parallel, and two of them writing one file (reader_broken.fbsdf
+// is written by several) read each other's bytes (or an empty file).
+std::string out_path(const std::string &name) { return case_temp_path(name); }
 
 void write_file(const std::string &path, const Bytes &b) {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);

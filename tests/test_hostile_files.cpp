@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "support/temp_dir.hpp"
+
 // Counting global allocator: every operator new of this test executable
 // records its size in a 16-byte header, so the live and peak byte counts are
 // exact (whatever the library, the standard library or Catch2 allocate).
@@ -100,7 +102,9 @@ namespace {
 
 using Bytes = std::vector<unsigned char>;
 
-std::string out_dir() { return FBSDF_TEST_OUTPUT_DIR; }
+// The running test case's own folder (support/temp_dir.hpp): ctest runs the
+// cases side by side.
+std::string out_dir() { return fbsdf_test::case_temp_dir(); }
 
 void write_file(const std::string &path, const Bytes &b) {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);

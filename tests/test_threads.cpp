@@ -17,6 +17,8 @@
 #include <thread>
 #include <vector>
 
+#include "support/temp_dir.hpp"
+
 namespace test_threads {
 
 namespace {
@@ -217,7 +219,7 @@ TEST_CASE("one shared BSDF view used by many threads", "[threads]") {
 }
 
 TEST_CASE("tables loaded concurrently from one file are identical", "[threads]") {
-    const std::string path = std::string(FBSDF_TEST_OUTPUT_DIR) + "/threads_table.bsdf";
+    const std::string path = fbsdf_test::case_temp_path("threads_table.bsdf");
     fbsdf::save_scatfun(fbsdf::Table::from_data(threads_table()), path);
     const fbsdf::Table ref = fbsdf::Table::load(path);
     const std::vector<Query> queries = make_queries(200, 5);

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "support/chi2.hpp"
+#include "support/temp_dir.hpp"
 #include "support/test_tables.hpp"
 
 namespace test_tool {
@@ -23,7 +24,10 @@ using namespace fbsdf_test;
 
 namespace {
 
-std::string out_path(const std::string &name) { return std::string(FBSDF_TEST_OUTPUT_DIR) + "/" + name; }
+// In the running test case's own folder (support/temp_dir.hpp): ctest runs
+// the cases side by side, and names such as tool_eval_in.txt were written by
+// several of them.
+std::string out_path(const std::string &name) { return case_temp_path(name); }
 
 // The whole text of a file ("" if it cannot be read).
 std::string read_text(const std::string &path) {
@@ -33,8 +37,8 @@ std::string read_text(const std::string &path) {
     return ss.str();
 }
 
-// Runs `fbsdf ARGS < input`, returns the exit status and stdout. `tag` keeps
-// the files of test cases that ctest runs in parallel apart.
+// Runs `fbsdf ARGS < input`, returns the exit status and stdout. `tag` names
+// the run's files within the test case (tool_stderr reads them back).
 int run_tool(const std::string &tag, const std::string &args, const std::string &input,
              std::string &out) {
     std::string in = out_path("tool_" + tag + "_in.txt"), res = out_path("tool_" + tag + "_out.txt");
@@ -105,7 +109,7 @@ TEST_CASE("fbsdf eval prints C values then the pdf, as the library computes them
     }
 }
 
-TEST_CASE("fbsdf sample prints wo, pdf and C weights; zeros on failure", "[tool]") {
+TEST_CASE("fbsdf sample prints wo, pdf and C weights, zeros on failure", "[tool]") {
     fbsdf::Table table = iso_reflection_table(1).table();
     std::string path = out_path("tool_iso.bsdf");
     fbsdf::save_scatfun(table, path);
@@ -159,7 +163,7 @@ TEST_CASE("fbsdf eval and sample --grid use the grid sampler's density", "[tool]
     CHECK(std::fabs(g.pdf(wi, s.wo) - f.pdf(wi, s.wo)) > 1e-6 * f.pdf(wi, s.wo));
 }
 
-TEST_CASE("fbsdf info --json describes the table; bad input exits non-zero", "[tool]") {
+TEST_CASE("fbsdf info --json describes the table, bad input exits non-zero", "[tool]") {
     fbsdf::Table table = aniso_reflection_table(3).table();
     std::string path = out_path("tool_aniso.bsdf");
     fbsdf::save_scatfun(table, path);

@@ -56,6 +56,8 @@ if(FBSDF_BUILD_TESTS)
     find_package(Catch2 REQUIRED)
     add_executable(minipt_tests tests/minipt_tests.cpp)
     target_link_libraries(minipt_tests PRIVATE minipt_core fbsdf_warnings Catch2::Catch2)
+    # tests/support/temp_dir.hpp: each test case writes in a folder of its own.
+    target_include_directories(minipt_tests PRIVATE ${fourierbsdf_SOURCE_DIR}/tests)
     target_compile_definitions(minipt_tests PRIVATE
         MINIPT_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests"
         MINIPT_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/test_output")

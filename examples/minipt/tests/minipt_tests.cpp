@@ -20,6 +20,8 @@
 #include <random>
 #include <string>
 
+#include "support/temp_dir.hpp"  // tests/support: the test case's own folder
+
 using namespace minipt;
 
 namespace {
@@ -259,7 +261,7 @@ TEST_CASE("MIS consistency under an EXR environment map with a bright spot", "[m
             env.at(x, y) = y < 16 ? Color(0.3f + 0.04f * float(y), 0.5f, 0.9f) : Color(0.1f);
     for (int y = 6; y < 9; ++y)
         for (int x = 10; x < 13; ++x) env.at(x, y) = Color(60.0f, 50.0f, 40.0f);
-    const std::string path = std::string(MINIPT_TEST_OUTPUT_DIR) + "/env.exr";
+    const std::string path = fbsdf_test::case_temp_dir(MINIPT_TEST_OUTPUT_DIR) + "/env.exr";
     write_exr(path, env);
     auto scene = make_scene("camera position 0 1.0 3.2 target 0 0.45 0 fov 40\n"
                             "environment map " + path + " scale 1 rotate 30\n"
@@ -449,7 +451,7 @@ TEST_CASE("scene files: OBJ meshes load; errors name the line and what was expec
 }
 
 TEST_CASE("the OBJ loader rejects bad faces with file and line", "[scene]") {
-    const std::string path = std::string(MINIPT_TEST_OUTPUT_DIR) + "/bad.obj";
+    const std::string path = fbsdf_test::case_temp_dir(MINIPT_TEST_OUTPUT_DIR) + "/bad.obj";
     {
         std::ofstream f(path);
         f << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n";
