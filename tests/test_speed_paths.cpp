@@ -99,7 +99,7 @@ void check_segments() {
             int off_s;
             T ws[4];
             fbsdf::catmull_rom_segment_weights(nodes.data(), int(nodes.size()), got, x,
-                                               t.spline_scales<T>()[got], off_s, ws);
+                                               fbsdf::detail::table_state(t).spline_scales<T>()[got], off_s, ws);
             if (off_s != off || std::memcmp(w, ws, sizeof w) != 0) {
                 ++weight_mismatches;
                 INFO("x = " << x << ": weights from the scales differ");
