@@ -1,4 +1,4 @@
-# Benchmarks (issue 2 "Speed", issue 5). Built in CI so they keep compiling,
+# Benchmarks (docs/bench.md). Built in CI so they keep compiling,
 # never run there as timing tests: scripts/bench-report.sh runs them.
 
 find_package(Threads REQUIRED)

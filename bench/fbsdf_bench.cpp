@@ -1,6 +1,6 @@
 // fbsdf_bench: ns per call of eval, pdf, eval_pdf and sample for the library
 // and for the plain reference of plain_bsdf.hpp, float and double, coherent
-// and incoherent query streams, 1..N threads (issue 2 "Speed", issue 5).
+// and incoherent query streams, 1..N threads.
 // Output: a human-readable table per table file and one line per measurement
 //   BENCH <table> <query>/<type>/<stream> <impl> <threads> <ns_per_call>
 // (see docs/bench.md). Not a test: it never fails on timing.
@@ -872,7 +872,7 @@ int main(int argc, char **argv) {
         const std::string &label = entry.label;
         const fbsdf::Table &t = entry.table;
         char head[400], kept[96] = "";
-        // What the loaded table keeps (issue 6: near its file's size).
+        // What the loaded table keeps (a loaded table stays near its file's size).
         if (entry.file_bytes > 0)
             std::snprintf(kept, sizeof kept, ", keeps %.2f MiB (%.2f x the file)",
                           double(t.memory_bytes()) / (1024.0 * 1024.0),

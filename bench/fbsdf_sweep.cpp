@@ -1,4 +1,4 @@
-// fbsdf_sweep: speed against error (issue 5). For each table of the fixed
+// fbsdf_sweep: speed against error (docs/bench.md). For each table of the fixed
 // set (tables.hpp): a reference ("untruncated") table, then for every
 // tolerance and precision the truncated table's coefficients, bytes, ns per
 // eval and per sample, and its error against the reference and against the

@@ -2,7 +2,7 @@
 
 // A deliberately plain reference implementation of eval / pdf / eval_pdf /
 // sample, for the benchmark only: it shows what the library's design buys.
-// It follows DESIGN.md sections 2-4 the straightforward way: a linear search
+// It follows docs/representation.md sections 2-4 the straightforward way: a linear search
 // over the nodes, all 4 x 4 neighbouring arrays blended whatever their weight,
 // a scratch buffer sized for the longest series cleared on every call, every
 // series evaluated to the table's maximal order with one cos (or sin) call per

@@ -1,6 +1,6 @@
 #pragma once
 
-// The benchmark's fixed set of tables (issue 5): made by projecting the
+// The benchmark's fixed set of tables (docs/bench.md): made by projecting the
 // analytic models (fbsdf::project) or read from the shared reference files,
 // and the two operations of the speed-against-error sweep: truncation of
 // every pair to a tolerance (as `fbsdf convert --tolerance`)

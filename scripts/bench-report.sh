@@ -81,8 +81,8 @@ MINIPT="$BUILD/examples/minipt/minipt"
 # Library runs of the sweep and the micro-benchmarks are sized by time
 # (--run-time: each run covers the first queries that take about that long,
 # at least --min-queries): a slow call does not cost minutes, a fast one
-# still runs long enough for a stable median. The headline keeps issue 2's
-# fixed one million queries.
+# still runs long enough for a stable median. The headline keeps its fixed
+# one million queries, comparable with docs/bench.md's headline history.
 if [ "$QUICK" = 1 ]; then
     SWEEP_ARGS=(--queries 20000 --runs 3 --run-time 0.01 --min-queries 2000
         --tolerances 1e-1,1e-3,1e-5)
@@ -202,7 +202,7 @@ if want sweep; then
         --threads 2 "${SWEEP_ARGS[@]}" | tee "$OUT/sweep.txt"
 fi
 
-# 4. The headline: issue 2's measurement on rough gold, with the grid
+# 4. The headline measurement on rough gold, with the grid
 # sampler's rows (impl grid) beside the library's.
 if want headline && [ -f "$DATA/roughgold_alpha_0.2.bsdf" ]; then
     stage headline "roughgold_alpha_0.2 (fbsdf_bench)"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sanitizer runs of the test suite (issue 6), called by scripts/run-tests.sh:
+# Sanitizer runs of the test suite, called by scripts/run-tests.sh:
 #  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
 #     fatal): fbsdf_tests on the tests that are fast enough under ASan
 #     (FBSDF_ASAN_TESTS: Catch2 test specs, each run as its own process, the

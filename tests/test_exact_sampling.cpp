@@ -1,5 +1,6 @@
 // Sampling stays exact on the foreign files of ../shared/data, which ring
-// (issue 7): chi-square of sample() against pdf() at incident cosines 0.9,
+// (the density of sample() is exact on tables that ring, docs/sampling.md):
+// chi-square of sample() against pdf() at incident cosines 0.9,
 // 0.4 and 0.05, and pdf integrating to 1. Skipped, with a warning, when the
 // folder is absent.
 //

@@ -1,4 +1,4 @@
-// Hard numerical cases (issue 6): very specular tables (orders above 1000,
+// Hard numerical cases: very specular tables (orders above 1000,
 // 400 nodes), tables that ring, empty and all-zero pairs, all-transmission,
 // eta 1 and 2.5, the Newton / bisection solvers on non-monotone and flat
 // CDFs, and directions at every edge (grazing, poles, exact nodes, the
@@ -502,7 +502,8 @@ TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard
         CHECK(b.eval(a, c)[1] == Approx(ref[1]).epsilon(1e-9));
     }
     // Float directions whose squared length underflows or overflows float
-    // (1e-30, 1e25) still normalize (issue 6: below ~1e-19 they were zero).
+    // (1e-30, 1e25) still normalize, not only those whose squared length is a
+    // normal float.
     for (float s : {1e-30f, 1e-22f, 1e-15f, 1e-3f, 7.0f, 1e18f, 1e25f}) {
         const Vec3f a{float(wi.x) * s, float(wi.y) * s, float(wi.z) * s};
         const Vec3f c{float(wo.x), float(wo.y), float(wo.z)};

@@ -1,4 +1,4 @@
-// Hostile files (issue 6): a corpus of malformed SCATFUN v1 / v2 files made
+// Hostile files: a corpus of malformed SCATFUN v1 / v2 files made
 // here from small valid tables, each of which must be rejected with an
 // fbsdf::Error that names the file and the field, and never crash; plus the
 // peak of heap allocation while loading, which must stay near the file size.
@@ -509,7 +509,7 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
 }
 
 // Prints the peak of heap allocation while loading `path` and what the table
-// keeps, and asserts issue 6's bound: peak <= 1.5 x the file size (the
+// keeps, and asserts the load's bound: peak <= 1.5 x the file size (the
 // float32 size for an f16 file loaded widened), with no fixed allowance: the
 // stream is closed before the sampling tables are built, and the
 // certificates' transforms take about 110 bytes per order (SeriesMinimum::grid),

@@ -1,4 +1,4 @@
-// Sampling on tables that ring (issue 7, docs/sampling.md): sample() and
+// Sampling on tables that ring (docs/sampling.md): sample() and
 // pdf() must describe one density, positive wherever eval() is.
 //
 // The tables are built to ring in every way a real file does: a Dirichlet

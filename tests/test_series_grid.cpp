@@ -1,4 +1,5 @@
-// The load-time sampling grids of sampling.hpp (issue 6): SeriesMinimum takes
+// The load-time sampling grids of detail/ringing/series_minimum.hpp, whose
+// scratch is O(md) however fine the grid: SeriesMinimum takes
 // an M-point grid one residue class at a time (P-point transforms of twisted
 // coefficients), so its samples must be those of the series itself, and the
 // bounds built on them (the certificates' minimum, the envelopes) must still

@@ -1,4 +1,4 @@
-// Many threads querying one table (issue 6): every const query must give,
+// Many threads querying one table: every const query must give,
 // under contention, exactly the answer it gives on one thread, and
 // ThreadSanitizer (scripts/run-sanitizers.sh builds this file alone with
 // -fsanitize=thread) must see no data race. Tables are also loaded, and

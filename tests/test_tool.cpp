@@ -1,4 +1,5 @@
-// The fbsdf tool's command-line contracts (issue 2): `eval` prints C values
+// The fbsdf tool's command-line contracts (the line formats are a stable
+// interface, README.md "The fbsdf tool"): `eval` prints C values
 // then the pdf, `sample` prints wo, pdf and C weights (zeros on failure),
 // `info --json` describes the table, errors exit non-zero. Runs the built
 // executable (FBSDF_TOOL_PATH) on tables written by the tests.

@@ -1,6 +1,6 @@
 // The fbsdf command-line tool: inspect a table, evaluate it and sample it from
-// scripts. The line formats of `eval` and `sample` are an interface (issue 2):
-// extend them only compatibly.
+// scripts. The line formats of `eval` and `sample` are a stable interface
+// (README.md, "The fbsdf tool"): extend them only compatibly.
 
 #include <cerrno>
 #include <cmath>

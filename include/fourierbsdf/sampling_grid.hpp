@@ -24,8 +24,8 @@
 // orders.
 //
 // Anisotropic tables add a phi_i dimension: a component per (incident node
-// i, phi_i node q), phi_i = q pi / P (F is pi-periodic in phi_i, DESIGN.md
-// section 1: b[p, .] is zero for odd p), each a density over mu_o bins and
+// i, phi_i node q), phi_i = q pi / P (F is pi-periodic in phi_i,
+// docs/representation.md section 1: b[p, .] is zero for odd p), each a density over mu_o bins and
 // B bins of phi_d over the whole [0, 2 pi) (no mirror: such a series is not
 // even in phi_d). The mixture is bilinear in (mu_i, phi_i) over the four
 // components around the incident direction. At fixed phi_i the series is

@@ -95,7 +95,7 @@ void channel_series(const fbsdf::Table &t, const Vec &wi, const Vec &wo, double 
 // Whether the sampler's density at this query is provably the two-step
 // density F+ / rho of the makers (docs/sampling.md): the cell of (mu_i, mu_o)
 // carries the azimuthal certificate and the mu_i segment the marginal one.
-// Elsewhere the table rings and our pdf is, by design (issue 7), the density
+// Elsewhere the table rings and our pdf is, by design (docs/sampling.md), the density
 // our sampler really has, which the makers' pdf is not.
 // The cosines as BSDF<T> has them: normalized in double, then rounded to T.
 template <typename T>

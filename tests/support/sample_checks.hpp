@@ -1,7 +1,7 @@
 #pragma once
 
-// What every sampler test asks of sample() (issue 2): a sweep of incident
-// directions, and the consistency of each sample with pdf(), eval_pdf() and
+// What every sampler test asks of sample() (docs/api.md, "Queries"): a sweep
+// of incident directions, and the consistency of each sample with pdf(), eval_pdf() and
 // eval(). Shared by test_sampling.cpp (the Fourier density) and
 // test_grid_sampling.cpp (the grid sampler).
 

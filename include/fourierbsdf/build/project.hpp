@@ -45,7 +45,7 @@ struct ProjectReport {
 };
 
 // Luminance of linear sRGB / Rec. 709 primaries; the inverse of the
-// G = 1.39829 Y - 0.100913 B - 0.297375 R of DESIGN.md section 5.
+// G = 1.39829 Y - 0.100913 B - 0.297375 R of docs/representation.md section 2.
 inline double luminance(double r, double g, double b) {
     return 0.212671 * r + 0.715160 * g + 0.072169 * b;
 }
@@ -76,7 +76,7 @@ inline int automatic_nodes_per_hemisphere_anisotropic(const std::array<double, 2
 
 // Chebyshev-Lobatto nodes on each hemisphere: mu = cos(theta) with theta
 // uniform in [0, pi/2] (dense near the pole, where a lobe is narrow in mu),
-// so the node set is ascending with 0 twice (DESIGN.md section 5).
+// so the node set is ascending with 0 twice (docs/representation.md section 5).
 inline std::vector<float> hemisphere_nodes(int per_hemisphere) {
     const int m = std::max(2, per_hemisphere);
     std::vector<float> pos(static_cast<size_t>(m));

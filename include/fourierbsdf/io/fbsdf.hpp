@@ -49,7 +49,7 @@ inline uint64_t fbsdf_bytes(const Table &t, Precision precision = Precision::f32
 }
 
 // Bytes of the SCATFUN file that save_scatfun writes for `t` (version 1 for
-// isotropic tables, 2 otherwise; DESIGN.md section 5).
+// isotropic tables, 2 otherwise; docs/representation.md section 5).
 inline uint64_t scatfun_bytes(const Table &t) {
     const uint64_t n = uint64_t(t.node_count());
     const bool v2 = t.anisotropic();

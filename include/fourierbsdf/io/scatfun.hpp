@@ -2,7 +2,7 @@
 
 // Readers and writer of the SCATFUN files of layerlab / Mitsuba 0.6 /
 // pbrt-v3 (version 1, isotropic) and the Layer Laboratory (version 2,
-// anisotropic); DESIGN.md section 5 and docs/format.md.
+// anisotropic); docs/representation.md section 5 and docs/format.md.
 //
 // Header (64 bytes, little-endian): "SCATFUN", version byte, then uint32
 // flags, nNodes, nCoeffs, (v1) nMaxOrder | (v2) nMaxOrderS, nMaxOrderD,
@@ -190,7 +190,7 @@ inline Table read_scatfun(const std::string &path) {
     // The offset table is read a chunk at a time straight into the pairs,
     // whose 8-byte entries are narrower than a v2 entry (three words): no
     // copy of the table is held, so the peak allocation stays near the
-    // file's size (issue 6). Orders are checked against the header's maxima
+    // file's size. Orders are checked against the header's maxima
     // (at most kMaxOrderS, kMaxOrderD) before they are narrowed to 16 bits.
     auto where = [&](uint64_t p) {
         return "offset table entry (" + std::to_string(p / n) + ", " + std::to_string(p % n) + ")";

@@ -28,8 +28,8 @@ namespace detail {
 
 // Large sections (COEF as f16, SAMP, unknown tags) are read in pieces of
 // this many bytes (a multiple of 8: no f16, f32 or f64 value straddles two).
-// Small next to a table: a piece of 256 KiB was the largest transient of a
-// 90 kB file's load (issue 6).
+// Small next to a table, so that the pieces are not the largest transient of
+// a small file's load (loading holds at most 1.5 x the file).
 constexpr uint64_t kFbsdfChunk = uint64_t(1) << 14;
 
 // The reader's limit on the per-pair arrays (section 6): loading holds an

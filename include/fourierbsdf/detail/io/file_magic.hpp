@@ -1,8 +1,9 @@
 #pragma once
 
 // The magic bytes that open the two file formats Table::load tells apart
-// (load.hpp): SCATFUN (DESIGN.md section 5) and .fbsdf (docs/format.md
-// section 3). A header of their own so that load.hpp needs neither reader.
+// (io/load.hpp): SCATFUN (docs/representation.md section 5) and .fbsdf
+// (docs/format.md section 3). A header of their own so that io/load.hpp
+// needs neither reader.
 
 namespace fbsdf {
 namespace detail {

@@ -1,8 +1,8 @@
 #pragma once
 
-// Fourier series kernels (DESIGN.md sections 2 and 3): cos/sin of multiples
-// by rotation (no trig call per term), vector-friendly dot/axpy, and the
-// evaluation, integration and inversion of a 1D series with complex
+// Fourier series kernels (docs/representation.md sections 2 and 3): cos/sin
+// of multiples by rotation (no trig call per term), vector-friendly dot/axpy,
+// and the evaluation, integration and inversion of a 1D series with complex
 // coefficients  h(phi) = sum_{q>=0} Re(c_q e^{i q phi}).
 
 #include <cmath>

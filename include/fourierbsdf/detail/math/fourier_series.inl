@@ -298,7 +298,7 @@ inline T cosine_series(const A *a, int n, T x) noexcept {
 
 // h(phi) = sum_{q=0}^{n-1} (re_q cos q phi - im_q sin q phi) and its integral
 // H(phi) = re_0 phi + sum_{q>=1} (re_q sin q phi + im_q (cos q phi - 1)) / q
-// (DESIGN.md section 3, azimuth step). The arrays hold n rounded up to a
+// (docs/representation.md section 3.2). The arrays hold n rounded up to a
 // multiple of 8 entries, zero padded; recip[q] = 1/q with recip[0] = 0.
 template <typename T>
 inline void complex_series_eval(const T *re, const T *im, const T *recip, int n, T phi, T &h,

@@ -1,8 +1,8 @@
 #pragma once
 
-// Catmull-Rom splines on non-uniform nodes (DESIGN.md section 2), their
-// integral (the CDF tables) and the inversion of that integral within one
-// segment (DESIGN.md section 3, zenith step).
+// Catmull-Rom splines on non-uniform nodes (docs/representation.md
+// section 2), their integral (the CDF tables) and the inversion of that
+// integral within one segment (docs/representation.md section 3.1).
 
 #include <algorithm>
 #include <cmath>
@@ -194,7 +194,8 @@ inline T invert_hermite_integral(T f0, T f1, T d0, T d1, T y, T &density,
 }
 
 // The positive part of one Hermite segment p(t) = f0 + d0 t + c2 t^2 + c3 t^3,
-// t in [0, 1] (issue 7: the zenith density is max(0, g), exact per segment).
+// t in [0, 1] (the zenith density is max(0, g), exact per segment:
+// docs/sampling.md).
 // The cubic's sign changes split [0, 1] into at most three pieces; `a`, `b`
 // hold the (at most two) intervals where p >= 0, `cum` the integral of p
 // over the intervals before each one, `total` the integral of max(0, p).

@@ -2,8 +2,8 @@
 // body: the luminance series along phi_d at fixed mu_i, phi_i, mu_o, which
 // the azimuth step of sample() inverts (docs/representation.md section 3.2).
 
-    // The luminance series along phi_d at fixed phi_i (DESIGN.md section 3,
-    // step 2): cos(s phi_s + d phi_d) = cos(2 s phi_i + q phi_d), q = s + d,
+    // The luminance series along phi_d at fixed phi_i (docs/representation.md
+    // section 3.2): cos(s phi_s + d phi_d) = cos(2 s phi_i + q phi_d), q = s + d,
     // so h(phi_d) = sum_{q>=0} Re(c_q e^{i q phi_d}) with
     // c_q += A e^{i 2 s phi_i} (q >= 0) or c_{-q} += A e^{-i 2 s phi_i} (q < 0).
     // Returns the number of coefficients (zero padded to a multiple of 8).

@@ -91,7 +91,7 @@
 
     static T finite_or_zero(T p) noexcept { return std::isfinite(p) && p > T(0) ? p : T(0); }
 
-    // Luminance rule of ../shared/data/README.md: Y <= 0 gives black,
+    // Luminance rule of docs/representation.md section 2: Y <= 0 gives black,
     // otherwise G = 1.39829 Y - 0.100913 B - 0.297375 R and negative channels
     // are clamped to zero.
     Spectrum<T> to_rgb(const T raw[3]) const noexcept {

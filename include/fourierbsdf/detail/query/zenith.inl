@@ -113,7 +113,7 @@
         return c;
     }
 
-    // Zenith step (DESIGN.md section 3, docs/sampling.md): the node segment
+    // Zenith step (docs/representation.md section 3.1, docs/sampling.md): the node segment
     // and the parameter t in it where the CDF of max(0, g) reaches target.
     // That CDF at node o is P(o) = S(o) + the corrections of the unproved
     // cells before o (S: the signed table), so between unproved cells it is a

@@ -143,8 +143,9 @@ inline RingingData ringing_envelopes(const TableState &table, int max_k) {
 
 // The envelopes of four rows of pairs, for the cells of one row: cell row
 // ki blends pair rows ki - 1 .. ki + 2, so each row's envelopes are made
-// once, and the table's are never all held at once (issue 6: they weighed
-// as much as a few-order table's coefficients at the peak of its load).
+// once, and the table's are never all held at once (a loaded table stays
+// near its file's size, and they weigh as much as a few-order table's
+// coefficients).
 class EnvelopeWindow {
 public:
     EnvelopeWindow(const TableState &table, int bins, bool symmetric, SeriesMinimum &grid)
@@ -284,8 +285,8 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
 // not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so the
 // envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
 // [i - 2, i + 1], ko in [o - 2, o + 1] is not proved: tables of a few orders
-// per pair whose cells are proved keep none (their envelopes, 7 bytes a
-// pair, weighed as much as their coefficients, issue 6).
+// per pair whose cells are proved keep none (their envelopes would weigh as
+// much as their coefficients; a loaded table stays near its file's size).
 inline std::vector<uint8_t> read_envelopes(const TableState &table, const RingingData &r) {
     const int n = table.node_count(), ns = n - 1;
     // Slot k's (i, o): slots run row by row, row i holding o in [lo, hi].
@@ -352,7 +353,7 @@ enum class EnvelopePass {
 // table of 2560 orders. Where every pair's envelopes weigh at most 15 % of
 // the coefficients (long series: coated and aniso gold, specular
 // conductors), they are kept through the proofs and made once; the load
-// peak grows by that share (issue 6's 1.5 x holds).
+// peak grows by that share (loading still holds at most 1.5 x the file).
 inline RingingData build_ringing_data(
     const TableState &table, int max_k,
     detail::EnvelopePass pass = detail::EnvelopePass::automatic) {

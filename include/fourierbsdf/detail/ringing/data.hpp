@@ -21,8 +21,8 @@ namespace fbsdf {
 // envelope covers [0, pi]; an anisotropic one covers [0, 2 pi) with twice as
 // many bins.
 constexpr int kEnvelopeBinsPerPi = 16;
-// Envelope bytes allowed per byte of coefficients (issue 6: a loaded table
-// stays near its file's size).
+// Envelope bytes allowed per byte of coefficients (a loaded table stays
+// near its file's size).
 constexpr double kEnvelopeBudget = 0.35;
 // Envelope bytes per byte of coefficients up to which a table's load keeps
 // every pair's envelopes while it proves the cells (build_ringing_data).
@@ -40,7 +40,7 @@ struct EnvelopeView {
 };
 
 // A bit per spline cell (a byte per cell weighed as much as the
-// coefficients of a table of a few orders, issue 6): cell (ki, ko) of
+// coefficients of a table of a few orders): cell (ki, ko) of
 // mu_i segment ki and mu_o segment ko is bit ki * cols + ko.
 struct CellBits {
     std::vector<uint64_t> words;
@@ -80,7 +80,7 @@ struct RingingData {
     // than `bins` where its highest harmonic is low (a coarse bin loses
     // little on a slow series), a byte per bound instead of a float, and two
     // bytes of offset: the envelopes must not make a table far larger than
-    // its file (issue 6).
+    // its file.
     std::vector<uint16_t> env_at;
     std::vector<uint32_t> env_base;
     std::vector<int8_t> env;

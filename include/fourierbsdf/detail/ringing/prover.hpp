@@ -219,7 +219,7 @@ private:
     // Verdicts of control series shared between cells, by mu_i row (node
     // row for corners and u-edges, segment row for t-edges). Cells are
     // proved row after row, so two rows are live at a time: O(n) scratch
-    // instead of O(n^2) (issue 6: load-time allocation).
+    // instead of O(n^2) (loading holds at most 1.5 x the file).
     class RowCache {
     public:
         void init(size_t width) {

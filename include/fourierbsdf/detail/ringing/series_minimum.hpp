@@ -44,8 +44,8 @@ namespace detail {
 // e = Q p + r (p < P = M / Q) at a time: multiplying coefficient d by
 // t_d = e^{-2 pi i d r / M} shifts the function so that the class is a
 // P-point transform, and P = next_pow2(2 md) holds the harmonics |d| < md
-// without aliasing. The scratch is O(md) however fine the grid (issue 6:
-// the load-time allocation), and the Q small transforms cost less than one
+// without aliasing. The scratch is O(md) however fine the grid (loading
+// holds at most 1.5 x the file), and the Q small transforms cost less than one
 // of size M. The rotated twists and the smaller transforms round
 // differently from one large transform, by far less than the slack.
 class SeriesMinimum {
@@ -77,8 +77,8 @@ public:
     // A class's transform folds harmonic d into bin d mod P (the samples of
     // class r, at Q p + r, see only d mod P once the twist
     // e^{-2 pi i d r / M} is applied), so P need not reach 2 md: the scratch
-    // is ~80 P bytes (issue 6: a 90 kB file of 172 orders spent 45 kB of its
-    // load peak on a P of 512). A point costs md / P (twists) + log2 P
+    // is ~80 P bytes, a large share of a small file's load peak if P were
+    // 2 md. A point costs md / P (twists) + log2 P
     // (transform), about the least at P ~ md / 2; below 64 P stays 2 md.
     size_t grid(size_t M, int md) {
         M_ = M;
@@ -122,7 +122,8 @@ public:
 
 private:
     // v = n zeros; a buffer that grows is freed first, so that the old and
-    // the new one are not held together at the load's peak (issue 6).
+    // the new one are not held together at the load's peak (loading holds at
+    // most 1.5 x the file).
     template <typename V>
     static void zeroed(V &v, size_t n) {
         if (v.capacity() < n)

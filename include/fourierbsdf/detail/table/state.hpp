@@ -47,8 +47,8 @@ struct TableState {
     // holds the o in [lo, hi] only, and every o outside is bit for bit like
     // the end slot it clamps to (an empty pair, the same marginal and CDF
     // values), so a clamped o reads it. A table whose pairs are half empty
-    // (reflection only) or of a few orders kept them dense at twice the
-    // bytes of its file (issue 6).
+    // (reflection only) or of a few orders would, kept dense, weigh twice its
+    // file (a loaded table stays near its file's size).
     struct RowSlots {
         uint32_t base = 0;     // slot of (i, lo)
         uint16_t lo = 0, hi = 0;
@@ -88,7 +88,7 @@ struct TableState {
     TableData copy_data() const;
     TableData float_data() const;
 
-    // Marginal cosine series in 2 phi_i (DESIGN.md section 3, step 1):
+    // Marginal cosine series in 2 phi_i (docs/representation.md section 3.1):
     // g(mu_o) / 2 pi = sum_j M_j cos(2 j phi_i), M_j = A[-j, j]; and the
     // cumulative integral along mu_o of its spline, per incident node.
     int marginal_orders() const noexcept { return max_k_ + 1; }
