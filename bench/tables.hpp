@@ -5,7 +5,7 @@
 // and the two operations of the speed-against-error sweep: truncation of
 // every pair to a tolerance (as `fbsdf convert --tolerance`)
 // and rounding of the coefficients to float16 (as `--precision f16`), with
-// the library's own functions (truncate.hpp, half.hpp) that convert uses.
+// the library's own functions (build/truncate.hpp, detail/math/half.hpp) that convert uses.
 
 #include <cmath>
 #include <string>

@@ -1,4 +1,4 @@
-// The analytic models of analytic.hpp, the ground truth of `fbsdf make`:
+// The analytic models of build/analytic.hpp, the ground truth of `fbsdf make`:
 // normalization of the distributions, Fresnel limits, reciprocity, energy.
 
 #include <catch2/catch.hpp>

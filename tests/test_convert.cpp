@@ -1,4 +1,4 @@
-// Re-truncation and conversion (truncate.hpp, `fbsdf convert`): the stated
+// Re-truncation and conversion (build/truncate.hpp, `fbsdf convert`): the stated
 // bound of docs/format.md section 7 holds at node pairs and between them, the
 // error is monotone in the tolerance, channels and orders are cut as asked.
 

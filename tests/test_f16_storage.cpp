@@ -189,7 +189,7 @@ TEST_CASE("tables kept as binary16 answer exactly as the same file widened to fl
         // Written back, the kept table gives the file it came from.
         REQUIRE(fbsdf::encode_fbsdf(h, o) == bytes);
         // Same certificates; the envelopes' bin count follows the bytes of
-        // the coefficients (sampling.hpp), so the comparison of pdf and
+        // the coefficients (detail/ringing/build.hpp), so the comparison of pdf and
         // sample needs equal counts: these tables' envelopes fit either way.
         REQUIRE(fbsdf::detail::table_state(h).ringing().bins == fbsdf::detail::table_state(w).ringing().bins);
         REQUIRE(fbsdf::detail::table_state(h).ringing().azimuth_ok == fbsdf::detail::table_state(w).ringing().azimuth_ok);

@@ -1,4 +1,4 @@
-// Fourier series kernels (fourier.hpp) against direct sums with std::cos.
+// Fourier series kernels (detail/math/fourier.hpp) against direct sums with std::cos.
 
 #include <catch2/catch.hpp>
 
@@ -78,7 +78,7 @@ TEST_CASE("complex series value and integral equal the direct sums", "[fourier]"
 }
 
 TEST_CASE("series_eval_cs value, integral and derivative equal the direct sums", "[fourier]") {
-    // The sampler's Halley iteration (bsdf_kernels.inl) reads all three;
+    // The sampler's Halley iteration (detail/query/sample.inl) reads all three;
     // a cosine series (im null) and a complex one.
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> u(-1.0, 1.0);

@@ -1,6 +1,6 @@
-// Tables made from the analytic models (project.hpp) against the models
-// themselves (analytic.hpp): accuracy within the errors docs/make.md states
-// (measured by model_check.hpp), reciprocity, energy, the exact Lambert table.
+// Tables made from the analytic models (build/project.hpp) against the models
+// themselves (build/analytic.hpp): accuracy within the errors docs/make.md
+// states (measured by build/model_check.hpp), reciprocity, energy, the exact Lambert table.
 
 #include <catch2/catch.hpp>
 

@@ -166,7 +166,7 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
             auto ep = bsdf.eval_pdf(wi, s.wo);
             REQUIRE(double(ep.pdf) == Approx(double(s.pdf)).epsilon(tol).margin(tol * 1e-2));
             // sample() evaluates at the direction it returns: bit for bit what
-            // eval_pdf and pdf give there (bsdf.hpp), so MIS weights agree.
+            // eval_pdf and pdf give there (detail/query/), so MIS weights agree.
             REQUIRE(ep.pdf == s.pdf);
             REQUIRE(bsdf.pdf(wi, s.wo) == s.pdf);
             for (int ch = 0; ch < 3; ++ch)
@@ -187,7 +187,7 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
 }
 
 // ---------------------------------------------------------------------------
-// The per-cell certificates (sampling.hpp): a certified cell must really be
+// The per-cell certificates (detail/ringing/prover.hpp): a certified cell must really be
 // non-negative, and the Bernstein control series must prove what the older
 // envelope rule (kept below as the reference) cannot.
 

@@ -1,8 +1,8 @@
 // The lookups of the query hot path against their plain definitions:
-// Table::segment (bucket grid, two branch-free steps and a fallback scan)
+// TableState::segment (bucket grid, two branch-free steps and a fallback scan)
 // must give the segment catmull_rom_weights finds by binary search, also on
 // nodes clustered far closer than any bucket, and the weights from the
-// table's precomputed derivative scales (Table::spline_scales) must be
+// table's precomputed derivative scales (TableState::spline_scales) must be
 // catmull_rom_weights' bit for bit.
 
 #include <catch2/catch.hpp>
@@ -121,7 +121,7 @@ TEST_CASE("Table::segment is the last node <= x on clustered nodes", "[spline][s
 }
 
 // The pair walk of the queries has a straight-line path for the cells whose
-// sixteen neighbouring pairs are all stored and not empty (Table::full_cell)
+// sixteen neighbouring pairs are all stored and not empty (TableState::full_cell)
 // and the general walk for the others. Both must give the spline blend of
 // the values at the nodes, F(mu_i, mu_o) = sum_ab w_a(mu_i) w_b(mu_o)
 // F(node a, node b), where an empty pair counts as zero. An isotropic lobe
@@ -143,7 +143,7 @@ TEMPLATE_TEST_CASE("full and partial cells blend the node values alike", "[eval]
     const fbsdf::Table table = fbsdf::Table::from_data(d, "<two empty pairs>");
     const fbsdf::BSDF<T> bsdf(table);
 
-    // Table::full_cell against its definition.
+    // TableState::full_cell against its definition.
     int full = 0, partial = 0;
     for (int ki = 0; ki + 1 < n; ++ki)
         for (int ko = 0; ko + 1 < n; ++ko) {

@@ -1,4 +1,4 @@
-// Catmull-Rom splines on non-uniform nodes (spline.hpp): weights, integral,
+// Catmull-Rom splines on non-uniform nodes (detail/math/spline.hpp): weights, integral,
 // inversion of the integral.
 
 #include <catch2/catch.hpp>

@@ -103,8 +103,9 @@ FBSDF_NO_CONTRACT_END
 #define FBSDF_PACK_AVX2 1
 #define FBSDF_KERNELS_F16C_AT_RUN_TIME 0
 // In a no-contraction region as the default copy (the target has no FMA
-// anyway): GCC inlines the helpers of spline.hpp, table.hpp, ..., compiled in
-// such regions, only into callers with the same optimize options.
+// anyway): GCC inlines the helpers of detail/math/spline.hpp, detail/table/,
+// ..., compiled in such regions, only into callers with the same optimize
+// options.
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 namespace avx2 {

@@ -13,7 +13,7 @@
 
 namespace fbsdf {
 
-// Limits of what the queries' stack buffers hold (see bsdf.hpp): orders in
+// Limits of what the queries' stack buffers hold (see detail/query/): orders in
 // phi_d up to kMaxOrderD, in phi_s up to kMaxOrderS (|s| <= K).
 constexpr int kMaxOrderD = 4096;
 constexpr int kMaxOrderS = 255;

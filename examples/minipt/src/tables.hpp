@@ -23,7 +23,7 @@ inline float table_luminance(const Color &c) {
 // [0, 1e-3] feels the step to the other side.
 fbsdf::Table make_lambert_table(const Color &albedo);
 
-// The analytic models the scene file can ask for (fbsdf/analytic.hpp).
+// The analytic models the scene file can ask for (fourierbsdf/build/analytic.hpp).
 struct AnalyticSpec {
     enum class Model { Lambert, Conductor, Dielectric } model = Model::Lambert;
     Color albedo{0.8f};                       // Lambert
@@ -37,7 +37,7 @@ struct AnalyticSpec {
     float tolerance = 1e-3f;
 };
 
-bool have_projection();  // compiled with fourierbsdf/project.hpp
+bool have_projection();  // compiled with fourierbsdf/build/project.hpp
 
 // Projects the model (fbsdf::project), or loads the cached result from
 // cache_dir (empty: no cache). `what` receives a short description

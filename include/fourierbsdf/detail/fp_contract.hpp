@@ -3,9 +3,10 @@
 // FBSDF_NO_CONTRACT_BEGIN ... _END: no FMA contraction in the code between,
 // whatever the build's flags (docs/api.md: the queries give the same bits in
 // a build with -mfma or -march=native as in the default build). Around the
-// queries (bsdf.hpp, fourier.hpp) and around every header whose code they
-// inline or whose load-time sums give a table, a grid, its bits (spline.hpp,
-// table.hpp, sampling.hpp, ...). GCC chooses per function which products it
+// queries (bsdf.hpp, detail/query/, detail/math/fourier.hpp) and around
+// every header whose code they inline or whose load-time sums give a table, a
+// grid, its bits (detail/math/spline.hpp, detail/table/, detail/ringing/,
+// ...). GCC chooses per function which products it
 // contracts (-mfma -mtune=znver3, as -march=native on a Zen CPU, rounded the
 // luminance series of pdf() and of eval_pdf() differently), while
 // sample().pdf must be pdf() bit for bit; Clang marks a product as fusable

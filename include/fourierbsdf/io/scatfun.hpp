@@ -12,12 +12,12 @@
 // pair, pair index i * n + o), the coefficients ([channel][basis][...] per
 // pair) and the metadata text.
 //
-// Coefficients convert to the table convention of table.hpp as: v1 as they
+// Coefficients convert to the table convention of docs/api.md as: v1 as they
 // are (F = sum_d a_d cos(d phi_d)); v2 a[s,d] with d >= 0 stored of the
 // symmetric series sum_{s,d=-L..L} a[s,d] e^{i(s phi_s + d phi_d)}, so
 // A[s,0] = a[s,0] and A[s,d] = 2 a[s,d] for d >= 1 (exact in float).
-// The file's own CDF table is not used: table.hpp recomputes it in double
-// from the coefficients, which is what the CDF is defined to be.
+// The file's own CDF table is not used: detail/table/build.hpp recomputes it
+// in double from the coefficients, which is what the CDF is defined to be.
 
 #include <algorithm>
 #include <cstdint>

@@ -1,8 +1,8 @@
 #pragma once
 
 // Radix-2 complex FFT, used by the projection of analytic models onto the
-// Fourier basis (project.hpp) and by the estimate of a pair's peak value
-// (truncate.hpp). Twiddle factors are computed once per size by a rotation
+// Fourier basis (build/project.hpp) and by the estimate of a pair's peak
+// value (build/truncate.hpp). Twiddle factors are computed once per size by a rotation
 // recurrence refreshed with exact values every 64 steps (no trig per term in
 // the transform).
 
@@ -17,7 +17,7 @@ namespace fbsdf {
 
 // out[d] = e^{-2 pi i d r / m} for d < count: exact values every 64 steps,
 // a rotation recurrence between (no trig call per term). FFT's twiddles
-// (r = 1) and SeriesMinimum's twists (sampling.hpp).
+// (r = 1) and SeriesMinimum's twists (detail/ringing/series_minimum.hpp).
 inline void unit_root_powers(size_t r, size_t m, size_t count, std::complex<double> *out) {
     const double step = -kTwoPi * double(r % m) / double(m);
     const double sc = std::cos(step), ss = std::sin(step);
@@ -51,7 +51,8 @@ public:
     }
     // The same transform of size m (a power of two <= size()): its twiddles
     // are every (size() / m)-th of this plan's, so one plan of the largest
-    // size serves every smaller one (sampling.hpp: load-time scratch).
+    // size serves every smaller one (detail/ringing/series_minimum.hpp:
+    // load-time scratch).
     void forward_sized(std::complex<double> *x, size_t m) const noexcept { transform(x, m, 1); }
 
 private:

@@ -1,5 +1,5 @@
 // The series kernels of fourier.hpp, included inside a namespace once per
-// instruction set (as simd_pack.inl): by fourier.hpp into fbsdf, and by
+// instruction set (as detail/simd/pack.inl): by fourier.hpp into fbsdf, and by
 // bsdf.hpp into fbsdf::avx2 for the AVX2 copy of the queries, where simd::
 // names the 32-byte packs. No include guard, no includes.
 

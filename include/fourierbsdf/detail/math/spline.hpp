@@ -56,7 +56,7 @@ inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w
 // a doubled node) and the scales of its end derivatives, s0 = (x1 - x0) /
 // (x1 - x_prev) where a node precedes the segment and s1 = (x1 - x0) /
 // (x_next - x0) where one follows it (0 where none does). Table keeps them
-// per segment (Table::spline_scales): a query's weights then take no
+// per segment (TableState::spline_scales): a query's weights then take no
 // division.
 template <typename T>
 struct SegmentScales {
@@ -73,7 +73,7 @@ inline SegmentScales<T> catmull_rom_scales(const float *nodes, int n, int k) noe
 }
 
 // The weights of catmull_rom_weights once the segment k (the last node <= x,
-// at most n - 2) is known, e.g. from Table::segment, with its scales
+// at most n - 2) is known, e.g. from TableState::segment, with its scales
 // (catmull_rom_scales).
 template <typename T>
 inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x,

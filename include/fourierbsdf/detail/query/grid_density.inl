@@ -93,7 +93,7 @@
         // mirrored halves).
         return pm * pb * g_->inv_bin_width(jb) * (double(B) * (1.0 / kTwoPi));
     }
-    // last_not_above (spline.hpp) on the grid's cumulative masses, the same
+    // last_not_above (detail/math/spline.hpp) on the grid's cumulative masses, the same
     // index: the binary search stops at a window of 32 and counts the
     // window's entries not above x, a loop without a dependent load per step
     // that the compiler vectorizes. a[0 .. n-1] non-decreasing, a[0] <= x;

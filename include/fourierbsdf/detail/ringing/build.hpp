@@ -282,7 +282,7 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
 }
 
 // Which slots' envelopes a query reads. The floor is built only on cells
-// not proved (azimuth_ok), from the 16 pairs they blend (bsdf.hpp), so the
+// not proved (azimuth_ok), from the 16 pairs they blend (detail/query/pairs.inl), so the
 // envelope of pair (i, o) is read only if a cell (ki, ko) with ki in
 // [i - 2, i + 1], ko in [o - 2, o + 1] is not proved: tables of a few orders
 // per pair whose cells are proved keep none (their envelopes would weigh as

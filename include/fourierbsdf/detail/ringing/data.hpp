@@ -72,7 +72,7 @@ struct RingingData {
 
     int bins = 0;                       // common envelope bins over [0, pi] or [0, 2 pi)
     bool symmetric = true;              // bins cover [0, pi] (even series)
-    // Per pair slot k (Table::slot): its envelope block starts at
+    // Per pair slot k (TableState::slot): its envelope block starts at
     // env_base[k / kGroup] + env_at[k] in env (kNoEnvelope: none, for an
     // empty pair or one that no query reads, see build_ringing_data; all
     // three are empty where no query reads any). A block is the scale, the shift,

@@ -206,7 +206,7 @@ FBSDF_INLINE pack8<T> load8(const uint16_t *p) noexcept {
 
 
 // Eight codes q (int8, any alignment) as q |q| in T: the square-root
-// companded envelopes of sampling.hpp.
+// companded envelopes of detail/ringing/data.hpp.
 template <typename T>
 inline pack8<T> load8_squares(const int8_t *p) noexcept {
 #if FBSDF_PACK_AVX2

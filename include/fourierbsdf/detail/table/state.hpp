@@ -102,7 +102,7 @@ struct TableState {
     const float *cdf(int i, int o) const noexcept { return cdf(slot(i, o)); }
     const float *cdf(size_t slot) const noexcept { return cdf_.data() + slot * size_t(max_k_ + 1); }
     // Zeros after the last slot's marginal and CDF entries: eight floats
-    // read from any slot stay inside (BSDF::blend_rows).
+    // read from any slot stay inside (Kernels::blend_rows, detail/query/zenith.inl).
     static constexpr size_t kRowPad = 8;
     // cdf(i, last node)[0] per node i: at node i of an isotropic table, the
     // integral of the marginal over mu_o (rho / 2 pi, section 4).
@@ -116,10 +116,11 @@ struct TableState {
     template <typename T>
     const T *reciprocals() const noexcept;
     // cos(k pi / bins), k = 1 .. bins - 1, for a symmetric table's envelope
-    // bins (bsdf.hpp finds the bin of phi_d from its cosine).
+    // bins (detail/query/density.inl finds the bin of phi_d from its cosine).
     template <typename T>
     const T *floor_edges() const noexcept;
-    // Envelopes and cell certificates for sampling ringing series (sampling.hpp).
+    // Envelopes and cell certificates for sampling ringing series
+    // (detail/ringing/).
     const RingingData &ringing() const noexcept { return ring_; }
 
     // The spline segment of x as catmull_rom_weights finds it (the last
