@@ -126,8 +126,8 @@
     // polynomial atan (error below 1e-8) where that is farther than 1e-7
     // from every edge j pi / 4096 (the bins' edges for every B <= 4096 are
     // among them), so that floor(phi B / pi) is the bin of std::atan2's
-    // value; std::atan2 itself within 1e-7 of an edge (0.03 % of queries).
-    // A third of the time of a libm call.
+    // value; std::atan2 itself within 1e-7 of an edge (rare). Cheaper than a
+    // libm call on every query.
     static double grid_azimuth(double y, double x) noexcept {
         const double ax = std::fabs(x), hi = ax > y ? ax : y, lo = ax > y ? y : ax;
         if (!(hi > 0))

@@ -56,9 +56,9 @@
             mdmax = m > mdmax ? m : mdmax;
         };
         if (a0 == 0 && a1 == 4 && b0 == 0 && b1 == 4 && t_->full_cell(oi + 1, oo + 1)) {
-            // Most queries (83 % of rough gold's): the sixteen pairs in the
-            // walk's order, as straight-line code with no branch per pair,
-            // which alone is 3-4 % of eval and pdf. Unlike the walk it keeps
+            // Most queries: the sixteen pairs in the walk's order, as
+            // straight-line code with no branch per pair, the walk's branches
+            // being a visible share of eval and pdf. Unlike the walk it keeps
             // a row whose weight is zero (mu_i at a node): its terms add
             // zeros, and testing the four weights costs every query more.
             for (int a = 0; a < 4; ++a) {

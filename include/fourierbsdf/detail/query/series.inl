@@ -194,8 +194,8 @@
     // whose first 8 - m lanes meet the zeros below t[0] (the caller puts
     // them there, and at least 8 - m finite values below the row) instead of
     // lanes filled one store at a time and read back as a pack, which
-    // store forwarding cannot serve. A third of rough gold's pairs have
-    // fewer than eight orders.
+    // store forwarding cannot serve. Many pairs of real tables have fewer
+    // than eight orders.
     template <int C, typename S>
     FBSDF_INLINE static void short_row(const S *row, int stride, int m, const T *t,
                                        simd::pack8<T> v[size_t(C)]) noexcept {
@@ -225,9 +225,8 @@
     // in `block`, converted at once by F16C where the CPU has it and the
     // block fits (kWideBlock floats); else nullptr, and the rows are decoded
     // as they are read. One conversion of the contiguous block beats one per
-    // row: aniso gold has (2K + 1) = 9 rows of about 20 orders per pair. (A
-    // single call converting all the pairs of a query into one buffer was
-    // no faster on rough gold and 6 % slower on aniso gold.)
+    // row: an anisotropic pair has several short rows. (A single call
+    // converting all the pairs of a query into one buffer was no faster.)
     static constexpr int kWideBlock = 3072;
     template <int C, typename S>
     static const float *widened(const detail::PairRef<T> &p, float *block) noexcept {

@@ -349,10 +349,9 @@ enum class EnvelopePass {
 // Builds the envelopes and cell certificates of a table from its pair slots,
 // pair(i, o), marginal(i, o) (max_k + 1 coefficients) and pair_coeffs.
 // Both passes give the same data. The window holds only four rows, but
-// makes the envelopes a query reads twice: two thirds of the load of a
-// table of 2560 orders. Where every pair's envelopes weigh at most 15 % of
-// the coefficients (long series: coated and aniso gold, specular
-// conductors), they are kept through the proofs and made once; the load
+// makes the envelopes a query reads twice, the larger part of a long
+// table's load. Where every pair's envelopes weigh at most 15 % of the
+// coefficients (long series), they are kept through the proofs and made once; the load
 // peak grows by that share (loading still holds at most 1.5 x the file).
 inline RingingData build_ringing_data(
     const TableState &table, int max_k,
