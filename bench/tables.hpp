@@ -1,11 +1,11 @@
 #pragma once
 
-// The benchmark's fixed set of tables (issue 5): made by projecting the
+// The benchmark's fixed set of tables (docs/bench.md): made by projecting the
 // analytic models (fbsdf::project) or read from the shared reference files,
 // and the two operations of the speed-against-error sweep: truncation of
 // every pair to a tolerance (as `fbsdf convert --tolerance`)
 // and rounding of the coefficients to float16 (as `--precision f16`), with
-// the library's own functions (truncate.hpp, half.hpp) that convert uses.
+// the library's own functions (build/truncate.hpp, detail/math/half.hpp) that convert uses.
 
 #include <cmath>
 #include <string>

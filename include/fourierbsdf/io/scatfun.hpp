@@ -2,7 +2,7 @@
 
 // Readers and writer of the SCATFUN files of layerlab / Mitsuba 0.6 /
 // pbrt-v3 (version 1, isotropic) and the Layer Laboratory (version 2,
-// anisotropic); DESIGN.md section 5 and docs/format.md.
+// anisotropic); docs/representation.md section 5 and docs/format.md.
 //
 // Header (64 bytes, little-endian): "SCATFUN", version byte, then uint32
 // flags, nNodes, nCoeffs, (v1) nMaxOrder | (v2) nMaxOrderS, nMaxOrderD,
@@ -12,12 +12,12 @@
 // pair, pair index i * n + o), the coefficients ([channel][basis][...] per
 // pair) and the metadata text.
 //
-// Coefficients convert to the table convention of table.hpp as: v1 as they
+// Coefficients convert to the table convention of docs/api.md as: v1 as they
 // are (F = sum_d a_d cos(d phi_d)); v2 a[s,d] with d >= 0 stored of the
 // symmetric series sum_{s,d=-L..L} a[s,d] e^{i(s phi_s + d phi_d)}, so
 // A[s,0] = a[s,0] and A[s,d] = 2 a[s,d] for d >= 1 (exact in float).
-// The file's own CDF table is not used: table.hpp recomputes it in double
-// from the coefficients, which is what the CDF is defined to be.
+// The file's own CDF table is not used: detail/table/build.hpp recomputes it
+// in double from the coefficients, which is what the CDF is defined to be.
 
 #include <algorithm>
 #include <cstdint>
@@ -190,7 +190,7 @@ inline Table read_scatfun(const std::string &path) {
     // The offset table is read a chunk at a time straight into the pairs,
     // whose 8-byte entries are narrower than a v2 entry (three words): no
     // copy of the table is held, so the peak allocation stays near the
-    // file's size (issue 6). Orders are checked against the header's maxima
+    // file's size. Orders are checked against the header's maxima
     // (at most kMaxOrderS, kMaxOrderD) before they are narrowed to 16 bits.
     auto where = [&](uint64_t p) {
         return "offset table entry (" + std::to_string(p / n) + ", " + std::to_string(p % n) + ")";

@@ -1,8 +1,8 @@
 #pragma once
 
-// Catmull-Rom splines on non-uniform nodes (DESIGN.md section 2), their
-// integral (the CDF tables) and the inversion of that integral within one
-// segment (DESIGN.md section 3, zenith step).
+// Catmull-Rom splines on non-uniform nodes (docs/representation.md
+// section 2), their integral (the CDF tables) and the inversion of that
+// integral within one segment (docs/representation.md section 3.1).
 
 #include <algorithm>
 #include <cmath>
@@ -56,7 +56,7 @@ inline bool catmull_rom_weights(const float *nodes, int n, T x, int &offset, T w
 // a doubled node) and the scales of its end derivatives, s0 = (x1 - x0) /
 // (x1 - x_prev) where a node precedes the segment and s1 = (x1 - x0) /
 // (x_next - x0) where one follows it (0 where none does). Table keeps them
-// per segment (Table::spline_scales): a query's weights then take no
+// per segment (TableState::spline_scales): a query's weights then take no
 // division.
 template <typename T>
 struct SegmentScales {
@@ -73,7 +73,7 @@ inline SegmentScales<T> catmull_rom_scales(const float *nodes, int n, int k) noe
 }
 
 // The weights of catmull_rom_weights once the segment k (the last node <= x,
-// at most n - 2) is known, e.g. from Table::segment, with its scales
+// at most n - 2) is known, e.g. from TableState::segment, with its scales
 // (catmull_rom_scales).
 template <typename T>
 inline void catmull_rom_segment_weights(const float *nodes, int n, int k, T x,
@@ -194,7 +194,8 @@ inline T invert_hermite_integral(T f0, T f1, T d0, T d1, T y, T &density,
 }
 
 // The positive part of one Hermite segment p(t) = f0 + d0 t + c2 t^2 + c3 t^3,
-// t in [0, 1] (issue 7: the zenith density is max(0, g), exact per segment).
+// t in [0, 1] (the zenith density is max(0, g), exact per segment:
+// docs/sampling.md).
 // The cubic's sign changes split [0, 1] into at most three pieces; `a`, `b`
 // hold the (at most two) intervals where p >= 0, `cum` the integral of p
 // over the intervals before each one, `total` the integral of max(0, p).

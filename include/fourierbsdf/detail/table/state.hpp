@@ -47,8 +47,8 @@ struct TableState {
     // holds the o in [lo, hi] only, and every o outside is bit for bit like
     // the end slot it clamps to (an empty pair, the same marginal and CDF
     // values), so a clamped o reads it. A table whose pairs are half empty
-    // (reflection only) or of a few orders kept them dense at twice the
-    // bytes of its file (issue 6).
+    // (reflection only) or of a few orders would, kept dense, weigh twice its
+    // file (a loaded table stays near its file's size).
     struct RowSlots {
         uint32_t base = 0;     // slot of (i, lo)
         uint16_t lo = 0, hi = 0;
@@ -88,7 +88,7 @@ struct TableState {
     TableData copy_data() const;
     TableData float_data() const;
 
-    // Marginal cosine series in 2 phi_i (DESIGN.md section 3, step 1):
+    // Marginal cosine series in 2 phi_i (docs/representation.md section 3.1):
     // g(mu_o) / 2 pi = sum_j M_j cos(2 j phi_i), M_j = A[-j, j]; and the
     // cumulative integral along mu_o of its spline, per incident node.
     int marginal_orders() const noexcept { return max_k_ + 1; }
@@ -102,7 +102,7 @@ struct TableState {
     const float *cdf(int i, int o) const noexcept { return cdf(slot(i, o)); }
     const float *cdf(size_t slot) const noexcept { return cdf_.data() + slot * size_t(max_k_ + 1); }
     // Zeros after the last slot's marginal and CDF entries: eight floats
-    // read from any slot stay inside (BSDF::blend_rows).
+    // read from any slot stay inside (Kernels::blend_rows, detail/query/zenith.inl).
     static constexpr size_t kRowPad = 8;
     // cdf(i, last node)[0] per node i: at node i of an isotropic table, the
     // integral of the marginal over mu_o (rho / 2 pi, section 4).
@@ -116,10 +116,11 @@ struct TableState {
     template <typename T>
     const T *reciprocals() const noexcept;
     // cos(k pi / bins), k = 1 .. bins - 1, for a symmetric table's envelope
-    // bins (bsdf.hpp finds the bin of phi_d from its cosine).
+    // bins (detail/query/density.inl finds the bin of phi_d from its cosine).
     template <typename T>
     const T *floor_edges() const noexcept;
-    // Envelopes and cell certificates for sampling ringing series (sampling.hpp).
+    // Envelopes and cell certificates for sampling ringing series
+    // (detail/ringing/).
     const RingingData &ringing() const noexcept { return ring_; }
 
     // The spline segment of x as catmull_rom_weights finds it (the last
