@@ -22,7 +22,7 @@
 #include <utility>
 #include <vector>
 
-#if __has_include(<fourierbsdf/project.hpp>)
+#if __has_include(<fourierbsdf/build/project.hpp>)
 #include <fourierbsdf/build/analytic.hpp>
 #include <fourierbsdf/build/project.hpp>
 #define FBSDF_HARD_HAVE_PROJECT 1

@@ -169,7 +169,7 @@ void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double 
     }
     WARN(name << " (" << (sizeof(T) == 4 ? "float" : "double") << "): " << ref.size()
               << " queries, worst relative error eval " << worst_v << ", pdf " << worst_p << "; "
-              << ringing << " queries where the table rings (pdf not compared: issue 7), " << poles
+              << ringing << " queries where the table rings (pdf not compared: our density is exact there, docs/sampling.md), " << poles
               << " at a pole of an anisotropic table (not compared), " << sign_noise << " queries with a channel series within float round-off of 0 (compared absolutely)");
     CHECK(sign_noise <= long(ref.size()) / 4);
     CHECK(long(ref.size()) - ringing - poles >= 20);  // the pdf was compared somewhere

@@ -13,7 +13,7 @@
 #define MINIPT_PROJECTOR_HASH ""
 #endif
 
-#if __has_include(<fourierbsdf/project.hpp>)
+#if __has_include(<fourierbsdf/build/project.hpp>)
 #include <fourierbsdf/build/analytic.hpp>
 #include <fourierbsdf/build/project.hpp>
 #define MINIPT_HAVE_PROJECT 1
