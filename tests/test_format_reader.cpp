@@ -377,9 +377,9 @@ TEST_CASE("a small file cannot make the reader allocate a huge grid", "[format][
     REQUIRE(one.max_order_s() == 20);
     REQUIRE(one.coeff_count() == 41);
     // The limit in terms of the header: G = 12 n^2 (K + 2) <= 32 x file + 16 MiB.
-    const uint64_t g = fbsdf::detail::grid_bytes(836, 0), g2 = fbsdf::detail::grid_bytes(837, 0);
-    REQUIRE(g <= fbsdf::detail::kGridBytesFloor);
-    REQUIRE(g2 > fbsdf::detail::kGridBytesFloor);
+    const uint64_t g = fbsdf::detail::pair_array_bytes(836, 0), g2 = fbsdf::detail::pair_array_bytes(837, 0);
+    REQUIRE(g <= fbsdf::detail::kPairArrayBytesFloor);
+    REQUIRE(g2 > fbsdf::detail::kPairArrayBytesFloor);
 }
 
 TEST_CASE("the .fbsdf reader skips checked unknown sections and reads headers alone",

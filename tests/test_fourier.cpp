@@ -116,13 +116,13 @@ TEST_CASE("series_eval_cs value, integral and derivative equal the direct sums",
     }
 }
 
-TEST_CASE("series_integral_grid equals the direct integral at its 17 points", "[fourier]") {
+TEST_CASE("series_integral_points equals the direct integral at its 17 points", "[fourier]") {
     // The sampler's bracket (fourier_series.inl): H at g * step * pi / 16,
     // from per-residue sums; lengths below, at and past the 32 residues, a
     // cosine series (im null) and a complex one, both steps.
     std::mt19937_64 rng(6);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
-    constexpr int G = fbsdf::SeriesGrid<double>::kPoints;
+    constexpr int G = fbsdf::SeriesCdfPoints<double>::kPoints;
     for (int n : {1, 8, 24, 32, 33, 64, 100, 517}) {
         const int n8 = (n + 7) / 8 * 8;
         std::vector<double> re(n8, 0.0), im(n8, 0.0), recip(n8, 0.0);
@@ -136,8 +136,8 @@ TEST_CASE("series_integral_grid equals the direct integral at its 17 points", "[
             recip[q] = 1.0 / q;
         for (int step : {1, 2})
             for (bool complex : {false, true}) {
-                double H[fbsdf::SeriesGrid<double>::kLanes];
-                fbsdf::series_integral_grid(re.data(), complex ? im.data() : nullptr,
+                double H[fbsdf::SeriesCdfPoints<double>::kLanes];
+                fbsdf::series_integral_points(re.data(), complex ? im.data() : nullptr,
                                             recip.data(), n8, step, H);
                 for (int g = 0; g <= G; ++g) {
                     const double phi = g * step * kPi / G;

@@ -512,7 +512,7 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
 // keeps, and asserts the load's bound: peak <= 1.5 x the file size (the
 // float32 size for an f16 file loaded widened), with no fixed allowance: the
 // stream is closed before the sampling tables are built, and the
-// certificates' transforms take about 110 bytes per order (SeriesMinimum::grid),
+// certificates' transforms take about 110 bytes per order (SeriesMinimum::points),
 // so a 91 kB f16 file of 172 orders fits too. Checked on tables of a few
 // orders per pair (whose pair entry, marginal, CDF and envelope weigh as
 // much as their coefficients) and of a few hundred orders.

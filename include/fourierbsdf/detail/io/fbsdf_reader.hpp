@@ -37,9 +37,9 @@ constexpr uint64_t kFbsdfChunk = uint64_t(1) << 14;
 // tables (section 5.5) of every slot, even where the sparse file stores
 // nothing; the bound is the dense one of before the slots, 12 (maxK + 2)
 // bytes a pair.
-constexpr uint64_t kGridBytesPerFileByte = 32, kGridBytesFloor = uint64_t(16) << 20;
+constexpr uint64_t kPairArrayBytesPerFileByte = 32, kPairArrayBytesFloor = uint64_t(16) << 20;
 
-inline uint64_t grid_bytes(uint64_t nodes, uint64_t max_k) {
+inline uint64_t pair_array_bytes(uint64_t nodes, uint64_t max_k) {
     return nodes * nodes * 12 * (max_k + 2);  // <= 65535^2 * 12 * 257 < 2^44
 }
 
@@ -232,18 +232,18 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         expect_size(samp, samp_cdf_at + 8 * samp_words, "SAMP");
     // A sparse file may describe a grid far larger than itself (empty rows
     // cost 8 bytes each): refuse what no real table needs (section 6).
-    const uint64_t grid = grid_bytes(n, h.max_order_s);
-    if (grid > kGridBytesFloor &&
-        (grid - kGridBytesFloor + kGridBytesPerFileByte - 1) / kGridBytesPerFileByte > size)
+    const uint64_t grid = pair_array_bytes(n, h.max_order_s);
+    if (grid > kPairArrayBytesFloor &&
+        (grid - kPairArrayBytesFloor + kPairArrayBytesPerFileByte - 1) / kPairArrayBytesPerFileByte > size)
         FBSDF_THROW fail("nodes", std::to_string(n) + " nodes and max K " +
                                       std::to_string(h.max_order_s) + " need " +
                                       std::to_string(grid) +
                                       " bytes of per-pair tables for a file of " +
                                       std::to_string(size) +
                                       " bytes; this reader accepts at most " +
-                                      std::to_string(kGridBytesPerFileByte) +
+                                      std::to_string(kPairArrayBytesPerFileByte) +
                                       " x the file size + " +
-                                      std::to_string(kGridBytesFloor >> 20) + " MiB");
+                                      std::to_string(kPairArrayBytesFloor >> 20) + " MiB");
 
     TableData d;
     d.channels = int(C);

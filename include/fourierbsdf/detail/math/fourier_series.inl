@@ -146,12 +146,12 @@ inline void series_eval_cs(const T *re, const T *im, const T *recip, int n, T ph
 // residue, the 17 points in the lanes of three packs: each residue adds one
 // splat times three packs, and no lane is summed across.
 template <typename T>
-struct SeriesGrid {
+struct SeriesCdfPoints {
     static constexpr int kPoints = 16, kResidues = 32, kLanes = 24;  // 17 points, padded
     alignas(64) T sin_[2][kResidues][kLanes];
     alignas(64) T cosm1[2][kResidues][kLanes];
     alignas(64) T phi[2][kLanes];  // the points themselves
-    SeriesGrid() noexcept {
+    SeriesCdfPoints() noexcept {
         for (int st = 0; st < 2; ++st) {
             for (int r = 0; r < kResidues; ++r)
                 for (int g = 0; g < kLanes; ++g) {
@@ -164,8 +164,8 @@ struct SeriesGrid {
                 phi[st][g] = g <= kPoints ? T(kPi * (g * (st + 1)) / kPoints) : T(0);
         }
     }
-    static const SeriesGrid &get() noexcept {
-        static const SeriesGrid grid;  // thread-safe one-time initialisation
+    static const SeriesCdfPoints &get() noexcept {
+        static const SeriesCdfPoints grid;  // thread-safe one-time initialisation
         return grid;
     }
 };
@@ -173,10 +173,10 @@ struct SeriesGrid {
 // n: a multiple of 8, the arrays zero padded to it (as series_eval_cs).
 // H[g] for g = 0..16; lanes 17..23 of H are written too (zeros).
 template <typename T>
-inline void series_integral_grid(const T *re, const T *im, const T *recip, int n, int step,
-                                 T H[SeriesGrid<T>::kLanes]) noexcept {
+inline void series_integral_points(const T *re, const T *im, const T *recip, int n, int step,
+                                 T H[SeriesCdfPoints<T>::kLanes]) noexcept {
     using P = simd::pack8<T>;
-    using G = SeriesGrid<T>;
+    using G = SeriesCdfPoints<T>;
     constexpr int R = G::kResidues;
     const G &grid = G::get();
     const int st = step == 1 ? 0 : 1;

@@ -132,10 +132,10 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     const T tol = (sizeof(T) == 4 ? T(1e-6) : T(1e-11)) * total;
     const T *recip = t_->reciprocals<T>();
     // Bracket the root between two of 17 grid points (exact values of the
-    // CDF there, see series_integral_grid) and start Newton from the chord.
-    constexpr int G = SeriesGrid<T>::kPoints;
-    alignas(64) T Hg[SeriesGrid<T>::kLanes];
-    series_integral_grid(re, sym ? nullptr : im, recip, nq8, sym ? 1 : 2, Hg);
+    // CDF there, see series_integral_points) and start Newton from the chord.
+    constexpr int G = SeriesCdfPoints<T>::kPoints;
+    alignas(64) T Hg[SeriesCdfPoints<T>::kLanes];
+    series_integral_points(re, sym ? nullptr : im, recip, nq8, sym ? 1 : 2, Hg);
     const T step = span / T(G);
     int g = 0;
     while (g + 1 < G && Hg[g + 1] + fl.integral(T(g + 1) * step) <= yt)

@@ -44,14 +44,14 @@ inline size_t pair_block_bytes(int md, int common, bool symmetric) noexcept {
 template <typename Pair>
 inline void envelope_block(const TableState &table, const Pair &p, int bins, bool symmetric, int8_t *out,
                            std::vector<float> &elo, std::vector<float> &ehi,
-                           std::vector<float> &scratch, SeriesMinimum &grid) {
+                           std::vector<float> &scratch, SeriesMinimum &minimum) {
     const int span = symmetric ? 1 : 2;
     const int pb = pair_envelope_bins(int(p.md), bins, span);
     elo.resize(size_t(bins));
     ehi.resize(size_t(bins));
     const float *c = table.pair_coeffs(p, scratch);
     if (p.md >= 32)
-        pair_envelope_fft(c, int(p.ms / 2), int(p.md), pb, symmetric, elo.data(), ehi.data(), grid);
+        pair_envelope_fft(c, int(p.ms / 2), int(p.md), pb, symmetric, elo.data(), ehi.data(), minimum);
     else
         pair_envelope(c, int(p.ms / 2), int(p.md), pb, symmetric, elo.data(), ehi.data());
     int shift = 0;
@@ -118,7 +118,7 @@ inline void store_envelopes(const TableState &table, RingingData &r, const Keep 
     r.env_at.assign(npairs, RingingData::kNoEnvelope);
     r.env_base.assign((npairs + G - 1) / G, 0);
     r.env.assign(total, 0);
-    SeriesMinimum grid;
+    SeriesMinimum minimum;
     std::vector<float> elo, ehi, scratch;
     size_t at = 0;
     for (size_t k = 0; k < npairs; ++k) {
@@ -128,7 +128,7 @@ inline void store_envelopes(const TableState &table, RingingData &r, const Keep 
         if (p.ms == 0 || !keep(k))
             continue;
         r.env_at[k] = uint16_t(at - r.env_base[k / G]);
-        envelope_block(table, p, r.bins, r.symmetric, r.env.data() + at, elo, ehi, scratch, grid);
+        envelope_block(table, p, r.bins, r.symmetric, r.env.data() + at, elo, ehi, scratch, minimum);
         at += pair_block_bytes(int(p.md), r.bins, r.symmetric);
     }
 }
@@ -148,8 +148,8 @@ inline RingingData ringing_envelopes(const TableState &table, int max_k) {
 // coefficients).
 class EnvelopeWindow {
 public:
-    EnvelopeWindow(const TableState &table, int bins, bool symmetric, SeriesMinimum &grid)
-        : t_(table), bins_(bins), symmetric_(symmetric), grid_(grid) {}
+    EnvelopeWindow(const TableState &table, int bins, bool symmetric, SeriesMinimum &minimum)
+        : t_(table), bins_(bins), symmetric_(symmetric), minimum_(minimum) {}
     // Holds rows ki - 1 .. ki + 2 (those that exist).
     void rows_for(int ki) {
         for (int i = std::max(0, ki - 1); i <= std::min(t_.node_count() - 1, ki + 2); ++i)
@@ -191,12 +191,12 @@ private:
             if (w.at[size_t(o - rs.lo)] != kNone)
                 envelope_block(t_, t_.pair_at(size_t(rs.base) + size_t(o - rs.lo)), bins_,
                                symmetric_, w.env.data() + w.at[size_t(o - rs.lo)], elo_, ehi_,
-                               scratch_, grid_);
+                               scratch_, minimum_);
     }
     const TableState &t_;
     int bins_;
     bool symmetric_;
-    SeriesMinimum &grid_;
+    SeriesMinimum &minimum_;
     Row rows_[4];
     std::vector<float> elo_, ehi_, scratch_;
 };
@@ -224,14 +224,14 @@ private:
 // The cell certificates of RingingData (r.bins and r.symmetric set), with
 // the pairs' envelopes from `window` (EnvelopeWindow or StoredEnvelopes).
 template <typename Window>
-inline void prove_cells(const TableState &table, int max_k, RingingData &r, SeriesMinimum &grid,
+inline void prove_cells(const TableState &table, int max_k, RingingData &r, SeriesMinimum &minimum,
                         Window &window) {
     const int n = table.node_count(), ns = n - 1, nm = max_k + 1;
     const float *nodes = table.nodes();
     r.azimuth_ok.assign(size_t(ns), size_t(ns));
     r.marginal_ok.assign(size_t(ns), size_t(ns));
     r.marginal_row_ok.assign(size_t(ns), 0);
-    CellProver prover(table, max_k, grid);
+    CellProver prover(table, max_k, minimum);
     r.all_marginal_ok = true;
     // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
     r.unproved_at.assign(size_t(ns) + 1, 0);
@@ -368,17 +368,17 @@ inline RingingData build_ringing_data(
     if (pass == EnvelopePass::stored) {
         detail::store_envelopes(table, r, detail::every_slot);
         {
-            detail::SeriesMinimum grid;
+            detail::SeriesMinimum minimum;
             detail::StoredEnvelopes stored(table, r);
-            detail::prove_cells(table, max_k, r, grid, stored);
+            detail::prove_cells(table, max_k, r, minimum, stored);
         }
         const std::vector<uint8_t> read = detail::read_envelopes(table, r);
         detail::keep_envelopes(table, r, [&](size_t k) { return read[k] != 0; });
     } else {
         {
-            detail::SeriesMinimum grid;
-            detail::EnvelopeWindow window(table, r.bins, r.symmetric, grid);
-            detail::prove_cells(table, max_k, r, grid, window);
+            detail::SeriesMinimum minimum;
+            detail::EnvelopeWindow window(table, r.bins, r.symmetric, minimum);
+            detail::prove_cells(table, max_k, r, minimum, window);
         }
         const std::vector<uint8_t> read = detail::read_envelopes(table, r);
         detail::store_envelopes(table, r, [&](size_t k) { return read[k] != 0; });

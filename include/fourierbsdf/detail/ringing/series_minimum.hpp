@@ -3,7 +3,7 @@
 // SeriesMinimum: a rigorous lower bound of the minimum of a pair's Fourier
 // series over the torus, the second proof of the ringing build where the
 // envelope rule fails (docs/sampling.md), and pair_envelope_fft, the
-// envelopes of long series on its FFT grid.
+// envelopes of long series on its FFT sample points.
 
 #include <algorithm>
 #include <cmath>
@@ -40,11 +40,11 @@ namespace detail {
 // and no first derivative enters (a steep flank costs nothing). A negative
 // sample of G_0 (the mean of F over phi_s) proves F < 0 somewhere.
 //
-// The grid of M points x_e = -2 pi e / M is sampled one residue class
+// The M points x_e = -2 pi e / M is sampled one residue class
 // e = Q p + r (p < P = M / Q) at a time: multiplying coefficient d by
 // t_d = e^{-2 pi i d r / M} shifts the function so that the class is a
 // P-point transform, and P = next_pow2(2 md) holds the harmonics |d| < md
-// without aliasing. The scratch is O(md) however fine the grid (loading
+// without aliasing. The scratch is O(md) however many the points (loading
 // holds at most 1.5 x the file), and the Q small transforms cost less than one
 // of size M. The rotated twists and the smaller transforms round
 // differently from one large transform, by far less than the slack.
@@ -58,10 +58,10 @@ public:
         const double cheap = c0[0] - (norm - std::fabs(c0[0]));
         if (cheap >= 0 || md <= 1)
             return cheap;
-        // A coarse grid proves most series; finer ones (tighter curvature
+        // A coarse sampling proves most series; finer ones (tighter curvature
         // terms) are tried only where the coarse bound fails by its
         // curvature terms alone: a negative sample of G_0 refutes, and a
-        // negative sample of B would stay negative on a finer grid.
+        // negative sample of B would stay negative on a finer sampling.
         bool final = false;
         double lowest = double(-INFINITY);
         for (int per_order : {2, 4, 8, 32}) {
@@ -72,7 +72,7 @@ public:
         return lowest;
     }
 
-    // Prepares sampling on the grid of M points (a power of two >= 2 md) of
+    // Prepares sampling at M points (a power of two >= 2 md) of
     // series with harmonics d < md; returns P, the samples per residue class.
     // A class's transform folds harmonic d into bin d mod P (the samples of
     // class r, at Q p + r, see only d mod P once the twist
@@ -80,7 +80,7 @@ public:
     // is ~80 P bytes, a large share of a small file's load peak if P were
     // 2 md. A point costs md / P (twists) + log2 P
     // (transform), about the least at P ~ md / 2; below 64 P stays 2 md.
-    size_t grid(size_t M, int md) {
+    size_t points(size_t M, int md) {
         M_ = M;
         md_ = md;
         const size_t full = next_pow2(size_t(2 * std::max(md, 1)));
@@ -91,12 +91,12 @@ public:
             fft_ = FFT(P_);
         return P_;
     }
-    // Selects residue class r of the grid (and r + 1 for even_pair).
+    // Selects residue class r of the points (and r + 1 for even_pair).
     void residue(size_t r) {
         twist(r, t_[0]);
         twist(r + 1, t_[1]);
     }
-    // Samples of the last transform: entry p is grid point e = Q p + r.
+    // Samples of the last transform: entry p is point e = Q p + r.
     const std::complex<double> *samples() const noexcept { return w_.data(); }
     // Samples of G_0^(ku) + i G_0^(kv): two real functions in one transform
     // through their Hermitian spectra, G^(k) = Re sum_d c_d (i d)^k e^{i d x}.
@@ -113,7 +113,7 @@ public:
         const Turn plus(k), minus(3 * k);  // i^k, (-i)^k
         for (int d = 1; d < md_; ++d) {
             const double dk = power(d, k);
-            const size_t j = size_t(d) & (P - 1);  // folded, see grid()
+            const size_t j = size_t(d) & (P - 1);  // folded, see points()
             w_[j] += plus(ap[d] * dk, t[size_t(d)], false);
             w_[(P - j) & (P - 1)] += minus(am[d] * dk, t[size_t(d)], true);
         }
@@ -164,7 +164,7 @@ private:
             // -d conj(u) + i conj(v).
             const std::complex<double> u = iu(0.5 * c[d] * power(d, ku), tu[size_t(d)], false),
                                        v = iv(0.5 * c[d] * power(d, kv), tv[size_t(d)], false);
-            const size_t j = size_t(d) & (P - 1);  // folded, see grid()
+            const size_t j = size_t(d) & (P - 1);  // folded, see points()
             w_[j] += std::complex<double>(u.real() - v.imag(), u.imag() + v.real());
             w_[(P - j) & (P - 1)] += std::complex<double>(u.real() + v.imag(), v.real() - u.imag());
         }
@@ -174,7 +174,7 @@ private:
     double bound(const double *A, int K, int md, double norm, int per_order, bool &final) {
         const double *c0 = A + size_t(K) * size_t(md);
         const size_t M = next_pow2(size_t(std::max(16, per_order * md)));
-        const size_t P = grid(M, md), Q = M / P;
+        const size_t P = points(M, md), Q = M / P;
         const double delta = kTwoPi / double(M), a = 0.5 * delta;
         const double slack = 1e-12 * norm * (2 + 3 * K);
         const double r5 = moment(c0, nullptr, md, 5);
@@ -264,12 +264,12 @@ private:
     std::vector<double> values_, r4_;
 };
 
-// pair_envelope on an FFT grid, for long series (direct sampling costs md
+// pair_envelope at FFT sample points, for long series (direct sampling costs md
 // operations per sample): per_bin is rounded up to a power of two, so the
-// samples are an FFT grid over the circle, taken class by class
+// samples are FFT points over the circle, taken class by class
 // (SeriesMinimum) and folded into the bins as they come.
 inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symmetric, float *lo,
-                              float *hi, SeriesMinimum &grid) {
+                              float *hi, SeriesMinimum &minimum) {
     const double span = symmetric ? kPi : kTwoPi;
     const int nq = md;
     const int need = std::max(1, int(std::ceil(16.0 * nq * span / kTwoPi / bins)));
@@ -282,7 +282,7 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
     std::vector<double> a(A, A + size_t(2 * K + 1) * size_t(md)),
         mn(size_t(bins), static_cast<double>(INFINITY)),
         mx(size_t(bins), static_cast<double>(-INFINITY));
-    const size_t P = grid.grid(M, md), Q = M / P;
+    const size_t P = minimum.points(M, md), Q = M / P;
     // Grid point e is phi = 2 pi j / M with j = M - e (mod M); sample j
     // bounds bin j / per_bin and, at a bin's start, the bin before.
     auto put = [&](size_t j, double vlo, double vhi) {
@@ -308,9 +308,9 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
     if (K == 0) {
         // Real samples: two classes per transform.
         for (size_t r = 0; r < Q; r += 2) {
-            grid.residue(r);
-            grid.even_pair(c0);
-            const std::complex<double> *w = grid.samples();
+            minimum.residue(r);
+            minimum.even_pair(c0);
+            const std::complex<double> *w = minimum.samples();
             for (size_t p = 0; p < P; ++p) {
                 fold(Q * p + r, w[p].real(), w[p].real());
                 if (r + 1 < Q)
@@ -320,15 +320,15 @@ inline void pair_envelope_fft(const float *A, int K, int md, int bins, bool symm
     } else {
         std::vector<double> vlo(P), vhi(P);
         for (size_t r = 0; r < Q; ++r) {
-            grid.residue(r);
-            grid.even_transform(c0, 0, 0);
+            minimum.residue(r);
+            minimum.even_transform(c0, 0, 0);
             for (size_t p = 0; p < P; ++p)
-                vlo[p] = vhi[p] = grid.samples()[p].real();
+                vlo[p] = vhi[p] = minimum.samples()[p].real();
             for (int s = 1; s <= K; ++s) {
-                grid.odd_transform(a.data() + size_t(K + s) * size_t(md),
+                minimum.odd_transform(a.data() + size_t(K + s) * size_t(md),
                                    a.data() + size_t(K - s) * size_t(md), 0);
                 for (size_t p = 0; p < P; ++p) {
-                    const double x = std::abs(grid.samples()[p]);
+                    const double x = std::abs(minimum.samples()[p]);
                     vlo[p] -= x;
                     vhi[p] += x;
                 }

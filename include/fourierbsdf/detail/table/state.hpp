@@ -125,7 +125,7 @@ struct TableState {
 
     // The spline segment of x as catmull_rom_weights finds it (the last
     // node <= x, at most n - 2), or -1 when x is NaN or outside the nodes:
-    // from a uniform bucket grid over [-1, 1] (one bucket back against
+    // from uniform buckets over [-1, 1] (one bucket back against
     // rounding) and a short forward scan instead of a binary search.
     template <typename T>
     int segment(T x) const noexcept {

@@ -1,6 +1,6 @@
-// The load-time sampling grids of detail/ringing/series_minimum.hpp, whose
-// scratch is O(md) however fine the grid: SeriesMinimum takes
-// an M-point grid one residue class at a time (P-point transforms of twisted
+// The load-time sampling of detail/ringing/series_minimum.hpp, whose
+// scratch is O(md) however many the points: SeriesMinimum takes
+// M points one residue class at a time (P-point transforms of twisted
 // coefficients), so its samples must be those of the series itself, and the
 // bounds built on them (the certificates' minimum, the envelopes) must still
 // bound the series everywhere. Random series with fixed seeds; the reference
@@ -15,7 +15,7 @@
 
 #include <fourierbsdf/fourierbsdf.hpp>
 
-namespace test_series_grid {
+namespace test_series_minimum {
 
 namespace {
 
@@ -51,7 +51,7 @@ double abs_sum(const std::vector<double> &a) {
 
 }  // namespace
 
-TEST_CASE("series grids: each residue class holds the series' own samples", "[ringing][grid]") {
+TEST_CASE("SeriesMinimum: each residue class holds the series' own samples", "[ringing][minimum]") {
     std::mt19937 rng(11);
     for (int md : {5, 40, 173}) {
         const int K = 2;
@@ -59,18 +59,18 @@ TEST_CASE("series grids: each residue class holds the series' own samples", "[ri
         const double *c0 = a.data() + size_t(K) * md;
         const double tol = 1e-13 * abs_sum(a);
         for (size_t M : {fbsdf::next_pow2(size_t(2 * md)), fbsdf::next_pow2(size_t(32 * md))}) {
-            fbsdf::detail::SeriesMinimum grid;
-            const size_t P = grid.grid(M, md), Q = M / P;
+            fbsdf::detail::SeriesMinimum minimum;
+            const size_t P = minimum.points(M, md), Q = M / P;
             REQUIRE(P * Q == M);
             double worst = 0;
             for (size_t r = 0; r < Q; ++r) {
-                grid.residue(r);
+                minimum.residue(r);
                 // Grid point e = Q p + r is x = -2 pi e / M.
-                grid.even_transform(c0, 0, 0);
-                std::vector<std::complex<double>> g0(grid.samples(), grid.samples() + P);
-                grid.even_pair(c0);
-                std::vector<std::complex<double>> pair(grid.samples(), grid.samples() + P);
-                grid.odd_transform(a.data() + size_t(K + 1) * md, a.data() + size_t(K - 1) * md,
+                minimum.even_transform(c0, 0, 0);
+                std::vector<std::complex<double>> g0(minimum.samples(), minimum.samples() + P);
+                minimum.even_pair(c0);
+                std::vector<std::complex<double>> pair(minimum.samples(), minimum.samples() + P);
+                minimum.odd_transform(a.data() + size_t(K + 1) * md, a.data() + size_t(K - 1) * md,
                                    0);
                 for (size_t p = 0; p < P; ++p) {
                     const double x = -kTwoPi * double(Q * p + r) / double(M),
@@ -87,7 +87,7 @@ TEST_CASE("series grids: each residue class holds the series' own samples", "[ri
                     worst = std::max(worst, std::fabs(g0[p].real() - ref0));
                     worst = std::max(worst, std::fabs(pair[p].real() - ref0));
                     worst = std::max(worst, std::fabs(pair[p].imag() - ref1));
-                    worst = std::max(worst, std::abs(grid.samples()[p] - ref_s));
+                    worst = std::max(worst, std::abs(minimum.samples()[p] - ref_s));
                 }
             }
             INFO("md " << md << ", M " << M << " (" << Q << " classes of " << P << ")");
@@ -96,8 +96,8 @@ TEST_CASE("series grids: each residue class holds the series' own samples", "[ri
     }
 }
 
-TEST_CASE("series grids: the certificates' minimum and the envelopes bound the series",
-          "[ringing][grid]") {
+TEST_CASE("SeriesMinimum: the certificates' minimum and the envelopes bound the series",
+          "[ringing][minimum]") {
     std::mt19937 rng(12);
     int proved = 0, refuted = 0;
     for (int trial = 0; trial < 12; ++trial) {
@@ -140,7 +140,7 @@ TEST_CASE("series grids: the certificates' minimum and the envelopes bound the s
             else
                 CHECK(bound >= 0);  // not vacuous: a clear margin is proved
             (bound >= 0 ? proved : refuted) += 1;
-            // The envelope (FFT grid, one class at a time) bounds every dense
+            // The envelope (FFT points, one class at a time) bounds every dense
             // sample (float coefficients: slack for their rounding).
             std::vector<float> bf(b.begin(), b.end()), lo(static_cast<size_t>(bins)),
                 hi(static_cast<size_t>(bins));
@@ -157,4 +157,4 @@ TEST_CASE("series grids: the certificates' minimum and the envelopes bound the s
     CHECK(refuted == 12);
 }
 
-}  // namespace test_series_grid
+}  // namespace test_series_minimum
