@@ -60,9 +60,11 @@ TEST_CASE("made tables match their analytic models", "[make][accuracy]") {
         {"conductor beckmann 0.2", 1, 0.2, 0.2, 0, 0, 0, 0.01},
         {"conductor beckmann 0.05", 1, 0.05, 0.05, 160, 0, 512, 0.02},
         {"dielectric 0.5", 2, 0.5, 0.5, 0, 0, 0, 0.05},
-        {"dielectric 0.2", 2, 0.2, 0.2, 0, 0, 512, 0.03},
-        {"dielectric 0.05", 2, 0.05, 0.05, 320, 0, 384, 0.08},
-        {"anisotropic ggx 0.05 x 0.3", 3, 0.05, 0.3, 32, 24, 96, 0.5},
+        {"dielectric 0.2", 2, 0.2, 0.2, 0, 0, 512, 0.06},
+        // (Node counts given: +12 for the grazing guards and ladders, so that
+        // the Lobatto nodes stay those of 320 and 32 nodes before them.)
+        {"dielectric 0.05", 2, 0.05, 0.05, 332, 0, 384, 0.08},
+        {"anisotropic ggx 0.05 x 0.3", 3, 0.05, 0.3, 42, 24, 96, 0.5},
     };
     for (const Case &c : cases) {
         INFO(c.name);
@@ -182,7 +184,7 @@ TEST_CASE("the albedo of a k -> infinity conductor table never exceeds 1", "[mak
             mirror.distribution = dist;
             fbsdf::ProjectOptions opt;
             opt.channels = 1;
-            opt.nodes = 48;
+            opt.nodes = 60;  // 24 Lobatto intervals a side (48 nodes without the guards: 23)
             fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(mirror, opt));
             // The table's own albedo at each incident node: 2 pi times the
             // integral of its spline over mu_o (the last CDF entry).
@@ -190,7 +192,7 @@ TEST_CASE("the albedo of a k -> infinity conductor table never exceeds 1", "[mak
             for (int i = 0; i < t.node_count(); ++i) {
                 double albedo = 2 * fbsdf::kPi * t.cdf(i, t.node_count() - 1)[0];
                 INFO("alpha " << alpha << " mu_i " << t.nodes()[i]);
-                REQUIRE(albedo <= 1.0 + opt.tolerance);  // docs/make.md: within the tolerance
+                REQUIRE(albedo <= 1.0 + fbsdf::automatic_tolerance(mirror));  // docs/make.md: within it
                 best = std::max(best, albedo);
             }
             // ... and the table is not trivially dark: single scattering keeps
@@ -207,6 +209,9 @@ TEST_CASE("projection reports and bounds its truncation", "[make]") {
     fbsdf::ProjectOptions opt;
     opt.nodes = 32;
     opt.max_order_d = 2048;  // no cap below what the tolerance asks
+    // (The rows at the grazing guards, mu = 1e-4, have lobes of azimuthal
+    // width ~ alpha mu that any cap stops: this test is about the cut.)
+    opt.grazing_guards = false;
     double previous_coeffs = 1e300;
     for (double tol : {1e-4, 1e-3, 1e-2}) {
         opt.tolerance = tol;
@@ -223,6 +228,105 @@ TEST_CASE("projection reports and bounds its truncation", "[make]") {
                           return o;
                       }()),
                       fbsdf::Error);
+}
+
+TEST_CASE("made dielectrics match their model in every lobe at the default tolerance",
+          "[make][accuracy][lobes]") {
+    // Each lobe on its own (model_check.hpp, check_lobes): reflection and
+    // transmission from both sides, 3000 random pairs each with both
+    // |cos| >= 0.3 (fixed seed). Truncation against the row's largest value
+    // (the rule before) left the reflection lobe, 400 times dimmer than the
+    // transmitted peak of its rows, a median error of 76 %.
+    for (auto dist : {an::Distribution::GGX, an::Distribution::Beckmann}) {
+        an::Dielectric m;
+        m.distribution = dist;
+        m.alpha = 0.3;
+        m.eta = 1.5;
+        fbsdf::ProjectOptions opt;  // automatic tolerance, nodes and orders
+        opt.channels = 1;
+        const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, opt));
+        const fbsdf::LobeCheck c = fbsdf::check_lobes(m, t);
+        for (int k = 0; k < 4; ++k) {
+            const fbsdf::LobeError &e = c.lobe[k];
+            INFO(an::distribution_name(dist) << ", " << fbsdf::lobe_name(k) << ": median "
+                                             << e.median << ", p90 " << e.p90 << ", L1 " << e.l1
+                                             << " over " << e.pairs << " pairs");
+            if (measuring())
+                std::printf("dielectric %-8s %-26s median %.4f p90 %.4f L1 %.4f (%ld pairs)\n",
+                            an::distribution_name(dist), fbsdf::lobe_name(k), e.median, e.p90,
+                            e.l1, e.pairs);
+            REQUIRE(e.pairs > 500);
+            CHECK(e.median <= 0.01);
+            CHECK(e.p90 <= 0.05);
+            CHECK(e.l1 <= 0.02);
+        }
+    }
+}
+
+TEST_CASE("a made Lambert table keeps its value at grazing incidence", "[make][grazing]") {
+    // The grazing guards (project.hpp, docs/make.md): without them the table
+    // fell to 0 within the first node segment next to mu = 0, 33 % too dark
+    // at mu_i = 0.03.
+    an::Lambert m;
+    m.albedo = {0.5, 0.5, 0.5};
+    const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, fbsdf::ProjectOptions()));
+    fbsdf::BSDF<double> b(t);
+    std::mt19937 rng(23);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double f = 0.5 / fbsdf::kPi;
+    double worst = 0;
+    for (double mu : {0.01, 0.03, -0.01, -0.03}) {
+        for (int k = 0; k < 2000; ++k) {
+            const V3 wi = from_z_phi(mu, 2 * fbsdf::kPi * u(rng));
+            const double zo = (mu > 0 ? 1 : -1) * (1e-3 + (1 - 1e-3) * u(rng));
+            const V3 wo = from_z_phi(zo, 2 * fbsdf::kPi * u(rng));
+            // value = f |wo.z|: the error of f, at most 1 % of albedo / pi.
+            const double e = std::abs(b.eval(wi, wo)[1] / std::abs(zo) - f);
+            worst = std::max(worst, e);
+            INFO("mu_i " << mu << " wo.z " << zo);
+            REQUIRE(e <= 0.01 * f);
+        }
+    }
+    if (measuring())
+        std::printf("lambert at mu_i = +-0.01, +-0.03: max |f - albedo / pi| = %.3g of albedo / pi\n",
+                    worst / f);
+}
+
+TEST_CASE("made reflection tables are reciprocal pair by pair", "[make][grazing]") {
+    // |f(wi, wo) - f(wo, wi)| / f at the 99th percentile over random pairs
+    // (uniform over the hemisphere, grazing ones included; fixed seed). The
+    // fall to 0 next to mu = 0 made 1 % of the pairs of a Lambert table
+    // differ by up to 90 %.
+    an::Lambert lambert;
+    lambert.albedo = {0.5, 0.5, 0.5};
+    an::Conductor gold;
+    an::find_metal("Au", gold.eta, gold.k);
+    gold.alpha_u = gold.alpha_v = 0.3;
+    const fbsdf::Table tables[2] = {
+        fbsdf::Table::from_data(fbsdf::project(lambert, fbsdf::ProjectOptions())),
+        fbsdf::Table::from_data(fbsdf::project(gold, fbsdf::ProjectOptions()))};
+    for (int which = 0; which < 2; ++which) {
+        fbsdf::BSDF<double> b(tables[which]);
+        std::mt19937 rng(29);
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        std::vector<double> rel;
+        for (int k = 0; k < 20000; ++k) {
+            const V3 wi = from_z_phi(u(rng), 2 * fbsdf::kPi * u(rng));
+            const V3 wo = from_z_phi(u(rng), 2 * fbsdf::kPi * u(rng));
+            if (!(wi.z > 0 && wo.z > 0))
+                continue;
+            const double a = b.eval(wi, wo)[1] / wo.z, c = b.eval(wo, wi)[1] / wi.z;
+            if (a + c > 0)
+                rel.push_back(std::abs(a - c) / (0.5 * (a + c)));
+        }
+        REQUIRE(rel.size() > 10000);
+        std::sort(rel.begin(), rel.end());
+        const double p99 = rel[size_t(0.99 * double(rel.size()))];
+        if (measuring())
+            std::printf("%s: reciprocity p99 %.3g\n", which ? "gold GGX 0.3" : "lambert", p99);
+        INFO((which ? "gold GGX 0.3" : "lambert") << ": p99 " << p99);
+        CHECK(p99 <= 0.01);
+    }
 }
 
 }  // namespace test_make

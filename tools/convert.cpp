@@ -25,8 +25,9 @@ const char *kConvertUsage =
     "                            [--sampling-tables] [--quiet]\n"
     "\n"
     "  IN                   SCATFUN v1 / v2 or .fbsdf\n"
-    "  --tolerance t        cut each pair to truncation error t (relative to the largest\n"
-    "                       value of its row; default: keep every non-zero term)\n"
+    "  --tolerance t        cut each pair to truncation error t (relative to the pair's\n"
+    "                       own peak, at least 1e-2 of its lobe's: docs/format.md\n"
+    "                       section 7; default: keep every non-zero term)\n"
     "  --max-orders K,L     keep at most |s| <= K and d < L\n"
     "  --channels 1|3       1 keeps the luminance Y only\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
@@ -136,7 +137,7 @@ int run(int argc, char **argv) {
     fbsdf_tool::write_table(cut, out_path, format, precision, sampling);
     // Measure what was written: read the file back.
     fbsdf::Table out = fbsdf::Table::load(out_path);
-    const fbsdf::ConversionError err = fbsdf::conversion_error(in, out, peaks);
+    const fbsdf::ConversionError err = fbsdf::conversion_error(in, out, peaks, opt.floor);
     if (!quiet) {
         const unsigned long long b0 = fbsdf_tool::file_bytes(in_path),
                                  b1 = fbsdf_tool::file_bytes(out_path);
@@ -148,7 +149,7 @@ int run(int argc, char **argv) {
         std::printf("  coefficients  %zu -> %zu\n", in.coeff_count(), out.coeff_count());
         std::printf("  bytes         %llu -> %llu (%.3fx)\n", b0, b1,
                     b0 ? double(b1) / double(b0) : 0.0);
-        std::printf("  error         %.3g of the row peak (max relative), %.3g absolute\n",
+        std::printf("  error         %.3g of the pair reference (max relative), %.3g absolute\n",
                     err.max_relative, err.max_absolute);
     }
     return 0;

@@ -35,15 +35,17 @@ const char *kMakeUsage =
     "  --nodes N            node count incl. the doubled mu = 0 (even; default: from alpha)\n"
     "  --max-orders K,L     keep |s| <= K and d < L (defaults: automatic)\n"
     "  --max-order-s K, --max-order-d L\n"
-    "  --tolerance t        per-pair truncation error, relative to the largest value of\n"
-    "                       the pair's row of incidence (default 1e-3)\n"
+    "  --tolerance t        per-pair truncation error, relative to the pair's own peak,\n"
+    "                       at least 1e-2 of its lobe's (docs/format.md section 7;\n"
+    "                       default 1e-3, dielectric 1e-4)\n"
     "  --channels 1|3       Y only, or Y, R, B (default 3; dielectric 1)\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
     "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
     "  -o OUT               output file\n"
     "  --check              compare the written table with the model (docs/make.md,\n"
-    "                       \"Accuracy\"): max |table - model| / P(wi)\n"
+    "                       \"Accuracy\"): max |table - model| / P(wi), and per lobe\n"
+    "                       the median and p90 relative error and the L1 error\n"
     "  --quiet              print nothing on success\n";
 
 struct Args {
@@ -100,18 +102,32 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
         std::printf("  coefficients  %zu\n", t.coeff_count());
         std::printf("  bytes         %llu (as SCATFUN: %llu)\n", fbsdf_tool::file_bytes(out),
                     static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)));
-        std::printf("  truncation    max %.3g of the row peak (tolerance %.3g)\n",
-                    rep.max_truncation_error, opt.tolerance);
-        std::printf("  unresolved    max %.3g of the row peak (azimuthal grid tail)\n",
+        std::printf("  truncation    max %.3g of the pair reference (tolerance %.3g)\n",
+                    rep.max_truncation_error, rep.tolerance);
+        std::printf("  unresolved    max %.3g of the pair reference (azimuthal grid tail)\n",
                     rep.max_alias_estimate);
         std::printf("  time          %.2f s, %llu model evaluations\n", seconds,
                     static_cast<unsigned long long>(rep.model_evaluations));
     }
     if (check) {
         // What was written (f16 rounding included), read back.
-        fbsdf::ModelCheck c = fbsdf::check_against_model(model, fbsdf::Table::load(out));
+        const fbsdf::Table written = fbsdf::Table::load(out);
+        fbsdf::ModelCheck c = fbsdf::check_against_model(model, written);
         std::printf("  check         max |table - model| / P(wi) = %.3g over %ld queries\n",
                     c.max_error, c.queries);
+        // Per lobe (model_check.hpp, check_lobes): random pairs with both
+        // |cos| >= 0.3, relative error |table - model| / max(model, 1e-3 P_lobe).
+        const fbsdf::LobeCheck lobes = fbsdf::check_lobes(model, written);
+        for (int k = 0; k < 4; ++k) {
+            const fbsdf::LobeError &e = lobes.lobe[k];
+            if (e.model_sum == 0.0)
+                std::printf("  check lobe    %-24s black (table sum %.3g over %ld pairs)\n",
+                            fbsdf::lobe_name(k), e.table_sum, e.pairs + e.zero_pairs);
+            else
+                std::printf("  check lobe    %-24s median %.3g, p90 %.3g over %ld pairs "
+                            "(%ld where the model is 0), L1 %.3g\n",
+                            fbsdf::lobe_name(k), e.median, e.p90, e.pairs, e.zero_pairs, e.l1);
+        }
     }
     return 0;
 }

@@ -266,9 +266,13 @@ struct Dielectric {
     }
     bool isotropic() const { return true; }
     double table_eta() const { return eta; }
-    // The transmitted lobe near normal incidence is narrower than the
-    // reflected one (about alpha (eta - 1) / eta in angle for eta > 1).
-    double lobe_width() const { return 0.5 * alpha; }
+    // The roughness: the automatic node count (as for a conductor) and,
+    // with project.hpp's lower scale for transmissive models, the order cap.
+    // (The transmitted lobe near normal incidence is narrower, about
+    // alpha (eta - 1) / eta in angle for eta > 1; nodes for that width, the
+    // choice before, cost 4 times the bytes for the same per-lobe errors:
+    // docs/make.md.)
+    double lobe_width() const { return alpha; }
     std::array<double, 2> roughness() const { return {alpha, alpha}; }
     std::string describe() const {
         std::ostringstream s;

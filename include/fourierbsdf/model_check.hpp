@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <random>
 #include <vector>
 
@@ -125,6 +126,119 @@ ModelCheck check_against_model(const Model &model, const Table &table, int incid
                     r.max_error = std::max(r.max_error,
                                            std::abs(v[c] - ref[k][size_t(c)]) / peak[size_t(c)]);
         }
+    }
+    return r;
+}
+
+// Per-lobe accuracy (`fbsdf make --check`, docs/make.md "Accuracy"): the four
+// lobes of a table, each over `pairs` random pairs (fixed seed) uniform in
+// solid angle with both |wi.z|, |wo.z| in [min_cos, 1]:
+//   0 reflection top       wi.z > 0, wo.z > 0
+//   1 transmission top -> bottom   wi.z > 0, wo.z < 0
+//   2 reflection bottom    wi.z < 0, wo.z < 0
+//   3 transmission bottom -> top   wi.z < 0, wo.z > 0
+// A pair's relative error is max over the channels where the model is > 0 of
+//   |table - model| / max(model, floor P_lobe(wi)),
+// P_lobe(wi) the largest model value of that lobe from wi (over the mirror or
+// refracted direction and a fixed set of 64 directions of the lobe's
+// hemisphere); the floor (1e-3) keeps a pair whose model value is far below
+// its lobe's peak (a narrow Beckmann lobe's tail at 1e-30) from counting an
+// error relative to nothing; pairs where the model is 0 (a dielectric's
+// transmission beyond the horizon of its microfacets) have no relative error
+// and are counted apart. `l1` is sum |table - model| / sum model over
+// the pairs and channels (the lobe's L1 error, a Monte Carlo estimate), and
+// a lobe whose model is black (model_sum == 0) reports table_sum instead.
+struct LobeError {
+    long pairs = 0;            // pairs compared (model > 0 in some channel)
+    long zero_pairs = 0;       // pairs where the model is 0 (not in median, p90; in l1)
+    double median = 0.0;       // median relative error
+    double p90 = 0.0;          // 90th percentile
+    double l1 = 0.0;           // sum |table - model| / sum model
+    double model_sum = 0.0;    // sum of the model values (0: a black lobe)
+    double table_sum = 0.0;    // sum of the table values
+};
+
+struct LobeCheck {
+    LobeError lobe[4];
+};
+
+inline const char *lobe_name(int k) {
+    static const char *names[4] = {"reflection top", "transmission top->bottom",
+                                   "reflection bottom", "transmission bottom->top"};
+    return names[k & 3];
+}
+
+template <class Model>
+LobeCheck check_lobes(const Model &model, const Table &table, long pairs = 3000,
+                      unsigned seed = 11, double min_cos = 0.3, double floor = 1e-3) {
+    BSDF<double> b(table);
+    const double eta = model.table_eta();
+    const int C = table.channels();
+    LobeCheck r;
+    std::vector<double> rel;
+    for (int lobe = 0; lobe < 4; ++lobe) {
+        const double si = lobe < 2 ? 1.0 : -1.0;
+        const double so = (lobe == 0 || lobe == 3) ? 1.0 : -1.0;
+        const bool reflect = si == so;
+        std::mt19937 rng(seed + 977u * unsigned(lobe));
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        auto value = [&](const analytic::RGB &v, int c) {
+            if (C == 1)
+                return luminance(v[0], v[1], v[2]);
+            return v[size_t(c)];  // R, G, B (a Y table answers Y in every channel)
+        };
+        LobeError &e = r.lobe[lobe];
+        rel.clear();
+        double diff = 0.0;
+        for (long k = 0; k < pairs; ++k) {
+            const detail::CheckDir wi =
+                detail::check_dir(si * (min_cos + (1.0 - min_cos) * u(rng)), 2 * kPi * u(rng));
+            const detail::CheckDir wo =
+                detail::check_dir(so * (min_cos + (1.0 - min_cos) * u(rng)), 2 * kPi * u(rng));
+            // P_lobe(wi): the specular direction and 64 fixed directions.
+            double peak[3] = {0.0, 0.0, 0.0};
+            auto probe = [&](const detail::CheckDir &w) {
+                const analytic::RGB v = model.eval(wi, w);
+                for (int c = 0; c < (C == 1 ? 1 : 3); ++c)
+                    peak[c] = std::max(peak[c], value(v, c));
+            };
+            if (reflect) {
+                probe({-wi.x, -wi.y, wi.z});
+            } else {
+                const double rel_eta = wi.z > 0 ? 1.0 / eta : eta;  // n_i / n_t
+                const double x = -wi.x * rel_eta, y = -wi.y * rel_eta, h = x * x + y * y;
+                if (h < 1.0)
+                    probe({x, y, so * std::sqrt(1.0 - h)});
+            }
+            for (int q = 0; q < 64; ++q)
+                probe(detail::check_dir(so * (1.0 - (double(q / 8) + 0.5) / 8.0),
+                                        2 * kPi * (double(q % 8) + 0.5) / 8.0));
+            const analytic::RGB m = model.eval(wi, wo);
+            const Spectrum<double> t = b.eval(wi, wo);
+            double worst = 0.0;
+            bool black = true;
+            for (int c = 0; c < (C == 1 ? 1 : 3); ++c) {
+                const double mv = value(m, c), tv = t[c];
+                e.model_sum += mv;
+                e.table_sum += tv;
+                diff += std::abs(tv - mv);
+                if (mv > 0.0) {
+                    black = false;
+                    worst = std::max(worst, std::abs(tv - mv) / std::max(mv, floor * peak[c]));
+                }
+            }
+            if (black)
+                ++e.zero_pairs;  // no relative error; counted in the L1
+            else
+                rel.push_back(worst);
+        }
+        e.pairs = long(rel.size());
+        if (!rel.empty()) {
+            std::sort(rel.begin(), rel.end());
+            e.median = rel[rel.size() / 2];
+            e.p90 = rel[std::min(rel.size() - 1, size_t(0.9 * double(rel.size())))];
+        }
+        e.l1 = e.model_sum > 0.0 ? diff / e.model_sum : 0.0;
     }
     return r;
 }

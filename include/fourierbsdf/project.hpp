@@ -27,15 +27,21 @@
 namespace fbsdf {
 
 struct ProjectOptions {
-    int nodes = 0;            // total node count incl. the doubled 0 (even, >= 4); 0 = automatic
+    int nodes = 0;            // total node count incl. the doubled 0 and the grazing guards
+                              // (even, >= 4); 0 = automatic
     int max_order_d = 0;      // cap on md (columns d < md); 0 = automatic (kMaxOrderD)
     int max_order_s = 0;      // cap on K (|s| <= K) of anisotropic models; 0 = automatic
-    double tolerance = 1e-3;  // truncation error per pair, relative to its row's peak
-                              // (truncate.hpp, docs/format.md section 7)
+    double tolerance = 0.0;   // truncation error per pair, relative to the pair's reference
+                              // (truncate.hpp, docs/format.md section 7); 0 = automatic
+                              // (automatic_tolerance: 1e-3, 1e-4 for a dielectric)
+    double floor = kReferenceFloor;  // floor of a pair's reference, share of its lobe's
+    bool grazing_guards = true;  // nodes at mu = +-kGrazingGuard next to the doubled 0
+                                 // (docs/make.md); false: the layout of fbsdf 1.x before it
     int channels = 3;         // 3: Y, R, B; 1: Y
 };
 
 struct ProjectReport {
+    double tolerance = 0.0;  // the tolerance used (ProjectOptions::tolerance or automatic)
     int nodes = 0;
     int max_order_s = 0, max_order_d = 0;
     uint64_t coefficients = 0;
@@ -48,6 +54,18 @@ struct ProjectReport {
 // G = 1.39829 Y - 0.100913 B - 0.297375 R of DESIGN.md section 5.
 inline double luminance(double r, double g, double b) {
     return 0.212671 * r + 0.715160 * g + 0.072169 * b;
+}
+
+// The automatic tolerance (ProjectOptions::tolerance = 0, the default of
+// `fbsdf make`): 1e-3 for models without transmission, 1e-4 for a
+// dielectric (table_eta() != 1), whose transmitted lobes are narrow in the
+// azimuth: a pair's error is bounded relative to its peak over the azimuth,
+// and most of a narrow lobe's pairs are queried far below their peak
+// (docs/make.md, "Accuracy" has the measured figures). Its automatic order
+// cap (below) keeps the table small at that tolerance.
+template <class Model>
+double automatic_tolerance(const Model &model) {
+    return model.table_eta() != 1.0 ? 1e-4 : 1e-3;
 }
 
 // Nodes per hemisphere for a lobe of angular width `width` (radians, about
@@ -74,14 +92,52 @@ inline int automatic_nodes_per_hemisphere_anisotropic(const std::array<double, 2
     return std::max(16, std::min(m, 32));
 }
 
+// The grazing guards (docs/make.md, "Grazing incidence"): two nodes on each
+// side next to the doubled mu = 0, at kGrazingGuard and kGrazingGuard (1 +
+// kGrazingGuardGap). The pairs on mu = 0 stay empty (SCATFUN's convention,
+// which every reader's spline expects), so the table still falls to 0 next
+// to the horizon, but only within |mu| < kGrazingGuard; and the narrow
+// segment between the two guards keeps the spline on each side from seeing
+// the other: the end derivative it takes across the doubled zero is scaled
+// by the segment's width over the distance to the far guard (about
+// kGrazingGuardGap), where without guards it is the full difference
+// between the first node's value and 0.
+constexpr double kGrazingGuard = 1e-4, kGrazingGuardGap = 1e-2;
+// And a ladder of kGrazingLadder nodes halving the smallest Lobatto node
+// (s/2, s/4, s/8): F carries |mu_o| and a spline segment from the guard to
+// s interpolates F = |mu| f(mu) nearly by its chord, which makes f
+// everywhere in it about f(s) (a gold GGX 0.3 table was 7 % off at
+// |mu| = 0.001, 16 % of its reciprocal pairs with a grazing direction off by
+// more than 1 %); with the ladder each segment is half the next one, and the
+// error falls with the width (0.6 % at the 99th percentile of random pairs).
+constexpr int kGrazingLadder = 3;
+
 // Chebyshev-Lobatto nodes on each hemisphere: mu = cos(theta) with theta
 // uniform in [0, pi/2] (dense near the pole, where a lobe is narrow in mu),
-// so the node set is ascending with 0 twice (DESIGN.md section 5).
-inline std::vector<float> hemisphere_nodes(int per_hemisphere) {
+// so the node set is ascending with 0 twice (DESIGN.md section 5). With
+// `grazing_guards` (and at least 4 nodes per hemisphere) the two nodes of
+// each side nearest to 0 are the guards above, and the other
+// per_hemisphere - 2 are Chebyshev-Lobatto nodes on per_hemisphere - 3
+// intervals (the zero node among them).
+inline std::vector<float> hemisphere_nodes(int per_hemisphere, bool grazing_guards = false) {
     const int m = std::max(2, per_hemisphere);
+    const bool guards = grazing_guards && m >= 5 + kGrazingLadder;
     std::vector<float> pos(static_cast<size_t>(m));
-    for (int k = 0; k < m; ++k)
-        pos[size_t(k)] = k == m - 1 ? 0.0f : float(std::cos(0.5 * kPi * double(k) / double(m - 1)));
+    // Lobatto intervals (the zero among their nodes when there are no guards).
+    const int intervals = guards ? m - 3 - kGrazingLadder : m - 1;
+    for (int k = 0; k <= intervals && k < m; ++k)
+        pos[size_t(k)] =
+            k == intervals ? 0.0f : float(std::cos(0.5 * kPi * double(k) / double(intervals)));
+    if (guards) {
+        // Replacing the Lobatto zero: the ladder below the smallest Lobatto
+        // node, the two guards, the zero.
+        const double smallest = std::cos(0.5 * kPi * double(intervals - 1) / double(intervals));
+        for (int k = 1; k <= kGrazingLadder; ++k)
+            pos[size_t(intervals - 1 + k)] = float(std::ldexp(smallest, -k));
+        pos[size_t(m - 3)] = float(kGrazingGuard * (1.0 + kGrazingGuardGap));
+        pos[size_t(m - 2)] = float(kGrazingGuard);
+        pos[size_t(m - 1)] = 0.0f;
+    }
     std::vector<float> nodes;
     nodes.reserve(size_t(2 * m));
     for (int k = 0; k < m; ++k)
@@ -171,8 +227,9 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     if (opt.channels != 1 && opt.channels != 3)
         FBSDF_THROW Error("project: channels: expected 1 or 3, got " +
                           std::to_string(opt.channels));
-    if (!(opt.tolerance > 0.0 && opt.tolerance < 1.0))
-        FBSDF_THROW Error("project: tolerance: expected a value in (0, 1)");
+    if (!(opt.tolerance >= 0.0 && opt.tolerance < 1.0))
+        FBSDF_THROW Error("project: tolerance: expected a value in (0, 1), or 0: automatic");
+    const double tolerance = opt.tolerance > 0.0 ? opt.tolerance : automatic_tolerance(model);
     if (opt.nodes != 0 && (opt.nodes < 4 || opt.nodes % 2 != 0 || opt.nodes > 1024))
         FBSDF_THROW Error(
             "project: nodes: expected an even count in 4 .. 1024 (or 0: automatic), got " +
@@ -181,14 +238,18 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         opt.max_order_s > kMaxOrderS)
         FBSDF_THROW Error("project: max orders: expected 0 .. " + std::to_string(kMaxOrderS) +
                           " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
+    if (!(opt.floor >= 0.0 && opt.floor <= 1.0))
+        FBSDF_THROW Error("project: floor: expected a value in [0, 1]");
     const int C = opt.channels;
     const bool iso = model.isotropic();
+    // Automatic counts are of Lobatto nodes; the guards come on top.
     const int per_h =
         opt.nodes ? opt.nodes / 2
-        : iso     ? automatic_nodes_per_hemisphere(model.lobe_width())
-                  : automatic_nodes_per_hemisphere_anisotropic(model.roughness());
+                  : (iso ? automatic_nodes_per_hemisphere(model.lobe_width())
+                         : automatic_nodes_per_hemisphere_anisotropic(model.roughness())) +
+                        (opt.grazing_guards ? 2 + kGrazingLadder : 0);
     TableData data;
-    data.nodes = hemisphere_nodes(per_h);
+    data.nodes = hemisphere_nodes(per_h, opt.grazing_guards);
     data.channels = C;
     data.eta = float(model.table_eta());
     data.alpha[0] = float(model.roughness()[0]);
@@ -198,11 +259,17 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
 
     // Automatic cap: the narrowest lobes (grazing pairs, order ~ 1 / (alpha mu))
     // and the kinks of total internal reflection (coefficients ~ d^-1.5) would
-    // otherwise grow the grid to kMaxOrderD for little energy.
+    // otherwise grow the grid to kMaxOrderD for little energy. A dielectric's
+    // is 32 / alpha: its TIR kink and the horizon of its transmission (a
+    // jump) never converge in the L1 bound, so every pair near them runs to
+    // the cap, and against each pair's own reference those are most of the
+    // table (90 % of its coefficients at 256 / alpha, the cap before; the
+    // measured per-lobe errors do not change, docs/make.md).
     const double width = std::isfinite(model.lobe_width()) && model.lobe_width() > 0.0
                              ? model.lobe_width()
                              : 1.0;
-    const int auto_md = int(std::min<double>(kMaxOrderD, std::ceil(128.0 / width)));
+    const double cap_scale = model.table_eta() != 1.0 ? 32.0 : 128.0;
+    const int auto_md = int(std::min<double>(kMaxOrderD, std::ceil(cap_scale / width)));
     const int cap_md = opt.max_order_d ? opt.max_order_d
                        : iso           ? std::max(64, auto_md)
                                        : std::min(kAnisotropicAutoMaxD, std::max(64, auto_md));
@@ -213,10 +280,11 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     // A grid resolves the series when the upper half of its orders holds
     // less than this share of the truncation budget (the aliased remainder
     // is smaller still for a decaying spectrum).
-    const double resolve = 0.1 * opt.tolerance;
+    const double resolve = 0.1 * tolerance;
 
     detail::Projector proj;
     ProjectReport rep;
+    rep.tolerance = tolerance;
     rep.nodes = n;
     std::vector<std::complex<double>> x;
     std::vector<double> values;  // [c][a][b]
@@ -226,22 +294,35 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     // files: a spline segment next to 0 takes its end derivative across the
     // doubled node, so a value there that differs from the other side's
     // (reflection vs. transmission at mu_i = 0) would ring into both
-    // hemispheres. F carries |wo.z| and vanishes at mu_o = 0 anyway.
-    std::vector<double> row_error;  // per pair of the row and channel: E_c
+    // hemispheres. F carries |wo.z| and vanishes at mu_o = 0 anyway. (The
+    // grazing guards keep that fall to 0 within |mu| < kGrazingGuard.)
+    //
+    // Each row is projected first, every pair's full series kept; then the
+    // pairs' references Q_c (pair_references: the pair's own peak, at least
+    // `floor` of its lobe's) are exact, and each pair is cut against its own.
+    struct Projected {
+        int K = 0, D = 0;
+        std::vector<float> a;  // [c][s+K][d]
+    };
+    std::vector<Projected> row(static_cast<size_t>(n));
+    std::vector<double> row_peaks(size_t(n) * size_t(C)), refs(size_t(n) * size_t(C));
     for (int i = 0; i < n; ++i) {
         const double mu_i = double(data.nodes[size_t(i)]),
                      s_i = std::sqrt(std::max(0.0, 1.0 - mu_i * mu_i));
         size_t ns = iso ? 1 : 8, nd = 32;
-        // The tolerance is relative to the row's reference R_c(i), the largest
-        // pair peak of the row (docs/format.md section 7). A first estimate
-        // from the model at phi_d = 0, pi (where lobes peak; points of every
-        // grid) never exceeds R, so bounds kept against it hold against R.
-        double ref[3] = {0.0, 0.0, 0.0}, row_peak[3] = {0.0, 0.0, 0.0};
+        // While the row is projected the grids are resolved against an
+        // estimate of each pair's reference: its grid's peak, at least
+        // `floor |mu_o|` of its lobe's reference L (of F / |mu_o|) estimated
+        // from below (the model at phi_d = 0, pi of every pair of the side
+        // first, where lobes peak, then the peaks of the pairs projected so
+        // far).
+        double lobe_ref[2][3] = {{0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
         for (int o = 0; o < n && mu_i != 0.0; ++o) {
             const double mu_o = double(data.nodes[size_t(o)]),
                          s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
             if (mu_o == 0.0)
                 continue;
+            double *ref = lobe_ref[node_below(data.nodes.data(), n, o) ? 1 : 0];
             for (int a = 0; a < (iso ? 1 : 4); ++a)
                 for (int b = 0; b < 2; ++b) {
                     const double hs = 0.25 * kPi * a, hd = 0.5 * kPi * b;  // half angles
@@ -250,15 +331,19 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                                           mu_o, s_o, std::cos(hs + hd), std::sin(hs + hd), C, v);
                     ++rep.model_evaluations;
                     for (int c = 0; c < C; ++c)
-                        ref[c] = std::max(ref[c], std::abs(v[c]));
+                        ref[c] = std::max(ref[c], std::abs(v[c]) / std::abs(mu_o));
                 }
         }
-        row_error.assign(size_t(n) * 3, 0.0);
+        std::fill(row_peaks.begin(), row_peaks.end(), 0.0);
         for (int o = 0; o < n; ++o) {
+            Projected &pr = row[size_t(o)];
+            pr.K = pr.D = 0;
+            pr.a.clear();
             if (mu_i == 0.0 || data.nodes[size_t(o)] == 0.0f)
                 continue;
             const double mu_o = double(data.nodes[size_t(o)]),
                          s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
+            double *ref = lobe_ref[node_below(data.nodes.data(), n, o) ? 1 : 0];
             // Start from the previous pair's grid (neighbours are alike), halved
             // where that pair kept less than an eighth of it.
             for (;;) {
@@ -334,38 +419,32 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                             }
                     }
                 }
+                // The pair's reference estimate (from below where it is the
+                // lobe's share).
+                double q[3] = {0.0, 0.0, 0.0};
                 bool grow_s = false, grow_d = false;
                 for (int c = 0; c < C; ++c) {
-                    ref[c] = std::max(ref[c], peak[c]);
-                    grow_s = grow_s || tail_s[c] > resolve * ref[c];
-                    grow_d = grow_d || tail_d[c] > resolve * ref[c];
+                    ref[c] = std::max(ref[c], peak[c] / std::abs(mu_o));
+                    q[c] = std::max(peak[c], opt.floor * std::abs(mu_o) * ref[c]);
+                    grow_s = grow_s || tail_s[c] > resolve * q[c];
+                    grow_d = grow_d || tail_d[c] > resolve * q[c];
                 }
                 grow_s = grow_s && ns < max_ns;
                 grow_d = grow_d && nd < max_nd;
                 if (!grow_s && !grow_d) {
-                    for (int c = 0; c < C; ++c) {
-                        row_peak[c] = std::max(row_peak[c], peak[c]);
-                        if (ref[c] > 0.0)
-                            rep.max_alias_estimate = std::max(
-                                rep.max_alias_estimate, std::max(tail_s[c], tail_d[c]) / ref[c]);
-                    }
-                    PairTruncation keep = truncate_pair(dense.data(), C, K, D, ref, opt.tolerance,
-                                                        cap_K, cap_md);
-                    // E_c, divided by the final reference when the row is done.
                     for (int c = 0; c < C; ++c)
-                        row_error[size_t(o) * 3 + size_t(c)] = keep.dropped[c];
-                    TableData::Pair &p = data.pairs[size_t(i) * size_t(n) + size_t(o)];
-                    if (keep.md > 0) {
-                        if (data.coeffs.size() >
-                            UINT32_MAX - uint64_t(C) * uint64_t(2 * keep.K + 1) * uint64_t(keep.md))
-                            FBSDF_THROW Error("project: the table exceeds 2^32 coefficients");
-                        p.offset = uint32_t(data.coeffs.size());
-                        p.ms = uint16_t(2 * keep.K + 1);
-                        p.md = uint16_t(keep.md);
-                        append_block(dense.data(), C, K, D, keep, data.coeffs);
-                        rep.max_order_s = std::max(rep.max_order_s, keep.K);
-                        rep.max_order_d = std::max(rep.max_order_d, keep.md);
-                    }
+                        if (q[c] > 0.0)
+                            rep.max_alias_estimate = std::max(
+                                rep.max_alias_estimate, std::max(tail_s[c], tail_d[c]) / q[c]);
+                    pr.K = K;
+                    pr.D = D;
+                    pr.a = dense;
+                    pair_peaks(dense.data(), C, K, D,
+                               row_peaks.data() + size_t(o) * size_t(C));
+                    // The next pair's grid: from this one's block cut against
+                    // the estimate.
+                    PairTruncation keep =
+                        truncate_pair(dense.data(), C, K, D, q, tolerance, cap_K, cap_md);
                     if (!iso && size_t(8 * (keep.K + 1)) < ns && ns > 8)
                         ns /= 2;
                     if (size_t(8 * keep.md) < nd && nd > 32)
@@ -378,19 +457,38 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                     nd *= 2;
             }
         }
-        // Errors relative to R_c(i) = row_peak_c.
-        for (int o = 0; o < n; ++o)
-            for (int c = 0; c < C; ++c)
-                if (row_error[size_t(o) * 3 + size_t(c)] > 0.0 && row_peak[c] > 0.0)
-                    rep.max_truncation_error =
-                        std::max(rep.max_truncation_error,
-                                 row_error[size_t(o) * 3 + size_t(c)] / row_peak[c]);
+        // Cut every pair against its exact reference Q_c(i, o).
+        pair_references(row_peaks.data(), data.nodes.data(), n, C, opt.floor, refs.data());
+        for (int o = 0; o < n; ++o) {
+            const Projected &pr = row[size_t(o)];
+            if (pr.D == 0)
+                continue;
+            PairTruncation keep = truncate_pair(pr.a.data(), C, pr.K, pr.D,
+                                                refs.data() + size_t(o) * size_t(C),
+                                                tolerance, cap_K, cap_md);
+            if (std::isfinite(keep.error))
+                rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
+            TableData::Pair &p = data.pairs[size_t(i) * size_t(n) + size_t(o)];
+            if (keep.md > 0) {
+                if (data.coeffs.size() >
+                    UINT32_MAX - uint64_t(C) * uint64_t(2 * keep.K + 1) * uint64_t(keep.md))
+                    FBSDF_THROW Error("project: the table exceeds 2^32 coefficients");
+                p.offset = uint32_t(data.coeffs.size());
+                p.ms = uint16_t(2 * keep.K + 1);
+                p.md = uint16_t(keep.md);
+                append_block(pr.a.data(), C, pr.K, pr.D, keep, data.coeffs);
+                rep.max_order_s = std::max(rep.max_order_s, keep.K);
+                rep.max_order_d = std::max(rep.max_order_d, keep.md);
+            }
+        }
     }
     rep.coefficients = data.coeffs.size();
     std::ostringstream meta;
     meta.precision(9);
     meta << "{\"generator\": \"fbsdf make\", \"version\": \"" << version_string
-         << "\", \"model\": " << model.describe() << ", \"tolerance\": " << opt.tolerance
+         << "\", \"model\": " << model.describe() << ", \"tolerance\": " << tolerance
+         << ", \"reference_floor\": " << opt.floor << ", \"grazing_guard\": "
+         << (opt.grazing_guards && per_h >= 5 + kGrazingLadder ? kGrazingGuard : 0.0)
          << ", \"nodes\": " << n << ", \"channels\": " << C
          << ", \"max_truncation_error\": " << rep.max_truncation_error << "}";
     data.metadata = meta.str();

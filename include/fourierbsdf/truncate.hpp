@@ -6,10 +6,13 @@
 // is cut to the rows |s| <= K' and columns d < m'. Every dropped term moves
 // F_c by at most its |A|, so the change is bounded everywhere by
 //   E_c = sum over dropped terms of |A_c[s,d]|.
-// The truncation error of the pair is max_c E_c / R_c, with R_c the
-// reference of its row of incidence: the largest peak |F_c| over the row's
-// pairs (pair_peaks). truncate_pair keeps the smallest block (2K'+1) m' with
-// that error <= tolerance.
+// The truncation error of the pair is max_c E_c / Q_c, with Q_c the pair's
+// reference (pair_references): its own peak |F_c| (pair_peaks), but at least
+// `floor` times the largest peak of its lobe (the pairs of its row whose
+// outgoing node lies on the same side, reflection or transmission), in
+// terms of f = F / |mu_o|.
+// truncate_pair keeps the smallest block (2K'+1) m' with that error <=
+// tolerance.
 
 #include <algorithm>
 #include <cmath>
@@ -26,7 +29,7 @@ namespace fbsdf {
 struct PairTruncation {
     int K = 0;             // rows s = -K .. K kept
     int md = 0;            // columns d = 0 .. md-1 kept (0: empty pair)
-    double error = 0.0;    // max over channels of E_c / R_c (0 when nothing was dropped)
+    double error = 0.0;    // max over channels of E_c / Q_c (0 when nothing was dropped)
     double dropped[3] = {0.0, 0.0, 0.0};  // E_c (channels beyond the table's: 0)
 };
 
@@ -64,7 +67,7 @@ inline void pair_peaks(const float *a, int channels, int K, int md, double *peak
 }
 
 // Chooses the block to keep. `a`: [c][s+K][d] for s = -K..K, d < md;
-// `peak`: the reference R_c per channel; orders are capped by max_K and
+// `peak`: the reference Q_c per channel (pair_references); orders are capped by max_K and
 // max_md (when the caps force a larger error than the tolerance, the error
 // says so).
 inline PairTruncation truncate_pair(const float *a, int channels, int K, int md,
@@ -175,9 +178,53 @@ inline void append_block(const float *a, int channels, int K, int md, const Pair
                 out.push_back(a[(size_t(c) * size_t(ms) + size_t(s + K)) * size_t(md) + size_t(d)]);
 }
 
+// The floor of a pair's reference, as a share of its lobe's reference
+// (docs/format.md section 7): pairs dimmer than this share of their lobe's
+// brightest pair are cut to an error of `tolerance x floor` of that pair,
+// not of their own peak (a lobe's far tail, the zeros beyond the horizon).
+constexpr double kReferenceFloor = 1e-2;
+
+// The side of node k: true for the lower one (mu < 0, and the first of a
+// doubled mu = 0, the limit from below), false for the upper one.
+inline bool node_below(const float *nodes, int n, int k) {
+    return nodes[k] < 0.0f || (nodes[k] == 0.0f && k + 1 < n && nodes[k + 1] == 0.0f);
+}
+
+// The reference Q_c(i, o) of every pair of one row (docs/format.md section 7):
+//   Q_c(i, o) = max(P_c(i, o), floor |mu_o| L_c(i, o)),
+// P_c the pair's peak (pair_peaks) and L_c the lobe's reference, the largest
+// P_c(i, o') / |mu_o'| over the columns o' on the side of o (mu_o < 0 or > 0;
+// for an incidence from above those are transmission and reflection). The
+// floor is a share of the BSDF value f = F / |wo.z|, not of F: pairs of a
+// grazing column (F ~ |mu_o| f) are cut against what their f is worth.
+// `row_peaks` and `refs`: [o][c] for the n pairs of the row.
+inline void pair_references(const double *row_peaks, const float *nodes, int n, int channels,
+                            double floor, double *refs) {
+    double lobe[2][3] = {{0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
+    for (int o = 0; o < n; ++o) {
+        const double mu = std::abs(double(nodes[o]));
+        if (!(mu > 0.0))
+            continue;  // a mu = 0 pair: F = 0 by its cosine
+        for (int c = 0; c < channels && c < 3; ++c) {
+            double &l = lobe[node_below(nodes, n, o) ? 1 : 0][c];
+            l = std::max(l, row_peaks[size_t(o) * size_t(channels) + size_t(c)] / mu);
+        }
+    }
+    for (int o = 0; o < n; ++o) {
+        const double mu = std::abs(double(nodes[o]));
+        for (int c = 0; c < channels; ++c) {
+            const size_t k = size_t(o) * size_t(channels) + size_t(c);
+            refs[k] = std::max(row_peaks[k], floor * mu *
+                                                 lobe[node_below(nodes, n, o) ? 1 : 0][std::min(c, 2)]);
+        }
+    }
+}
+
 // Re-truncation of a whole table (`fbsdf convert`).
 struct RetruncateOptions {
-    double tolerance = 0.0;  // per-pair truncation error; 0 keeps every non-zero term
+    double tolerance = 0.0;  // per-pair truncation error (relative to the pair's reference,
+                             // pair_references); 0 keeps every non-zero term
+    double floor = kReferenceFloor;  // floor of the reference, share of the lobe's
     int max_order_s = -1;    // cap on K (|s| <= K); -1: no cap
     int max_order_d = -1;    // cap on md (columns d < md); -1: no cap
     int channels = 0;        // 1: keep only Y; 0 or the table's count: keep all
@@ -196,6 +243,16 @@ inline std::vector<double> table_peaks(const Table &t) {
                            peaks.data() + (size_t(i) * size_t(n) + size_t(o)) * size_t(C));
         }
     return peaks;
+}
+
+// Q_c(i, o) for every pair of row i, [o][c] (pair_references).
+inline std::vector<double> row_pair_references(const std::vector<double> &peaks,
+                                               const float *nodes, int n, int channels, int i,
+                                               double floor) {
+    std::vector<double> refs(size_t(n) * size_t(channels), 0.0);
+    pair_references(peaks.data() + size_t(i) * size_t(n) * size_t(channels), nodes, n, channels,
+                    floor, refs.data());
+    return refs;
 }
 
 // R_c(i): the largest pair peak of row i, per channel.
@@ -228,8 +285,11 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
     d.metadata = t.metadata();
     d.pairs.resize(size_t(n) * size_t(n));
     std::vector<float> scratch;
+    if (!(opt.floor >= 0.0 && opt.floor <= 1.0))
+        FBSDF_THROW Error("floor: expected a value in [0, 1]");
     for (int i = 0; i < n; ++i) {
-        const std::vector<double> ref = row_references(peaks, n, C, i);
+        const std::vector<double> refs =
+            row_pair_references(peaks, t.nodes(), n, C, i, opt.floor);
         for (int o = 0; o < n; ++o) {
             const auto &p = t.pair(i, o);
             if (!p.md)
@@ -239,7 +299,8 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
             const int capD = opt.max_order_d < 0 ? md : opt.max_order_d;
             // Channels beyond Cout are dropped, so only the first Cout decide.
             const float *c = t.pair_coeffs(p, scratch);
-            PairTruncation keep = truncate_pair(c, Cout, K, md, ref.data(),
+            PairTruncation keep = truncate_pair(c, Cout, K, md,
+                                                refs.data() + size_t(o) * size_t(C),
                                                 opt.tolerance, capK, capD);
             if (!keep.md)
                 continue;
@@ -256,23 +317,27 @@ inline TableData retruncate(const Table &t, const RetruncateOptions &opt,
 // What a conversion changed (docs/format.md section 7): for every node pair
 // and kept channel, sum over all terms of |A_in - A_out| (A_out = 0 where a
 // term was dropped), which bounds |F_in - F_out| at every azimuth of that
-// pair; `max_relative` divides by the input row's reference R_c(i).
+// pair; `max_relative` divides by the input pair's reference Q_c(i, o)
+// (pair_references with the given floor, that of the conversion).
 struct ConversionError {
     double max_relative = 0.0;
     double max_absolute = 0.0;
 };
 
 inline ConversionError conversion_error(const Table &in, const Table &out,
-                                        const std::vector<double> &peaks_in) {
+                                        const std::vector<double> &peaks_in,
+                                        double floor = kReferenceFloor) {
     ConversionError e;
     const int n = in.node_count(), C = out.channels(), Cin = in.channels();
     if (out.node_count() != n || C > Cin)
         FBSDF_THROW Error("conversion_error: tables do not correspond");
     std::vector<float> scratch_in, scratch_out;
     for (int i = 0; i < n; ++i) {
-        const std::vector<double> ref = row_references(peaks_in, n, Cin, i);
+        const std::vector<double> refs =
+            row_pair_references(peaks_in, in.nodes(), n, Cin, i, floor);
         for (int o = 0; o < n; ++o) {
             const auto &p = in.pair(i, o), &q = out.pair(i, o);
+            const double *ref = refs.data() + size_t(o) * size_t(Cin);
             const int K = int(p.ms / 2), md = int(p.md), Kq = int(q.ms / 2), mdq = int(q.md);
             const float *cin = in.pair_coeffs(p, scratch_in);
             const float *cout = out.pair_coeffs(q, scratch_out);
@@ -294,7 +359,7 @@ inline ConversionError conversion_error(const Table &in, const Table &out,
                 if (sum > 0.0)
                     e.max_relative =
                         std::max(e.max_relative,
-                                 ref[size_t(c)] > 0.0 ? sum / ref[size_t(c)] : HUGE_VAL);
+                                 ref[c] > 0.0 ? sum / ref[c] : HUGE_VAL);
             }
         }
     }
