@@ -34,7 +34,7 @@ struct AnalyticSpec {
     float eta = 1.5f;                         // Dielectric
     bool ggx = true;                          // GGX, else Beckmann
     int nodes = 0, max_order_d = 0, max_order_s = 0;  // 0: the projector chooses
-    float tolerance = 1e-3f;
+    float tolerance = 0.0f;  // 0: the projector's automatic tolerance (docs/make.md)
 };
 
 bool have_projection();  // compiled with fourierbsdf/build/project.hpp
