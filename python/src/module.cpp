@@ -99,6 +99,18 @@ nb::dict table_info(const PyTable &pt) {
     d["fbsdf_bytes"] = nb::make_tuple(fbsdf::fbsdf_bytes(t, fbsdf::Precision::f32),
                                       fbsdf::fbsdf_bytes(t, fbsdf::Precision::f16));
     d["metadata"] = t.metadata();
+    // Which parts hold coefficients: (wi side, wo side) with the table's
+    // mu_i = wi.z, mu_o = -wo.z (docs/api.md), so reflection is mu_i * mu_o < 0.
+    bool part[2][2] = {{false, false}, {false, false}};  // [front?][reflection?]
+    const float *x = t.nodes();
+    for (int i = 0; i < t.node_count(); ++i)
+        for (int o = 0; o < t.node_count(); ++o)
+            if (t.pair(i, o).ms != 0 && x[i] != 0.0f && x[o] != 0.0f)
+                part[x[i] > 0.0f][(x[i] > 0.0f) != (x[o] > 0.0f)] = true;
+    d["front_reflection"] = part[1][1];
+    d["front_transmission"] = part[1][0];
+    d["back_reflection"] = part[0][1];
+    d["back_transmission"] = part[0][0];
     return d;
 }
 
