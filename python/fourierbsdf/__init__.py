@@ -47,7 +47,7 @@ class Table:
         self.report = report
 
     channels = property(lambda self: self._t.channels, doc="1 (Y) or 3 (Y, R, B)")
-    nodes = property(lambda self: self._t.nodes, doc="the node cosines (float32 array)")
+    nodes = property(lambda self: self._t.nodes(), doc="the node cosines (float32 array)")
     node_count = property(lambda self: self._t.node_count)
     eta = property(lambda self: self._t.eta, doc="interior (z<0) over exterior (z>0) index")
     isotropic = property(lambda self: self._t.isotropic)

@@ -559,7 +559,7 @@ NB_MODULE(_core, m) {
     nb::class_<PyTable>(m, "Table")
         .def_prop_ro("channels", [](const PyTable &t) { return t.t->channels(); })
         .def_prop_ro("node_count", [](const PyTable &t) { return t.t->node_count(); })
-        .def_prop_ro("nodes", &table_nodes)
+        .def("nodes", &table_nodes)
         .def_prop_ro("eta", [](const PyTable &t) { return double(t.t->eta()); })
         .def_prop_ro("isotropic", [](const PyTable &t) { return !t.t->anisotropic(); })
         .def_prop_ro("max_order_s", [](const PyTable &t) { return t.t->max_order_s(); })
