@@ -47,12 +47,14 @@ def _make_class(mi):
         def __init__(self, props, table=None):
             mi.BSDF.__init__(self, props)
             if table is None:
-                if not props.has_property("filename"):
+                if "filename" not in props:
                     raise ValueError('fourier: the property "filename" is required')
                 filename = str(props["filename"])
-                resolved = str(mi.Thread.thread().file_resolver().resolve(filename))
+                resolver = (mi.file_resolver() if hasattr(mi, "file_resolver")
+                            else mi.Thread.thread().file_resolver())
+                resolved = str(resolver.resolve(filename))
                 table = _load(resolved if os.path.exists(resolved) else filename)
-            use_grid = bool(props["grid"]) if props.has_property("grid") else False
+            use_grid = bool(props["grid"]) if "grid" in props else False
             self.table = table
             self.filename = table.name
             self._bsdf = _BSDF(table, grid=use_grid)
