@@ -63,7 +63,9 @@ def conductor_file(tmp_path_factory):
 @pytest.fixture(scope="module")
 def dielectric_file(tmp_path_factory):
     p = tmp_path_factory.mktemp("mi") / "dielectric.fbsdf"
-    fb.make("dielectric", alpha=ALPHA, eta=1.5, tolerance=1e-3).save(p)
+    # 1e-4, the projector's automatic tolerance for dielectrics: at 1e-3 the
+    # truncation loses about 1 % of the sphere's mean
+    fb.make("dielectric", alpha=ALPHA, eta=1.5, tolerance=1e-4).save(p)
     return str(p)
 
 
@@ -86,10 +88,10 @@ def test_render_conductor_grid(conductor_file):
 
 
 def test_render_dielectric(dielectric_file):
-    """Transmission both ways through a glass sphere: mean within 3 %, pixel
+    """Transmission both ways through a glass sphere: mean within 2 %, pixel
     RMSE within 1.3 x that of two seeds of roughdielectric."""
     r = compare(ROUGHDIELECTRIC, {"type": "fourier", "filename": dielectric_file})
-    assert abs(r["rel_mean"]) < 0.03
+    assert abs(r["rel_mean"]) < 0.02
     assert r["rmse_fa"] < 1.3 * r["rmse_ab"] and r["rmse_fb"] < 1.3 * r["rmse_ab"]
 
 
