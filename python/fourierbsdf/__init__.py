@@ -97,7 +97,7 @@ def make(model: str, **params) -> Table:
                         distribution ('ggx', 'beckmann')
     model 'dielectric': alpha (default 0.1), eta (interior over exterior, default 1.5),
                         distribution
-    all:                tolerance (1e-3), nodes (0: automatic), max_order_s, max_order_d,
+    all:                tolerance (default automatic: 1e-3, dielectric 1e-4), nodes (0: automatic), max_order_s, max_order_d,
                         channels (3; dielectric 1)
     """
     if model not in _MODELS:

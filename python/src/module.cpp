@@ -226,14 +226,16 @@ nb::tuple make_table(const std::string &model, nb::dict kwargs) {
         opt.max_order_s = p.integer("max_order_s");
     if (p.has("max_order_d"))
         opt.max_order_d = p.integer("max_order_d");
-    if (p.has("tolerance"))
+    if (p.has("tolerance")) {
         opt.tolerance = p.number("tolerance");
+        // (Not given: 0, the projector's automatic tolerance.)
+        if (!(opt.tolerance > 0.0 && std::isfinite(opt.tolerance)))
+            bad("tolerance: expected a positive value");
+    }
     if (p.has("channels"))
         opt.channels = p.integer("channels");
     if (opt.max_order_s < 0 || opt.max_order_d < 0)
         bad("max orders: expected non-negative values");
-    if (!(opt.tolerance > 0.0 && std::isfinite(opt.tolerance)))
-        bad("tolerance: expected a positive value");
     if (opt.channels != 1 && opt.channels != 3)
         bad("channels: expected 1 or 3");
     if (opt.nodes != 0 && (opt.nodes < 4 || opt.nodes % 2 != 0 || opt.nodes > 4096))
