@@ -6,3 +6,4 @@
 
 int fbsdf_make_main(int argc, char **argv);     // tools/make.cpp
 int fbsdf_convert_main(int argc, char **argv);  // tools/convert.cpp
+int fbsdf_make_layered_main(int argc, char **argv);  // tools/layered.cpp (fbsdf make layered)

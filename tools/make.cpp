@@ -29,6 +29,7 @@ const char *kMakeUsage =
     "              --material Au|Ag|Al|Cu|Cr|mirror | --eta n[,n,n] --k k[,k,k]\n"
     "              [--two-sided]  (reflect below the surface too; default: black below)\n"
     "  dielectric  --alpha a --eta n   (interior over exterior index; default 0.1, 1.5)\n"
+    "  layered     --layer SPEC ...   adding-doubling of a stack (fbsdf make layered --help)\n"
     "  --distribution ggx|beckmann   microfacet distribution (default ggx)\n"
     "\n"
     "table options:\n"
@@ -125,8 +126,11 @@ int run(int argc, char **argv) {
         return a.v.empty() ? 2 : 0;
     }
     const std::string model = a.v[0];
+    if (model == "layered")
+        return fbsdf_make_layered_main(argc - 1, argv + 1);
     if (model != "lambert" && model != "conductor" && model != "dielectric")
-        throw UsageError{"unknown model '" + model + "' (expected lambert, conductor, dielectric)"};
+        throw UsageError{"unknown model '" + model +
+                         "' (expected lambert, conductor, dielectric, layered)"};
 
     fbsdf::ProjectOptions opt;
     opt.channels = model == "dielectric" ? 1 : 3;

@@ -33,6 +33,10 @@ struct ProjectOptions {
     double tolerance = 1e-3;  // truncation error per pair, relative to its row's peak
                               // (truncate.hpp, docs/format.md section 7)
     int channels = 3;         // 3: Y, R, B; 1: Y
+    // Explicit nodes (ascending in [-1, 1], 0 twice, docs/representation.md
+    // section 5), overriding `nodes`: what the layering code (layered.hpp)
+    // passes so that every interface of a stack shares its quadrature.
+    std::vector<float> node_list;
 };
 
 struct ProjectReport {
@@ -181,6 +185,18 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         opt.max_order_s > kMaxOrderS)
         FBSDF_THROW Error("project: max orders: expected 0 .. " + std::to_string(kMaxOrderS) +
                           " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
+    if (!opt.node_list.empty()) {
+        const std::vector<float> &v = opt.node_list;
+        int zeros = 0;
+        bool ok = v.size() >= 4 && v.size() <= 2048 && v.front() >= -1.0f && v.back() <= 1.0f;
+        for (size_t k = 0; ok && k < v.size(); ++k) {
+            zeros += v[k] == 0.0f ? 1 : 0;
+            ok = k == 0 || v[k] > v[k - 1] || (v[k] == 0.0f && v[k - 1] == 0.0f);
+        }
+        if (!ok || zeros != 2)
+            FBSDF_THROW Error("project: node_list: expected 4 .. 2048 ascending nodes in [-1, 1] "
+                              "with 0 twice");
+    }
     const int C = opt.channels;
     const bool iso = model.isotropic();
     const int per_h =
@@ -188,7 +204,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         : iso     ? automatic_nodes_per_hemisphere(model.lobe_width())
                   : automatic_nodes_per_hemisphere_anisotropic(model.roughness());
     TableData data;
-    data.nodes = hemisphere_nodes(per_h);
+    data.nodes = opt.node_list.empty() ? hemisphere_nodes(per_h) : opt.node_list;
     data.channels = C;
     data.eta = float(model.table_eta());
     data.alpha[0] = float(model.roughness()[0]);

@@ -1,0 +1,206 @@
+#pragma once
+
+// The scattering matrices (layer.hpp) of one Fourier order of the layers a
+// stack is made of (docs/layered.md section 3): interfaces from their
+// projected tables (project.hpp on the stack's nodes), the Lambert base in
+// closed form, and the thin starting layer of a Henyey-Greenstein medium
+// (single scattering) that doubling thickens.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "../table_data.hpp"
+#include "layer.hpp"
+#include "quadrature.hpp"
+
+namespace fbsdf {
+
+// The table nodes of a stack on the hemisphere quadrature x_0 < .. < x_{h-1}:
+//   -x_{h-1} .. -x_0, 0, 0, x_0 .. x_{h-1}
+// (docs/representation.md section 5), so +x_a has index h + 2 + a and -x_a
+// index h - 1 - a. The x_a are expected to be floats already.
+inline std::vector<float> stack_nodes(const Quadrature &hemi) {
+    const size_t h = hemi.nodes.size();
+    std::vector<float> v;
+    v.reserve(2 * h + 2);
+    for (size_t a = h; a-- > 0;)
+        v.push_back(-float(hemi.nodes[a]));
+    v.push_back(0.0f);
+    v.push_back(0.0f);
+    for (size_t a = 0; a < h; ++a)
+        v.push_back(float(hemi.nodes[a]));
+    return v;
+}
+
+inline size_t node_down(size_t h, size_t a) { return h + 2 + a; }  // mu = +x_a
+inline size_t node_up(size_t h, size_t a) { return h - 1 - a; }    // mu = -x_a
+
+// Coefficient of order m of RGB channel `rgb` (0, 1, 2) of pair (i, o) of an
+// isotropic table: one channel is grey; three are Y, R, B, and green is
+// recovered from the luminance (docs/representation.md section 2).
+inline double pair_coefficient(const TableData &t, size_t i, size_t o, int rgb, int m) {
+    const TableData::Pair &p = t.pairs[i * t.nodes.size() + o];
+    if (int(p.md) <= m)
+        return 0.0;
+    const float *a = t.coeffs.data() + p.offset + size_t(m);
+    const size_t md = p.md;
+    if (t.channels == 1)
+        return double(a[0]);
+    const double Y = double(a[0]), R = double(a[md]), B = double(a[2 * md]);
+    if (rgb == 0)
+        return R;
+    if (rgb == 2)
+        return B;
+    return (Y - 0.212671 * R - 0.072169 * B) / 0.715160;
+}
+
+// The highest order + 1 that a table stores (its largest md).
+inline int table_orders(const TableData &t) {
+    int m = 0;
+    for (const TableData::Pair &p : t.pairs)
+        m = std::max(m, int(p.md));
+    return m;
+}
+
+namespace detail {
+
+// S[a][b] = w_m sqrt(q_a) A sqrt(q_b) of one block from the table's pairs
+// (row node index row(a), column node index col(b)).
+template <class Row, class Col>
+inline void fill_block(const TableData &t, const Quadrature &q, int m, int rgb, Row row, Col col,
+                       std::vector<double> &S) {
+    const size_t h = q.nodes.size();
+    const double w = order_weight(m);
+    for (size_t a = 0; a < h; ++a)
+        for (size_t b = 0; b < h; ++b)
+            S[a * h + b] = w * std::sqrt(q.weights[a] * q.weights[b]) *
+                           pair_coefficient(t, row(a), col(b), rgb, m);
+}
+
+}  // namespace detail
+
+// An interface's order m from its table projected on stack_nodes(q): all
+// four blocks, or only Rt for an opaque one (a conductor).
+inline void interface_matrices(const TableData &t, const Quadrature &q, int m, int rgb,
+                               bool opaque, ScatteringMatrices &out) {
+    const size_t h = q.nodes.size();
+    out.resize(int(h), opaque);
+    auto down = [h](size_t a) { return node_down(h, a); };
+    auto up = [h](size_t a) { return node_up(h, a); };
+    detail::fill_block(t, q, m, rgb, down, up, out.Rt);
+    if (opaque)
+        return;
+    detail::fill_block(t, q, m, rgb, down, down, out.Tt);
+    detail::fill_block(t, q, m, rgb, up, down, out.Rb);
+    detail::fill_block(t, q, m, rgb, up, up, out.Tb);
+}
+
+// A Lambertian base: F = albedo |mu_o| / pi, order 0 only. Normalized by the
+// quadrature's own 2 sum_b q_b x_b (1 up to its error) so that a white base
+// returns exactly all light in the discrete system (docs/layered.md
+// section 5, the white furnace).
+inline void lambert_matrices(double albedo, const Quadrature &q, int m, ScatteringMatrices &out) {
+    const size_t h = q.nodes.size();
+    out.resize(int(h), true);
+    if (m != 0)
+        return;
+    double norm = 0.0;
+    for (size_t b = 0; b < h; ++b)
+        norm += 2.0 * q.weights[b] * q.nodes[b];
+    for (size_t a = 0; a < h; ++a)
+        for (size_t b = 0; b < h; ++b)
+            out.Rt[a * h + b] = 2.0 * kLayerPi * std::sqrt(q.weights[a] * q.weights[b]) * albedo *
+                                q.nodes[b] / (kLayerPi * norm);
+}
+
+// The Henyey-Greenstein phase function as a model for project.hpp: its value
+// p(cos theta) = (1 - g^2) / (4 pi (1 + g^2 - 2 g cos theta)^1.5) for every
+// pair, with cos theta between the directions of travel -wi and wo
+// (docs/layered.md section 3), in all three channels.
+struct HenyeyGreensteinPhase {
+    double g = 0.0;
+
+    template <class V>
+    std::array<double, 3> eval(const V &wi, const V &wo) const {
+        const double li = std::sqrt(double(wi.x) * double(wi.x) + double(wi.y) * double(wi.y) +
+                                    double(wi.z) * double(wi.z));
+        const double lo = std::sqrt(double(wo.x) * double(wo.x) + double(wo.y) * double(wo.y) +
+                                    double(wo.z) * double(wo.z));
+        if (!(li > 0.0 && lo > 0.0))
+            return {0.0, 0.0, 0.0};
+        const double c =
+            -(double(wi.x) * double(wo.x) + double(wi.y) * double(wo.y) +
+              double(wi.z) * double(wo.z)) /
+            (li * lo);
+        const double d = 1.0 + g * g - 2.0 * g * c;
+        const double p = (1.0 - g * g) / (4.0 * kLayerPi * d * std::sqrt(d));
+        return {p, p, p};
+    }
+    bool isotropic() const { return true; }
+    double table_eta() const { return 1.0; }
+    double lobe_width() const { return std::max(0.05, 1.0 - std::fabs(g)); }
+    std::array<double, 2> roughness() const { return {0.0, 0.0}; }
+    std::string describe() const {
+        std::ostringstream s;
+        s.precision(9);
+        s << "{\"model\": \"henyey-greenstein\", \"g\": " << g << "}";
+        return s.str();
+    }
+};
+
+// The thin layer of optical depth dtau of a medium of single-scattering
+// albedo `albedo`, order m, from the phase function's table on
+// stack_nodes(q): exact single scattering (docs/layered.md section 4)
+//   reflection    A = albedo P_m (1 - exp(-dtau (1/x_a + 1/x_b))) x_b / (x_a + x_b)
+//   transmission  A = albedo P_m (exp(-dtau/x_b) - exp(-dtau/x_a)) x_b / (x_b - x_a)
+//                 (dtau exp(-dtau/x) / x at x_a = x_b), plus the unscattered
+//                 exp(-dtau / x_a) on the diagonal of S.
+// With phase == nullptr (orders the phase function does not have), only the
+// unscattered light: R = 0, T = diag(exp(-dtau / x_a)).
+inline void medium_thin_matrices(const TableData *phase, const Quadrature &q, int m,
+                                 double albedo, double dtau, ScatteringMatrices &out) {
+    const size_t h = q.nodes.size();
+    out.resize(int(h), false);
+    const double w = order_weight(m);
+    for (size_t a = 0; a < h; ++a) {
+        const double xa = q.nodes[a];
+        out.Tt[a * h + a] = out.Tb[a * h + a] = std::exp(-dtau / xa);
+        if (!phase || albedo == 0.0)
+            continue;
+        for (size_t b = 0; b < h; ++b) {
+            const double xb = q.nodes[b], s = w * std::sqrt(q.weights[a] * q.weights[b]) * albedo;
+            const double gr = -std::expm1(-dtau * (1.0 / xa + 1.0 / xb)) * xb / (xa + xb);
+            const double gt = a == b ? dtau * std::exp(-dtau / xa) / xa
+                                     : (std::exp(-dtau / xb) - std::exp(-dtau / xa)) * xb / (xb - xa);
+            const size_t hd = h;
+            out.Rt[a * h + b] = s * gr * pair_coefficient(*phase, node_down(hd, a), node_up(hd, b), 0, m);
+            out.Rb[a * h + b] = s * gr * pair_coefficient(*phase, node_up(hd, a), node_down(hd, b), 0, m);
+            out.Tt[a * h + b] += s * gt * pair_coefficient(*phase, node_down(hd, a), node_down(hd, b), 0, m);
+            out.Tb[a * h + b] += s * gt * pair_coefficient(*phase, node_up(hd, a), node_up(hd, b), 0, m);
+        }
+    }
+}
+
+// A medium of optical depth tau: the thin layer of depth tau / 2^k doubled k
+// times, k the least with tau / 2^k <= dtau_max (docs/layered.md section 4).
+// Returns k.
+inline int medium_matrices(const TableData *phase, const Quadrature &q, int m, double albedo,
+                           double tau, double dtau_max, ScatteringMatrices &out, AddScratch &s) {
+    if (!phase || albedo == 0.0) {
+        // No scattering: the unscattered light is exact at any depth.
+        medium_thin_matrices(nullptr, q, m, 0.0, tau, out);
+        return 0;
+    }
+    int k = 0;
+    while (tau / std::ldexp(1.0, k) > dtau_max && k < 60)
+        ++k;
+    medium_thin_matrices(phase, q, m, albedo, std::ldexp(tau, -k), out);
+    double_layer(out, k, s);
+    return k;
+}
+
+}  // namespace fbsdf

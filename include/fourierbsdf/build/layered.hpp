@@ -1,0 +1,408 @@
+#pragma once
+
+// Layered materials by the adding-doubling method of Jakob et al. 2014
+// (section 5): make_layered turns a Stack (layer_spec.hpp) into a table
+// (docs/layered.md). Every interface is projected (project.hpp) on the
+// stack's shared zenith quadrature (quadrature.hpp); then, one Fourier order
+// at a time and in parallel over orders (they are independent), each
+// layer's scattering matrices (layer_sources.hpp) are added from the bottom
+// up (layer.hpp) and the result's coefficients are stored; last, every pair
+// is truncated to the tolerance as project does (truncate.hpp).
+//
+//   fbsdf::Stack s;
+//   s.layers.push_back(fbsdf::parse_layer_spec("dielectric eta=1.5 alpha=0.1", 0));
+//   s.layers.push_back(fbsdf::parse_layer_spec("lambert albedo=0.5", 1));
+//   fbsdf::Table t = fbsdf::Table::from_data(fbsdf::make_layered(s, fbsdf::LayeredOptions()));
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "../error.hpp"
+#include "../table_data.hpp"
+#include "../version.hpp"
+#include "analytic.hpp"
+#include "layer.hpp"
+#include "layer_sources.hpp"
+#include "layer_spec.hpp"
+#include "project.hpp"
+#include "quadrature.hpp"
+#include "truncate.hpp"
+
+namespace fbsdf {
+
+struct LayeredOptions {
+    int nodes = 0;       // quadrature nodes over both hemispheres (even, 8 .. 512); the table
+                         // has nodes + 2 (0 twice). 0: automatic (automatic_layered_nodes)
+    int max_orders = 0;  // cap on the Fourier orders (md); 0: automatic
+    double tolerance = 1e-3;  // per-pair truncation error of the table, as project's
+    int channels = 3;         // 3: Y, R, B; 1: Y
+    bool energy_compensation = false;  // not implemented yet: true is rejected
+    int threads = 0;                   // 0: std::thread::hardware_concurrency()
+    double max_thin_depth = 1.0 / 1024.0;  // largest optical depth of doubling's start
+};
+
+struct LayeredReport {
+    int quadrature_nodes = 0;  // n (the table has n + 2 nodes)
+    int orders = 0;            // Fourier orders added (the stack's non-zero ones, <= the cap)
+    int order_cap = 0;         // the cap (max_orders or automatic)
+    int max_order_d = 0;       // largest md kept in the table
+    int channels_layered = 0;  // 1 (a grey stack) or 3 (R, G, B)
+    int doublings = 0;         // most doublings of a medium
+    int threads = 0;
+    uint64_t coefficients = 0;
+    double max_truncation_error = 0.0;
+    double max_albedo = 0.0;  // largest energy albedo over incident nodes and channels
+    double seconds_projection = 0.0, seconds_adding = 0.0, seconds_output = 0.0,
+           seconds_total = 0.0;
+    uint64_t working_bytes = 0;  // the projected layers, the order buffer and the scratch
+};
+
+// The narrowest feature of a stack: the smallest alpha, or 1 - |g| of a medium.
+inline double stack_width(const Stack &s) {
+    double w = 1.0;
+    for (const LayerSpec &l : s.layers) {
+        if (l.kind == LayerKind::dielectric || l.kind == LayerKind::conductor)
+            w = std::min(w, l.alpha);
+        if (l.kind == LayerKind::medium && l.tau > 0.0)
+            w = std::min(w, std::max(0.05, 1.0 - std::fabs(l.g)));
+    }
+    return w;
+}
+
+// Automatic sizes (docs/layered.md section 7): 12 / w quadrature nodes
+// (120 for alpha = 0.1), 16 .. 400; order cap 27 / w (270 for 0.1), 32 .. 2048.
+inline int automatic_layered_nodes(const Stack &s) {
+    const int n = int(std::ceil(12.0 / stack_width(s)));
+    return std::max(16, std::min(400, n + (n % 2)));
+}
+inline int automatic_layered_orders(const Stack &s) {
+    return std::max(32, std::min(2048, int(std::ceil(27.0 / stack_width(s)))));
+}
+
+namespace detail {
+
+// What one layer contributes: a projected table (interfaces, a medium's phase
+// function) or closed forms (Lambert, the unscattered light of a medium).
+struct LayerSource {
+    LayerSpec spec;
+    TableData table;
+    bool has_table = false;
+    int orders = 1;
+};
+
+inline double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Runs job(k, worker) for k = 0 .. count-1 on `threads` threads (worker: 0 ..
+// threads-1, the calling thread is 0); the first error is thrown again on the
+// calling thread.
+template <class Job>
+inline void parallel_for(int count, int threads, const Job &job) {
+    std::atomic<int> next(0);
+    std::string error;
+    std::atomic<bool> failed(false);
+    auto worker = [&](int id) {
+#if defined(__cpp_exceptions) || defined(__EXCEPTIONS) || defined(_CPPUNWIND)
+        try {
+            for (int k = next++; k < count && !failed; k = next++)
+                job(k, id);
+        } catch (const std::exception &e) {
+            if (!failed.exchange(true))
+                error = e.what();
+        }
+#else
+        for (int k = next++; k < count; k = next++)
+            job(k, id);
+#endif
+    };
+    const int t = std::max(1, std::min(threads, count));
+    std::vector<std::thread> pool;
+    for (int k = 1; k < t; ++k)
+        pool.emplace_back(worker, k);
+    worker(0);
+    for (std::thread &th : pool)
+        th.join();
+    if (failed)
+        FBSDF_THROW Error(error);
+}
+
+}  // namespace detail
+
+inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
+                              LayeredReport *report = nullptr) {
+    const auto t_start = std::chrono::steady_clock::now();
+    validate_stack(stack);
+    if (opt.energy_compensation)
+        FBSDF_THROW Error("layered: energy compensation: not yet implemented (use off)");
+    if (opt.channels != 1 && opt.channels != 3)
+        FBSDF_THROW Error("layered: channels: expected 1 or 3");
+    if (!(opt.tolerance > 0.0 && opt.tolerance < 1.0))
+        FBSDF_THROW Error("layered: tolerance: expected a value in (0, 1)");
+    if (opt.nodes != 0 && (opt.nodes < 8 || opt.nodes > 512 || opt.nodes % 2 != 0))
+        FBSDF_THROW Error("layered: nodes: expected an even count in 8 .. 512 (or 0: automatic)");
+    if (opt.max_orders < 0 || opt.max_orders > kMaxOrderD)
+        FBSDF_THROW Error("layered: max orders: expected 0 .. " + std::to_string(kMaxOrderD));
+    if (!(opt.max_thin_depth > 0.0 && opt.max_thin_depth <= 1.0))
+        FBSDF_THROW Error("layered: max_thin_depth: expected a value in (0, 1]");
+    LayeredReport rep;
+    const int n = opt.nodes ? opt.nodes : automatic_layered_nodes(stack);
+    const int cap = opt.max_orders ? opt.max_orders : automatic_layered_orders(stack);
+    const int threads = opt.threads > 0
+                            ? opt.threads
+                            : std::max(1, int(std::thread::hardware_concurrency()));
+    rep.quadrature_nodes = n;
+    rep.order_cap = cap;
+    rep.threads = threads;
+
+    // The shared quadrature, its nodes rounded to the table's floats.
+    Quadrature q = hemisphere_quadrature(n);
+    for (double &x : q.nodes)
+        x = double(float(x));
+    const size_t h = q.nodes.size(), nt = 2 * h + 2;
+    const std::vector<float> nodes = stack_nodes(q);
+
+    // Relative indices, grey or not, and the projections (in parallel).
+    bool grey = true, opaque = false;
+    double above = 1.0;
+    std::vector<detail::LayerSource> src(stack.layers.size());
+    for (size_t l = 0; l < stack.layers.size(); ++l) {
+        LayerSpec s = stack.layers[l];
+        if (s.kind == LayerKind::dielectric) {
+            const double below = s.eta;
+            s.eta = below / above;
+            above = below;
+        } else if (s.kind == LayerKind::conductor) {
+            for (size_t c = 0; c < 3; ++c) {
+                s.eta_rgb[c] /= above;
+                s.k_rgb[c] /= above;
+            }
+        }
+        grey = grey && s.grey();
+        opaque = opaque || s.opaque();
+        src[l].spec = s;
+    }
+    const int C = grey ? 1 : 3;  // channels layered: grey stacks once
+    const double eta_bottom = opaque ? 1.0 : above;
+    rep.channels_layered = C;
+    ProjectOptions po;
+    po.node_list = nodes;
+    po.tolerance = 0.1 * opt.tolerance;
+    po.max_order_d = std::min(cap, kMaxOrderD);
+    po.channels = 1;
+    const auto t_proj = std::chrono::steady_clock::now();
+    detail::parallel_for(int(src.size()), threads, [&](int l, int) {
+        detail::LayerSource &L = src[size_t(l)];
+        const LayerSpec &s = L.spec;
+        ProjectOptions o = po;
+        if (s.kind == LayerKind::dielectric) {
+            analytic::Dielectric m;
+            m.distribution = s.distribution;
+            m.alpha = s.alpha;
+            m.eta = s.eta;
+            L.table = project(m, o);
+        } else if (s.kind == LayerKind::conductor) {
+            analytic::Conductor m;
+            m.distribution = s.distribution;
+            m.alpha_u = m.alpha_v = s.alpha;
+            m.eta = s.eta_rgb;
+            m.k = s.k_rgb;
+            o.channels = s.grey() ? 1 : 3;
+            L.table = project(m, o);
+        } else if (s.kind == LayerKind::medium && s.tau > 0.0) {
+            HenyeyGreensteinPhase m;
+            m.g = s.g;
+            L.table = project(m, o);
+        } else {
+            return;
+        }
+        L.has_table = true;
+        L.orders = table_orders(L.table);
+    });
+    rep.seconds_projection = detail::seconds_since(t_proj);
+
+    int M = 1;
+    for (const detail::LayerSource &L : src)
+        M = std::max(M, L.orders);
+    M = std::min(M, cap);
+    rep.orders = M;
+
+    // The order buffer: per stored pair, [channel][order] (truncate.hpp's
+    // layout with K = 0). Opaque stacks store the top reflection only.
+    const int Cout = opt.channels;
+    const size_t blocks = opaque ? 1 : 4, per_pair = size_t(Cout) * size_t(M);
+    std::vector<float> dense(blocks * h * h * per_pair, 0.0f);
+    std::vector<double> albedo_max(size_t(threads), 0.0);
+    std::vector<int> doublings(size_t(threads), 0);
+    struct Work {
+        std::vector<ScatteringMatrices> layers;
+        ScatteringMatrices acc, tmp;
+        AddScratch scratch;
+        std::vector<double> result;  // [rgb][block][a][b]
+    };
+    std::vector<Work> work;
+    work.resize(size_t(threads));
+    const auto t_add = std::chrono::steady_clock::now();
+    detail::parallel_for(M, threads, [&](int m, int id) {
+        Work &wk = work[size_t(id)];
+        std::vector<ScatteringMatrices> &layers = wk.layers;
+        ScatteringMatrices &acc = wk.acc, &tmp = wk.tmp;
+        AddScratch &scratch = wk.scratch;
+        std::vector<double> &result = wk.result;
+        layers.resize(src.size());
+        result.assign(size_t(C) * blocks * h * h, 0.0);
+        const double w = order_weight(m);
+        for (int rgb = 0; rgb < C; ++rgb) {
+            for (size_t l = 0; l < src.size(); ++l) {
+                const detail::LayerSource &L = src[l];
+                if (rgb > 0 && L.spec.grey())
+                    continue;  // the same matrices as channel 0
+                const LayerSpec &s = L.spec;
+                if (s.kind == LayerKind::lambert)
+                    lambert_matrices(s.albedo[size_t(rgb)], q, m, layers[l]);
+                else if (s.kind == LayerKind::medium) {
+                    const TableData *phase = L.has_table && m < L.orders ? &L.table : nullptr;
+                    const int k = medium_matrices(phase, q, m, s.albedo[size_t(rgb)], s.tau,
+                                                  opt.max_thin_depth, layers[l], scratch);
+                    doublings[size_t(id)] = std::max(doublings[size_t(id)], k);
+                } else
+                    interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l]);
+            }
+            acc = layers.back();
+            for (size_t l = src.size() - 1; l-- > 0;) {
+                add_layers(layers[l], acc, tmp, scratch);
+                std::swap(acc, tmp);
+            }
+            if (m == 0) {
+                // Energy albedo: transmitted radiance to flux by (n_i / n_o)^2.
+                const double r2 = eta_bottom * eta_bottom;
+                for (double e : layer_albedo(acc, q.weights, r2))
+                    albedo_max[size_t(id)] = std::max(albedo_max[size_t(id)], e);
+                if (!acc.opaque) {
+                    ScatteringMatrices below;
+                    below.n = acc.n;
+                    below.Rt = acc.Rb;
+                    below.Tt = acc.Tb;
+                    for (double e : layer_albedo(below, q.weights, 1.0 / r2))
+                        albedo_max[size_t(id)] = std::max(albedo_max[size_t(id)], e);
+                }
+            }
+            const std::vector<double> *mats[4] = {&acc.Rt, &acc.Tt, &acc.Rb, &acc.Tb};
+            for (size_t bl = 0; bl < blocks; ++bl)
+                for (size_t a = 0; a < h; ++a)
+                    for (size_t b = 0; b < h; ++b)
+                        result[((size_t(rgb) * blocks + bl) * h + a) * h + b] =
+                            (*mats[bl])[a * h + b] / (w * std::sqrt(q.weights[a] * q.weights[b]));
+        }
+        // Y (and R, B) into the order buffer.
+        const size_t plane = blocks * h * h;
+        for (size_t k = 0; k < plane; ++k) {
+            const double r = result[k], g = C == 3 ? result[plane + k] : r,
+                         b = C == 3 ? result[2 * plane + k] : r;
+            float *out = dense.data() + k * per_pair + size_t(m);
+            out[0] = float(luminance(r, g, b));
+            if (Cout == 3) {
+                out[size_t(M)] = float(r);
+                out[2 * size_t(M)] = float(b);
+            }
+        }
+    });
+    rep.seconds_adding = detail::seconds_since(t_add);
+    for (size_t t = 0; t < size_t(threads); ++t) {
+        rep.max_albedo = std::max(rep.max_albedo, albedo_max[t]);
+        rep.doublings = std::max(rep.doublings, doublings[t]);
+    }
+
+    // Truncation per pair against its row's reference (the largest
+    // |F(phi_d = 0)| or |F(pi)| over the row: a lower bound of the row's peak,
+    // so the bound holds), as project does.
+    const auto t_out = std::chrono::steady_clock::now();
+    TableData data;
+    data.nodes = nodes;
+    data.channels = Cout;
+    data.eta = float(eta_bottom);
+    for (const LayerSpec &s : stack.layers)
+        if (s.kind == LayerKind::dielectric || s.kind == LayerKind::conductor) {
+            data.alpha[0] = data.alpha[1] = float(s.alpha);
+            break;
+        }
+    data.pairs.resize(nt * nt);
+    // Block bl, row a, column b -> table pair; rows of the table -> (block, a).
+    auto table_row = [&](size_t bl, size_t a) {
+        return bl < 2 ? node_down(h, a) : node_up(h, a);
+    };
+    auto table_col = [&](size_t bl, size_t b) {
+        return bl == 0 || bl == 3 ? node_up(h, b) : node_down(h, b);
+    };
+    std::vector<double> ref(nt * 3, 0.0);
+    for (size_t bl = 0; bl < blocks; ++bl)
+        for (size_t a = 0; a < h; ++a)
+            for (size_t b = 0; b < h; ++b) {
+                const float *p = dense.data() + ((bl * h + a) * h + b) * per_pair;
+                for (int c = 0; c < Cout; ++c) {
+                    double s0 = 0.0, s1 = 0.0;
+                    for (int d = 0; d < M; ++d) {
+                        s0 += double(p[size_t(c) * size_t(M) + size_t(d)]);
+                        s1 += (d % 2 ? -1.0 : 1.0) * double(p[size_t(c) * size_t(M) + size_t(d)]);
+                    }
+                    double &r = ref[table_row(bl, a) * 3 + size_t(c)];
+                    r = std::max(r, std::max(std::fabs(s0), std::fabs(s1)));
+                }
+            }
+    for (size_t bl = 0; bl < blocks; ++bl)
+        for (size_t a = 0; a < h; ++a)
+            for (size_t b = 0; b < h; ++b) {
+                const float *p = dense.data() + ((bl * h + a) * h + b) * per_pair;
+                const size_t i = table_row(bl, a), o = table_col(bl, b);
+                PairTruncation keep =
+                    truncate_pair(p, Cout, 0, M, &ref[i * 3], opt.tolerance, 0, M);
+                rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
+                if (keep.md == 0)
+                    continue;
+                TableData::Pair &pr = data.pairs[i * nt + o];
+                if (data.coeffs.size() > UINT32_MAX - per_pair)
+                    FBSDF_THROW Error("layered: the table exceeds 2^32 coefficients");
+                pr.offset = uint32_t(data.coeffs.size());
+                pr.ms = 1;
+                pr.md = uint16_t(keep.md);
+                append_block(p, Cout, 0, M, keep, data.coeffs);
+                rep.max_order_d = std::max(rep.max_order_d, keep.md);
+            }
+    rep.coefficients = data.coeffs.size();
+    rep.seconds_output = detail::seconds_since(t_out);
+    uint64_t bytes = uint64_t(dense.size()) * sizeof(float) +
+                     uint64_t(threads) * (src.size() + 6) * 4 * h * h * sizeof(double);
+    for (const detail::LayerSource &L : src)
+        bytes += uint64_t(L.table.coeffs.size()) * sizeof(float) +
+                 uint64_t(L.table.pairs.size()) * sizeof(TableData::Pair);
+    rep.working_bytes = bytes;
+
+    std::ostringstream meta;
+    meta.precision(9);
+    meta << "{\"generator\": \"fbsdf make layered\", \"version\": \"" << version_string
+         << "\", \"layers\": " << describe_stack(stack) << ", \"quadrature_nodes\": " << n
+         << ", \"orders\": " << M << ", \"tolerance\": " << opt.tolerance
+         << ", \"channels\": " << Cout << ", \"energy_compensation\": false"
+         << ", \"max_truncation_error\": " << rep.max_truncation_error
+         << ", \"max_albedo\": " << rep.max_albedo << "}";
+    data.metadata = meta.str();
+    rep.seconds_total = detail::seconds_since(t_start);
+    if (report)
+        *report = rep;
+    if (rep.max_albedo > 1.005)
+        FBSDF_THROW Error("layered: the stack's albedo reaches " + std::to_string(rep.max_albedo) +
+                          " (above 1.005): the quadrature does not resolve it, try more --nodes");
+    return data;
+}
+
+}  // namespace fbsdf
