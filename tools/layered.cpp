@@ -160,6 +160,8 @@ int run(int argc, char **argv) {
         std::printf("  truncation    max %.3g of the row peak (tolerance %.3g)\n",
                     rep.max_truncation_error, opt.tolerance);
         std::printf("  albedo        max %.6f (energy, all incident nodes)\n", rep.max_albedo);
+        std::printf("  interfaces    largest discrete row energy %.4f (rows above 1 scaled to 1)\n",
+                    rep.max_interface_energy);
         if (rep.doublings)
             std::printf("  doublings     %d\n", rep.doublings);
         std::printf("  time          %.3f s: projection %.3f, adding %.3f, output %.3f (%d threads)\n",

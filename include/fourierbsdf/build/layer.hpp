@@ -229,12 +229,13 @@ inline void double_layer(ScatteringMatrices &layer, int times, AddScratch &s) {
 }
 
 // The energy that a layer returns and passes, per incident node of the top
-// side: E_a = sum_b (Rt[a][b] + Tt[a][b] / ratio) sqrt(q_b) / sqrt(q_a) of
-// order 0 (docs/layered.md section 5); `ratio` = (index below / index above)^2
-// turns the radiance of transmission into flux (docs/representation.md
-// section 5), 1 for reflection.
+// side, of order 0: E_a = sum_b (Rt[a][b] + Tt[a][b]) sqrt(q_b) / sqrt(q_a)
+// (docs/layered.md section 5). The kernels are those of radiance arriving
+// along wi (analytic.hpp's transmission carries Walter's eta^2 of solid-angle
+// compression), so their integral over the outgoing directions is the energy
+// on either side, without a factor of the indices.
 inline std::vector<double> layer_albedo(const ScatteringMatrices &order0,
-                                        const std::vector<double> &weights, double ratio = 1.0) {
+                                        const std::vector<double> &weights) {
     const size_t n = size_t(order0.n);
     std::vector<double> e(n, 0.0);
     for (size_t a = 0; a < n; ++a) {
@@ -242,7 +243,7 @@ inline std::vector<double> layer_albedo(const ScatteringMatrices &order0,
         for (size_t b = 0; b < n; ++b) {
             double v = order0.Rt[a * n + b];
             if (!order0.opaque)
-                v += order0.Tt[a * n + b] / ratio;
+                v += order0.Tt[a * n + b];
             sum += v * std::sqrt(weights[b]);
         }
         e[a] = sum / std::sqrt(weights[a]);

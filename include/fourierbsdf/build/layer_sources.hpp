@@ -99,6 +99,50 @@ inline void interface_matrices(const TableData &t, const Quadrature &q, int m, i
     detail::fill_block(t, q, m, rgb, up, up, out.Tb);
 }
 
+// The quadrature guard (docs/layered.md section 5): an interface's discrete
+// energy E_a = w_0 sum_b A_0(a, b) q_b (reflected plus transmitted) for light
+// arriving at node a from above (side 0) or below (side 1). A microfacet
+// interface returns at most what arrives, so E_a > 1 is the quadrature not
+// resolving a narrow lobe; row_guard gives 1 / E_a there (1 elsewhere), the
+// factor that scale_rows applies to that row of every order.
+inline std::vector<double> row_guard(const TableData &t, const Quadrature &q, int rgb,
+                                     bool opaque, int side, double *worst = nullptr) {
+    const size_t h = q.nodes.size();
+    std::vector<double> g(h, 1.0);
+    if (opaque && side == 1)
+        return g;
+    for (size_t a = 0; a < h; ++a) {
+        const size_t i = side == 0 ? node_down(h, a) : node_up(h, a);
+        double e = 0.0;
+        for (size_t b = 0; b < h; ++b) {
+            e += q.weights[b] * pair_coefficient(t, i, side == 0 ? node_up(h, b) : node_down(h, b), rgb, 0);
+            if (!opaque)
+                e += q.weights[b] *
+                     pair_coefficient(t, i, side == 0 ? node_down(h, b) : node_up(h, b), rgb, 0);
+        }
+        e *= order_weight(0);
+        if (worst)
+            *worst = std::max(*worst, e);
+        if (e > 1.0)
+            g[a] = 1.0 / e;
+    }
+    return g;
+}
+
+inline void scale_rows(ScatteringMatrices &s, const std::vector<double> &top,
+                       const std::vector<double> &bottom) {
+    const size_t n = size_t(s.n);
+    for (size_t a = 0; a < n; ++a)
+        for (size_t b = 0; b < n; ++b) {
+            s.Rt[a * n + b] *= top[a];
+            if (!s.opaque) {
+                s.Tt[a * n + b] *= top[a];
+                s.Rb[a * n + b] *= bottom[a];
+                s.Tb[a * n + b] *= bottom[a];
+            }
+        }
+}
+
 // A Lambertian base: F = albedo |mu_o| / pi, order 0 only. Normalized by the
 // quadrature's own 2 sum_b q_b x_b (1 up to its error) so that a white base
 // returns exactly all light in the discrete system (docs/layered.md

@@ -62,6 +62,8 @@ struct LayeredReport {
     uint64_t coefficients = 0;
     double max_truncation_error = 0.0;
     double max_albedo = 0.0;  // largest energy albedo over incident nodes and channels
+    double max_interface_energy = 0.0;  // largest discrete energy of an interface's row before
+                                        // the quadrature guard (above 1: guarded)
     double seconds_projection = 0.0, seconds_adding = 0.0, seconds_output = 0.0,
            seconds_total = 0.0;
     uint64_t working_bytes = 0;  // the projected layers, the order buffer and the scratch
@@ -98,6 +100,8 @@ struct LayerSource {
     TableData table;
     bool has_table = false;
     int orders = 1;
+    std::vector<double> guard[3][2];  // row_guard per RGB channel and side (interfaces)
+    double max_interface_energy = 0.0;
 };
 
 inline double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -228,7 +232,14 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         }
         L.has_table = true;
         L.orders = table_orders(L.table);
+        if (s.kind != LayerKind::medium)
+            for (int c = 0; c < (s.grey() ? 1 : 3); ++c)
+                for (int side = 0; side < 2; ++side)
+                    L.guard[c][side] = row_guard(L.table, q, c, s.opaque(), side,
+                                                 &L.max_interface_energy);
     });
+    for (const detail::LayerSource &L : src)
+        rep.max_interface_energy = std::max(rep.max_interface_energy, L.max_interface_energy);
     rep.seconds_projection = detail::seconds_since(t_proj);
 
     int M = 1;
@@ -275,8 +286,10 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                     const int k = medium_matrices(phase, q, m, s.albedo[size_t(rgb)], s.tau,
                                                   opt.max_thin_depth, layers[l], scratch);
                     doublings[size_t(id)] = std::max(doublings[size_t(id)], k);
-                } else
+                } else {
                     interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l]);
+                    scale_rows(layers[l], L.guard[rgb][0], L.guard[rgb][1]);
+                }
             }
             acc = layers.back();
             for (size_t l = src.size() - 1; l-- > 0;) {
@@ -284,16 +297,15 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 std::swap(acc, tmp);
             }
             if (m == 0) {
-                // Energy albedo: transmitted radiance to flux by (n_i / n_o)^2.
-                const double r2 = eta_bottom * eta_bottom;
-                for (double e : layer_albedo(acc, q.weights, r2))
+                // Energy albedo from above and (transmitting stacks) below.
+                for (double e : layer_albedo(acc, q.weights))
                     albedo_max[size_t(id)] = std::max(albedo_max[size_t(id)], e);
                 if (!acc.opaque) {
                     ScatteringMatrices below;
                     below.n = acc.n;
                     below.Rt = acc.Rb;
                     below.Tt = acc.Tb;
-                    for (double e : layer_albedo(below, q.weights, 1.0 / r2))
+                    for (double e : layer_albedo(below, q.weights))
                         albedo_max[size_t(id)] = std::max(albedo_max[size_t(id)], e);
                 }
             }

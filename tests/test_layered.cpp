@@ -1,0 +1,440 @@
+// Layered materials (docs/layered.md): the adding-doubling calculus on the
+// per-order scattering matrices (identity, associativity, doubling), a
+// one-layer stack against fbsdf make's projection, the white furnace,
+// reciprocity and energy of made tables, and the command's errors.
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#if !defined(_WIN32)
+#include <sys/wait.h>
+#endif
+
+#include <fourierbsdf/build/layered.hpp>
+#include <fourierbsdf/fourierbsdf.hpp>
+
+#include "support/temp_dir.hpp"
+
+namespace test_layered {
+
+using namespace fbsdf_test;
+
+namespace {
+
+struct Vec {
+    double x, y, z;
+};
+
+const double kPi = 3.14159265358979323846;
+
+// The quadrature of n nodes with float nodes, as make_layered uses it.
+fbsdf::Quadrature quadrature(int n) {
+    fbsdf::Quadrature q = fbsdf::hemisphere_quadrature(n);
+    for (double &x : q.nodes)
+        x = double(float(x));
+    return q;
+}
+
+fbsdf::TableData dielectric_table(const fbsdf::Quadrature &q, double eta, double alpha) {
+    fbsdf::analytic::Dielectric d;
+    d.eta = eta;
+    d.alpha = alpha;
+    fbsdf::ProjectOptions o;
+    o.node_list = fbsdf::stack_nodes(q);
+    o.channels = 1;
+    o.tolerance = 1e-5;
+    o.max_order_d = 64;
+    return fbsdf::project(d, o);
+}
+
+fbsdf::TableData phase_table(const fbsdf::Quadrature &q, double g) {
+    fbsdf::HenyeyGreensteinPhase p;
+    p.g = g;
+    fbsdf::ProjectOptions o;
+    o.node_list = fbsdf::stack_nodes(q);
+    o.channels = 1;
+    o.tolerance = 1e-6;
+    o.max_order_d = 64;
+    return fbsdf::project(p, o);
+}
+
+// Largest |a - b| over the four blocks, relative to the largest |b|.
+double matrices_distance(const fbsdf::ScatteringMatrices &a, const fbsdf::ScatteringMatrices &b) {
+    REQUIRE(a.opaque == b.opaque);
+    double d = 0.0, m = 0.0;
+    const std::vector<double> *pa[4] = {&a.Rt, &a.Tt, &a.Rb, &a.Tb};
+    const std::vector<double> *pb[4] = {&b.Rt, &b.Tt, &b.Rb, &b.Tb};
+    for (int k = 0; k < 4; ++k) {
+        REQUIRE(pa[k]->size() == pb[k]->size());
+        for (size_t j = 0; j < pa[k]->size(); ++j) {
+            d = std::max(d, std::fabs((*pa[k])[j] - (*pb[k])[j]));
+            m = std::max(m, std::fabs((*pb[k])[j]));
+        }
+    }
+    return m > 0.0 ? d / m : d;
+}
+
+fbsdf::Stack stack_of(const std::vector<std::string> &specs) {
+    fbsdf::Stack s;
+    for (const std::string &t : specs)
+        s.layers.push_back(fbsdf::parse_layer_spec(t, s.layers.size()));
+    return s;
+}
+
+// sum over a grid of wo (upper or lower hemisphere, solid angle weights) of
+// |a - b| and |b| for channel c at incidence wi.
+void lobe_l1(const fbsdf::BSDF<double> &a, const fbsdf::BSDF<double> &b, const Vec &wi,
+             bool upper, double scale_a, double &diff, double &norm) {
+    const int nt = 90, np = 180;
+    const double dt = 0.5 * kPi / nt, dp = 2.0 * kPi / np;
+    for (int t = 0; t < nt; ++t) {
+        const double th = (t + 0.5) * dt, dw = std::sin(th) * dt * dp;
+        for (int p = 0; p < np; ++p) {
+            const double ph = (p + 0.5) * dp;
+            const double z = upper ? std::cos(th) : -std::cos(th);
+            const Vec wo{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), z};
+            const double va = scale_a * a.eval(wi, wo)[0], vb = b.eval(wi, wo)[0];
+            diff += std::fabs(va - vb) * dw;
+            norm += std::fabs(vb) * dw;
+        }
+    }
+}
+
+#ifdef FBSDF_TOOL_PATH
+int run_tool(const std::string &args, std::string &err) {
+    const std::string e = case_temp_path("stderr.txt");
+    const std::string cmd = std::string("\"") + FBSDF_TOOL_PATH + "\" " + args + " > \"" +
+                            case_temp_path("stdout.txt") + "\" 2> \"" + e + "\"";
+    const int status = std::system(cmd.c_str());
+    std::ifstream in(e);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    err = ss.str();
+#if defined(_WIN32)
+    return status;
+#else
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+#endif
+}
+
+bool file_exists(const std::string &path) { return bool(std::ifstream(path)); }
+#endif
+
+}  // namespace
+
+TEST_CASE("adding a clear layer on either side is the identity", "[layered]") {
+    const fbsdf::Quadrature q = quadrature(24);
+    const fbsdf::TableData t = dielectric_table(q, 1.5, 0.3);
+    for (int m : {0, 1, 5}) {
+        fbsdf::ScatteringMatrices x;
+        fbsdf::interface_matrices(t, q, m, 0, false, x);
+        const fbsdf::ScatteringMatrices clear = fbsdf::clear_layer(x.n);
+        CHECK(matrices_distance(fbsdf::add_layers(clear, x), x) < 1e-14);
+        CHECK(matrices_distance(fbsdf::add_layers(x, clear), x) < 1e-14);
+    }
+}
+
+TEST_CASE("adding is associative: (A + B) + C equals A + (B + C) to round-off", "[layered]") {
+    const fbsdf::Quadrature q = quadrature(24);
+    const fbsdf::TableData d1 = dielectric_table(q, 1.5, 0.3), d2 = dielectric_table(q, 1.2, 0.5),
+                           ph = phase_table(q, 0.6);
+    for (int m : {0, 2}) {
+        fbsdf::ScatteringMatrices A, B, C;
+        fbsdf::interface_matrices(d1, q, m, 0, false, A);
+        fbsdf::AddScratch s;
+        fbsdf::medium_matrices(&ph, q, m, 0.8, 0.7, 1.0 / 64, B, s);
+        fbsdf::interface_matrices(d2, q, m, 0, false, C);
+        const fbsdf::ScatteringMatrices left = fbsdf::add_layers(fbsdf::add_layers(A, B), C);
+        const fbsdf::ScatteringMatrices right = fbsdf::add_layers(A, fbsdf::add_layers(B, C));
+        CHECK(matrices_distance(left, right) < 1e-12);
+        // And with an opaque bottom (only the top reflection is kept).
+        fbsdf::ScatteringMatrices L;
+        fbsdf::lambert_matrices(0.7, q, m, L);
+        const fbsdf::ScatteringMatrices lo = fbsdf::add_layers(fbsdf::add_layers(A, B), L);
+        const fbsdf::ScatteringMatrices ro = fbsdf::add_layers(A, fbsdf::add_layers(B, L));
+        CHECK(lo.opaque);
+        CHECK(matrices_distance(lo, ro) < 1e-12);
+    }
+}
+
+TEST_CASE("doubling k times equals adding 2^k thin layers", "[layered]") {
+    const fbsdf::Quadrature q = quadrature(20);
+    const fbsdf::TableData ph = phase_table(q, 0.5);
+    for (int m : {0, 1, 3}) {
+        fbsdf::ScatteringMatrices thin, doubled, sum;
+        fbsdf::medium_thin_matrices(&ph, q, m, 0.9, 1.0 / 32, thin);
+        doubled = thin;
+        fbsdf::AddScratch s;
+        fbsdf::double_layer(doubled, 4, s);
+        sum = thin;
+        for (int k = 1; k < 16; ++k)
+            sum = fbsdf::add_layers(sum, thin);
+        CHECK(matrices_distance(doubled, sum) < 1e-12);
+        // medium_matrices doubles from tau / 2^k <= the largest thin depth.
+        fbsdf::ScatteringMatrices med;
+        CHECK(fbsdf::medium_matrices(&ph, q, m, 0.9, 0.5, 1.0 / 32, med, s) == 4);
+        CHECK(matrices_distance(med, doubled) < 1e-14);
+    }
+}
+
+TEST_CASE("a one-layer stack equals fbsdf make of the same interface", "[layered]") {
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 80;
+    lo.threads = 2;
+    fbsdf::ProjectOptions po;
+    SECTION("rough gold, reflection") {
+        fbsdf::analytic::Conductor m;
+        fbsdf::analytic::find_metal("Au", m.eta, m.k);
+        m.alpha_u = m.alpha_v = 0.3;
+        const fbsdf::Table made = fbsdf::Table::from_data(fbsdf::project(m, po));
+        const fbsdf::Table layered = fbsdf::Table::from_data(
+            fbsdf::make_layered(stack_of({"conductor material=Au alpha=0.3"}), lo));
+        const fbsdf::BSDF<double> a(layered), b(made);
+        for (double mu : {0.3, 0.6, 0.9}) {
+            double diff = 0, norm = 0;
+            lobe_l1(a, b, Vec{std::sqrt(1 - mu * mu), 0, mu}, true, 1.0, diff, norm);
+            INFO("mu_i " << mu << ": lobe L1 " << diff / norm);
+            CHECK(diff / norm < 0.01);
+        }
+    }
+    SECTION("rough glass, reflection and transmission from both sides") {
+        fbsdf::analytic::Dielectric m;
+        m.eta = 1.5;
+        m.alpha = 0.3;
+        po.channels = 1;
+        // The reflected lobes are weak beside the transmitted ones of their
+        // rows, to which the tolerance is relative (docs/format.md section 7):
+        // at 1e-3 both tables cut them by tens of percent.
+        po.tolerance = lo.tolerance = 1e-5;
+        lo.nodes = 120;  // the internal reflection at mu_i = -0.9 is 1.7 % off at 80
+        const fbsdf::Table made = fbsdf::Table::from_data(fbsdf::project(m, po));
+        lo.channels = 1;
+        const fbsdf::Table layered = fbsdf::Table::from_data(
+            fbsdf::make_layered(stack_of({"dielectric eta=1.5 alpha=0.3"}), lo));
+        CHECK(layered.eta() == Approx(1.5));
+        const fbsdf::BSDF<double> a(layered), b(made);
+        for (double mu : {0.4, 0.8, -0.5, -0.9})
+            for (bool upper : {true, false}) {
+                double diff = 0, norm = 0;
+                lobe_l1(a, b, Vec{std::sqrt(1 - mu * mu), 0, mu}, upper, 1.0, diff, norm);
+                INFO("mu_i " << mu << (upper ? " upper" : " lower") << ": lobe L1 " << diff / norm);
+                CHECK(diff / norm < 0.01);
+            }
+    }
+}
+
+// Energy bookkeeping of a non-absorbing rough dielectric over a white Lambert
+// base, in the discrete system (docs/layered.md section 5): with s = sqrt(q)
+// the energy weights, the loss of the stack is exactly
+//   s - R s = l + U R2 l'
+// with l, l' the interface's losses from above and below (microfacet
+// single scattering), U = T1 (I - R2 R1')^-1 and R2 the base; so the stack's
+// albedo is 1 minus what the interface loses, and at most 1.
+TEST_CASE("white furnace: a clear coat over a white base loses only what the interface loses",
+          "[layered]") {
+    const fbsdf::Quadrature q = quadrature(40);
+    const double eta = 1.5;
+    const fbsdf::TableData t = dielectric_table(q, eta, 0.2);
+    fbsdf::ScatteringMatrices I, L, S;
+    fbsdf::interface_matrices(t, q, 0, 0, false, I);
+    // make_layered's quadrature guard: no row returns more than arrives.
+    fbsdf::scale_rows(I, fbsdf::row_guard(t, q, 0, false, 0), fbsdf::row_guard(t, q, 0, false, 1));
+    fbsdf::lambert_matrices(1.0, q, 0, L);
+    S = fbsdf::add_layers(I, L);
+    const size_t n = q.nodes.size();
+    std::vector<double> s(n), l(n), lb(n), R2lb(n);
+    for (size_t a = 0; a < n; ++a)
+        s[a] = std::sqrt(q.weights[a]);
+    for (size_t a = 0; a < n; ++a) {
+        double rt = 0, tt = 0, rb = 0, tb = 0;
+        for (size_t b = 0; b < n; ++b) {
+            rt += I.Rt[a * n + b] * s[b];
+            tt += I.Tt[a * n + b] * s[b];
+            rb += I.Rb[a * n + b] * s[b];
+            tb += I.Tb[a * n + b] * s[b];
+        }
+        l[a] = s[a] - rt - tt;
+        lb[a] = s[a] - rb - tb;
+        CHECK(l[a] >= -1e-12);
+        CHECK(lb[a] >= -1e-12);
+    }
+    // U = T1 (I - R2 R1')^-1 by the library's own solver.
+    std::vector<double> A(n * n), U = I.Tt;
+    fbsdf::detail::mat_mul(L.Rt.data(), I.Rb.data(), A.data(), n, false);
+    for (size_t k = 0; k < n * n; ++k)
+        A[k] = (k % (n + 1) == 0 ? 1.0 : 0.0) - A[k];
+    std::vector<size_t> piv;
+    fbsdf::detail::solve_right(A.data(), U.data(), n, n, piv);
+    for (size_t a = 0; a < n; ++a) {
+        R2lb[a] = 0;
+        for (size_t b = 0; b < n; ++b)
+            R2lb[a] += L.Rt[a * n + b] * lb[b];
+    }
+    double worst = 0, lowest = 1;
+    for (size_t a = 0; a < n; ++a) {
+        double rs = 0, internal = 0;
+        for (size_t b = 0; b < n; ++b) {
+            rs += S.Rt[a * n + b] * s[b];
+            internal += U[a * n + b] * R2lb[b];
+        }
+        const double loss = s[a] - rs, predicted = l[a] + internal;
+        worst = std::max(worst, std::fabs(loss - predicted) / s[a]);
+        lowest = std::min(lowest, rs / s[a]);
+        CHECK(rs / s[a] <= 1.0 + 1e-12);
+    }
+    INFO("largest |loss - predicted| " << worst << ", lowest albedo " << lowest);
+    CHECK(worst < 1e-12);
+    // The made table: its albedo (the report's, from the matrices) at most 1.
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 40;
+    fbsdf::LayeredReport rep;
+    fbsdf::make_layered(stack_of({"dielectric eta=1.5 alpha=0.2", "lambert albedo=1"}), lo, &rep);
+    CHECK(rep.max_albedo <= 1.0 + 1e-12);
+    CHECK(rep.max_albedo > 0.8);
+}
+
+TEST_CASE("layered reflection is reciprocal: f(wi, wo) = f(wo, wi)", "[layered]") {
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 48;
+    lo.tolerance = 1e-4;
+    const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::make_layered(
+        stack_of({"dielectric eta=1.5 alpha=0.3", "medium tau=0.4 albedo=0.9,0.7,0.5 g=0.4",
+                  "conductor material=Cu alpha=0.4"}),
+        lo));
+    const fbsdf::BSDF<double> b(t);
+    // At node cosines (the spline gives the nodes' own values) and random azimuths.
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.0, 2.0 * kPi);
+    std::vector<double> mus;
+    for (int k = 0; k < t.node_count(); ++k)
+        if (t.nodes()[k] > 0.15f)
+            mus.push_back(double(t.nodes()[k]));
+    double worst = 0, peak = 0;
+    for (int trial = 0; trial < 400; ++trial) {
+        const double mi = mus[size_t(rng()) % mus.size()], mo = mus[size_t(rng()) % mus.size()];
+        const double pi_ = u(rng), po_ = u(rng);
+        const double si = std::sqrt(1 - mi * mi), so = std::sqrt(1 - mo * mo);
+        const Vec wi{si * std::cos(pi_), si * std::sin(pi_), mi};
+        const Vec wo{so * std::cos(po_), so * std::sin(po_), mo};
+        for (int c = 0; c < 3; ++c) {
+            const double f1 = b.eval(wi, wo)[c] / mo, f2 = b.eval(wo, wi)[c] / mi;
+            worst = std::max(worst, std::fabs(f1 - f2));
+            peak = std::max(peak, std::max(f1, f2));
+        }
+    }
+    INFO("largest |f(wi, wo) - f(wo, wi)| " << worst << " of the peak " << peak);
+    CHECK(worst < 2e-3 * peak);
+}
+
+TEST_CASE("no layered table has an albedo above 1.005", "[layered]") {
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 60;
+    lo.threads = 2;
+    const std::vector<std::vector<std::string>> stacks = {
+        {"dielectric eta=1.5 alpha=0.1", "lambert albedo=1"},
+        {"dielectric eta=1.5 alpha=0.2 distribution=beckmann", "conductor material=Au alpha=0.2"},
+        {"dielectric eta=1.33 alpha=0.3", "medium tau=2 albedo=1 g=0.7", "lambert albedo=1"},
+        {"dielectric eta=1.5 alpha=0.3", "medium tau=1 albedo=1", "dielectric eta=1.2 alpha=0.5"},
+    };
+    for (const auto &specs : stacks) {
+        fbsdf::LayeredReport rep;
+        const fbsdf::Table t =
+            fbsdf::Table::from_data(fbsdf::make_layered(stack_of(specs), lo, &rep));
+        INFO(specs[0] << " / " << specs[1] << ": matrices' albedo " << rep.max_albedo);
+        CHECK(rep.max_albedo <= 1.005);
+        if (t.eta() == 1.0f) {
+            // Opaque: the table's own albedo, 2 pi times the spline integral of a row.
+            double best = 0;
+            for (int i = 0; i < t.node_count(); ++i)
+                best = std::max(best, 2 * kPi * fbsdf::detail::table_state(t).cdf(i, t.node_count() - 1)[0]);
+            INFO("table albedo " << best);
+            CHECK(best <= 1.005);
+        }
+    }
+}
+
+TEST_CASE("layer specs: values, defaults and errors naming the layer and key", "[layered]") {
+    const fbsdf::LayerSpec c = fbsdf::parse_layer_spec("conductor material=Au alpha=0.2", 1);
+    CHECK(c.kind == fbsdf::LayerKind::conductor);
+    CHECK(c.eta_rgb[0] == Approx(0.18299));
+    const fbsdf::LayerSpec m = fbsdf::parse_layer_spec("medium tau=0.5 albedo=0.9,0.8,0.7", 1);
+    CHECK(m.g == 0.0);
+    CHECK(m.albedo[2] == Approx(0.7));
+    auto message = [](const std::vector<std::string> &specs) -> std::string {
+        try {
+            fbsdf::validate_stack(stack_of(specs));
+        } catch (const fbsdf::Error &e) {
+            return e.what();
+        }
+        return "";
+    };
+    CHECK(message({"plastic eta=1.5"}).find("layer 1: unknown kind 'plastic'") == 0);
+    CHECK(message({"dielectric eta=1.5 alpha=0.1 colour=red"}).find("unknown key 'colour'") !=
+          std::string::npos);
+    CHECK(message({"dielectric eta= alpha=0.1"}).find("eta: missing value") != std::string::npos);
+    CHECK(message({"dielectric eta=-1 alpha=0.1", "lambert albedo=1"}).find("layer 1 (dielectric): eta") == 0);
+    CHECK(message({"dielectric eta=1.5 alpha=3", "lambert albedo=1"}).find("alpha") != std::string::npos);
+    CHECK(message({"lambert albedo=1", "dielectric eta=1.5 alpha=0.1"})
+              .find("layer 2 (dielectric): lies below an opaque layer") == 0);
+    CHECK(message({"dielectric eta=1.5 alpha=0.1", "medium tau=-1 albedo=1", "lambert albedo=1"})
+              .find("layer 2 (medium): tau") == 0);
+    CHECK(message({"lambert albedo=1.2"}).find("layer 1 (lambert): albedo") == 0);
+    CHECK(message({"conductor material=Au alpha-u=0.1"}).find("anisotropic") != std::string::npos);
+    CHECK(message({"dielectric eta=1.5 alpha=0.1", "medium tau=1 albedo=1"}).find("last") !=
+          std::string::npos);
+    CHECK(message({"dielectric eta=1.5 alpha=0.1", "lambert albedo=0.5"}).empty());
+}
+
+#ifdef FBSDF_TOOL_PATH
+TEST_CASE("fbsdf make layered: a bad stack exits 2 and writes no file", "[layered][tool]") {
+    const std::string out = case_temp_path("bad.fbsdf");
+    struct Bad {
+        std::string args, expect;
+    };
+    const std::vector<Bad> bad = {
+        {"--layer \"plastic eta=1.5\"", "unknown kind"},
+        {"--layer \"dielectric eta=1.5 alpha=0.1 foo=1\"", "unknown key 'foo'"},
+        {"--layer \"dielectric eta alpha=0.1\"", "eta: missing value"},
+        {"--layer \"dielectric eta=0 alpha=0.1\" --layer \"lambert albedo=1\"", "layer 1 (dielectric): eta"},
+        {"--layer \"dielectric eta=1.5 alpha=2\" --layer \"lambert albedo=1\"", "alpha"},
+        {"--layer \"lambert albedo=1\" --layer \"lambert albedo=1\"", "below an opaque layer"},
+        {"--layer \"dielectric eta=1.5 alpha=0.1\" --layer \"medium tau=-1 albedo=1\" --layer "
+         "\"lambert albedo=1\"",
+         "layer 2 (medium): tau"},
+        {"--layer \"lambert albedo=1.5\"", "layer 1 (lambert): albedo"},
+        {"--layer \"conductor material=Au alpha=0.1 alpha-u=0.2\"", "anisotropic"},
+        {"--layer \"lambert albedo=1\" --energy-compensation on", "not yet"},
+        {"--layer \"lambert albedo=1\" --max-orders 2,64", "isotropic"},
+        {"--layer \"lambert albedo=1\" --nodes 7", "--nodes"},
+    };
+    for (const Bad &b : bad) {
+        std::remove(out.c_str());
+        std::string err;
+        const int status = run_tool("make layered " + b.args + " -o \"" + out + "\"", err);
+        INFO(b.args << "\n" << err);
+        CHECK(status == 2);
+        CHECK(err.find(b.expect) != std::string::npos);
+        CHECK(!file_exists(out));
+    }
+    // A good one writes its table.
+    std::string err;
+    const std::string good = case_temp_path("good.bsdf");
+    CHECK(run_tool("make layered --layer \"dielectric eta=1.5 alpha=0.3\" --layer \"lambert "
+                   "albedo=0.5\" --nodes 32 --channels 1 --quiet -o \"" + good + "\"",
+                   err) == 0);
+    const fbsdf::Table t = fbsdf::Table::load(good);
+    CHECK(t.node_count() == 34);
+    CHECK(t.channels() == 1);
+}
+#endif
+
+}  // namespace test_layered
