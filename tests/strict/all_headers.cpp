@@ -24,8 +24,13 @@
 #include <fourierbsdf/detail/math/half.hpp>
 #include <fourierbsdf/detail/io/json.hpp>
 #include <fourierbsdf/io/load.hpp>
+#include <fourierbsdf/build/layer.hpp>
+#include <fourierbsdf/build/layer_sources.hpp>
+#include <fourierbsdf/build/layer_spec.hpp>
+#include <fourierbsdf/build/layered.hpp>
 #include <fourierbsdf/build/model_check.hpp>
 #include <fourierbsdf/build/project.hpp>
+#include <fourierbsdf/build/quadrature.hpp>
 #include <fourierbsdf/detail/ringing/build.hpp>
 #include <fourierbsdf/sampling_grid.hpp>
 #include <fourierbsdf/io/scatfun.hpp>
@@ -172,6 +177,36 @@ double models() {
     fbsdf::analytic::Conductor c;
     fbsdf::analytic::Dielectric d;
     return model(fbsdf::analytic::Lambert(), opt) + model(c, opt) + model(d, opt);
+}
+
+// The layering code: specs, the calculus on one order, the sources, a stack.
+double layered() {
+    fbsdf::Stack stack;
+    stack.layers.push_back(fbsdf::parse_layer_spec("dielectric eta=1.5 alpha=0.3", 0));
+    stack.layers.push_back(fbsdf::parse_layer_spec("medium tau=0.5 albedo=0.9 g=0.3", 1));
+    stack.layers.push_back(fbsdf::parse_layer_spec("lambert albedo=0.5", 2));
+    fbsdf::validate_stack(stack);
+    fbsdf::LayeredOptions opt;
+    fbsdf::LayeredReport report;
+    const fbsdf::TableData data = fbsdf::make_layered(stack, opt, &report);
+    const fbsdf::Quadrature q = fbsdf::hemisphere_quadrature(16);
+    fbsdf::ScatteringMatrices a = fbsdf::clear_layer(8), b, c;
+    fbsdf::AddScratch scratch;
+    fbsdf::lambert_matrices(0.5, q, 0, b);
+    fbsdf::add_layers(a, b, c, scratch);
+    fbsdf::medium_thin_matrices(nullptr, q, 1, 0.5, 0.01, a);
+    const int k = fbsdf::medium_matrices(&data, q, 0, 0.5, 1.0, 0.1, a, scratch);
+    fbsdf::double_layer(a, 2, scratch);
+    fbsdf::interface_matrices(data, q, 0, 0, true, b);
+    const std::vector<double> g = fbsdf::row_guard(data, q, 0, false, 0);
+    fbsdf::scale_rows(a, g, g);
+    const std::vector<double> e = fbsdf::layer_albedo(fbsdf::add_layers(a, c), q.weights);
+    const fbsdf::HenyeyGreensteinPhase hg;
+    const Vd ad{0.3, 0.1, 0.9}, bd{-0.2, 0.0, 0.9};
+    return report.max_albedo + e[0] + g[0] + double(k) + hg.eval(ad, bd)[0] +
+           double(fbsdf::table_orders(data)) + fbsdf::stack_width(stack) +
+           double(fbsdf::automatic_layered_nodes(stack) + fbsdf::automatic_layered_orders(stack)) +
+           double(fbsdf::describe_stack(stack).size()) + fbsdf::order_weight(1);
 }
 
 double directions() {
