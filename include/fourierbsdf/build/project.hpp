@@ -38,6 +38,10 @@ struct ProjectOptions {
     bool grazing_guards = true;  // nodes at mu = +-kGrazingGuard next to the doubled 0
                                  // (docs/make.md); false: the layout of fbsdf 1.x before it
     int channels = 3;         // 3: Y, R, B; 1: Y
+    // Explicit nodes (ascending in [-1, 1], 0 twice, docs/representation.md
+    // section 5), overriding `nodes`: what the layering code (layered.hpp)
+    // passes so that every interface of a stack shares its quadrature.
+    std::vector<float> node_list;
 };
 
 struct ProjectReport {
@@ -238,6 +242,18 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                           " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
     if (!(opt.floor >= 0.0 && opt.floor <= 1.0))
         FBSDF_THROW Error("project: floor: expected a value in [0, 1]");
+    if (!opt.node_list.empty()) {
+        const std::vector<float> &v = opt.node_list;
+        int zeros = 0;
+        bool ok = v.size() >= 4 && v.size() <= 2048 && v.front() >= -1.0f && v.back() <= 1.0f;
+        for (size_t k = 0; ok && k < v.size(); ++k) {
+            zeros += v[k] == 0.0f ? 1 : 0;
+            ok = k == 0 || v[k] > v[k - 1] || (v[k] == 0.0f && v[k - 1] == 0.0f);
+        }
+        if (!ok || zeros != 2)
+            FBSDF_THROW Error("project: node_list: expected 4 .. 2048 ascending nodes in [-1, 1] "
+                              "with 0 twice");
+    }
     const int C = opt.channels;
     const bool iso = model.isotropic();
     // Automatic counts are of Lobatto nodes; the guards come on top.
@@ -247,7 +263,8 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                          : automatic_nodes_per_hemisphere_anisotropic(model.roughness())) +
                         (opt.grazing_guards ? 2 + kGrazingLadder : 0);
     TableData data;
-    data.nodes = hemisphere_nodes(per_h, opt.grazing_guards);
+    data.nodes =
+        opt.node_list.empty() ? hemisphere_nodes(per_h, opt.grazing_guards) : opt.node_list;
     data.channels = C;
     data.eta = float(model.table_eta());
     data.alpha[0] = float(model.roughness()[0]);
