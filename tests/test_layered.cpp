@@ -211,15 +211,18 @@ TEST_CASE("a one-layer stack equals fbsdf make of the same interface", "[layered
         m.eta = 1.5;
         m.alpha = 0.3;
         po.channels = 1;
-        // The reflected lobes are weak beside the transmitted ones of their
-        // rows, to which the tolerance is relative (docs/format.md section 7):
-        // at 1e-3 both tables cut them by tens of percent.
+        // A tolerance far below the lobes' differences, so that the
+        // comparison measures the calculus, not the truncation.
         po.tolerance = lo.tolerance = 1e-5;
         lo.nodes = 120;  // the internal reflection at mu_i = -0.9 is 1.7 % off at 80
-        const fbsdf::Table made = fbsdf::Table::from_data(fbsdf::project(m, po));
         lo.channels = 1;
         const fbsdf::Table layered = fbsdf::Table::from_data(
             fbsdf::make_layered(stack_of({"dielectric eta=1.5 alpha=0.3"}), lo));
+        // The projection on the layered table's own nodes: the two then differ
+        // by the calculus alone, not by the node sets (the projector's
+        // automatic nodes for a dielectric are fewer).
+        po.node_list.assign(layered.nodes(), layered.nodes() + layered.node_count());
+        const fbsdf::Table made = fbsdf::Table::from_data(fbsdf::project(m, po));
         CHECK(layered.eta() == Approx(1.5));
         const fbsdf::BSDF<double> a(layered), b(made);
         for (double mu : {0.4, 0.8, -0.5, -0.9})
