@@ -158,14 +158,5 @@ int run(int argc, char **argv) {
 }  // namespace
 
 int fbsdf_convert_main(int argc, char **argv) {
-    try {
-        return run(argc, argv);
-    } catch (const UsageError &e) {
-        std::fprintf(stderr, "fbsdf convert: %s\n(see fbsdf convert --help)\n",
-                     e.message.c_str());
-        return 2;
-    } catch (const std::exception &e) {
-        std::fprintf(stderr, "fbsdf convert: %s\n", e.what());
-        return 1;
-    }
+    return fbsdf_tool::run_command("fbsdf convert", run, argc, argv);
 }

@@ -176,14 +176,5 @@ int run(int argc, char **argv) {
 }  // namespace layered_cmd
 
 int fbsdf_make_layered_main(int argc, char **argv) {
-    try {
-        return layered_cmd::run(argc, argv);
-    } catch (const fbsdf_tool::UsageError &e) {
-        std::fprintf(stderr, "fbsdf make layered: %s\n(see fbsdf make layered --help)\n",
-                     e.message.c_str());
-        return 2;
-    } catch (const std::exception &e) {
-        std::fprintf(stderr, "fbsdf make layered: %s\n", e.what());
-        return 1;
-    }
+    return fbsdf_tool::run_command("fbsdf make layered", layered_cmd::run, argc, argv);
 }

@@ -265,13 +265,5 @@ int run(int argc, char **argv) {
 }  // namespace
 
 int fbsdf_make_main(int argc, char **argv) {
-    try {
-        return run(argc, argv);
-    } catch (const UsageError &e) {
-        std::fprintf(stderr, "fbsdf make: %s\n(see fbsdf make --help)\n", e.message.c_str());
-        return 2;
-    } catch (const std::exception &e) {
-        std::fprintf(stderr, "fbsdf make: %s\n", e.what());
-        return 1;
-    }
+    return fbsdf_tool::run_command("fbsdf make", run, argc, argv);
 }

@@ -4,7 +4,9 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -17,6 +19,22 @@ namespace fbsdf_tool {
 struct UsageError {
     std::string message;
 };
+
+// A subcommand's exit status: run(argc, argv)'s, or 2 with the usage error
+// and a pointer to --help, or 1 with any other error's message. `name` is
+// how the command is typed ("fbsdf make").
+template <typename Run>
+int run_command(const char *name, Run run, int argc, char **argv) {
+    try {
+        return run(argc, argv);
+    } catch (const UsageError &e) {
+        std::fprintf(stderr, "%s: %s\n(see %s --help)\n", name, e.message.c_str(), name);
+        return 2;
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "%s: %s\n", name, e.what());
+        return 1;
+    }
+}
 
 inline double parse_number(const std::string &option, const std::string &text) {
     errno = 0;
