@@ -18,7 +18,9 @@ endif()
 # projector never serves stale tables; CMake re-runs when they change.
 set(MINIPT_CACHE_DIR "${CMAKE_CURRENT_BINARY_DIR}/tables")
 set(_minipt_projector_hash "")
-foreach(_h build/project.hpp build/analytic.hpp build/truncate.hpp detail/math/fft.hpp)
+foreach(_h build/project.hpp build/analytic.hpp build/truncate.hpp detail/math/fft.hpp
+        build/layered.hpp build/layer.hpp build/layer_sources.hpp build/layer_spec.hpp
+        build/quadrature.hpp)
     set(_f "${fourierbsdf_SOURCE_DIR}/include/fourierbsdf/${_h}")
     if(NOT EXISTS "${_f}")
         message(FATAL_ERROR "minipt: the projector header ${_f} does not exist (moved?)")

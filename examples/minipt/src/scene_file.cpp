@@ -34,13 +34,16 @@ material floor_dark  lambert 0.1 0.11 0.13
 material gold    conductor metal Au alpha 0.18 nodes 80 order_d 100
 material brushed conductor metal Al alpha_u 0.12 alpha_v 0.4 nodes 48 order_d 32 order_s 4
 material glass   dielectric eta 1.5 alpha 0.15 nodes 64 order_d 64
-material matte   projected_lambert 0.7 0.12 0.1
+# A layered material (fbsdf::make_layered): a rough clear coat over a red
+# Lambert base.
+material coated  layered layer dielectric eta=1.5 alpha=0.1 layer lambert albedo=0.7,0.12,0.1 \
+    nodes 80 orders 128
 
 quad center 0 0 0 u 40 0 0 v 0 0 -40 material floor_light checker floor_dark divisions 80
 sphere center -1.8 0.55 0 radius 0.55 material gold
 sphere center -0.6 0.55 0 radius 0.55 material brushed axis 0.3 1 0.2
 sphere center  0.6 0.55 0 radius 0.55 material glass
-sphere center  1.8 0.55 0 radius 0.55 material matte
+sphere center  1.8 0.55 0 radius 0.55 material coated
 light quad center 1.5 3.2 2.2 u 0.6 0 0 v 0 -0.42 0.42 radiance 20 16 11
 )";
 
@@ -368,10 +371,40 @@ private:
                 throw fail(std::string("material '") + name + "': " + e.what());
             }
             source = type + " (" + source + ")";
+        } else if (type == "layered") {
+            // layer KIND key=value ... (the specs of `fbsdf make layered`, top
+            // to bottom), then the options nodes, orders, tolerance.
+            LayeredSpec spec;
+            keys("material layered", "layer, nodes, orders, tolerance",
+                 [&](const std::string &k) {
+                     if (k == "layer") {
+                         std::string text =
+                             word("a layer kind (dielectric, conductor, lambert, medium)");
+                         while (more() && tok_[pos_].find('=') != std::string::npos)
+                             text += " " + tok_[pos_++];
+                         spec.layers.push_back(text);
+                     } else if (k == "nodes")
+                         spec.nodes = integer(k, 0, 512);
+                     else if (k == "orders")
+                         spec.max_orders = integer(k, 0, fbsdf::kMaxOrderD);
+                     else if (k == "tolerance")
+                         spec.tolerance = positive(k);
+                     else
+                         return false;
+                     return true;
+                 });
+            if (spec.layers.empty())
+                throw fail("material '" + name + "': layered: expected 'layer KIND key=value ...'");
+            try {
+                table = layered_cached(spec, lo_.cache_dir, &source);
+            } catch (const std::exception &e) {
+                throw fail(std::string("material '") + name + "': " + e.what());
+            }
+            source = "layered (" + source + ")";
         } else {
             throw fail("material '" + name + "': unknown type '" + type +
-                       "' (expected lambert, lambert_table, table, conductor, dielectric or "
-                       "projected_lambert)");
+                       "' (expected lambert, lambert_table, table, conductor, dielectric, "
+                       "projected_lambert or layered)");
         }
         const int id = scene_.add_material(name, Material::fourier(
             table, source,

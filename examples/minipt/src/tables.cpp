@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
@@ -15,6 +16,7 @@
 
 #if __has_include(<fourierbsdf/build/project.hpp>)
 #include <fourierbsdf/build/analytic.hpp>
+#include <fourierbsdf/build/layered.hpp>
 #include <fourierbsdf/build/project.hpp>
 #define MINIPT_HAVE_PROJECT 1
 #else
@@ -96,6 +98,60 @@ fbsdf::TableData project_model(const Model &model, const AnalyticSpec &spec, int
 }
 #endif
 
+#if MINIPT_HAVE_PROJECT
+// The table of `key` from cache_dir (empty: no cache), or make()'s, then
+// cached under stem-<hash of key>.bsdf. `verb` says how make() makes it.
+std::shared_ptr<const fbsdf::Table> cached_table(const std::string &stem, const std::string &key,
+                                                 const std::string &cache_dir,
+                                                 const std::function<fbsdf::TableData()> &make,
+                                                 const char *verb, std::string *what) {
+    char name[64];
+    std::snprintf(name, sizeof name, "%s-%016llx.bsdf", stem.c_str(),
+                  static_cast<unsigned long long>(fnv1a(key)));
+    namespace fs = std::filesystem;
+    const fs::path file = cache_dir.empty() ? fs::path() : fs::path(cache_dir) / name;
+    std::error_code ec;
+    if (!file.empty() && fs::exists(file, ec)) {
+        try {
+            auto t = std::make_shared<const fbsdf::Table>(fbsdf::Table::load(file.string()));
+            if (what)
+                *what = "cached " + file.string();
+            return t;
+        } catch (const std::exception &e) {
+            std::fprintf(stderr, "minipt: ignoring unreadable cache file (%s)\n", e.what());
+        }
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    auto t = std::make_shared<const fbsdf::Table>(fbsdf::Table::from_data(make(), stem));
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::ostringstream msg;
+    msg.precision(3);
+    msg << verb << " in " << secs << " s";
+    if (!file.empty()) {
+        // Write to a name of this process first, then rename: concurrent runs
+        // (ctest -j) never read or write half a file.
+        fs::create_directories(file.parent_path(), ec);
+        const fs::path tmp = file.string() + ".tmp" + std::to_string(long(getpid()));
+        try {
+            fbsdf::save_scatfun(*t, tmp.string());
+            fs::rename(tmp, file, ec);
+            if (ec) {
+                fs::remove(tmp, ec);
+                msg << " (not cached: cannot rename into " << file.string() << ")";
+            } else {
+                msg << ", cached as " << file.string();
+            }
+        } catch (const std::exception &e) {
+            msg << " (not cached: " << e.what() << ")";
+        }
+    }
+    if (what)
+        *what = msg.str();
+    return t;
+}
+#endif
+
 }  // namespace
 
 std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
@@ -141,62 +197,49 @@ std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
         << " ms=" << spec.max_order_s << " tol=" << spec.tolerance << " channels="
         << (spec.model == AnalyticSpec::Model::Dielectric ? 1 : 3) << " fbsdf "
         << FBSDF_VERSION_STRING << " projector " << MINIPT_PROJECTOR_HASH;
-    char name[64];
-    std::snprintf(name, sizeof name, "%s-%016llx.bsdf", stem.c_str(),
-                  static_cast<unsigned long long>(fnv1a(key.str())));
-    namespace fs = std::filesystem;
-    const fs::path file = cache_dir.empty() ? fs::path() : fs::path(cache_dir) / name;
-    std::error_code ec;
-    if (!file.empty() && fs::exists(file, ec)) {
-        try {
-            auto t = std::make_shared<const fbsdf::Table>(fbsdf::Table::load(file.string()));
-            if (what)
-                *what = "cached " + file.string();
-            return t;
-        } catch (const std::exception &e) {
-            std::fprintf(stderr, "minipt: ignoring unreadable cache file (%s)\n", e.what());
+    return cached_table(stem, key.str(), cache_dir, [&] {
+        fbsdf::TableData data;
+        switch (spec.model) {
+        case AnalyticSpec::Model::Lambert: data = project_model(lambert, spec, 3); break;
+        case AnalyticSpec::Model::Conductor: data = project_model(conductor, spec, 3); break;
+        case AnalyticSpec::Model::Dielectric: data = project_model(dielectric, spec, 1); break;
         }
-    }
-    const auto t0 = std::chrono::steady_clock::now();
-    fbsdf::TableData data;
-    switch (spec.model) {
-    case AnalyticSpec::Model::Lambert: data = project_model(lambert, spec, 3); break;
-    case AnalyticSpec::Model::Conductor: data = project_model(conductor, spec, 3); break;
-    case AnalyticSpec::Model::Dielectric: data = project_model(dielectric, spec, 1); break;
-    }
-    auto t = std::make_shared<const fbsdf::Table>(fbsdf::Table::from_data(std::move(data), stem));
-    const double secs =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::ostringstream msg;
-    msg.precision(3);
-    msg << "projected in " << secs << " s";
-    if (!file.empty()) {
-        // Write to a name of this process first, then rename: concurrent runs
-        // (ctest -j) never read or write half a file.
-        fs::create_directories(file.parent_path(), ec);
-        const fs::path tmp = file.string() + ".tmp" + std::to_string(long(getpid()));
-        try {
-            fbsdf::save_scatfun(*t, tmp.string());
-            fs::rename(tmp, file, ec);
-            if (ec) {
-                fs::remove(tmp, ec);
-                msg << " (not cached: cannot rename into " << file.string() << ")";
-            } else {
-                msg << ", cached as " << file.string();
-            }
-        } catch (const std::exception &e) {
-            msg << " (not cached: " << e.what() << ")";
-        }
-    }
-    if (what)
-        *what = msg.str();
-    return t;
+        return data;
+    }, "projected", what);
 #else
     (void)spec;
     (void)cache_dir;
     (void)what;
     throw std::runtime_error("this minipt was built without fourierbsdf/project.hpp: analytic "
                              "materials other than 'lambert' / 'lambert_table' need it");
+#endif
+}
+
+std::shared_ptr<const fbsdf::Table> layered_cached(const LayeredSpec &spec,
+                                                   const std::string &cache_dir,
+                                                   std::string *what) {
+#if MINIPT_HAVE_PROJECT
+    fbsdf::Stack stack;
+    for (size_t k = 0; k < spec.layers.size(); ++k)
+        stack.layers.push_back(fbsdf::parse_layer_spec(spec.layers[k], k));
+    fbsdf::validate_stack(stack);
+    fbsdf::LayeredOptions opt;
+    opt.nodes = spec.nodes;
+    opt.max_orders = spec.max_orders;
+    if (spec.tolerance > 0.0f)
+        opt.tolerance = spec.tolerance;
+    std::ostringstream key;
+    key << "layered " << fbsdf::describe_stack(stack) << " nodes=" << opt.nodes
+        << " orders=" << opt.max_orders << " tol=" << opt.tolerance << " fbsdf "
+        << FBSDF_VERSION_STRING << " projector " << MINIPT_PROJECTOR_HASH;
+    return cached_table("layered", key.str(), cache_dir,
+                        [&] { return fbsdf::make_layered(stack, opt); }, "layered", what);
+#else
+    (void)spec;
+    (void)cache_dir;
+    (void)what;
+    throw std::runtime_error("this minipt was built without fourierbsdf/build/project.hpp: "
+                             "layered materials need it");
 #endif
 }
 

@@ -8,6 +8,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace minipt {
 
@@ -43,6 +44,20 @@ bool have_projection();  // compiled with fourierbsdf/build/project.hpp
 // cache_dir (empty: no cache). `what` receives a short description
 // (cache hit or projection time). Throws fbsdf::Error / std::runtime_error.
 std::shared_ptr<const fbsdf::Table> project_cached(const AnalyticSpec &spec,
+                                                   const std::string &cache_dir,
+                                                   std::string *what);
+
+// A stack of layers, top to bottom, in the specs of `fbsdf make layered`
+// (docs/layered.md), made by fbsdf::make_layered.
+struct LayeredSpec {
+    std::vector<std::string> layers;  // "dielectric eta=1.5 alpha=0.1", "lambert albedo=0.7"
+    int nodes = 0, max_orders = 0;    // 0: automatic
+    float tolerance = 0.0f;           // 0: make_layered's default
+};
+
+// Makes the stack's table (fbsdf::make_layered), or loads it from cache_dir,
+// as project_cached does.
+std::shared_ptr<const fbsdf::Table> layered_cached(const LayeredSpec &spec,
                                                    const std::string &cache_dir,
                                                    std::string *what);
 

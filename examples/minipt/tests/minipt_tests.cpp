@@ -364,12 +364,11 @@ TEST_CASE("no NaN or Inf in any pixel of the default scene", "[finite]") {
         std::string out;
         std::istringstream in(text);
         for (std::string line; std::getline(in, line);) {
-            if (line.rfind("material ", 0) == 0 && line.find(" lambert ") == std::string::npos) {
-                std::istringstream ls(line);
-                std::string kw, name;
-                ls >> kw >> name;
+            std::istringstream ls(line);
+            std::string kw, name, type;
+            ls >> kw >> name >> type;
+            if (kw == "material" && type != "lambert")
                 line = "material " + name + " lambert_table 0.5 0.5 0.5";
-            }
             out += line + "\n";
         }
         text = out;
