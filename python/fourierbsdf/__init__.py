@@ -2,6 +2,7 @@
 
     import fourierbsdf as fb
     t = fb.make("conductor", material="Au", alpha=0.2)   # or fb.load("gold.fbsdf")
+    # or fb.make_layered(["dielectric eta=1.5 alpha=0.1", "lambert albedo=0.5"])
     b = fb.BSDF(t)                                        # float32; BSDF(t, dtype="float64")
     v = b.eval(wi, wo)          # (N, 3) arrays of directions -> (N, 3) R G B of f * |wo.z|
     p = b.pdf(wi, wo)           # (N,), per unit solid angle of wo
@@ -43,7 +44,7 @@ class Table:
         if not isinstance(core_table, _core.Table):
             raise TypeError("use fourierbsdf.load(path) or fourierbsdf.make(...) to get a Table")
         self._t = core_table
-        #: for a table from `make`: the projector's report (model, errors), else None
+        #: for a table from `make` / `make_layered`: the report (model or stack, errors), else None
         self.report = report
 
     channels = property(lambda self: self._t.channels, doc="1 (Y) or 3 (Y, R, B)")
@@ -106,12 +107,46 @@ def make(model: str, **params) -> Table:
     return Table(core, report)
 
 
-def make_layered(*args, **kwargs):
-    """Not available: the C++ library has no layering API yet."""
-    raise NotImplementedError(
-        "fourierbsdf.make_layered: the C++ library has no layering API yet; make a single "
-        "model with fourierbsdf.make, or load a layered table made elsewhere (layerlab's "
-        "SCATFUN files) with fourierbsdf.load")
+def make_layered(layers, nodes: int = 0, max_orders: int = 0, tolerance: float = 1e-3,
+                 channels: int = 3, threads: int | None = None,
+                 energy_compensation: str = "off") -> Table:
+    """A layered material by adding-doubling, as `fbsdf make layered` does
+    (docs/layered.md), in memory.
+
+    layers: a list (or tuple) of specs, top (where light comes from) to bottom, each the text of
+    one `--layer SPEC`:
+        "dielectric eta=1.5 alpha=0.1 [distribution=ggx|beckmann]"
+        "conductor material=Au|Ag|Al|Cu|Cr alpha=0.3"  or  "conductor eta=R,G,B k=R,G,B alpha=.."
+        "lambert albedo=R,G,B"  or  "lambert albedo=A"
+        "medium tau=0.5 albedo=R,G,B [g=0.5]"
+    A conductor or lambert layer is opaque and must be last; a medium cannot be last.
+
+    nodes:      zenith quadrature nodes over both hemispheres (even, 8 .. 512; the table
+                has nodes + 2); 0: automatic (12 / narrowest alpha)
+    max_orders: cap on the Fourier orders md (the CLI's --max-orders 0,D); 0: automatic
+    tolerance:  per-pair truncation error, as fbsdf make (default 1e-3)
+    channels:   3 (Y, R, B) or 1 (Y)
+    threads:    threads for the orders (None: all cores)
+    energy_compensation: 'off' (the only mode for now; 'on' raises ValueError)
+
+    The computation runs without the GIL. A bad spec or stack raises ValueError with the
+    library's message, which names the layer and the key. t.report holds the report.
+    """
+    if not isinstance(layers, (list, tuple)):
+        raise TypeError(f"make_layered: layers: expected a list of str, got "
+                        f"{type(layers).__name__}")
+    for i, spec in enumerate(layers):
+        if not isinstance(spec, str):
+            raise TypeError(f"make_layered: layers[{i}]: expected a str, got "
+                            f"{type(spec).__name__}")
+    if threads is None:
+        threads = 0
+    elif int(threads) < 1:
+        raise ValueError("make_layered: threads must be >= 1 (or None: all cores)")
+    core, report = _core.make_layered(list(layers), int(nodes), int(max_orders),
+                                      float(tolerance), int(channels), int(threads),
+                                      str(energy_compensation))
+    return Table(core, report)
 
 
 class Sample(NamedTuple):

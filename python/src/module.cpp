@@ -19,6 +19,8 @@
 
 #include <fourierbsdf/fourierbsdf.hpp>
 #include <fourierbsdf/build/analytic.hpp>
+#include <fourierbsdf/build/layer_spec.hpp>
+#include <fourierbsdf/build/layered.hpp>
 #include <fourierbsdf/build/project.hpp>
 #include <fourierbsdf/io/fbsdf.hpp>
 #include <fourierbsdf/io/scatfun.hpp>
@@ -297,6 +299,67 @@ nb::tuple make_table(const std::string &model, nb::dict kwargs) {
     return project_model(m, opt, name);
 }
 
+// A stack by adding-doubling (fbsdf make layered, docs/layered.md). The options
+// are the CLI's, checked as it checks them; a bad spec or stack raises
+// ValueError with the library's message (it names the layer and the key).
+nb::tuple make_layered_table(const std::vector<std::string> &specs, int nodes, int max_orders,
+                             double tolerance, int channels, int threads,
+                             const std::string &energy_compensation) {
+    fbsdf::Stack stack;
+    try {
+        for (const std::string &spec : specs)
+            stack.layers.push_back(fbsdf::parse_layer_spec(spec, stack.layers.size()));
+        fbsdf::validate_stack(stack);
+    } catch (const fbsdf::Error &e) {
+        bad(e.what());
+    }
+    fbsdf::LayeredOptions opt;
+    if (nodes != 0 && (nodes < 8 || nodes > 512 || nodes % 2 != 0))
+        bad("nodes: expected an even count in 8 .. 512 (or 0: automatic)");
+    if (max_orders < 0 || max_orders > fbsdf::kMaxOrderD)
+        bad("max_orders: expected 0 (automatic) .. " + std::to_string(fbsdf::kMaxOrderD));
+    if (!(tolerance > 0.0 && tolerance < 1.0))
+        bad("tolerance: expected a value in (0, 1)");
+    if (channels != 1 && channels != 3)
+        bad("channels: expected 1 or 3");
+    if (threads < 0 || threads > 256)
+        bad("threads: expected 1 .. 256 (or None: all cores)");
+    if (energy_compensation == "on")
+        bad("energy_compensation 'on': not yet implemented (the default, 'off', is the only "
+            "mode for now; docs/layered.md)");
+    if (energy_compensation != "off")
+        bad("energy_compensation: expected 'on' or 'off', got '" + energy_compensation + "'");
+    opt.nodes = nodes;
+    opt.max_orders = max_orders;
+    opt.tolerance = tolerance;
+    opt.channels = channels;
+    opt.threads = threads;
+    const std::string description = fbsdf::describe_stack(stack);
+    fbsdf::LayeredReport rep;
+    fbsdf::Table t;
+    {
+        nb::gil_scoped_release release;
+        fbsdf::TableData data = fbsdf::make_layered(stack, opt, &rep);
+        t = fbsdf::Table::from_data(std::move(data), "<fourierbsdf.make_layered>");
+    }
+    nb::dict r;
+    r["stack"] = description;
+    r["quadrature_nodes"] = rep.quadrature_nodes;
+    r["orders"] = rep.orders;
+    r["order_cap"] = rep.order_cap;
+    r["max_order_d"] = rep.max_order_d;
+    r["channels_layered"] = rep.channels_layered;
+    r["doublings"] = rep.doublings;
+    r["threads"] = rep.threads;
+    r["coefficients"] = rep.coefficients;
+    r["max_truncation_error"] = rep.max_truncation_error;
+    r["max_albedo"] = rep.max_albedo;
+    r["max_interface_energy"] = rep.max_interface_energy;
+    r["seconds_total"] = rep.seconds_total;
+    r["working_bytes"] = rep.working_bytes;
+    return nb::make_tuple(PyTable{std::make_shared<const fbsdf::Table>(std::move(t))}, r);
+}
+
 // ---------------------------------------------------------------------------
 // BSDF
 
@@ -572,6 +635,8 @@ NB_MODULE(_core, m) {
         .def("save", &save_table, "path"_a, "format"_a, "precision"_a, "sampling_tables"_a);
     m.def("load", &load_table, "path"_a, "keep_f16"_a = true);
     m.def("make", &make_table, "model"_a, "params"_a);
+    m.def("make_layered", &make_layered_table, "specs"_a, "nodes"_a, "max_orders"_a,
+          "tolerance"_a, "channels"_a, "threads"_a, "energy_compensation"_a);
 
     nb::class_<PyBSDF>(m, "BSDF")
         .def(nb::init<const PyTable &, bool>(), "table"_a, "grid"_a)

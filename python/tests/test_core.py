@@ -217,7 +217,7 @@ def test_bad_input(tmp_path, gold):
         fb.make("conductor", eta=1.2)
     with pytest.raises(ValueError, match="format"):
         gold.save(tmp_path / "x.fbsdf", format="png")
-    with pytest.raises(NotImplementedError, match="layering"):
+    with pytest.raises(TypeError, match="layers\\[0\\]"):
         fb.make_layered([gold])
 
 
