@@ -439,6 +439,25 @@ void same_rows(size_t a, size_t b) {
                                   .c_str());
 }
 
+// Two direction arrays of one row count, as the vectors the queries take;
+// with `finite`, a NaN or infinite component raises (naming wi or wo).
+template <typename T>
+struct DirectionPairs {
+    size_t n;
+    const Vec<T> *wi, *wo;
+};
+template <typename T>
+DirectionPairs<T> direction_pairs(const In2<T> &wi, const In2<T> &wo, bool finite) {
+    const size_t n = wi.shape(0);
+    same_rows<T>(n, wo.shape(0));
+    if (finite) {
+        require_finite(wi.data(), n, 3, "wi");
+        require_finite(wo.data(), n, 3, "wo");
+    }
+    return {n, reinterpret_cast<const Vec<T> *>(wi.data()),
+            reinterpret_cast<const Vec<T> *>(wo.data())};
+}
+
 struct PyBSDF {
     PyTable table;
     std::shared_ptr<const fbsdf::SamplingGrid> grid;  // or null
@@ -461,13 +480,10 @@ struct PyBSDF {
 
     template <typename T>
     nb::ndarray<nb::numpy, T, nb::shape<-1, 3>> eval(In2<T> wi, In2<T> wo, int threads) const {
-        const size_t n = wi.shape(0);
-        same_rows<T>(n, wo.shape(0));
-        require_finite(wi.data(), n, 3, "wi");
-        require_finite(wo.data(), n, 3, "wo");
+        const DirectionPairs<T> dirs = direction_pairs<T>(wi, wo, true);
+        const size_t n = dirs.n;
+        const Vec<T> *a = dirs.wi, *b = dirs.wo;
         auto [out, owner] = new_array<T, 3>(n);
-        const auto *a = reinterpret_cast<const Vec<T> *>(wi.data());
-        const auto *b = reinterpret_cast<const Vec<T> *>(wo.data());
         const auto &bsdf = get<T>();
         {
             nb::gil_scoped_release release;
@@ -483,13 +499,10 @@ struct PyBSDF {
 
     template <typename T>
     nb::ndarray<nb::numpy, T, nb::shape<-1>> pdf(In2<T> wi, In2<T> wo, int threads) const {
-        const size_t n = wi.shape(0);
-        same_rows<T>(n, wo.shape(0));
-        require_finite(wi.data(), n, 3, "wi");
-        require_finite(wo.data(), n, 3, "wo");
+        const DirectionPairs<T> dirs = direction_pairs<T>(wi, wo, true);
+        const size_t n = dirs.n;
+        const Vec<T> *a = dirs.wi, *b = dirs.wo;
         auto [out, owner] = new_array<T, 1>(n);
-        const auto *a = reinterpret_cast<const Vec<T> *>(wi.data());
-        const auto *b = reinterpret_cast<const Vec<T> *>(wo.data());
         const auto &bsdf = get<T>();
         {
             nb::gil_scoped_release release;
@@ -503,14 +516,11 @@ struct PyBSDF {
 
     template <typename T>
     nb::tuple eval_pdf(In2<T> wi, In2<T> wo, int threads) const {
-        const size_t n = wi.shape(0);
-        same_rows<T>(n, wo.shape(0));
-        require_finite(wi.data(), n, 3, "wi");
-        require_finite(wo.data(), n, 3, "wo");
+        const DirectionPairs<T> dirs = direction_pairs<T>(wi, wo, true);
+        const size_t n = dirs.n;
+        const Vec<T> *a = dirs.wi, *b = dirs.wo;
         auto [val, vown] = new_array<T, 3>(n);
         auto [pdf, pown] = new_array<T, 1>(n);
-        const auto *a = reinterpret_cast<const Vec<T> *>(wi.data());
-        const auto *b = reinterpret_cast<const Vec<T> *>(wo.data());
         const auto &bsdf = get<T>();
         {
             nb::gil_scoped_release release;
@@ -527,11 +537,10 @@ struct PyBSDF {
 
     template <typename T>
     nb::ndarray<nb::numpy, T, nb::shape<-1>> radiance_scale(In2<T> wi, In2<T> wo) const {
-        const size_t n = wi.shape(0);
-        same_rows<T>(n, wo.shape(0));
+        const DirectionPairs<T> dirs = direction_pairs<T>(wi, wo, false);
+        const size_t n = dirs.n;
+        const Vec<T> *a = dirs.wi, *b = dirs.wo;
         auto [out, owner] = new_array<T, 1>(n);
-        const auto *a = reinterpret_cast<const Vec<T> *>(wi.data());
-        const auto *b = reinterpret_cast<const Vec<T> *>(wo.data());
         for (size_t k = 0; k < n; ++k)
             out[k] = get<T>().radiance_scale(a[k], b[k]);
         return out1(out, owner, n);
@@ -596,10 +605,9 @@ struct PyBSDF {
     // reference the batch calls are measured against).
     template <typename T>
     double time_eval(In2<T> wi, In2<T> wo) const {
-        const size_t n = wi.shape(0);
-        same_rows<T>(n, wo.shape(0));
-        const auto *a = reinterpret_cast<const Vec<T> *>(wi.data());
-        const auto *b = reinterpret_cast<const Vec<T> *>(wo.data());
+        const DirectionPairs<T> dirs = direction_pairs<T>(wi, wo, false);
+        const size_t n = dirs.n;
+        const Vec<T> *a = dirs.wi, *b = dirs.wo;
         nb::gil_scoped_release release;
         std::vector<T> sink(3 * n);
         auto t0 = std::chrono::steady_clock::now();
