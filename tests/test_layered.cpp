@@ -44,27 +44,28 @@ fbsdf::Quadrature quadrature(int n) {
     return q;
 }
 
+// A one-channel model projected on the stack's nodes, orders <= 64.
+template <class Model>
+fbsdf::TableData on_stack_nodes(const Model &m, const fbsdf::Quadrature &q, double tolerance) {
+    fbsdf::ProjectOptions o;
+    o.node_list = fbsdf::stack_nodes(q);
+    o.channels = 1;
+    o.tolerance = tolerance;
+    o.max_order_d = 64;
+    return fbsdf::project(m, o);
+}
+
 fbsdf::TableData dielectric_table(const fbsdf::Quadrature &q, double eta, double alpha) {
     fbsdf::analytic::Dielectric d;
     d.eta = eta;
     d.alpha = alpha;
-    fbsdf::ProjectOptions o;
-    o.node_list = fbsdf::stack_nodes(q);
-    o.channels = 1;
-    o.tolerance = 1e-5;
-    o.max_order_d = 64;
-    return fbsdf::project(d, o);
+    return on_stack_nodes(d, q, 1e-5);
 }
 
 fbsdf::TableData phase_table(const fbsdf::Quadrature &q, double g) {
     fbsdf::HenyeyGreensteinPhase p;
     p.g = g;
-    fbsdf::ProjectOptions o;
-    o.node_list = fbsdf::stack_nodes(q);
-    o.channels = 1;
-    o.tolerance = 1e-6;
-    o.max_order_d = 64;
-    return fbsdf::project(p, o);
+    return on_stack_nodes(p, q, 1e-6);
 }
 
 // Largest |a - b| over the four blocks, relative to the largest |b|.
