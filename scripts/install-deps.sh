@@ -16,6 +16,9 @@ PACKAGES=(
     zlib1g-dev
     clang # sanitizer / fuzz builds
     libclang-rt-14-dev # clang sanitizer and libFuzzer runtimes (scripts/run-sanitizers.sh, run-fuzz.sh)
+    python3-venv # the Python package's tests run in a fresh venv (scripts/run-python-tests.sh)
+    python3-dev  # Python headers for building the package's extension
+    libllvm19    # Dr.Jit's LLVM backend (Mitsuba 3's llvm_ad_rgb) needs LLVM >= 17; clang here is 14
 )
 # shellcheck disable=SC2206
 PACKAGES+=(${FBSDF_EXTRA_PACKAGES:-})

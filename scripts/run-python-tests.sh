@@ -31,6 +31,18 @@ rm -rf "$VENV"
 "$VENV/bin/python" -m pip install -q .
 echo "run-python-tests: venv and package ready in $(($(date +%s) - t0)) s"
 
+# Dr.Jit looks for libLLVM.so, which Debian names by version: point it at
+# the LLVM that scripts/install-deps.sh installs (the llvm_ad_rgb tests skip
+# without one).
+if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
+    for lib in /usr/lib/x86_64-linux-gnu/libLLVM-19.so /usr/lib/llvm-19/lib/libLLVM.so; do
+        if [ -f "$lib" ]; then
+            export DRJIT_LIBLLVM_PATH=$lib
+            break
+        fi
+    done
+fi
+
 status=0
 # shellcheck disable=SC2086
 FBSDF_CLI="$PWD/$BUILD_DIR/tools/fbsdf" MPLBACKEND=Agg \

@@ -12,22 +12,34 @@ import fourierbsdf.mitsuba as fbm  # noqa: E402
 
 fbm.register()
 
+
+@pytest.fixture(autouse=True)
+def scalar_variant():
+    """Each test here runs in scalar_rgb (test_mitsuba_llvm.py switches)."""
+    mi.set_variant("scalar_rgb")
+    yield
+
+
 ENV = [0.6, 0.7, 0.8]
 ETA, K = [0.2, 0.9, 1.1], [3.9, 2.4, 2.2]   # conductor, per channel R G B
 ALPHA = 0.3
+
+
+def sensor(res, spp):
+    return {
+        "type": "perspective", "fov": 30,
+        "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4.5], target=[0, 0, 0],
+                                                   up=[0, 1, 0]),
+        "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+        "sampler": {"type": "independent", "sample_count": spp},
+    }
 
 
 def scene(bsdf, res=64, spp=64):
     return mi.load_dict({
         "type": "scene",
         "integrator": {"type": "path", "max_depth": 8},
-        "sensor": {
-            "type": "perspective", "fov": 30,
-            "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4.5], target=[0, 0, 0],
-                                                       up=[0, 1, 0]),
-            "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
-            "sampler": {"type": "independent", "sample_count": spp},
-        },
+        "sensor": sensor(res, spp),
         "env": {"type": "constant", "radiance": {"type": "rgb", "value": ENV}},
         "light": {"type": "point", "position": [2, 3, 3],
                   "intensity": {"type": "rgb", "value": [20, 20, 20]}},
@@ -93,6 +105,46 @@ def test_render_dielectric(dielectric_file):
     r = compare(ROUGHDIELECTRIC, {"type": "fourier", "filename": dielectric_file})
     assert abs(r["rel_mean"]) < 0.02
     assert r["rmse_fa"] < 1.3 * r["rmse_ab"] and r["rmse_fb"] < 1.3 * r["rmse_ab"]
+
+
+def light_scene(bsdf, spp=512, res=48):
+    """A glass sphere over a diffuse floor lit by a spherical area light, for
+    Mitsuba's light tracer (ptracer): every path starts at the light, so the
+    BSDF is queried in importance transport mode."""
+    return mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": "ptracer", "max_depth": 8},
+        "sensor": sensor(res, spp),
+        "light": {"type": "sphere", "radius": 0.6,
+                  "to_world": mi.ScalarTransform4f().translate([1.2, 1.5, 2.5]),
+                  "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [8, 8, 8]}}},
+        "floor": {"type": "rectangle", "bsdf": {"type": "diffuse"},
+                  "to_world": mi.ScalarTransform4f().translate([0, 0, -1.5]).scale(3)},
+        "sphere": {"type": "sphere", "bsdf": bsdf},
+    })
+
+
+def test_light_tracer_dielectric(dielectric_file):
+    """Importance transport in a renderer: the light tracer's image of the
+    glass sphere and its caustic with `fourier` against roughdielectric.
+    The image mean of one render of `fourier` within 5 % of the mean of two of
+    roughdielectric (the caustic makes the mean noisy: about 1.2 % per render
+    here, so 5 % is about 3.5 standard deviations of the difference; a wrong
+    eta^2 scale in importance mode changes the transmitted light by a factor
+    2.25); pixel RMSE within 1.25 x that of two seeds of roughdielectric."""
+    ref = [np.array(mi.render(light_scene(ROUGHDIELECTRIC), seed=s)) for s in (1, 2)]
+    four = [np.array(mi.render(light_scene({"type": "fourier", "filename": dielectric_file}),
+                               seed=3))]
+    mask = (ref[0].max(axis=2) > 0) | (ref[1].max(axis=2) > 0)
+    assert mask.sum() > 1500
+    rmse = lambda x, y: float(np.sqrt(np.mean((x[mask] - y[mask]) ** 2)))  # noqa: E731
+    mean_r = np.mean([r[mask].mean() for r in ref])
+    mean_f = np.mean([f[mask].mean() for f in four])
+    rmse_rr, rmse_fr = rmse(ref[0], ref[1]), rmse(four[0], ref[0])
+    print(f"ptracer: mean fourier / roughdielectric - 1 = {mean_f / mean_r - 1:+.4f}, "
+          f"RMSE fourier vs roughdielectric {rmse_fr:.4g}, seed vs seed {rmse_rr:.4g}")
+    assert abs(mean_f / mean_r - 1) < 0.05
+    assert rmse_fr < 1.25 * rmse_rr
 
 
 def _si(wi):
