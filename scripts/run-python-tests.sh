@@ -7,6 +7,10 @@
 #   FBSDF_PY_VENV   the venv folder (default: ${FBSDF_BUILD_DIR:-build}/python-venv; made afresh)
 #   PYTHON          the interpreter that makes the venv (default: python3)
 #   PYTEST_ARGS     extra pytest arguments
+#   FBSDF_PY_PREPARED=1  the venv and the package are ready (an earlier
+#                   `run-python-tests.sh --prepare`): only run pytest
+# `--prepare`: make the venv and install the package, run no test
+# (scripts/run-tests.sh does this in the background while the C++ builds).
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -16,20 +20,30 @@ BUILD_DIR="${FBSDF_BUILD_DIR:-build}"
 VENV="${FBSDF_PY_VENV:-$BUILD_DIR/python-venv}"
 PY="${PYTHON:-python3}"
 
+prepare() {
+    if ! "$PY" -m venv --help > /dev/null 2>&1; then
+        echo "run-python-tests: $PY has no venv module" >&2
+        exit 1
+    fi
+    rm -rf "$VENV"
+    mkdir -p "$(dirname "$VENV")"
+    "$PY" -m venv "$VENV"
+    "$VENV/bin/python" -m pip install -q --upgrade pip
+    "$VENV/bin/python" -m pip install -q pytest numpy matplotlib mitsuba
+    "$VENV/bin/python" -m pip install -q .
+    echo "run-python-tests: venv and package ready in $(($(date +%s) - t0)) s"
+}
+
+if [ "${1:-}" = --prepare ]; then
+    prepare
+    exit 0
+fi
+if [ "${FBSDF_PY_PREPARED:-0}" != 1 ]; then
+    prepare
+fi
 if [ ! -x "$BUILD_DIR/tools/fbsdf" ]; then
     FBSDF_TARGETS=fbsdf bash scripts/build.sh
 fi
-
-if ! "$PY" -m venv --help > /dev/null 2>&1; then
-    echo "run-python-tests: $PY has no venv module" >&2
-    exit 1
-fi
-rm -rf "$VENV"
-"$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install -q --upgrade pip
-"$VENV/bin/python" -m pip install -q pytest numpy matplotlib mitsuba
-"$VENV/bin/python" -m pip install -q .
-echo "run-python-tests: venv and package ready in $(($(date +%s) - t0)) s"
 
 # Dr.Jit looks for libLLVM.so, which Debian names by version: point it at
 # the LLVM that scripts/install-deps.sh installs (the llvm_ad_rgb tests skip

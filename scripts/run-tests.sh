@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Install what is missing, build everything, run every test with ctest, then
-# the Python package's tests (scripts/run-python-tests.sh: a fresh venv,
-# pip install ., pytest), the sanitizer runs (scripts/run-sanitizers.sh: ASan+UBSan
-# suite, TSan threads test) and the bounded fuzzing runs (scripts/run-fuzz.sh).
+# the Python package's tests (scripts/run-python-tests.sh: a fresh venv and
+# pip install ., made in the background while the C++ builds, then pytest),
+# the sanitizer runs (scripts/run-sanitizers.sh: ASan+UBSan suite, TSan
+# threads test) and the bounded fuzzing runs (scripts/run-fuzz.sh).
 # Exits non-zero if any of them fails. Same environment knobs as scripts/build.sh;
 #   FBSDF_SKIP_PYTHON=1      skip the Python package's tests
 #   FBSDF_SKIP_SANITIZERS=1  skip the sanitizer runs
@@ -12,15 +13,38 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 bash scripts/install-deps.sh
-bash scripts/build.sh
+
+# The Python package's venv, downloads and build run in the background while
+# the C++ builds and its tests run (most of it waits on the network, and it
+# fills the cores the build's last long compiles leave idle).
+BUILD_DIR="${FBSDF_BUILD_DIR:-build}"
+py_pid=""
+if [ "${FBSDF_SKIP_PYTHON:-0}" != 1 ]; then
+    mkdir -p "$BUILD_DIR"
+    bash scripts/run-python-tests.sh --prepare >"$BUILD_DIR/python-prepare.log" 2>&1 &
+    py_pid=$!
+fi
+
+if ! bash scripts/build.sh; then
+    [ -z "$py_pid" ] || kill "$py_pid" 2>/dev/null || true
+    exit 1
+fi
 
 status=0
-ctest --test-dir "${FBSDF_BUILD_DIR:-build}" --output-on-failure -j"${FBSDF_JOBS:-2}" || status=$?
+ctest --test-dir "$BUILD_DIR" --output-on-failure -j"${FBSDF_JOBS:-2}" || status=$?
 
-if [ "${FBSDF_SKIP_PYTHON:-0}" != 1 ]; then
+if [ -n "$py_pid" ]; then
     t0=$(date +%s)
-    bash scripts/run-python-tests.sh || status=1
-    echo "run-tests: Python tests took $(($(date +%s) - t0)) s"
+    py_ok=1
+    wait "$py_pid" || py_ok=0
+    cat "$BUILD_DIR/python-prepare.log"
+    if [ "$py_ok" = 1 ]; then
+        FBSDF_PY_PREPARED=1 bash scripts/run-python-tests.sh || status=1
+    else
+        echo "run-tests: the Python package's venv or build failed (above)" >&2
+        status=1
+    fi
+    echo "run-tests: Python tests took $(($(date +%s) - t0)) s after the C++ tests"
 fi
 if [ "${FBSDF_SKIP_SANITIZERS:-0}" != 1 ]; then
     t0=$(date +%s)
