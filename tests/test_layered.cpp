@@ -187,6 +187,75 @@ TEST_CASE("doubling k times equals adding 2^k thin layers", "[layered]") {
     }
 }
 
+// The projection onto the quadrature (layer_projection.hpp): its pair
+// evaluators give the analytic models' values, and its tables the matrices
+// of project's on the same nodes (both cut at 1e-5, orders <= 64).
+TEST_CASE("the quadrature projection matches the models and project", "[layered]") {
+    fbsdf::analytic::Dielectric d;
+    d.distribution = fbsdf::analytic::Distribution::Beckmann;
+    d.alpha = 0.2;
+    d.eta = 1.4;
+    fbsdf::analytic::Conductor c;
+    c.alpha_u = c.alpha_v = 0.15;
+    REQUIRE(fbsdf::analytic::find_metal("Au", c.eta, c.k));
+    const fbsdf::detail::DielectricPair de(d);
+    const fbsdf::detail::ConductorPair ce(c);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    double worst_d = 0.0, worst_c = 0.0;
+    for (int k = 0; k < 2000; ++k) {
+        double mi = u(rng), mo = u(rng), phi = kPi * u(rng);
+        if (std::fabs(mi) < 1e-3 || std::fabs(mo) < 1e-3)
+            continue;
+        const double si = std::sqrt(1 - mi * mi), so = std::sqrt(1 - mo * mo);
+        const Vec wi{si, 0.0, mi}, wo{-so * std::cos(phi), -so * std::sin(phi), -mo};
+        double v[3];
+        fbsdf::detail::DielectricPair dp = de;
+        dp.begin(mi, mo);
+        dp.eval(std::cos(phi), std::sin(phi), v);
+        const double ref_d = d.eval(wi, wo)[0];
+        worst_d = std::max(worst_d, std::fabs(v[0] - ref_d) / std::max(1e-3, std::fabs(ref_d)));
+        fbsdf::detail::ConductorPair cp = ce;
+        cp.begin(mi, mo);
+        cp.eval(std::cos(phi), std::sin(phi), v);
+        const fbsdf::analytic::RGB ref_c = c.eval(wi, wo);
+        for (int ch = 0; ch < 3; ++ch)
+            worst_c = std::max(worst_c, std::fabs(v[ch] - ref_c[size_t(ch)]) /
+                                            std::max(1e-3, std::fabs(ref_c[size_t(ch)])));
+    }
+    CHECK(worst_d < 1e-10);
+    CHECK(worst_c < 1e-6);  // the Fresnel table's interpolation
+
+    const fbsdf::Quadrature q = quadrature(24);
+    fbsdf::QuadratureProjection o;
+    o.tolerance = 1e-5;
+    o.max_orders = 64;
+    o.reciprocal = true;
+    const fbsdf::TableData ours = fbsdf::project_on_quadrature(d, q, o, 2);
+    const fbsdf::TableData theirs = on_stack_nodes(d, q, 1e-5);
+    o.channels = 3;
+    o.blocks = 1;
+    const fbsdf::TableData ours_c = fbsdf::project_on_quadrature(c, q, o, 2);
+    fbsdf::ProjectOptions po;
+    po.node_list = fbsdf::stack_nodes(q);
+    po.tolerance = 1e-5;
+    po.max_order_d = 64;
+    const fbsdf::TableData theirs_c = fbsdf::project(c, po);
+    for (int m : {0, 1, 4, 20}) {
+        fbsdf::ScatteringMatrices a, b;
+        fbsdf::interface_matrices(ours, q, m, 0, false, a);
+        fbsdf::interface_matrices(theirs, q, m, 0, false, b);
+        INFO("dielectric, order " << m);
+        CHECK(matrices_distance(a, b) < 2e-4);
+        for (int rgb = 0; rgb < 3; ++rgb) {
+            fbsdf::interface_matrices(ours_c, q, m, rgb, true, a);
+            fbsdf::interface_matrices(theirs_c, q, m, rgb, true, b);
+            INFO("conductor, order " << m << ", channel " << rgb);
+            CHECK(matrices_distance(a, b) < 2e-4);
+        }
+    }
+}
+
 TEST_CASE("a one-layer stack equals fbsdf make of the same interface", "[layered]") {
     fbsdf::LayeredOptions lo;
     lo.nodes = 80;

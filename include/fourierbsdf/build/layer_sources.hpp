@@ -15,29 +15,10 @@
 
 #include "../table_data.hpp"
 #include "layer.hpp"
+#include "layer_projection.hpp"
 #include "quadrature.hpp"
 
 namespace fbsdf {
-
-// The table nodes of a stack on the hemisphere quadrature x_0 < .. < x_{h-1}:
-//   -x_{h-1} .. -x_0, 0, 0, x_0 .. x_{h-1}
-// (docs/representation.md section 5), so +x_a has index h + 2 + a and -x_a
-// index h - 1 - a. The x_a are expected to be floats already.
-inline std::vector<float> stack_nodes(const Quadrature &hemi) {
-    const size_t h = hemi.nodes.size();
-    std::vector<float> v;
-    v.reserve(2 * h + 2);
-    for (size_t a = h; a-- > 0;)
-        v.push_back(-float(hemi.nodes[a]));
-    v.push_back(0.0f);
-    v.push_back(0.0f);
-    for (size_t a = 0; a < h; ++a)
-        v.push_back(float(hemi.nodes[a]));
-    return v;
-}
-
-inline size_t node_down(size_t h, size_t a) { return h + 2 + a; }  // mu = +x_a
-inline size_t node_up(size_t h, size_t a) { return h - 1 - a; }    // mu = -x_a
 
 // Coefficient of order m of RGB channel `rgb` (0, 1, 2) of pair (i, o) of an
 // isotropic table: one channel is grey; three are Y, R, B, and green is

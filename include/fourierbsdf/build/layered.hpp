@@ -108,39 +108,6 @@ inline double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Runs job(k, worker) for k = 0 .. count-1 on `threads` threads (worker: 0 ..
-// threads-1, the calling thread is 0); the first error is thrown again on the
-// calling thread.
-template <class Job>
-inline void parallel_for(int count, int threads, const Job &job) {
-    std::atomic<int> next(0);
-    std::string error;
-    std::atomic<bool> failed(false);
-    auto worker = [&](int id) {
-#if defined(__cpp_exceptions) || defined(__EXCEPTIONS) || defined(_CPPUNWIND)
-        try {
-            for (int k = next++; k < count && !failed; k = next++)
-                job(k, id);
-        } catch (const std::exception &e) {
-            if (!failed.exchange(true))
-                error = e.what();
-        }
-#else
-        for (int k = next++; k < count; k = next++)
-            job(k, id);
-#endif
-    };
-    const int t = std::max(1, std::min(threads, count));
-    std::vector<std::thread> pool;
-    for (int k = 1; k < t; ++k)
-        pool.emplace_back(worker, k);
-    worker(0);
-    for (std::thread &th : pool)
-        th.join();
-    if (failed)
-        FBSDF_THROW Error(error);
-}
-
 }  // namespace detail
 
 inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
@@ -199,22 +166,23 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     const int C = grey ? 1 : 3;  // channels layered: grey stacks once
     const double eta_bottom = opaque ? 1.0 : above;
     rep.channels_layered = C;
-    ProjectOptions po;
-    po.node_list = nodes;
+    // Every table on the stack's quadrature, at a tenth of the table's
+    // tolerance (docs/layered.md section 3); the rows of all layers share the
+    // threads.
+    QuadratureProjection po;
     po.tolerance = 0.1 * opt.tolerance;
-    po.max_order_d = std::min(cap, kMaxOrderD);
-    po.channels = 1;
+    po.max_orders = std::min(cap, kMaxOrderD);
     const auto t_proj = std::chrono::steady_clock::now();
-    detail::parallel_for(int(src.size()), threads, [&](int l, int) {
-        detail::LayerSource &L = src[size_t(l)];
+    for (detail::LayerSource &L : src) {
         const LayerSpec &s = L.spec;
-        ProjectOptions o = po;
+        QuadratureProjection o = po;
+        o.reciprocal = s.kind != LayerKind::medium;
         if (s.kind == LayerKind::dielectric) {
             analytic::Dielectric m;
             m.distribution = s.distribution;
             m.alpha = s.alpha;
             m.eta = s.eta;
-            L.table = project(m, o);
+            L.table = project_on_quadrature(m, q, o, threads);
         } else if (s.kind == LayerKind::conductor) {
             analytic::Conductor m;
             m.distribution = s.distribution;
@@ -222,13 +190,14 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
             m.eta = s.eta_rgb;
             m.k = s.k_rgb;
             o.channels = s.grey() ? 1 : 3;
-            L.table = project(m, o);
+            o.blocks = 1;  // reflection from above only
+            L.table = project_on_quadrature(m, q, o, threads);
         } else if (s.kind == LayerKind::medium && s.tau > 0.0) {
             HenyeyGreensteinPhase m;
             m.g = s.g;
-            L.table = project(m, o);
+            L.table = project_on_quadrature(m, q, o, threads);
         } else {
-            return;
+            continue;
         }
         L.has_table = true;
         L.orders = table_orders(L.table);
@@ -237,7 +206,7 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 for (int side = 0; side < 2; ++side)
                     L.guard[c][side] = row_guard(L.table, q, c, s.opaque(), side,
                                                  &L.max_interface_energy);
-    });
+    }
     for (const detail::LayerSource &L : src)
         rep.max_interface_energy = std::max(rep.max_interface_energy, L.max_interface_energy);
     rep.seconds_projection = detail::seconds_since(t_proj);
