@@ -167,6 +167,9 @@ int run(int argc, char **argv) {
         std::printf("  time          %.3f s: projection %.3f, adding %.3f, output %.3f (%d threads)\n",
                     rep.seconds_total, rep.seconds_projection, rep.seconds_adding,
                     rep.seconds_output, rep.threads);
+        std::printf("  per order     layers %.3f, doubling %.3f, adding %.3f thread-seconds\n",
+                    rep.thread_seconds_layers, rep.thread_seconds_doubling,
+                    rep.thread_seconds_adding);
         std::printf("  memory        %.1f MB working set, %.1f MB peak resident\n",
                     double(rep.working_bytes) / 1e6, double(peak_rss_kib()) / 1024.0);
     }

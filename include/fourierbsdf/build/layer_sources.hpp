@@ -56,10 +56,14 @@ inline void fill_block(const TableData &t, const Quadrature &q, int m, int rgb, 
                        std::vector<double> &S) {
     const size_t h = q.nodes.size();
     const double w = order_weight(m);
+    double sq[512];  // sqrt(q_b); make_layered's stacks have at most 256 per hemisphere
+    if (h > 512)
+        FBSDF_THROW Error("layer matrices: expected at most 512 nodes per hemisphere");
+    for (size_t b = 0; b < h; ++b)
+        sq[b] = std::sqrt(q.weights[b]);
     for (size_t a = 0; a < h; ++a)
         for (size_t b = 0; b < h; ++b)
-            S[a * h + b] = w * std::sqrt(q.weights[a] * q.weights[b]) *
-                           pair_coefficient(t, row(a), col(b), rgb, m);
+            S[a * h + b] = w * sq[a] * sq[b] * pair_coefficient(t, row(a), col(b), rgb, m);
 }
 
 }  // namespace detail

@@ -66,6 +66,11 @@ struct LayeredReport {
                                         // the quadrature guard (above 1: guarded)
     double seconds_projection = 0.0, seconds_adding = 0.0, seconds_output = 0.0,
            seconds_total = 0.0;
+    // The per-order phase (seconds_adding, wall) split in thread-seconds (summed
+    // over the threads): the layers' matrices, a medium's start and doublings,
+    // the additions and the order's output.
+    double thread_seconds_layers = 0.0, thread_seconds_doubling = 0.0,
+           thread_seconds_adding = 0.0;
     uint64_t working_bytes = 0;  // the projected layers, the order buffer and the scratch
 };
 
@@ -224,6 +229,10 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     std::vector<float> dense(blocks * h * h * per_pair, 0.0f);
     std::vector<double> albedo_max(size_t(threads), 0.0);
     std::vector<int> doublings(size_t(threads), 0);
+    std::vector<std::array<double, 3>> split(size_t(threads), {0.0, 0.0, 0.0});
+    std::vector<double> inv_sqrt_weight(h);
+    for (size_t a = 0; a < h; ++a)
+        inv_sqrt_weight[a] = 1.0 / std::sqrt(q.weights[a]);
     struct Work {
         std::vector<ScatteringMatrices> layers;
         ScatteringMatrices acc, tmp;
@@ -242,8 +251,10 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         layers.resize(src.size());
         result.assign(size_t(C) * blocks * h * h, 0.0);
         const double w = order_weight(m);
+        std::array<double, 3> &sp = split[size_t(id)];
         for (int rgb = 0; rgb < C; ++rgb) {
             for (size_t l = 0; l < src.size(); ++l) {
+                const auto t0 = std::chrono::steady_clock::now();
                 const detail::LayerSource &L = src[l];
                 if (rgb > 0 && L.spec.grey())
                     continue;  // the same matrices as channel 0
@@ -255,11 +266,15 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                     const int k = medium_matrices(phase, q, m, s.albedo[size_t(rgb)], s.tau,
                                                   opt.max_thin_depth, layers[l], scratch);
                     doublings[size_t(id)] = std::max(doublings[size_t(id)], k);
+                    sp[1] += detail::seconds_since(t0);
+                    continue;
                 } else {
                     interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l]);
                     scale_rows(layers[l], L.guard[rgb][0], L.guard[rgb][1]);
                 }
+                sp[0] += detail::seconds_since(t0);
             }
+            const auto t0 = std::chrono::steady_clock::now();
             acc = layers.back();
             for (size_t l = src.size() - 1; l-- > 0;) {
                 add_layers(layers[l], acc, tmp, scratch);
@@ -283,7 +298,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 for (size_t a = 0; a < h; ++a)
                     for (size_t b = 0; b < h; ++b)
                         result[((size_t(rgb) * blocks + bl) * h + a) * h + b] =
-                            (*mats[bl])[a * h + b] / (w * std::sqrt(q.weights[a] * q.weights[b]));
+                            (*mats[bl])[a * h + b] * inv_sqrt_weight[a] * inv_sqrt_weight[b] / w;
+            sp[2] += detail::seconds_since(t0);
         }
         // Y (and R, B) into the order buffer.
         const size_t plane = blocks * h * h;
@@ -302,6 +318,9 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     for (size_t t = 0; t < size_t(threads); ++t) {
         rep.max_albedo = std::max(rep.max_albedo, albedo_max[t]);
         rep.doublings = std::max(rep.doublings, doublings[t]);
+        rep.thread_seconds_layers += split[t][0];
+        rep.thread_seconds_doubling += split[t][1];
+        rep.thread_seconds_adding += split[t][2];
     }
 
     // Truncation per pair against its own reference, at least kReferenceFloor
