@@ -16,6 +16,12 @@ target_include_directories(fbsdf_grid PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fbsdf_grid PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings)
 target_compile_features(fbsdf_grid PRIVATE cxx_std_17)
 
+# make_layered's time split and memory on the layering benchmark's stacks
+# (docs/layered.md section 7).
+add_executable(fbsdf_layered ${CMAKE_CURRENT_SOURCE_DIR}/fbsdf_layered.cpp)
+target_link_libraries(fbsdf_layered PRIVATE fourierbsdf::fourierbsdf fbsdf_warnings Threads::Threads)
+target_compile_features(fbsdf_layered PRIVATE cxx_std_17)
+
 # Two copies of the library timed side by side (scripts/bench-ab.sh builds
 # it from two revisions); built here from this tree twice, a/a.
 foreach(_copy a b)

@@ -418,21 +418,82 @@ TEST_CASE("no layered table has an albedo above 1.005", "[layered]") {
         {"dielectric eta=1.33 alpha=0.3", "medium tau=2 albedo=1 g=0.7", "lambert albedo=1"},
         {"dielectric eta=1.5 alpha=0.3", "medium tau=1 albedo=1", "dielectric eta=1.2 alpha=0.5"},
     };
-    for (const auto &specs : stacks) {
-        fbsdf::LayeredReport rep;
-        const fbsdf::Table t =
-            fbsdf::Table::from_data(fbsdf::make_layered(stack_of(specs), lo, &rep));
-        INFO(specs[0] << " / " << specs[1] << ": matrices' albedo " << rep.max_albedo);
-        CHECK(rep.max_albedo <= 1.005);
-        if (t.eta() == 1.0f) {
-            // Opaque: the table's own albedo, 2 pi times the spline integral of a row.
-            double best = 0;
-            for (int i = 0; i < t.node_count(); ++i)
-                best = std::max(best, 2 * kPi * fbsdf::detail::table_state(t).cdf(i, t.node_count() - 1)[0]);
-            INFO("table albedo " << best);
-            CHECK(best <= 1.005);
+    for (const auto &specs : stacks)
+        for (bool compensated : {false, true}) {
+            lo.energy_compensation = compensated;
+            fbsdf::LayeredReport rep;
+            const fbsdf::Table t =
+                fbsdf::Table::from_data(fbsdf::make_layered(stack_of(specs), lo, &rep));
+            INFO(specs[0] << " / " << specs[1] << (compensated ? ", compensated" : "")
+                          << ": matrices' albedo " << rep.max_albedo);
+            CHECK(rep.max_albedo <= 1.005);
+            if (t.eta() == 1.0f) {
+                // Opaque: the table's own albedo, 2 pi times the spline integral of a row.
+                double best = 0;
+                for (int i = 0; i < t.node_count(); ++i)
+                    best = std::max(best, 2 * kPi * fbsdf::detail::table_state(t).cdf(
+                                                        i, t.node_count() - 1)[0]);
+                INFO("table albedo " << best);
+                CHECK(best <= 1.005);
+            }
         }
-    }
+}
+
+// The energy compensation (docs/layered.md section 5) on non-absorbing
+// stacks: a rough clear coat over a white base, the bare coat (reflected plus
+// transmitted light, from either side) and a rough near-perfect conductor
+// return all the light; without it they lose what the single-scattering
+// interface loses. The table's own albedo by a midpoint rule over wo
+// (400 x 180, far finer than these broad lobes), at incidences between the
+// quadrature's grazing nodes and the pole.
+TEST_CASE("energy compensation: non-absorbing stacks return all the light", "[layered]") {
+    auto albedo = [](const fbsdf::BSDF<double> &b, double mu_i, bool lower) {
+        const int nm = 400, np = 180;
+        const Vec wi{std::sqrt(1 - mu_i * mu_i), 0, mu_i};
+        double sum = 0;
+        for (int t = 0; t < nm; ++t) {
+            const double mu = (t + 0.5) / nm, st = std::sqrt(1 - mu * mu);
+            for (int p = 0; p < np; ++p) {
+                const double ph = (p + 0.5) / np * 2 * kPi;
+                sum += b.eval(wi, Vec{st * std::cos(ph), st * std::sin(ph), lower ? -mu : mu})[0];
+            }
+        }
+        return sum / nm * (2 * kPi / np);
+    };
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 48;
+    lo.threads = 2;
+    lo.channels = 1;
+    struct Case {
+        std::vector<std::string> specs;
+        bool transmits;
+    };
+    const std::vector<Case> cases = {
+        {{"dielectric eta=1.5 alpha=0.5", "lambert albedo=1"}, false},
+        {{"dielectric eta=1.33 alpha=0.3 distribution=beckmann", "lambert albedo=1"}, false},
+        {{"dielectric eta=1.5 alpha=0.6"}, true},
+        {{"conductor eta=0.2,0.2,0.2 k=30,30,30 alpha=0.8"}, false},
+    };
+    for (const Case &c : cases)
+        for (bool on : {false, true}) {
+            lo.energy_compensation = on;
+            fbsdf::LayeredReport rep;
+            const fbsdf::Table t =
+                fbsdf::Table::from_data(fbsdf::make_layered(stack_of(c.specs), lo, &rep));
+            const fbsdf::BSDF<double> b(t);
+            CHECK(rep.max_albedo <= 1.0 + 1e-9);
+            for (double mu : {0.2, 0.5, 0.9, -0.3, -0.8}) {
+                if (mu < 0 && !c.transmits)
+                    continue;
+                const double e = albedo(b, mu, false) + (c.transmits ? albedo(b, mu, true) : 0.0);
+                INFO(c.specs[0] << (on ? ", compensated" : "") << ": mu_i " << mu << ": albedo "
+                                << e);
+                if (on)
+                    CHECK(std::fabs(e - 1.0) < 0.005);
+                else
+                    CHECK(e < 0.97);
+            }
+        }
 }
 
 TEST_CASE("layer specs: values, defaults and errors naming the layer and key", "[layered]") {
@@ -485,7 +546,7 @@ TEST_CASE("fbsdf make layered: a bad stack exits 2 and writes no file", "[layere
          "layer 2 (medium): tau"},
         {"--layer \"lambert albedo=1.5\"", "layer 1 (lambert): albedo"},
         {"--layer \"conductor material=Au alpha=0.1 alpha-u=0.2\"", "anisotropic"},
-        {"--layer \"lambert albedo=1\" --energy-compensation on", "not yet"},
+        {"--layer \"lambert albedo=1\" --energy-compensation maybe", "expected on or off"},
         {"--layer \"lambert albedo=1\" --max-orders 2,64", "isotropic"},
         {"--layer \"lambert albedo=1\" --nodes 7", "--nodes"},
     };

@@ -43,7 +43,8 @@ const char *kLayeredUsage =
     "  --channels 1|3        Y only, or Y, R, B (default 3)\n"
     "  --precision f32|f16   coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
-    "  --energy-compensation on|off   (default off; on is not implemented yet)\n"
+    "  --energy-compensation on|off   put back what single-scattering interfaces lose\n"
+    "                                 (default off: docs/layered.md section 5)\n"
     "  --threads N           threads for the orders (default: all cores)\n"
     "  -o OUT                output file\n"
     "  --quiet               print nothing on success\n";
@@ -115,11 +116,9 @@ int run(int argc, char **argv) {
             format = fbsdf_tool::parse_format(value()), have_format = true;
         else if (arg == "--energy-compensation") {
             const std::string e = value();
-            if (e == "on")
-                throw UsageError{"--energy-compensation on: not yet implemented (the default, "
-                                 "off, is the only mode for now; docs/layered.md)"};
-            if (e != "off")
+            if (e != "on" && e != "off")
                 throw UsageError{"--energy-compensation: expected on or off, got '" + e + "'"};
+            opt.energy_compensation = e == "on";
         } else if (arg == "--threads") {
             opt.threads = fbsdf_tool::parse_int(arg, value());
             if (opt.threads < 1 || opt.threads > 256)

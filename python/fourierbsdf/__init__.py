@@ -127,7 +127,8 @@ def make_layered(layers, nodes: int = 0, max_orders: int = 0, tolerance: float =
     tolerance:  per-pair truncation error, as fbsdf make (default 1e-3)
     channels:   3 (Y, R, B) or 1 (Y)
     threads:    threads for the orders (None: all cores)
-    energy_compensation: 'off' (the only mode for now; 'on' raises ValueError)
+    energy_compensation: 'off' (the default) or 'on': put back what single-scattering
+        interfaces lose (docs/layered.md section 5)
 
     The computation runs without the GIL. A bad spec or stack raises ValueError with the
     library's message, which names the layer and the key. t.report holds the report.

@@ -324,11 +324,9 @@ nb::tuple make_layered_table(const std::vector<std::string> &specs, int nodes, i
         bad("channels: expected 1 or 3");
     if (threads < 0 || threads > 256)
         bad("threads: expected 1 .. 256 (or None: all cores)");
-    if (energy_compensation == "on")
-        bad("energy_compensation 'on': not yet implemented (the default, 'off', is the only "
-            "mode for now; docs/layered.md)");
-    if (energy_compensation != "off")
+    if (energy_compensation != "on" && energy_compensation != "off")
         bad("energy_compensation: expected 'on' or 'off', got '" + energy_compensation + "'");
+    opt.energy_compensation = energy_compensation == "on";
     opt.nodes = nodes;
     opt.max_orders = max_orders;
     opt.tolerance = tolerance;

@@ -83,8 +83,6 @@ def test_bad_stack(layers, words):
 
 def test_bad_options():
     ok = ["lambert albedo=0.5"]
-    with pytest.raises(ValueError, match="not yet implemented"):
-        fb.make_layered(ok, energy_compensation="on")
     with pytest.raises(ValueError, match="energy_compensation"):
         fb.make_layered(ok, energy_compensation="maybe")
     with pytest.raises(ValueError, match="nodes"):

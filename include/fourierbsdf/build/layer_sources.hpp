@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "../table_data.hpp"
+#include "analytic.hpp"
 #include "layer.hpp"
 #include "layer_projection.hpp"
 #include "quadrature.hpp"
@@ -126,6 +127,131 @@ inline void scale_rows(ScatteringMatrices &s, const std::vector<double> &top,
                 s.Tb[a * n + b] *= bottom[a];
             }
         }
+}
+
+// Energy compensation (docs/layered.md section 5): what a single-scattering
+// microfacet interface loses, put back as a symmetric rank-one lobe of
+// order 0 per block, built from the interface's own discrete losses so that
+// no row returns more than arrives and a non-absorbing interface returns
+// exactly all of it. With l_a (l'_a) the loss of light arriving from above
+// (below) at node a, in the energy of layer_albedo, and L = w_0 sum_b q_b x_b
+// l_b, L' likewise, the added BSDFs are
+//   reflection above   f = c_r  l_a  l_b       c_r  = (1 - tau) / L
+//   reflection below   f = c_r' l'_a l'_b      c_r' = (1 - c_t L / eta^2) / L'
+//   transmission down  f = c_t  l_a  l'_b      c_t  = tau / L'
+//   transmission up    f = c_t  l'_a l_b / eta^2
+// (reciprocal: reflection symmetric, transmission Walter's f / n_o^2 rule),
+// whose rows add l_a and l'_a: c_r L + c_t L' = 1 and c_r' L' + c_t L / eta^2
+// = 1. tau, the share of the lost light from above that goes down, is the
+// interface's own transmitted share (cosine-weighted over the incident
+// nodes), at most eta^2 L' / L so that c_r' >= 0. A multiply scattered
+// path leaves the microsurface in a direction that has forgotten the
+// incident one, which is what the rank-one (Kulla and Conty's) lobe
+// assumes. The result is the order-0 matrices to add.
+inline std::vector<double> row_losses(const std::vector<double> &R, const std::vector<double> &T,
+                                      const Quadrature &q) {
+    const size_t h = q.nodes.size();
+    std::vector<double> l(h, 0.0);
+    for (size_t a = 0; a < h; ++a) {
+        double e = 0.0;
+        for (size_t b = 0; b < h; ++b)
+            e += (R[a * h + b] + (T.empty() ? 0.0 : T[a * h + b])) * std::sqrt(q.weights[b]);
+        l[a] = std::max(0.0, 1.0 - e / std::sqrt(q.weights[a]));
+    }
+    return l;
+}
+
+// The rank-one block w_0 sqrt(q_a q_b) c u_a v_b x_b (order 0, S-space of
+// layer.hpp) of the BSDF c u_a v_b.
+inline void add_rank_one(std::vector<double> &S, const std::vector<double> &u,
+                         const std::vector<double> &v, double c, const Quadrature &q) {
+    const size_t h = q.nodes.size();
+    S.resize(h * h, 0.0);
+    for (size_t a = 0; a < h; ++a)
+        for (size_t b = 0; b < h; ++b)
+            S[a * h + b] += order_weight(0) * std::sqrt(q.weights[a] * q.weights[b]) * c * u[a] *
+                            v[b] * q.nodes[b];
+}
+
+inline double cosine_moment(const std::vector<double> &l, const Quadrature &q) {
+    double s = 0.0;
+    for (size_t b = 0; b < l.size(); ++b)
+        s += order_weight(0) * q.weights[b] * q.nodes[b] * l[b];
+    return s;
+}
+
+// A dielectric's compensation from its order-0 matrices (row guard applied)
+// and its relative index eta.
+inline ScatteringMatrices dielectric_compensation(const ScatteringMatrices &order0,
+                                                  const Quadrature &q, double eta) {
+    const size_t h = q.nodes.size();
+    ScatteringMatrices d;
+    d.resize(int(h), false);
+    const std::vector<double> l = row_losses(order0.Rt, order0.Tt, q),
+                              lb = row_losses(order0.Rb, order0.Tb, q);
+    const double L = cosine_moment(l, q), Lb = cosine_moment(lb, q);
+    if (!(L > 0.0) && !(Lb > 0.0))
+        return d;
+    // The transmitted share of the single-scattered light from above.
+    double tr = 0.0, all = 0.0;
+    for (size_t a = 0; a < h; ++a)
+        for (size_t b = 0; b < h; ++b) {
+            const double w = std::sqrt(q.weights[a] * q.weights[b]) * q.nodes[a];
+            tr += w * order0.Tt[a * h + b];
+            all += w * (order0.Tt[a * h + b] + order0.Rt[a * h + b]);
+        }
+    double tau = all > 0.0 ? tr / all : 0.0;
+    const double eta2 = eta * eta;
+    if (!(Lb > 0.0))
+        tau = 0.0;
+    else if (L > 0.0)
+        tau = std::min(tau, eta2 * Lb / L);
+    const double ct = Lb > 0.0 ? tau / Lb : 0.0;
+    if (L > 0.0)
+        add_rank_one(d.Rt, l, l, (1.0 - tau) / L, q);
+    if (Lb > 0.0)
+        add_rank_one(d.Rb, lb, lb, std::max(0.0, 1.0 - ct * L / eta2) / Lb, q);
+    if (ct > 0.0) {
+        add_rank_one(d.Tt, l, lb, ct, q);
+        add_rank_one(d.Tb, lb, l, ct / eta2, q);
+    }
+    return d;
+}
+
+// A conductor's compensation (opaque: reflection above). `white0`: the order-0
+// reflection of the same microsurface with a perfect mirror's Fresnel
+// (F = 1), whose losses l are the geometry's; the multiply scattered light
+// meets the Fresnel reflectance at every bounce, so the lobe of the mirror,
+// f = l_a l_b / L, is scaled by Kulla and Conty's
+//   F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg)),
+// F_avg and E_avg the cosine-weighted averages 2 int F mu dmu and
+// 2 int E mu dmu (E = 1 - l) on the quadrature. F_ms <= 1, so the row adds at
+// most the mirror's loss.
+inline ScatteringMatrices conductor_compensation(const ScatteringMatrices &white0,
+                                                 const Quadrature &q, double eta, double k) {
+    const size_t h = q.nodes.size();
+    ScatteringMatrices d;
+    d.resize(int(h), true);
+    const std::vector<double> l = row_losses(white0.Rt, std::vector<double>(), q);
+    const double L = cosine_moment(l, q);
+    if (!(L > 0.0))
+        return d;
+    double f_avg = 0.0, e_avg = 0.0;
+    for (size_t a = 0; a < h; ++a) {
+        f_avg += 2.0 * q.weights[a] * q.nodes[a] * analytic::fresnel_conductor(q.nodes[a], eta, k);
+        e_avg += 2.0 * q.weights[a] * q.nodes[a] * (1.0 - l[a]);
+    }
+    const double f_ms = f_avg * f_avg * e_avg / (1.0 - f_avg * (1.0 - e_avg));
+    add_rank_one(d.Rt, l, l, f_ms / L, q);
+    return d;
+}
+
+inline void add_matrices(ScatteringMatrices &s, const ScatteringMatrices &d) {
+    const std::vector<double> *from[4] = {&d.Rt, &d.Tt, &d.Rb, &d.Tb};
+    std::vector<double> *to[4] = {&s.Rt, &s.Tt, &s.Rb, &s.Tb};
+    for (int k = 0; k < 4; ++k)
+        for (size_t j = 0; j < from[k]->size() && j < to[k]->size(); ++j)
+            (*to[k])[j] += (*from[k])[j];
 }
 
 // A Lambertian base: F = albedo |mu_o| / pi, order 0 only. Normalized by the

@@ -46,7 +46,8 @@ struct LayeredOptions {
     int max_orders = 0;  // cap on the Fourier orders (md); 0: automatic
     double tolerance = 1e-3;  // per-pair truncation error of the table, as project's
     int channels = 3;         // 3: Y, R, B; 1: Y
-    bool energy_compensation = false;  // not implemented yet: true is rejected
+    bool energy_compensation = false;  // put back what single-scattering interfaces lose
+                                       // (docs/layered.md section 5)
     int threads = 0;                   // 0: std::thread::hardware_concurrency()
     double max_thin_depth = 1.0 / 1024.0;  // largest optical depth of doubling's start
 };
@@ -106,6 +107,8 @@ struct LayerSource {
     bool has_table = false;
     int orders = 1;
     std::vector<double> guard[3][2];  // row_guard per RGB channel and side (interfaces)
+    ScatteringMatrices compensation[3];  // order 0, per RGB channel (energy compensation)
+    bool compensated = false;
     double max_interface_energy = 0.0;
 };
 
@@ -119,8 +122,6 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                               LayeredReport *report = nullptr) {
     const auto t_start = std::chrono::steady_clock::now();
     validate_stack(stack);
-    if (opt.energy_compensation)
-        FBSDF_THROW Error("layered: energy compensation: not yet implemented (use off)");
     if (opt.channels != 1 && opt.channels != 3)
         FBSDF_THROW Error("layered: channels: expected 1 or 3");
     if (!(opt.tolerance > 0.0 && opt.tolerance < 1.0))
@@ -211,6 +212,31 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 for (int side = 0; side < 2; ++side)
                     L.guard[c][side] = row_guard(L.table, q, c, s.opaque(), side,
                                                  &L.max_interface_energy);
+        if (!opt.energy_compensation || s.kind == LayerKind::medium)
+            continue;
+        // The order-0 lobes that put back what the interface loses.
+        L.compensated = true;
+        if (s.kind == LayerKind::dielectric) {
+            ScatteringMatrices m0;
+            interface_matrices(L.table, q, 0, 0, false, m0);
+            scale_rows(m0, L.guard[0][0], L.guard[0][1]);
+            L.compensation[0] = dielectric_compensation(m0, q, s.eta);
+        } else {
+            analytic::Conductor white;
+            white.distribution = s.distribution;
+            white.alpha_u = white.alpha_v = s.alpha;  // k = infinity: F = 1
+            QuadratureProjection o = po;
+            o.reciprocal = true;
+            o.blocks = 1;
+            const TableData w = project_on_quadrature(white, q, o, threads);
+            ScatteringMatrices w0;
+            interface_matrices(w, q, 0, 0, true, w0);
+            const std::vector<double> g = row_guard(w, q, 0, true, 0), one(h, 1.0);
+            scale_rows(w0, g, one);
+            for (int c = 0; c < (s.grey() ? 1 : 3); ++c)
+                L.compensation[c] = conductor_compensation(w0, q, s.eta_rgb[size_t(c)],
+                                                           s.k_rgb[size_t(c)]);
+        }
     }
     for (const detail::LayerSource &L : src)
         rep.max_interface_energy = std::max(rep.max_interface_energy, L.max_interface_energy);
@@ -271,6 +297,9 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 } else {
                     interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l]);
                     scale_rows(layers[l], L.guard[rgb][0], L.guard[rgb][1]);
+                    if (m == 0 && L.compensated)
+                        add_matrices(layers[l],
+                                     L.compensation[s.kind == LayerKind::dielectric ? 0 : rgb]);
                 }
                 sp[0] += detail::seconds_since(t0);
             }
@@ -400,7 +429,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     meta << "{\"generator\": \"fbsdf make layered\", \"version\": \"" << version_string
          << "\", \"layers\": " << describe_stack(stack) << ", \"quadrature_nodes\": " << n
          << ", \"orders\": " << M << ", \"tolerance\": " << opt.tolerance
-         << ", \"channels\": " << Cout << ", \"energy_compensation\": false"
+         << ", \"channels\": " << Cout << ", \"energy_compensation\": "
+         << (opt.energy_compensation ? "true" : "false")
          << ", \"max_truncation_error\": " << rep.max_truncation_error
          << ", \"max_albedo\": " << rep.max_albedo << "}";
     data.metadata = meta.str();
