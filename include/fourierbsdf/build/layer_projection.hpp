@@ -22,7 +22,6 @@
 #include <array>
 #include <atomic>
 #include <cmath>
-#include <complex>
 #include <cstdint>
 #include <exception>
 #include <initializer_list>
@@ -31,6 +30,7 @@
 #include <vector>
 
 #include "../detail/math/fft.hpp"
+#include "../detail/math/fourier.hpp"
 #include "../error.hpp"
 #include "../table_data.hpp"
 #include "analytic.hpp"
@@ -105,23 +105,62 @@ inline void parallel_for(int count, int threads, const Job &job) {
         FBSDF_THROW Error(error);
 }
 
-// What every row of a projection shares: the finest grid's angles and one
-// FFT plan of its size (smaller transforms use every k-th twiddle).
+// What every row of a projection shares: the finest grid's angles and the
+// twiddles of a radix-2 FFT up to its size, per stage (stage `len` holds
+// e^{-2 pi i k / len}, k < len / 2, at [len / 2, len)), contiguous so that
+// the butterflies of a stage read them in order; the transform works on
+// split real and imaginary arrays.
 struct AzimuthGrid {
     size_t n_max = 0;              // intervals of the finest grid (a power of two)
     std::vector<double> cos, sin;  // of pi j / n_max, j = 0 .. n_max
-    FFT fft;
+    std::vector<double> tw_re, tw_im;
 
-    explicit AzimuthGrid(size_t n) : n_max(n), cos(n + 1), sin(n + 1), fft(n) {
+    explicit AzimuthGrid(size_t n)
+        : n_max(n), cos(n + 1), sin(n + 1), tw_re(std::max<size_t>(n, 2)),
+          tw_im(std::max<size_t>(n, 2)) {
         for (size_t j = 0; j <= n; ++j) {
             cos[j] = std::cos(kPi * double(j) / double(n));
             sin[j] = std::sin(kPi * double(j) / double(n));
         }
+        for (size_t len = 2; len <= n; len <<= 1)
+            for (size_t k = 0; k < len / 2; ++k) {
+                tw_re[len / 2 + k] = std::cos(kTwoPi * double(k) / double(len));
+                tw_im[len / 2 + k] = -std::sin(kTwoPi * double(k) / double(len));
+            }
+    }
+
+    // In place, X_k = sum_j x_j e^{-2 pi i j k / N} (N a power of two <= n_max).
+    void fft(double *re, double *im, size_t N) const {
+        for (size_t i = 1, j = 0; i < N; ++i) {
+            size_t bit = N >> 1;
+            for (; j & bit; bit >>= 1)
+                j ^= bit;
+            j ^= bit;
+            if (i < j) {
+                std::swap(re[i], re[j]);
+                std::swap(im[i], im[j]);
+            }
+        }
+        for (size_t len = 2; len <= N; len <<= 1) {
+            const size_t half = len / 2;
+            const double *wr = tw_re.data() + half, *wi = tw_im.data() + half;
+            for (size_t i = 0; i < N; i += len) {
+                double *ar = re + i, *ai = im + i, *br = ar + half, *bi = ai + half;
+                for (size_t k = 0; k < half; ++k) {
+                    const double tr = br[k] * wr[k] - bi[k] * wi[k];
+                    const double ti = br[k] * wi[k] + bi[k] * wr[k];
+                    br[k] = ar[k] - tr;
+                    bi[k] = ai[k] - ti;
+                    ar[k] += tr;
+                    ai[k] += ti;
+                }
+            }
+        }
     }
 
     // The cosine coefficients A_0 .. A_N of samples f[j * (n_max / N)],
-    // j = 0 .. N (the header's transform); z: N complex of scratch.
-    void cosine_coefficients(const double *f, size_t N, std::complex<double> *z,
+    // j = 0 .. N (the header's transform); re, im: N doubles of scratch each.
+    void cosine_coefficients(const double *f, size_t N, double *re, double *im,
                              double *A) const {
         const size_t st = n_max / N;
         if (N == 1) {
@@ -132,19 +171,18 @@ struct AzimuthGrid {
         // The even extension g_j (j < 2 N) packed as z_k = g_2k + i g_2k+1.
         for (size_t k = 0; k < N; ++k) {
             const size_t j0 = 2 * k, j1 = 2 * k + 1;
-            const double g0 = f[(j0 <= N ? j0 : 2 * N - j0) * st];
-            const double g1 = f[(j1 <= N ? j1 : 2 * N - j1) * st];
-            z[k] = std::complex<double>(g0, g1);
+            re[k] = f[(j0 <= N ? j0 : 2 * N - j0) * st];
+            im[k] = f[(j1 <= N ? j1 : 2 * N - j1) * st];
         }
-        fft.forward_sized(z, N);
+        fft(re, im, N);
         // G_m = E_m + e^{-i pi m / N} O_m, E and O the spectra of the even and
         // odd samples; G is real (g is even), and A_m = c_m G_m / (2 N).
         const double inv = 1.0 / double(N);
         for (size_t m = 0; m <= N; ++m) {
-            const std::complex<double> a = z[m % N], b = z[(N - m) % N];
+            const size_t p = m % N, r = (N - m) % N;
             const double c = cos[m * st], s = sin[m * st];
-            const double G = 0.5 * (a.real() + b.real()) + 0.5 * c * (a.imag() + b.imag()) -
-                             0.5 * s * (a.real() - b.real());
+            const double G = 0.5 * (re[p] + re[r]) + 0.5 * c * (im[p] + im[r]) -
+                             0.5 * s * (re[p] - re[r]);
             A[m] = (m == 0 || m == N ? 0.5 : 1.0) * G * inv;
         }
     }
@@ -304,7 +342,7 @@ inline void project_row(PairEval ev, const std::vector<float> &nodes, size_t h, 
     }
     const int rgb_channels = C == 1 ? 1 : 3;
     std::vector<double> f(3 * (nmax + 1));
-    std::vector<std::complex<double>> z(nmax);
+    std::vector<double> zr(nmax), zi(nmax);
     std::vector<double> A(3 * (nmax + 1));
     out.md.assign(h, 0);
     out.coeffs.clear();
@@ -330,7 +368,8 @@ inline void project_row(PairEval ev, const std::vector<float> &nodes, size_t h, 
             bool resolved = true;
             for (int c = 0; c < rgb_channels; ++c) {
                 double *Ac = A.data() + size_t(c) * (nmax + 1);
-                grid.cosine_coefficients(f.data() + size_t(c) * (nmax + 1), N, z.data(), Ac);
+                grid.cosine_coefficients(f.data() + size_t(c) * (nmax + 1), N, zr.data(), zi.data(),
+                                         Ac);
                 ref[c] = std::max(peak[c], floor * std::fabs(mu_o) * lobe[c]);
                 double tail = 0.0;
                 for (size_t m = N / 2; m <= N; ++m)
