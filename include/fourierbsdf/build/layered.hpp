@@ -225,10 +225,10 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
             analytic::Conductor white;
             white.distribution = s.distribution;
             white.alpha_u = white.alpha_v = s.alpha;  // k = infinity: F = 1
-            QuadratureProjection o = po;
-            o.reciprocal = true;
-            o.blocks = 1;
-            const TableData w = project_on_quadrature(white, q, o, threads);
+            QuadratureProjection wo = po;
+            wo.reciprocal = true;
+            wo.blocks = 1;
+            const TableData w = project_on_quadrature(white, q, wo, threads);
             ScatteringMatrices w0;
             interface_matrices(w, q, 0, 0, true, w0);
             const std::vector<double> g = row_guard(w, q, 0, true, 0), one(h, 1.0);
