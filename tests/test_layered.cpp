@@ -187,6 +187,75 @@ TEST_CASE("doubling k times equals adding 2^k thin layers", "[layered]") {
     }
 }
 
+// The projection onto the quadrature (layer_projection.hpp): its pair
+// evaluators give the analytic models' values, and its tables the matrices
+// of project's on the same nodes (both cut at 1e-5, orders <= 64).
+TEST_CASE("the quadrature projection matches the models and project", "[layered]") {
+    fbsdf::analytic::Dielectric d;
+    d.distribution = fbsdf::analytic::Distribution::Beckmann;
+    d.alpha = 0.2;
+    d.eta = 1.4;
+    fbsdf::analytic::Conductor c;
+    c.alpha_u = c.alpha_v = 0.15;
+    REQUIRE(fbsdf::analytic::find_metal("Au", c.eta, c.k));
+    const fbsdf::detail::DielectricPair de(d);
+    const fbsdf::detail::ConductorPair ce(c);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    double worst_d = 0.0, worst_c = 0.0;
+    for (int k = 0; k < 2000; ++k) {
+        double mi = u(rng), mo = u(rng), phi = kPi * u(rng);
+        if (std::fabs(mi) < 1e-3 || std::fabs(mo) < 1e-3)
+            continue;
+        const double si = std::sqrt(1 - mi * mi), so = std::sqrt(1 - mo * mo);
+        const Vec wi{si, 0.0, mi}, wo{-so * std::cos(phi), -so * std::sin(phi), -mo};
+        double v[3];
+        fbsdf::detail::DielectricPair dp = de;
+        dp.begin(mi, mo);
+        dp.eval(std::cos(phi), std::sin(phi), v);
+        const double ref_d = d.eval(wi, wo)[0];
+        worst_d = std::max(worst_d, std::fabs(v[0] - ref_d) / std::max(1e-3, std::fabs(ref_d)));
+        fbsdf::detail::ConductorPair cp = ce;
+        cp.begin(mi, mo);
+        cp.eval(std::cos(phi), std::sin(phi), v);
+        const fbsdf::analytic::RGB ref_c = c.eval(wi, wo);
+        for (int ch = 0; ch < 3; ++ch)
+            worst_c = std::max(worst_c, std::fabs(v[ch] - ref_c[size_t(ch)]) /
+                                            std::max(1e-3, std::fabs(ref_c[size_t(ch)])));
+    }
+    CHECK(worst_d < 1e-10);
+    CHECK(worst_c < 1e-6);  // the Fresnel table's interpolation
+
+    const fbsdf::Quadrature q = quadrature(24);
+    fbsdf::QuadratureProjection o;
+    o.tolerance = 1e-5;
+    o.max_orders = 64;
+    o.reciprocal = true;
+    const fbsdf::TableData ours = fbsdf::project_on_quadrature(d, q, o, 2);
+    const fbsdf::TableData theirs = on_stack_nodes(d, q, 1e-5);
+    o.channels = 3;
+    o.blocks = 1;
+    const fbsdf::TableData ours_c = fbsdf::project_on_quadrature(c, q, o, 2);
+    fbsdf::ProjectOptions po;
+    po.node_list = fbsdf::stack_nodes(q);
+    po.tolerance = 1e-5;
+    po.max_order_d = 64;
+    const fbsdf::TableData theirs_c = fbsdf::project(c, po);
+    for (int m : {0, 1, 4, 20}) {
+        fbsdf::ScatteringMatrices a, b;
+        fbsdf::interface_matrices(ours, q, m, 0, false, a);
+        fbsdf::interface_matrices(theirs, q, m, 0, false, b);
+        INFO("dielectric, order " << m);
+        CHECK(matrices_distance(a, b) < 2e-4);
+        for (int rgb = 0; rgb < 3; ++rgb) {
+            fbsdf::interface_matrices(ours_c, q, m, rgb, true, a);
+            fbsdf::interface_matrices(theirs_c, q, m, rgb, true, b);
+            INFO("conductor, order " << m << ", channel " << rgb);
+            CHECK(matrices_distance(a, b) < 2e-4);
+        }
+    }
+}
+
 TEST_CASE("a one-layer stack equals fbsdf make of the same interface", "[layered]") {
     fbsdf::LayeredOptions lo;
     lo.nodes = 80;
@@ -349,21 +418,82 @@ TEST_CASE("no layered table has an albedo above 1.005", "[layered]") {
         {"dielectric eta=1.33 alpha=0.3", "medium tau=2 albedo=1 g=0.7", "lambert albedo=1"},
         {"dielectric eta=1.5 alpha=0.3", "medium tau=1 albedo=1", "dielectric eta=1.2 alpha=0.5"},
     };
-    for (const auto &specs : stacks) {
-        fbsdf::LayeredReport rep;
-        const fbsdf::Table t =
-            fbsdf::Table::from_data(fbsdf::make_layered(stack_of(specs), lo, &rep));
-        INFO(specs[0] << " / " << specs[1] << ": matrices' albedo " << rep.max_albedo);
-        CHECK(rep.max_albedo <= 1.005);
-        if (t.eta() == 1.0f) {
-            // Opaque: the table's own albedo, 2 pi times the spline integral of a row.
-            double best = 0;
-            for (int i = 0; i < t.node_count(); ++i)
-                best = std::max(best, 2 * kPi * fbsdf::detail::table_state(t).cdf(i, t.node_count() - 1)[0]);
-            INFO("table albedo " << best);
-            CHECK(best <= 1.005);
+    for (const auto &specs : stacks)
+        for (bool compensated : {false, true}) {
+            lo.energy_compensation = compensated;
+            fbsdf::LayeredReport rep;
+            const fbsdf::Table t =
+                fbsdf::Table::from_data(fbsdf::make_layered(stack_of(specs), lo, &rep));
+            INFO(specs[0] << " / " << specs[1] << (compensated ? ", compensated" : "")
+                          << ": matrices' albedo " << rep.max_albedo);
+            CHECK(rep.max_albedo <= 1.005);
+            if (t.eta() == 1.0f) {
+                // Opaque: the table's own albedo, 2 pi times the spline integral of a row.
+                double best = 0;
+                for (int i = 0; i < t.node_count(); ++i)
+                    best = std::max(best, 2 * kPi * fbsdf::detail::table_state(t).cdf(
+                                                        i, t.node_count() - 1)[0]);
+                INFO("table albedo " << best);
+                CHECK(best <= 1.005);
+            }
         }
-    }
+}
+
+// The energy compensation (docs/layered.md section 5) on non-absorbing
+// stacks: a rough clear coat over a white base, the bare coat (reflected plus
+// transmitted light, from either side) and a rough near-perfect conductor
+// return all the light; without it they lose what the single-scattering
+// interface loses. The table's own albedo by a midpoint rule over wo
+// (400 x 180, far finer than these broad lobes), at incidences between the
+// quadrature's grazing nodes and the pole.
+TEST_CASE("energy compensation: non-absorbing stacks return all the light", "[layered]") {
+    auto albedo = [](const fbsdf::BSDF<double> &b, double mu_i, bool lower) {
+        const int nm = 400, np = 180;
+        const Vec wi{std::sqrt(1 - mu_i * mu_i), 0, mu_i};
+        double sum = 0;
+        for (int t = 0; t < nm; ++t) {
+            const double mu = (t + 0.5) / nm, st = std::sqrt(1 - mu * mu);
+            for (int p = 0; p < np; ++p) {
+                const double ph = (p + 0.5) / np * 2 * kPi;
+                sum += b.eval(wi, Vec{st * std::cos(ph), st * std::sin(ph), lower ? -mu : mu})[0];
+            }
+        }
+        return sum / nm * (2 * kPi / np);
+    };
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 48;
+    lo.threads = 2;
+    lo.channels = 1;
+    struct Case {
+        std::vector<std::string> specs;
+        bool transmits;
+    };
+    const std::vector<Case> cases = {
+        {{"dielectric eta=1.5 alpha=0.5", "lambert albedo=1"}, false},
+        {{"dielectric eta=1.33 alpha=0.3 distribution=beckmann", "lambert albedo=1"}, false},
+        {{"dielectric eta=1.5 alpha=0.6"}, true},
+        {{"conductor eta=0.2,0.2,0.2 k=30,30,30 alpha=0.8"}, false},
+    };
+    for (const Case &c : cases)
+        for (bool on : {false, true}) {
+            lo.energy_compensation = on;
+            fbsdf::LayeredReport rep;
+            const fbsdf::Table t =
+                fbsdf::Table::from_data(fbsdf::make_layered(stack_of(c.specs), lo, &rep));
+            const fbsdf::BSDF<double> b(t);
+            CHECK(rep.max_albedo <= 1.0 + 1e-9);
+            for (double mu : {0.2, 0.5, 0.9, -0.3, -0.8}) {
+                if (mu < 0 && !c.transmits)
+                    continue;
+                const double e = albedo(b, mu, false) + (c.transmits ? albedo(b, mu, true) : 0.0);
+                INFO(c.specs[0] << (on ? ", compensated" : "") << ": mu_i " << mu << ": albedo "
+                                << e);
+                if (on)
+                    CHECK(std::fabs(e - 1.0) < 0.005);
+                else
+                    CHECK(e < 0.97);
+            }
+        }
 }
 
 TEST_CASE("layer specs: values, defaults and errors naming the layer and key", "[layered]") {
@@ -416,7 +546,7 @@ TEST_CASE("fbsdf make layered: a bad stack exits 2 and writes no file", "[layere
          "layer 2 (medium): tau"},
         {"--layer \"lambert albedo=1.5\"", "layer 1 (lambert): albedo"},
         {"--layer \"conductor material=Au alpha=0.1 alpha-u=0.2\"", "anisotropic"},
-        {"--layer \"lambert albedo=1\" --energy-compensation on", "not yet"},
+        {"--layer \"lambert albedo=1\" --energy-compensation maybe", "expected on or off"},
         {"--layer \"lambert albedo=1\" --max-orders 2,64", "isotropic"},
         {"--layer \"lambert albedo=1\" --nodes 7", "--nodes"},
     };

@@ -46,7 +46,8 @@ struct LayeredOptions {
     int max_orders = 0;  // cap on the Fourier orders (md); 0: automatic
     double tolerance = 1e-3;  // per-pair truncation error of the table, as project's
     int channels = 3;         // 3: Y, R, B; 1: Y
-    bool energy_compensation = false;  // not implemented yet: true is rejected
+    bool energy_compensation = false;  // put back what single-scattering interfaces lose
+                                       // (docs/layered.md section 5)
     int threads = 0;                   // 0: std::thread::hardware_concurrency()
     double max_thin_depth = 1.0 / 1024.0;  // largest optical depth of doubling's start
 };
@@ -66,6 +67,11 @@ struct LayeredReport {
                                         // the quadrature guard (above 1: guarded)
     double seconds_projection = 0.0, seconds_adding = 0.0, seconds_output = 0.0,
            seconds_total = 0.0;
+    // The per-order phase (seconds_adding, wall) split in thread-seconds (summed
+    // over the threads): the layers' matrices, a medium's start and doublings,
+    // the additions and the order's output.
+    double thread_seconds_layers = 0.0, thread_seconds_doubling = 0.0,
+           thread_seconds_adding = 0.0;
     uint64_t working_bytes = 0;  // the projected layers, the order buffer and the scratch
 };
 
@@ -101,44 +107,13 @@ struct LayerSource {
     bool has_table = false;
     int orders = 1;
     std::vector<double> guard[3][2];  // row_guard per RGB channel and side (interfaces)
+    ScatteringMatrices compensation[3];  // order 0, per RGB channel (energy compensation)
+    bool compensated = false;
     double max_interface_energy = 0.0;
 };
 
 inline double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-// Runs job(k, worker) for k = 0 .. count-1 on `threads` threads (worker: 0 ..
-// threads-1, the calling thread is 0); the first error is thrown again on the
-// calling thread.
-template <class Job>
-inline void parallel_for(int count, int threads, const Job &job) {
-    std::atomic<int> next(0);
-    std::string error;
-    std::atomic<bool> failed(false);
-    auto worker = [&](int id) {
-#if defined(__cpp_exceptions) || defined(__EXCEPTIONS) || defined(_CPPUNWIND)
-        try {
-            for (int k = next++; k < count && !failed; k = next++)
-                job(k, id);
-        } catch (const std::exception &e) {
-            if (!failed.exchange(true))
-                error = e.what();
-        }
-#else
-        for (int k = next++; k < count; k = next++)
-            job(k, id);
-#endif
-    };
-    const int t = std::max(1, std::min(threads, count));
-    std::vector<std::thread> pool;
-    for (int k = 1; k < t; ++k)
-        pool.emplace_back(worker, k);
-    worker(0);
-    for (std::thread &th : pool)
-        th.join();
-    if (failed)
-        FBSDF_THROW Error(error);
 }
 
 }  // namespace detail
@@ -147,8 +122,6 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                               LayeredReport *report = nullptr) {
     const auto t_start = std::chrono::steady_clock::now();
     validate_stack(stack);
-    if (opt.energy_compensation)
-        FBSDF_THROW Error("layered: energy compensation: not yet implemented (use off)");
     if (opt.channels != 1 && opt.channels != 3)
         FBSDF_THROW Error("layered: channels: expected 1 or 3");
     if (!(opt.tolerance > 0.0 && opt.tolerance < 1.0))
@@ -199,22 +172,23 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     const int C = grey ? 1 : 3;  // channels layered: grey stacks once
     const double eta_bottom = opaque ? 1.0 : above;
     rep.channels_layered = C;
-    ProjectOptions po;
-    po.node_list = nodes;
+    // Every table on the stack's quadrature, at a tenth of the table's
+    // tolerance (docs/layered.md section 3); the rows of all layers share the
+    // threads.
+    QuadratureProjection po;
     po.tolerance = 0.1 * opt.tolerance;
-    po.max_order_d = std::min(cap, kMaxOrderD);
-    po.channels = 1;
+    po.max_orders = std::min(cap, kMaxOrderD);
     const auto t_proj = std::chrono::steady_clock::now();
-    detail::parallel_for(int(src.size()), threads, [&](int l, int) {
-        detail::LayerSource &L = src[size_t(l)];
+    for (detail::LayerSource &L : src) {
         const LayerSpec &s = L.spec;
-        ProjectOptions o = po;
+        QuadratureProjection o = po;
+        o.reciprocal = s.kind != LayerKind::medium;
         if (s.kind == LayerKind::dielectric) {
             analytic::Dielectric m;
             m.distribution = s.distribution;
             m.alpha = s.alpha;
             m.eta = s.eta;
-            L.table = project(m, o);
+            L.table = project_on_quadrature(m, q, o, threads);
         } else if (s.kind == LayerKind::conductor) {
             analytic::Conductor m;
             m.distribution = s.distribution;
@@ -222,13 +196,14 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
             m.eta = s.eta_rgb;
             m.k = s.k_rgb;
             o.channels = s.grey() ? 1 : 3;
-            L.table = project(m, o);
+            o.blocks = 1;  // reflection from above only
+            L.table = project_on_quadrature(m, q, o, threads);
         } else if (s.kind == LayerKind::medium && s.tau > 0.0) {
             HenyeyGreensteinPhase m;
             m.g = s.g;
-            L.table = project(m, o);
+            L.table = project_on_quadrature(m, q, o, threads);
         } else {
-            return;
+            continue;
         }
         L.has_table = true;
         L.orders = table_orders(L.table);
@@ -237,7 +212,32 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 for (int side = 0; side < 2; ++side)
                     L.guard[c][side] = row_guard(L.table, q, c, s.opaque(), side,
                                                  &L.max_interface_energy);
-    });
+        if (!opt.energy_compensation || s.kind == LayerKind::medium)
+            continue;
+        // The order-0 lobes that put back what the interface loses.
+        L.compensated = true;
+        if (s.kind == LayerKind::dielectric) {
+            ScatteringMatrices m0;
+            interface_matrices(L.table, q, 0, 0, false, m0);
+            scale_rows(m0, L.guard[0][0], L.guard[0][1]);
+            L.compensation[0] = dielectric_compensation(m0, q, s.eta);
+        } else {
+            analytic::Conductor white;
+            white.distribution = s.distribution;
+            white.alpha_u = white.alpha_v = s.alpha;  // k = infinity: F = 1
+            QuadratureProjection wo = po;
+            wo.reciprocal = true;
+            wo.blocks = 1;
+            const TableData w = project_on_quadrature(white, q, wo, threads);
+            ScatteringMatrices w0;
+            interface_matrices(w, q, 0, 0, true, w0);
+            const std::vector<double> g = row_guard(w, q, 0, true, 0), one(h, 1.0);
+            scale_rows(w0, g, one);
+            for (int c = 0; c < (s.grey() ? 1 : 3); ++c)
+                L.compensation[c] = conductor_compensation(w0, q, s.eta_rgb[size_t(c)],
+                                                           s.k_rgb[size_t(c)]);
+        }
+    }
     for (const detail::LayerSource &L : src)
         rep.max_interface_energy = std::max(rep.max_interface_energy, L.max_interface_energy);
     rep.seconds_projection = detail::seconds_since(t_proj);
@@ -255,6 +255,10 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     std::vector<float> dense(blocks * h * h * per_pair, 0.0f);
     std::vector<double> albedo_max(size_t(threads), 0.0);
     std::vector<int> doublings(size_t(threads), 0);
+    std::vector<std::array<double, 3>> split(size_t(threads), {0.0, 0.0, 0.0});
+    std::vector<double> inv_sqrt_weight(h);
+    for (size_t a = 0; a < h; ++a)
+        inv_sqrt_weight[a] = 1.0 / std::sqrt(q.weights[a]);
     struct Work {
         std::vector<ScatteringMatrices> layers;
         ScatteringMatrices acc, tmp;
@@ -273,8 +277,10 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         layers.resize(src.size());
         result.assign(size_t(C) * blocks * h * h, 0.0);
         const double w = order_weight(m);
+        std::array<double, 3> &sp = split[size_t(id)];
         for (int rgb = 0; rgb < C; ++rgb) {
             for (size_t l = 0; l < src.size(); ++l) {
+                const auto t0 = std::chrono::steady_clock::now();
                 const detail::LayerSource &L = src[l];
                 if (rgb > 0 && L.spec.grey())
                     continue;  // the same matrices as channel 0
@@ -286,11 +292,18 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                     const int k = medium_matrices(phase, q, m, s.albedo[size_t(rgb)], s.tau,
                                                   opt.max_thin_depth, layers[l], scratch);
                     doublings[size_t(id)] = std::max(doublings[size_t(id)], k);
+                    sp[1] += detail::seconds_since(t0);
+                    continue;
                 } else {
                     interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l]);
                     scale_rows(layers[l], L.guard[rgb][0], L.guard[rgb][1]);
+                    if (m == 0 && L.compensated)
+                        add_matrices(layers[l],
+                                     L.compensation[s.kind == LayerKind::dielectric ? 0 : rgb]);
                 }
+                sp[0] += detail::seconds_since(t0);
             }
+            const auto t0 = std::chrono::steady_clock::now();
             acc = layers.back();
             for (size_t l = src.size() - 1; l-- > 0;) {
                 add_layers(layers[l], acc, tmp, scratch);
@@ -314,7 +327,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 for (size_t a = 0; a < h; ++a)
                     for (size_t b = 0; b < h; ++b)
                         result[((size_t(rgb) * blocks + bl) * h + a) * h + b] =
-                            (*mats[bl])[a * h + b] / (w * std::sqrt(q.weights[a] * q.weights[b]));
+                            (*mats[bl])[a * h + b] * inv_sqrt_weight[a] * inv_sqrt_weight[b] / w;
+            sp[2] += detail::seconds_since(t0);
         }
         // Y (and R, B) into the order buffer.
         const size_t plane = blocks * h * h;
@@ -333,6 +347,9 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     for (size_t t = 0; t < size_t(threads); ++t) {
         rep.max_albedo = std::max(rep.max_albedo, albedo_max[t]);
         rep.doublings = std::max(rep.doublings, doublings[t]);
+        rep.thread_seconds_layers += split[t][0];
+        rep.thread_seconds_doubling += split[t][1];
+        rep.thread_seconds_adding += split[t][2];
     }
 
     // Truncation per pair against its own reference, at least kReferenceFloor
@@ -412,7 +429,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     meta << "{\"generator\": \"fbsdf make layered\", \"version\": \"" << version_string
          << "\", \"layers\": " << describe_stack(stack) << ", \"quadrature_nodes\": " << n
          << ", \"orders\": " << M << ", \"tolerance\": " << opt.tolerance
-         << ", \"channels\": " << Cout << ", \"energy_compensation\": false"
+         << ", \"channels\": " << Cout << ", \"energy_compensation\": "
+         << (opt.energy_compensation ? "true" : "false")
          << ", \"max_truncation_error\": " << rep.max_truncation_error
          << ", \"max_albedo\": " << rep.max_albedo << "}";
     data.metadata = meta.str();
