@@ -67,16 +67,19 @@ private:
                 std::swap(x[i * stride], x[j * stride]);
         }
         // Butterflies in explicit real arithmetic: std::complex multiplication
-        // goes through the NaN-checking __muldc3 unless -ffast-math.
+        // goes through the NaN-checking __muldc3 unless -ffast-math. The
+        // twiddle is read in place: a std::complex copy of it made GCC 12's
+        // SLP vectorizer store its halves to the stack and reload them as
+        // one vector, a store-forwarding stall per butterfly (6x slower).
         for (size_t len = 2; len <= n; len <<= 1) {
             const size_t half = len / 2, step = n / len * scale;
             for (size_t i = 0; i < n; i += len)
                 for (size_t k = 0; k < half; ++k) {
                     double *a = reinterpret_cast<double *>(&x[(i + k) * stride]);
                     double *b = reinterpret_cast<double *>(&x[(i + k + half) * stride]);
-                    const std::complex<double> w = tw_[k * step];
-                    double tr = b[0] * w.real() - b[1] * w.imag();
-                    double ti = b[0] * w.imag() + b[1] * w.real();
+                    const double *w = reinterpret_cast<const double *>(&tw_[k * step]);
+                    double tr = b[0] * w[0] - b[1] * w[1];
+                    double ti = b[0] * w[1] + b[1] * w[0];
                     b[0] = a[0] - tr;
                     b[1] = a[1] - ti;
                     a[0] += tr;
