@@ -236,25 +236,39 @@ TEST_CASE("made dielectrics match their model in every lobe at the default toler
     // transmission from both sides, 3000 random pairs each with both
     // |cos| >= 0.3 (fixed seed). Truncation against the row's largest value
     // (the rule before) left the reflection lobe, 400 times dimmer than the
-    // transmitted peak of its rows, a median error of 76 %.
-    for (auto dist : {an::Distribution::GGX, an::Distribution::Beckmann}) {
+    // transmitted peak of its rows, a median error of 76 %. At alpha 0.5 the
+    // reflection below (total internal reflection beyond a cusp the order cap
+    // cannot resolve) had a p90 of 9 % (GGX) and 16 % (Beckmann) before the
+    // taper of capped pairs (truncate.hpp), and Beckmann's transmission 5.6 %
+    // before the dielectric's minimum node count (project.hpp).
+    struct DielectricCase {
+        an::Distribution dist;
+        double alpha, eta;
+    };
+    for (const DielectricCase &dc : {DielectricCase{an::Distribution::GGX, 0.3, 1.5},
+                                     DielectricCase{an::Distribution::Beckmann, 0.3, 1.5},
+                                     DielectricCase{an::Distribution::GGX, 0.5, 1.33},
+                                     DielectricCase{an::Distribution::Beckmann, 0.5, 1.33}}) {
+        const an::Distribution dist = dc.dist;
         an::Dielectric m;
         m.distribution = dist;
-        m.alpha = 0.3;
-        m.eta = 1.5;
+        m.alpha = dc.alpha;
+        m.eta = dc.eta;
         fbsdf::ProjectOptions opt;  // automatic tolerance, nodes and orders
         opt.channels = 1;
         const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, opt));
         const fbsdf::LobeCheck c = fbsdf::check_lobes(m, t);
         for (int k = 0; k < 4; ++k) {
             const fbsdf::LobeError &e = c.lobe[k];
-            INFO(an::distribution_name(dist) << ", " << fbsdf::lobe_name(k) << ": median "
-                                             << e.median << ", p90 " << e.p90 << ", L1 " << e.l1
-                                             << " over " << e.pairs << " pairs");
+            INFO(an::distribution_name(dist) << " alpha " << dc.alpha << " eta " << dc.eta << ", "
+                                             << fbsdf::lobe_name(k) << ": median " << e.median
+                                             << ", p90 " << e.p90 << ", L1 " << e.l1 << " over "
+                                             << e.pairs << " pairs");
             if (measuring())
-                std::printf("dielectric %-8s %-26s median %.4f p90 %.4f L1 %.4f (%ld pairs)\n",
-                            an::distribution_name(dist), fbsdf::lobe_name(k), e.median, e.p90,
-                            e.l1, e.pairs);
+                std::printf("dielectric %-8s alpha %.2f eta %.2f %-26s median %.4f p90 %.4f L1 "
+                            "%.4f (%ld pairs)\n",
+                            an::distribution_name(dist), dc.alpha, dc.eta, fbsdf::lobe_name(k),
+                            e.median, e.p90, e.l1, e.pairs);
             REQUIRE(e.pairs > 500);
             CHECK(e.median <= 0.01);
             CHECK(e.p90 <= 0.05);

@@ -76,12 +76,17 @@ double automatic_tolerance(const Model &model) {
 // alpha for reflection): about 7 nodes per width of polar angle (the node
 // spacing is uniform in theta; docs/make.md has the measured errors). At
 // least 32, so that the segments next to mu = 0, where the table falls to 0,
-// stay within |mu| < 0.1; at most 200.
-inline int automatic_nodes_per_hemisphere(double width) {
+// stay within |mu| < 0.1; at most 200. A dielectric's at least
+// kDielectricMinNodes: its transmitted lobes end at edges across mu (the
+// microfacet horizon, where the model jumps to 0, and total internal
+// reflection) that the node spline interpolates, and at alpha 0.5 a
+// Beckmann interface's transmission needs them (docs/make.md, "Accuracy").
+constexpr int kDielectricMinNodes = 40;
+inline int automatic_nodes_per_hemisphere(double width, int minimum = 32) {
     double w = std::isfinite(width) && width > 0.0 ? width : 1.0;
     // (In double first: 11 / w overflows an int for w below 5e-9.)
     const double m = std::ceil(11.0 / w) + 1.0;
-    return std::max(32, int(std::min(m, 200.0)));
+    return std::max(minimum, int(std::min(m, 200.0)));
 }
 
 // Anisotropic tables cost (2K + 1) md per pair and a 2D grid per pair, so
@@ -259,7 +264,9 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     // Automatic counts are of Lobatto nodes; the guards come on top.
     const int per_h =
         opt.nodes ? opt.nodes / 2
-                  : (iso ? automatic_nodes_per_hemisphere(model.lobe_width())
+                  : (iso ? automatic_nodes_per_hemisphere(
+                                   model.lobe_width(),
+                                   model.table_eta() != 1.0 ? kDielectricMinNodes : 32)
                          : automatic_nodes_per_hemisphere_anisotropic(model.roughness())) +
                         (opt.grazing_guards ? 2 + kGrazingLadder : 0);
     TableData data;
@@ -478,11 +485,9 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
             const Projected &pr = row[size_t(o)];
             if (pr.D == 0)
                 continue;
-            PairTruncation keep = truncate_pair(pr.a.data(), C, pr.K, pr.D,
-                                                refs.data() + size_t(o) * size_t(C),
-                                                tolerance, cap_K, cap_md);
-            if (std::isfinite(keep.error))
-                rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
+            const double *ref = refs.data() + size_t(o) * size_t(C);
+            PairTruncation keep =
+                truncate_pair(pr.a.data(), C, pr.K, pr.D, ref, tolerance, cap_K, cap_md);
             TableData::Pair &p = data.pairs[size_t(i) * size_t(n) + size_t(o)];
             if (keep.md > 0) {
                 if (data.coeffs.size() >
@@ -492,9 +497,13 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                 p.ms = uint16_t(2 * keep.K + 1);
                 p.md = uint16_t(keep.md);
                 append_block(pr.a.data(), C, pr.K, pr.D, keep, data.coeffs);
+                if (capped_in_d(keep, tolerance, cap_md, pr.D))
+                    taper_block(data.coeffs.data() + p.offset, C, keep, ref);
                 rep.max_order_s = std::max(rep.max_order_s, keep.K);
                 rep.max_order_d = std::max(rep.max_order_d, keep.md);
             }
+            if (std::isfinite(keep.error))
+                rep.max_truncation_error = std::max(rep.max_truncation_error, keep.error);
         }
     }
     rep.coefficients = data.coeffs.size();

@@ -178,6 +178,53 @@ inline void append_block(const float *a, int channels, int K, int md, const Pair
                 out.push_back(a[(size_t(c) * size_t(ms) + size_t(s + K)) * size_t(md) + size_t(d)]);
 }
 
+// The taper of a capped projection (docs/format.md section 7; a conversion
+// copies the coefficients it keeps and does not taper). When the order
+// cap on d stops a pair short of its tolerance, the function has a feature
+// the kept orders cannot resolve (the cusp where total internal reflection
+// sets in, F ~ 1 - sqrt(cos - cos_c), whose coefficients fall as d^-1.5),
+// and the plain partial sum rings across the whole azimuth with about the
+// dropped sum's amplitude: at the weak end of the pair (the partial
+// reflection next to the mirror direction, 1/25 of the totally reflected
+// part) that ringing is larger than the value. An exponential filter
+//   A'[s,d] = A[s,d] exp(-kTaperStrength (d / md)^kTaperPower)
+// (spectral filtering of a truncated series) keeps the error local to the
+// feature: the low orders keep their value (0.99 at d = md / 4) and the
+// last ones fade out.
+constexpr double kTaperStrength = 6.0, kTaperPower = 4.0;
+
+// Applies the taper to a kept block ([c][s][d], keep.md columns, as
+// append_block wrote it at `block`) and adds the change, sum |A - A'| per
+// channel, to keep.dropped; keep.error becomes the bound of the whole change
+// against the reference `ref` (the same measure as truncate_pair's).
+inline void taper_block(float *block, int channels, PairTruncation &keep, const double *ref) {
+    const size_t ms = size_t(2 * keep.K + 1), md = size_t(keep.md);
+    double error = 0.0;
+    for (int c = 0; c < channels; ++c) {
+        double change = 0.0;
+        for (size_t r = 0; r < ms; ++r)
+            for (size_t d = 0; d < md; ++d) {
+                float &a = block[(size_t(c) * ms + r) * md + d];
+                const float w = float(
+                    std::exp(-kTaperStrength * std::pow(double(d) / double(md), kTaperPower)));
+                change += std::abs(double(a) - double(a * w));
+                a *= w;
+            }
+        if (c < 3)
+            keep.dropped[c] += change;
+        const double total = c < 3 ? keep.dropped[c] : change;
+        error = std::max(error, total > 0.0 ? (ref[c] > 0.0 ? total / ref[c] : HUGE_VAL) : 0.0);
+    }
+    keep.error = std::max(keep.error, error);
+}
+
+// Whether a kept block is one the taper is for: the cap on d (max_md, or
+// the md of the full series when that is smaller) held it short of the
+// tolerance.
+inline bool capped_in_d(const PairTruncation &keep, double tolerance, int max_md, int md) {
+    return keep.error > tolerance && keep.md > 0 && keep.md >= std::min(max_md, md);
+}
+
 // The floor of a pair's reference, as a share of its lobe's reference
 // (docs/format.md section 7): pairs dimmer than this share of their lobe's
 // brightest pair are cut to an error of `tolerance x floor` of that pair,
@@ -194,7 +241,8 @@ inline bool node_below(const float *nodes, int n, int k) {
 //   Q_c(i, o) = max(P_c(i, o), floor |mu_o| L_c(i, o)),
 // P_c the pair's peak (pair_peaks) and L_c the lobe's reference, the largest
 // P_c(i, o') / |mu_o'| over the columns o' on the side of o (mu_o < 0 or > 0;
-// for an incidence from above those are transmission and reflection). The
+// mu_o = -wo.z, so for an incidence from above those are reflection and
+// transmission). The
 // floor is a share of the BSDF value f = F / |wo.z|, not of F: pairs of a
 // grazing column (F ~ |mu_o| f) are cut against what their f is worth.
 // `row_peaks` and `refs`: [o][c] for the n pairs of the row.
