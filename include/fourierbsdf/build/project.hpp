@@ -281,16 +281,19 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
 
     // Automatic cap: the narrowest lobes (grazing pairs, order ~ 1 / (alpha mu))
     // and the kinks of total internal reflection (coefficients ~ d^-1.5) would
-    // otherwise grow the grid to kMaxOrderD for little energy. A dielectric's
-    // is 32 / alpha: its TIR kink and the horizon of its transmission (a
-    // jump) never converge in the L1 bound, so every pair near them runs to
-    // the cap, and against each pair's own reference those are most of the
-    // table (90 % of its coefficients at 256 / alpha, the cap before; the
-    // measured per-lobe errors do not change, docs/make.md).
+    // otherwise grow the grid to kMaxOrderD for little energy. 32 / alpha for
+    // isotropic models: the pairs that need more (a dielectric's TIR kink and
+    // the horizon of its transmission, which never converge in the L1 bound,
+    // and a conductor's pairs with both directions grazing) run to the cap
+    // whatever it is, and the taper of capped pairs (truncate.hpp) keeps
+    // their error local; against each pair's own reference those pairs are
+    // most of the table (a dielectric's 90 % at 256 / alpha, 128 / alpha
+    // cost rough gold 0.2 a third more bytes) for per-lobe errors the lower
+    // cap leaves unchanged (docs/make.md). Anisotropic budgets: below.
     const double width = std::isfinite(model.lobe_width()) && model.lobe_width() > 0.0
                              ? model.lobe_width()
                              : 1.0;
-    const double cap_scale = model.table_eta() != 1.0 ? 32.0 : 128.0;
+    const double cap_scale = iso ? 32.0 : 128.0;
     const int auto_md = int(std::min<double>(kMaxOrderD, std::ceil(cap_scale / width)));
     const int cap_md = opt.max_order_d ? opt.max_order_d
                        : iso           ? std::max(64, auto_md)
