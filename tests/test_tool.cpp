@@ -219,6 +219,41 @@ TEST_CASE("fbsdf make rejects integers out of range and reports a failed write",
         CHECK(run_tool("range", "make lambert --nodes 8 -o /dev/full", "", out) != 0);
 }
 
+// --floor (docs/format.md section 7): make and convert take it, record it in
+// the metadata, reject values outside [0, 1]; a larger floor cuts dim pairs
+// against more, so it keeps fewer coefficients.
+TEST_CASE("fbsdf make and convert --floor set the truncation reference's floor", "[tool]") {
+    std::string out;
+    const std::string made = out_path("tool_floor.fbsdf");
+    REQUIRE(run_tool("floor", "make conductor --alpha 0.3 --nodes 24 --floor 0.5 -o \"" + made +
+                                  "\"",
+                     "", out) == 0);
+    REQUIRE(run_tool("floor", "info --json \"" + made + "\"", "", out) == 0);
+    CHECK(out.find("\\\"reference_floor\\\": 0.5") != std::string::npos);
+    auto coefficients_after = [&](const std::string &floor) {
+        const std::string cut = out_path("tool_floor_" + floor + ".fbsdf");
+        REQUIRE(run_tool("floor", "convert \"" + made + "\" \"" + cut +
+                                      "\" --tolerance 1e-2 --floor " + floor,
+                         "", out) == 0);
+        const size_t at = out.find("coefficients");
+        REQUIRE(at != std::string::npos);
+        const size_t arrow = out.find("->", at);
+        REQUIRE(arrow != std::string::npos);
+        const long n = std::stol(out.substr(arrow + 2));
+        REQUIRE(run_tool("floor", "info --json \"" + cut + "\"", "", out) == 0);
+        CHECK(out.find("\\\"reference_floor\\\": " + floor) != std::string::npos);
+        return n;
+    };
+    CHECK(coefficients_after("1") < coefficients_after("0.01"));
+    for (const char *bad : {"2", "-0.1", "x"}) {
+        CHECK(run_tool("floor", std::string("make lambert --floor ") + bad + " -o \"" + made + "\"",
+                       "", out) != 0);
+        CHECK(tool_stderr("floor").find("--floor") != std::string::npos);
+        CHECK(run_tool("floor", "convert \"" + made + "\" \"" + made + ".2\" --floor " + bad, "",
+                       out) != 0);
+    }
+}
+
 }  // namespace test_tool
 
 #endif  // FBSDF_TOOL_PATH

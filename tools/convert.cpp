@@ -20,14 +20,16 @@ namespace {
 using fbsdf_tool::UsageError;
 
 const char *kConvertUsage =
-    "usage: fbsdf convert IN OUT [--tolerance t] [--max-orders K,L] [--channels 1|3]\n"
-    "                            [--precision f32|f16] [--format fbsdf|scatfun]\n"
-    "                            [--sampling-tables] [--quiet]\n"
+    "usage: fbsdf convert IN OUT [--tolerance t] [--floor X] [--max-orders K,L]\n"
+    "                            [--channels 1|3] [--precision f32|f16]\n"
+    "                            [--format fbsdf|scatfun] [--sampling-tables] [--quiet]\n"
     "\n"
     "  IN                   SCATFUN v1 / v2 or .fbsdf\n"
     "  --tolerance t        cut each pair to truncation error t (relative to the pair's\n"
-    "                       own peak, at least 1e-2 of its lobe's: docs/format.md\n"
+    "                       own peak, at least X of its lobe's: docs/format.md\n"
     "                       section 7; default: keep every non-zero term)\n"
+    "  --floor X            that floor, a share in [0, 1] of the lobe's reference\n"
+    "                       (default 1e-2)\n"
     "  --max-orders K,L     keep at most |s| <= K and d < L\n"
     "  --channels 1|3       1 keeps the luminance Y only\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
@@ -63,8 +65,9 @@ std::string with_conversion(const std::string &metadata, const std::string &in_p
     char buf[256];
     std::snprintf(buf, sizeof buf,
                   "\"conversion\": {\"generator\": \"fbsdf convert\", \"version\": \"%s\", "
-                  "\"tolerance\": %.9g, \"max_orders\": [%d, %d], \"precision\": \"%s\", ",
-                  FBSDF_VERSION_STRING, opt.tolerance, opt.max_order_s, opt.max_order_d,
+                  "\"tolerance\": %.9g, \"reference_floor\": %.9g, \"max_orders\": [%d, %d], "
+                  "\"precision\": \"%s\", ",
+                  FBSDF_VERSION_STRING, opt.tolerance, opt.floor, opt.max_order_s, opt.max_order_d,
                   fbsdf::precision_name(precision));
     std::string source = fbsdf::json::quote(in_path);
     size_t bad = 0;
@@ -94,6 +97,8 @@ int run(int argc, char **argv) {
             opt.tolerance = fbsdf_tool::parse_number(arg, value());
             if (!(opt.tolerance >= 0.0 && opt.tolerance < 1.0))
                 throw UsageError{"--tolerance: expected a value in [0, 1)"};
+        } else if (arg == "--floor") {
+            opt.floor = fbsdf_tool::parse_floor(value());
         } else if (arg == "--max-orders") {
             fbsdf_tool::parse_max_orders(fbsdf_tool::parse_list(arg, value(), 2),
                                          opt.max_order_s, opt.max_order_d);

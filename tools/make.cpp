@@ -37,8 +37,10 @@ const char *kMakeUsage =
     "  --max-orders K,L     keep |s| <= K and d < L (defaults: automatic)\n"
     "  --max-order-s K, --max-order-d L\n"
     "  --tolerance t        per-pair truncation error, relative to the pair's own peak,\n"
-    "                       at least 1e-2 of its lobe's (docs/format.md section 7;\n"
+    "                       at least X of its lobe's (docs/format.md section 7;\n"
     "                       default 1e-3, dielectric 1e-4)\n"
+    "  --floor X            that floor, a share in [0, 1] of the lobe's reference\n"
+    "                       (default 1e-2)\n"
     "  --channels 1|3       Y only, or Y, R, B (default 3; dielectric 1)\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
@@ -192,6 +194,8 @@ int run(int argc, char **argv) {
             opt.max_order_d = fbsdf_tool::parse_int(arg, a.value(arg));
         else if (arg == "--tolerance")
             opt.tolerance = fbsdf_tool::parse_number(arg, a.value(arg));
+        else if (arg == "--floor")
+            opt.floor = fbsdf_tool::parse_floor(a.value(arg));
         else if (arg == "--channels")
             opt.channels = fbsdf_tool::parse_int(arg, a.value(arg));
         else if (arg == "--precision")

@@ -53,6 +53,15 @@ inline int parse_int(const std::string &option, const std::string &text) {
     return int(v);
 }
 
+// --floor X: the floor of a pair's truncation reference, a share of its
+// lobe's (docs/format.md section 7), in [0, 1]. make and convert take it alike.
+inline double parse_floor(const std::string &text) {
+    const double v = parse_number("--floor", text);
+    if (!(v >= 0.0 && v <= 1.0))
+        throw UsageError{"--floor: expected a value in [0, 1], got '" + text + "'"};
+    return v;
+}
+
 // --max-orders "K,L": integers K >= 0, L >= 1 (range first: casting a
 // double beyond int's range is undefined). make and convert take it alike.
 inline void parse_max_orders(const std::vector<double> &m, int &K, int &L) {
