@@ -468,6 +468,9 @@ TEST_CASE("hard case: projected GGX conductor at alpha 0.02 and 0.05", "[hard][p
         fbsdf::ProjectOptions opt;
         opt.nodes = alpha < 0.03 ? 200 : 120;
         opt.channels = 1;
+        // Orders beyond 1000 (the automatic cap, 32 / alpha, stops alpha 0.05
+        // at 640): 128 / alpha, the automatic cap before.
+        opt.max_order_d = std::min(fbsdf::kMaxOrderD, int(std::ceil(128.0 / alpha)));
         const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(gold, opt));
         CHECK(t.max_order_d() > 1000);
         check_robust(t, "projected GGX conductor alpha " + std::to_string(alpha));
