@@ -194,7 +194,8 @@ an::Distribution distribution(const Params &p) {
 
 nb::tuple make_table(const std::string &model, nb::dict kwargs) {
     const Params p{kwargs};
-    static const char *common[] = {"nodes", "max_order_s", "max_order_d", "tolerance", "channels"};
+    static const char *common[] = {"nodes",     "max_order_s", "max_order_d",
+                                   "tolerance", "floor",       "channels"};
     static const char *lambert[] = {"albedo"};
     static const char *conductor[] = {"distribution", "alpha", "alpha_u", "alpha_v",
                                       "material",     "eta",   "k",       "two_sided"};
@@ -233,6 +234,11 @@ nb::tuple make_table(const std::string &model, nb::dict kwargs) {
         // (Not given: 0, the projector's automatic tolerance.)
         if (!(opt.tolerance > 0.0 && std::isfinite(opt.tolerance)))
             bad("tolerance: expected a positive value");
+    }
+    if (p.has("floor")) {
+        opt.floor = p.number("floor");
+        if (!(opt.floor >= 0.0 && opt.floor <= 1.0))
+            bad("floor: expected a value in [0, 1]");
     }
     if (p.has("channels"))
         opt.channels = p.integer("channels");

@@ -215,6 +215,8 @@ def test_bad_input(tmp_path, gold):
         fb.make("dielectric", eta=1.0)
     with pytest.raises(ValueError, match="give both"):
         fb.make("conductor", eta=1.2)
+    with pytest.raises(ValueError, match="floor"):
+        fb.make("lambert", floor=2.0)
     with pytest.raises(ValueError, match="format"):
         gold.save(tmp_path / "x.fbsdf", format="png")
     with pytest.raises(TypeError, match="layers\\[0\\]"):
@@ -233,3 +235,13 @@ def test_plot_lobe(tmp_path, gold, glass):
     assert np.nanmax(img) > 0 and np.isnan(img[0, 0, 0])
     with pytest.raises(ValueError):
         fb.plot_lobe(gold, mu_i=1.5)
+
+
+def test_make_floor():
+    """floor is fbsdf make --floor: a larger floor of the per-pair reference
+    keeps fewer coefficients (the weak pairs are cut against more)."""
+    kw = dict(alpha=0.3, eta=1.5, nodes=24, tolerance=1e-3)
+    fine = fb.make("dielectric", floor=0.0, **kw).info()["coefficients"]
+    default = fb.make("dielectric", **kw).info()["coefficients"]
+    coarse = fb.make("dielectric", floor=1.0, **kw).info()["coefficients"]
+    assert fine >= default > coarse
