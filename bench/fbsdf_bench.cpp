@@ -48,6 +48,7 @@ struct Options {
     std::vector<std::string> calls = {"eval", "pdf", "eval_pdf", "sample"};
     bool plain = true;
     bool grid = false;  // also time BSDF(table, grid), grid = SamplingGrid(table): impl "grid"
+    bool fourier = false;  // also time BSDF(table, Density::fourier): impl "fourier"
     bool widen_f16 = false;  // f16 .fbsdf files widened to float at load (LoadOptions)
     bool default_isa = false;  // --isa default: not the AVX2 copy of the queries
     bool selftest = false;
@@ -98,7 +99,10 @@ using bench::split_list;
                  "  --no-plain           skip the plain reference\n"
                  "  --grid               also time the library with a SamplingGrid (the grid\n"
                  "                       sampler of docs/sampling.md): BENCH lines with impl\n"
-                 "                       grid, after the library's\n"
+                 "                       grid, after the library's (the library itself\n"
+                 "                       samples the table's own grid, of the same options)\n"
+                 "  --fourier            also time BSDF(table, Density::fourier), the Fourier\n"
+                 "                       density: BENCH lines with impl fourier\n"
                  "  --widen-f16          hold f16 .fbsdf coefficients as float (default: as\n"
                  "                       binary16, as Table::load does)\n"
                  "  --isa auto|default   auto (default): the queries' AVX2 copy where the build\n"
@@ -144,6 +148,8 @@ Options parse(int argc, char **argv) {
             o.seed = count(i);
         else if (a == "--grid")
             o.grid = true;
+        else if (a == "--fourier")
+            o.fourier = true;
         else if (a == "--no-plain")
             o.plain = false;
         else if (a == "--widen-f16")
@@ -371,7 +377,9 @@ double grid_query_bytes(const fbsdf::Table &t, const fbsdf::SamplingGrid &g,
 template <typename T>
 double cross_check(const fbsdf::Table &t, const bench::Queries<T> &q, size_t count,
                    const char *type) {
-    fbsdf::BSDF<T> lib(t);
+    // The plain reference is a two-step Fourier sampler: the library's
+    // Fourier density is what it must agree with.
+    fbsdf::BSDF<T> lib(t, fbsdf::Density::fourier);
     bench::PlainBSDF<T> plain(t);
     count = std::min(count, q.size());
     double peak = 0, peak_pdf = 0;
@@ -561,8 +569,11 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
                 const Options &o, std::vector<Row> &rows) {
     double worst = 0.0;
     fbsdf::BSDF<T> lib(t);
-    const fbsdf::SamplingGrid grid = o.grid ? fbsdf::SamplingGrid(t) : fbsdf::SamplingGrid();
-    const fbsdf::BSDF<T> libg(t, grid);
+    // (Built for the bytes estimate of the library too, whose default is the
+    // table's own grid of the same options.)
+    const fbsdf::SamplingGrid grid = o.grid || t.has_sampling_grid() ? fbsdf::SamplingGrid(t)
+                                                                     : fbsdf::SamplingGrid();
+    const fbsdf::BSDF<T> libg(t, grid), libf(t, fbsdf::Density::fourier);
     if (o.grid)
         std::printf("  grid sampler: %s, %zu bytes\n",
                     grid.empty() ? "empty (beyond its limits: the Fourier density)" : "built",
@@ -578,9 +589,10 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
         for (const std::string &call : o.calls) {
             const Bytes bytes = query_bytes(t, call, q, 20000);
             const double gbytes =
-                o.grid ? grid_query_bytes(t, grid, call, q, 20000,
-                                          query_bytes(t, "eval", q, 20000).lib)
-                       : 0.0;
+                !grid.empty() ? grid_query_bytes(t, grid, call, q, 20000,
+                                                 query_bytes(t, "eval", q, 20000).lib)
+                              : 0.0;
+            const double lib_bytes = lib.density() == fbsdf::Density::grid ? gbytes : bytes.lib;
             std::vector<Row> line;
             // The library (or, impl "grid", the library with a sampling grid)
             // timed on all queries: a row of `rows`, printed as a BENCH line.
@@ -596,7 +608,7 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
                 return r;
             };
             for (int th : o.threads) {
-                const Row r = library_row("library", lib, th, bytes.lib);
+                const Row r = library_row("library", lib, th, lib_bytes);
                 line.push_back(r);
                 if (o.plain) {
                     Row rp = r;
@@ -620,6 +632,14 @@ double run_type(const fbsdf::Table &t, const std::string &label, const std::stri
                 for (int th : o.threads)
                     gl += " | " + cells(library_row("grid", libg, th, gb));
                 std::printf("%s\n", gl.c_str());
+            }
+            if (o.fourier) {
+                char buf[32];
+                std::snprintf(buf, sizeof buf, " %8.0f", bytes.lib);
+                std::string fl = call_column(call) + " | fourier" + buf;
+                for (int th : o.threads)
+                    fl += " | " + cells(library_row("fourier", libf, th, bytes.lib));
+                std::printf("%s\n", fl.c_str());
             }
         }
     }

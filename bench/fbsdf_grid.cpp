@@ -5,7 +5,13 @@
 // incident directions, plus ns per sample timed in alternating rounds. Not
 // a test: it never fails on timing. One line per table and sampler:
 //   GRID <table> <sampler> <bytes> <build_ms> <rel_var> <zero_share> <ns_per_sample>
-// (docs/sampling.md, "The grid sampler").
+// sampler "fourier" (BSDF(table, Density::fourier): bytes the table's without
+// its grid, build 0), "grid" (a SamplingGrid of the command line's
+// GridOptions, timed as it is built), "default" (BSDF(table): the table's own
+// grid, its build timed as a SamplingGrid of GridOptions() is, the code the
+// load runs). Then a line with the ratios and Table::load's time with and
+// without the default grid (LoadOptions::sampling_grid) (docs/sampling.md,
+// "The grid sampler").
 
 #include <algorithm>
 #include <chrono>
@@ -40,10 +46,14 @@ void usage(int code) {
                  "  --samples N         samples per direction (default 4000)\n"
                  "  --rounds N          timing rounds, median reported (default 9)\n"
                  "  --mu-bins N         GridOptions: bins per mu_o segment (default 2)\n"
-                 "  --bins-per-order X  GridOptions (default 2)\n"
+                 "  --bins-per-order X  GridOptions (default 4)\n"
                  "  --min-phi-bins N    GridOptions (default 16)\n"
                  "  --max-phi-bins N    GridOptions (default 1024)\n"
                  "  --defensive X       GridOptions: uniform lobe weight (default 0.001)\n"
+                 "  --coarsen X         GridOptions: relative variance the merged bins may add\n"
+                 "                      (default 0.005; 0 keeps the fine bins)\n"
+                 "  --memory-ratio X    GridOptions: merging stops once the bins fit X times\n"
+                 "                      the table's bytes (default 1.45)\n"
                  "  --phi-i-nodes N     GridOptions: phi_i nodes of an anisotropic table (default\n"
                  "                      0: next_pow2(4 K) in [8, 64])\n");
     std::exit(code);
@@ -118,6 +128,10 @@ int main(int argc, char **argv) {
             o.grid.max_phi_bins = int(a.count(i));
         else if (s == "--defensive")
             o.grid.defensive = a.number(i);
+        else if (s == "--coarsen")
+            o.grid.coarsen = a.number(i);
+        else if (s == "--memory-ratio")
+            o.grid.memory_ratio = a.number(i);
         else if (s == "--phi-i-nodes")
             o.grid.phi_i_nodes = int(a.count(i));
         else if (s == "-h" || s == "--help")
@@ -138,37 +152,65 @@ int main(int argc, char **argv) {
     std::vector<float> u(400000);
     for (float &x : u)
         x = float(U(rng));
+    auto ms_since = [](std::chrono::steady_clock::time_point t0) {
+        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+            .count();
+    };
     for (const std::string &path : o.tables) {
-        const fbsdf::Table t = fbsdf::Table::load(path);
-        const auto t0 = std::chrono::steady_clock::now();
-        const fbsdf::SamplingGrid grid(t, o.grid);
-        const double build_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                .count();
-        const fbsdf::BSDF<float> fourier(t), gridded(t, grid);
-        std::vector<double> tf, tg;
-        for (int r = 0; r < o.rounds; ++r) {
-            const bool first = r % 2 == 0;
-            const double x = time_samples(first ? fourier : gridded, wq, u);
-            const double y = time_samples(first ? gridded : fourier, wq, u);
-            tf.push_back(first ? x : y);
-            tg.push_back(first ? y : x);
+        // Load times, the median of 3, with and without the default grid.
+        fbsdf::LoadOptions bare;
+        bare.sampling_grid = false;
+        std::vector<double> lw, lo;
+        for (int r = 0; r < 3; ++r) {
+            auto t0 = std::chrono::steady_clock::now();
+            { const fbsdf::Table x = fbsdf::Table::load(path); }
+            lw.push_back(ms_since(t0));
+            t0 = std::chrono::steady_clock::now();
+            { const fbsdf::Table x = fbsdf::Table::load(path, bare); }
+            lo.push_back(ms_since(t0));
         }
-        std::sort(tf.begin(), tf.end());
-        std::sort(tg.begin(), tg.end());
-        const Stats sf = weight_stats(fourier, wi, o.samples), sg = weight_stats(gridded, wi, o.samples);
+        std::sort(lw.begin(), lw.end());
+        std::sort(lo.begin(), lo.end());
+        const fbsdf::Table t = fbsdf::Table::load(path);
+        auto t0 = std::chrono::steady_clock::now();
+        const fbsdf::SamplingGrid grid(t, o.grid);
+        const double build_ms = ms_since(t0);
+        t0 = std::chrono::steady_clock::now();
+        { const fbsdf::SamplingGrid again(t); }
+        const double default_ms = ms_since(t0);
+        const fbsdf::BSDF<float> fourier(t, fbsdf::Density::fourier), gridded(t, grid), lib(t);
+        const fbsdf::BSDF<float> *b[3] = {&fourier, &gridded, &lib};
+        std::vector<double> tm[3];
+        for (int r = 0; r < o.rounds; ++r)
+            for (int k = 0; k < 3; ++k) {
+                const int at = (k + r) % 3;
+                tm[at].push_back(time_samples(*b[at], wq, u));
+            }
+        double med[3];
+        for (int k = 0; k < 3; ++k) {
+            std::sort(tm[k].begin(), tm[k].end());
+            med[k] = tm[k][tm[k].size() / 2];
+        }
+        const Stats sf = weight_stats(fourier, wi, o.samples),
+                    sg = weight_stats(gridded, wi, o.samples), sd = weight_stats(lib, wi, o.samples);
+        const size_t own = t.sampling_grid_bytes(), table_bytes = t.memory_bytes() - own;
         const std::string l = bench::table_label(path);
-        std::printf("GRID %s fourier %zu %.1f %.5f %.5f %.1f\n", l.c_str(), t.memory_bytes(), 0.0,
-                    sf.rel_var, sf.zero, tf[tf.size() / 2]);
+        std::printf("GRID %s fourier %zu %.1f %.5f %.5f %.1f\n", l.c_str(), table_bytes, 0.0,
+                    sf.rel_var, sf.zero, med[0]);
         std::printf("GRID %s grid %zu %.1f %.5f %.5f %.1f\n", l.c_str(), grid.memory_bytes(),
-                    build_ms, sg.rel_var, sg.zero, tg[tg.size() / 2]);
-        std::printf("  %s: grid %s, %.2f x the table's bytes; relative variance grid / Fourier "
-                    "%.3f; time per sample grid / Fourier %.3f; efficiency (1 / (variance x "
-                    "time)) grid / Fourier %.2f\n",
+                    build_ms, sg.rel_var, sg.zero, med[1]);
+        std::printf("GRID %s default %zu %.1f %.5f %.5f %.1f\n", l.c_str(), own, default_ms,
+                    sd.rel_var, sd.zero, med[2]);
+        std::printf("  %s: grid %s, %.2f x the table's bytes; default grid %s, %.2f x; load %.1f "
+                    "ms with the default grid, %.1f ms without (its build %.0f %% of the load); "
+                    "relative variance grid / Fourier %.3f, default / Fourier %.3f; time per "
+                    "sample grid / Fourier %.3f, default / Fourier %.3f\n",
                     l.c_str(), grid.empty() ? "empty (beyond its limits)" : "built",
-                    double(grid.memory_bytes()) / double(t.memory_bytes()), sg.rel_var / sf.rel_var,
-                    tg[tg.size() / 2] / tf[tf.size() / 2],
-                    (sf.rel_var * tf[tf.size() / 2]) / (sg.rel_var * tg[tg.size() / 2]));
+                    double(grid.memory_bytes()) / double(table_bytes),
+                    t.has_sampling_grid() ? "built" : "empty (beyond its limits)",
+                    double(own) / double(table_bytes), lw[1], lo[1],
+                    100.0 * (lw[1] - lo[1]) / lw[1], sg.rel_var / sf.rel_var,
+                    sd.rel_var / sf.rel_var, med[1] / med[0], med[2] / med[0]);
         std::fflush(stdout);
     }
     return 0;

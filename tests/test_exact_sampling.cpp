@@ -54,7 +54,7 @@ TEST_CASE("chi-square on the shared reference files (which ring)", "[ringing][ch
     uint64_t seed = 90210;
     for (const FileCase &fc : file_cases()) {
         const fbsdf::Table table = fbsdf::Table::load(dir + "/" + fc.file);
-        fbsdf::BSDF<double> bsdf(table);
+        fbsdf::BSDF<double> bsdf(table, fbsdf::Density::fourier);
         for (int side : fc.sides)
             for (double phi : fc.phis)
                 for (double mu : kCosines) {

@@ -163,9 +163,22 @@ template <typename T>
 void grid_chi2(const GridCase &c, uint64_t seed) {
     const double alpha = sidak(0.01, kGridChi2Cases);
     const fbsdf::Table table = c.table.table();
+    // The default path, BSDF(table): the table's own grid, built as
+    // SamplingGrid(table) is (the cells follow that one's bins).
     const fbsdf::SamplingGrid grid(table);
     REQUIRE(!grid.empty());
-    const fbsdf::BSDF<T> bsdf(table, grid);
+    REQUIRE(table.has_sampling_grid());
+    REQUIRE(table.sampling_grid_bytes() == grid.memory_bytes());
+    const fbsdf::BSDF<T> bsdf(table), explicit_grid(table, grid);
+    REQUIRE(bsdf.density() == fbsdf::Density::grid);
+    {
+        std::mt19937_64 rng(seed);
+        for (int k = 0; k < 200; ++k) {
+            const Vec3 wi = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
+            const Vec3 wo = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
+            REQUIRE(bsdf.pdf(wi, wo) == explicit_grid.pdf(wi, wo));
+        }
+    }
     for (int side : c.sides)
         for (double phi : c.phis)
             for (double mu : kGridCosines) {
@@ -273,7 +286,7 @@ TEST_CASE("grid sampler: importance sampling about as good as the Fourier densit
     for (const GridCase &c : grid_cases()) {
         const fbsdf::Table table = c.table.table();
         const fbsdf::SamplingGrid grid(table);
-        const fbsdf::BSDF<double> g(table, grid), f(table);
+        const fbsdf::BSDF<double> g(table, grid), f(table, fbsdf::Density::fourier);
         for (double mu : {0.9, 0.5, 0.2}) {
             const Vec3 wi = direction<Vec3>(mu, 0.3);
             const double vg = weight_variance(g, wi, 50000, 5), vf = weight_variance(f, wi, 50000, 6);
@@ -328,9 +341,9 @@ TEST_CASE("grid sampler: the density is the lobe's in place and oriented", "[gri
 }
 
 // An anisotropic table's grid has phi_i nodes (next_pow2(4 K) in [8, 64] by
-// default) and full-circle rows; an empty grid gives the Fourier density,
-// bit for bit.
-TEST_CASE("grid sampler: phi_i nodes on anisotropic tables, an empty grid is the Fourier density",
+// default) and full-circle rows; an empty grid gives the table's own density
+// (its default grid), bit for bit, and Density::fourier another.
+TEST_CASE("grid sampler: phi_i nodes on anisotropic tables, an empty grid is the table's own",
           "[grid]") {
     const fbsdf::Table table = aniso_reflection_table(3).table();
     REQUIRE(table.max_order_s() == 2);
@@ -346,18 +359,30 @@ TEST_CASE("grid sampler: phi_i nodes on anisotropic tables, an empty grid is the
     const fbsdf::SamplingGrid none;
     CHECK(none.empty());
     CHECK(none.memory_bytes() == 0);
-    const fbsdf::BSDF<float> a(table, none), b(table);
+    const fbsdf::BSDF<float> a(table, none), b(table), f(table, fbsdf::Density::fourier);
+    CHECK(a.density() == fbsdf::Density::grid);
+    CHECK(f.density() == fbsdf::Density::fourier);
     std::mt19937_64 rng(3);
+    int differ = 0;
     for (int k = 0; k < 2000; ++k) {
         const Vec3 wi = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
         const Vec3 wo = direction<Vec3>(uniform01<double>(rng), 6.0 * uniform01<double>(rng));
         REQUIRE(a.pdf(wi, wo) == b.pdf(wi, wo));
+        differ += f.pdf(wi, wo) != b.pdf(wi, wo);
         const float u1 = uniform01<float>(rng), u2 = uniform01<float>(rng);
         const auto sa = a.sample(wi, u1, u2), sb = b.sample(wi, u1, u2);
         REQUIRE(sa.valid == sb.valid);
         REQUIRE(sa.pdf == sb.pdf);
         REQUIRE(sa.wo.z == sb.wo.z);
     }
+    CHECK(differ > 1900);
+    // Loaded without its grid, a table samples the Fourier density.
+    fbsdf::LoadOptions bare;
+    bare.sampling_grid = false;
+    const fbsdf::Table skipped = fbsdf::Table::from_data(table.copy_data(), "<memory>", bare);
+    CHECK(!skipped.has_sampling_grid());
+    CHECK(skipped.sampling_grid_bytes() == 0);
+    CHECK(fbsdf::BSDF<float>(skipped).density() == fbsdf::Density::fourier);
 }
 
 // A row's cumulative masses are 16-bit units from 0, non-decreasing (what
@@ -624,19 +649,24 @@ fbsdf::Table banded_orders_table(const LobeTable &lobes) {
     return fbsdf::Table::from_data(td, "<banded orders>");
 }
 
-// Every phi_d bin's share of its row and every mu_o bin's share of the
-// marginal are the Simpson means of F+ (the luminance, at the incident node,
-// phi_i = 0 on an anisotropic grid) over 3 x 3 points of the bin, as
-// docs/sampling.md defines them, from eval_table here: on a table whose
-// pairs' orders differ from segment to segment, so that rows of different
-// bin counts take their values from the same pairs.
-TEST_CASE("grid sampler: bins hold the Simpson mean of F+ where the orders change",
+// Every fine phi_d bin's share of its row and every mu_o bin's share of the
+// marginal are as docs/sampling.md defines them (without merging:
+// GridOptions::coarsen 0): the larger of the integral of F (the luminance,
+// at the incident node, phi_i = 0 on an anisotropic grid) over the bin and
+// the trapezoid rule of F+ at its phi_d edges, from eval_table here by
+// Simpson's rule, 3 points in mu_o (exact for the cubic spline) by 33 in
+// phi_d (this table does not ring: F = F+): on a table whose pairs' orders
+// differ from segment to segment, so that rows of different bin counts take
+// their values from the same pairs.
+TEST_CASE("grid sampler: fine bins hold the integral of F where the orders change",
           "[grid]") {
     const double unit = fbsdf::SamplingGrid::kPhiCdfUnit;
     for (const bool aniso : {false, true}) {
         const fbsdf::Table table =
             banded_orders_table(aniso ? aniso_reflection_table(1) : iso_reflection_table(1));
-        const fbsdf::SamplingGrid grid(table);
+        fbsdf::GridOptions fine;
+        fine.coarsen = 0.0;
+        const fbsdf::SamplingGrid grid(table, fine);
         const fbsdf::BSDF<double> bsdf(table);
         REQUIRE(grid.full_circle() == aniso);
         const double span = aniso ? 2 * kPi : kPi;
@@ -662,14 +692,20 @@ TEST_CASE("grid sampler: bins hold the Simpson mean of F+ where the orders chang
                 auto &m = bin_mass[size_t(jb)];
                 m.assign(size_t(B), 0.0);
                 static const double sw[3] = {1, 4, 1};
+                constexpr int L = 16;  // Simpson intervals in phi_d
                 for (int b = 0; b < B; ++b) {
+                    double integral = 0, trapezoid = 0;
                     for (int a = 0; a < 3; ++a)
-                        for (int c = 0; c < 3; ++c) {
+                        for (int c = 0; c <= 2 * L; ++c) {
                             const auto v = bsdf.eval_table(mu_i, 0.0, lo + dmu * a / 2,
-                                                           (b + c / 2.0) * span / B);
-                            m[size_t(b)] += sw[a] * sw[c] * std::max(0.0, double(v[0]));
+                                                           (b + c / (2.0 * L)) * span / B);
+                            const double wc = c == 0 || c == 2 * L ? 1 : c % 2 ? 4 : 2;
+                            integral += sw[a] * wc * double(v[0]);
+                            if (c == 0 || c == 2 * L)
+                                trapezoid += sw[a] * double(v[0]);
                         }
-                    m[size_t(b)] *= dmu * (2 * kPi / B) / 36;
+                    m[size_t(b)] = std::max(integral / (36 * L), trapezoid / 12) * dmu *
+                                   (2 * kPi / B);
                     row_mass[size_t(jb)] += m[size_t(b)];
                 }
             }
@@ -718,6 +754,48 @@ TEST_CASE("grid sampler: bins hold the Simpson mean of F+ where the orders chang
         CHECK(sizes_lo < sizes_hi);
         CHECK(worst_marginal < 1e-6);
         CHECK(worst_units <= 1);
+    }
+}
+
+// Merging (GridOptions::coarsen, memory_ratio) changes only how a row's
+// mass is split over phi_d: the marginal is the fine grid's, every row keeps
+// at most its fine bins, and on a table whose rows need few bins some are
+// merged; the default grid holds fewer bytes than the fine one.
+TEST_CASE("grid sampler: merged rows keep their mass and halve their bins", "[grid]") {
+    for (const GridCase &c : grid_cases()) {
+        const fbsdf::Table table = c.table.table();
+        fbsdf::GridOptions fine_options;
+        fine_options.coarsen = 0.0;
+        fbsdf::GridOptions tight;
+        tight.memory_ratio = 0.0;  // merge as far as the variance budget allows
+        const fbsdf::SamplingGrid fine(table, fine_options), merged(table, tight);
+        REQUIRE(!fine.empty());
+        REQUIRE(!merged.empty());
+        REQUIRE(merged.outgoing_bins() == fine.outgoing_bins());
+        long rows = 0, fewer = 0, more = 0;
+        double worst = 0;
+        for (int i = 0; i < fine.node_count(); ++i)
+            for (int q = 0; q < fine.phi_i_nodes(); ++q) {
+                const int comp = fine.component(i, q);
+                REQUIRE(fine.node_ok(comp) == merged.node_ok(comp));
+                if (!fine.node_ok(comp))
+                    continue;
+                for (int jb = 0; jb <= fine.outgoing_bins(); ++jb)
+                    worst = std::max(worst, std::fabs(double(fine.marginal(comp)[jb]) -
+                                                      double(merged.marginal(comp)[jb])));
+                for (int jb = 0; jb < fine.outgoing_bins(); ++jb) {
+                    const int a = fine.phi_bits(comp, jb), b = merged.phi_bits(comp, jb);
+                    REQUIRE((a == 0) == (b == 0));
+                    rows += a > 0;
+                    fewer += b < a;
+                    more += b > a;
+                }
+            }
+        INFO(c.name << ": " << rows << " rows, " << fewer << " merged");
+        CHECK(worst == 0.0);
+        CHECK(more == 0);
+        CHECK(fewer > 0);
+        CHECK(merged.memory_bytes() < fine.memory_bytes());
     }
 }
 

@@ -310,7 +310,7 @@ void check_chi2(const LobeTable &lt, const fbsdf::Table &table, const std::strin
                     label.c_str(), mu_i, neg);
         return;
     }
-    fbsdf::BSDF<double> bsdf(table);
+    fbsdf::BSDF<double> bsdf(table, fbsdf::Density::fourier);
     const Vec3 wi = dir<Vec3>(mu_i, phi_i);
     const fbsdf_test::Chi2Result r = fbsdf_test::chi2_test(bsdf, wi, samples, seed, 10, 20, sub);
     std::printf("chi2 %-40s mu_i %.3g: %s\n", label.c_str(), mu_i, r.describe().c_str());
@@ -485,7 +485,10 @@ TEST_CASE("hard case: projected GGX conductor at alpha 0.02 and 0.05", "[hard][p
 
 TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard]") {
     const fbsdf::Table t = fbsdf_test::aniso_reflection_table(3, 12).table();
-    fbsdf::BSDF<double> b(t);
+    // The Fourier density, continuous: a scaled direction that rounds
+    // across a grid bin's edge would change the default's pdf (the default
+    // is swept below through bf).
+    fbsdf::BSDF<double> b(t, fbsdf::Density::fourier);
     fbsdf::BSDF<float> bf(t);
     fbsdf::TableData with_eta = t.copy_data();
     with_eta.eta = 1.5f;

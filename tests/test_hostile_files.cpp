@@ -508,8 +508,9 @@ fbsdf::TableData sized_table(int n_half, int channels, int K, int md, bool spars
     return d;
 }
 
-// Prints the peak of heap allocation while loading `path` and what the table
-// keeps, and asserts the load's bound: peak <= 1.5 x the file size (the
+// Prints the peak of heap allocation while loading `path` without the
+// default sampling grid and what the table keeps, and asserts the load's
+// bound: peak <= 1.5 x the file size (the
 // float32 size for an f16 file loaded widened), with no fixed allowance: the
 // stream is closed before the sampling tables are built, and the
 // certificates' transforms take about 110 bytes per order (SeriesMinimum::points),
@@ -530,6 +531,10 @@ void report_load_peak(const std::string &label, const std::string &path, double 
     {
         fbsdf::LoadOptions options;
         options.keep_f16 = !(float_size > 0);
+        // The table's own arrays: the default sampling grid is extra memory
+        // of its own budget (GridOptions::memory_ratio, measured by
+        // bench/fbsdf_grid).
+        options.sampling_grid = false;
         PeakMeter meter;
         fbsdf::Table t = fbsdf::Table::load(path, options);
         peak = meter.peak();

@@ -75,7 +75,7 @@ TEST_CASE("the ringing tables ring: series and marginal negative, F+ positive th
           "[ringing]") {
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
-        fbsdf::BSDF<double> bsdf(table);
+        fbsdf::BSDF<double> bsdf(table, fbsdf::Density::fourier);
         int negative = 0, positive = 0, f_pos_where_g_neg = 0;
         for (int a = 1; a < 60; ++a)
             for (int b = 1; b < 60; ++b) {
@@ -110,7 +110,7 @@ TEMPLATE_TEST_CASE("chi-square on ringing tables", "[ringing][chi2]", double, fl
     uint64_t seed = 7000 + sizeof(TestType) * 100;
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
-        fbsdf::BSDF<TestType> bsdf(table);
+        fbsdf::BSDF<TestType> bsdf(table, fbsdf::Density::fourier);
         for (int side : c.sides)
             for (double phi : c.phis)
                 for (double mu : kIncidentCosines) {
@@ -127,7 +127,7 @@ TEMPLATE_TEST_CASE("chi-square on ringing tables", "[ringing][chi2]", double, fl
 TEST_CASE("pdf integrates to 1 on ringing tables", "[ringing]") {
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
-        fbsdf::BSDF<double> bsdf(table);
+        fbsdf::BSDF<double> bsdf(table, fbsdf::Density::fourier);
         for (int side : c.sides)
             for (double phi : c.phis)
                 for (double mu : {1.0, 0.7, 0.5, 0.1, 0.02}) {
@@ -144,7 +144,7 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
     const double tol = sizeof(TestType) == 4 ? 1e-4 : 1e-5;
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
-        fbsdf::BSDF<TestType> bsdf(table);
+        fbsdf::BSDF<TestType> bsdf(table, fbsdf::Density::fourier);
         std::mt19937_64 rng(23);
         long valid = 0, total = 0, unreachable = 0, zero_value = 0;
         for (int k = 0; k < 20000; ++k) {

@@ -59,7 +59,9 @@ template <typename T>
 void chi2_case(const Case &c, uint64_t seed) {
     const double alpha = sidak(0.01, kChi2Cases);
     fbsdf::Table table = c.table.table();
-    fbsdf::BSDF<T> bsdf(table);
+    // The Fourier density, smooth within the test's cells (the default
+    // grid density is tested on cells along its bins, test_grid_sampling).
+    fbsdf::BSDF<T> bsdf(table, fbsdf::Density::fourier);
     for (int side : c.sides)
         for (double phi : c.phis)
             for (double mu : kIncidentCosines) {
@@ -91,16 +93,20 @@ TEMPLATE_TEST_CASE("sample's pdf equals pdf() and weight * pdf equals eval", "[s
     const double tol = sizeof(TestType) == 4 ? 1e-4 : 1e-5;
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
-        fbsdf::BSDF<TestType> bsdf(table);
-        const long total = 20000;
-        const long valid = sample_sweep(bsdf, c.sides, kIncidentCosines, 11, int(total),
-                                        [&](const Vec3 &wi, const auto &s) {
-                                            INFO(c.name << " wi = " << wi.x << " " << wi.y << " "
-                                                        << wi.z);
-                                            require_consistent_sample(bsdf, wi, s, tol);
-                                        });
-        INFO(c.name << ": " << valid << " of " << total << " valid");
-        CHECK(valid == total);
+        // The default (the table's grid) and the Fourier density.
+        for (const fbsdf::Density d : {fbsdf::Density::grid, fbsdf::Density::fourier}) {
+            fbsdf::BSDF<TestType> bsdf(table, d);
+            REQUIRE(bsdf.density() == d);
+            const long total = 20000;
+            const long valid =
+                sample_sweep(bsdf, c.sides, kIncidentCosines, 11, int(total),
+                             [&](const Vec3 &wi, const auto &s) {
+                                 INFO(c.name << " wi = " << wi.x << " " << wi.y << " " << wi.z);
+                                 require_consistent_sample(bsdf, wi, s, tol);
+                             });
+            INFO(c.name << ": " << valid << " of " << total << " valid");
+            CHECK(valid == total);
+        }
     }
 }
 
@@ -144,7 +150,9 @@ TEMPLATE_TEST_CASE("sample() gives a direction for u1 within 1e-5 of 0 and of 1"
                   {"projected dielectric", fbsdf::Table::from_data(fbsdf::project(glass, opt))}};
     for (const auto &c : tables) {
         const fbsdf::SamplingGrid grid(c.table);
-        for (const fbsdf::BSDF<T> &bsdf : {fbsdf::BSDF<T>(c.table), fbsdf::BSDF<T>(c.table, grid)})
+        for (const fbsdf::BSDF<T> &bsdf :
+             {fbsdf::BSDF<T>(c.table), fbsdf::BSDF<T>(c.table, grid),
+              fbsdf::BSDF<T>(c.table, fbsdf::Density::fourier)})
             for (const bool top : {true, false}) {
                 const std::vector<int> sides =
                     c.table.eta() != 1.0f ? std::vector<int>{1, -1} : std::vector<int>{1};
@@ -171,7 +179,9 @@ TEST_CASE("pdf integrates to 1 over the sphere", "[sampling]") {
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
         require_non_negative(table);
-        fbsdf::BSDF<double> bsdf(table);
+        // The Fourier density, smooth for the quadrature (the grid's
+        // integral: test_grid_sampling).
+        fbsdf::BSDF<double> bsdf(table, fbsdf::Density::fourier);
         for (int side : c.sides)
             for (double phi : c.phis)
                 for (double mu : {1.0, 0.7, 0.5, 0.1, 0.02}) {

@@ -142,7 +142,7 @@ TEST_CASE("fbsdf eval and sample --grid use the grid sampler's density", "[tool]
     fbsdf::save_scatfun(table, path);
     fbsdf::Table loaded = fbsdf::Table::load(path);
     const fbsdf::SamplingGrid grid(loaded);
-    fbsdf::BSDF<double> g(loaded, grid), f(loaded);
+    fbsdf::BSDF<double> g(loaded, grid), f(loaded, fbsdf::Density::fourier);
     const Vec3 wi{0.3, 0.1, 0.9};
     auto s = g.sample(wi, 0.7, 0.1);
     REQUIRE(s.valid);

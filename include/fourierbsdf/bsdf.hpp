@@ -3,8 +3,9 @@
 // BSDF<T>: the queries a renderer calls, eval, pdf, eval_pdf and sample
 // (docs/representation.md sections 2-4; conventions in docs/api.md).
 //
-// BSDF<T> is a light view of a Table (which must outlive it), with an
-// optional SamplingGrid; T is the floating-point type of the queries (float
+// BSDF<T> is a light view of a Table (which must outlive it) and of the
+// sampling density it uses (the table's own grid, a SamplingGrid, or the
+// Fourier density); T is the floating-point type of the queries (float
 // or double). Every query is const, thread-safe, allocates nothing, calls no
 // virtual function and no trig function per coefficient. Stack use per call
 // stays below ~56 KiB for eval / pdf in double, ~36 KiB in float (12 KiB of
@@ -23,10 +24,13 @@
 // changes by (eta_wi_side / eta_wo_side)^2; multiply by radiance_scale(wi, wo)
 // when the table stores the plain BSDF (importance transport needs no factor).
 //
-// The density of sample() and pdf() (docs/sampling.md). eval() is the
-// clamped F+ = max(0, F). Truncated series and the negative outer Catmull-Rom
-// weights make F and its marginal g(mu_o) dip below zero ("ringing"); then
-// F / rho is not what a two-step sampler produces. Both queries therefore use
+// The density of sample() and pdf() (docs/sampling.md). By default the
+// table's sampling grid (sampling_grid.hpp): piecewise constant bins of
+// F+ / rho+, a few table reads per pdf. With Density::fourier the two-step
+// Fourier density: eval() is the clamped F+ = max(0, F). Truncated series
+// and the negative outer Catmull-Rom weights make F and its marginal
+// g(mu_o) dip below zero ("ringing"); then F / rho is not what a two-step
+// sampler produces. Both queries therefore use
 //   p = (1 - eps) * g+(mu_o) / rho+ * max(0, h + e)(phi_d) / Z(mu_o) + eps / (4 pi)
 // g+ = max(0, g), rho+ its integral (exact per spline segment, cubic roots);
 // h the azimuthal series, e >= max(0, -h) a piecewise-constant floor from
@@ -57,6 +61,10 @@ struct Spectrum {
     const T &operator[](int c) const noexcept { return v[c]; }
     bool is_black() const noexcept { return v[0] == T(0) && v[1] == T(0) && v[2] == T(0); }
 };
+
+// The density of sample() and pdf() (docs/sampling.md): the grid sampler's
+// (the table's own grid, the default) or the two-step Fourier density.
+enum class Density { grid, fourier };
 
 template <typename T>
 struct EvalPdf {
@@ -139,32 +147,41 @@ class BSDF {
 public:
     // An empty BSDF (a default-constructed Table's): every query gives
     // nothing. For arrays of materials filled later by assignment.
-    BSDF() noexcept : BSDF(detail::empty_table(), nullptr) {}
-    explicit BSDF(const Table &table) noexcept : BSDF(table, nullptr) {}
-    // With a sampling grid built from the same table (sampling_grid.hpp):
-    // sample() and pdf() use the grid's density; an empty grid or nullptr
-    // keeps the Fourier density. Both objects must outlive the BSDF.
+    BSDF() noexcept : BSDF(detail::empty_table(), Density::grid) {}
+    // sample() and pdf() use the table's own sampling grid (built at load,
+    // docs/sampling.md "The grid sampler"), or the Fourier density where the
+    // table has none (LoadOptions::sampling_grid false, or beyond the
+    // grid's limits).
+    explicit BSDF(const Table &table) noexcept : BSDF(table, Density::grid) {}
+    // Density::fourier: the two-step Fourier density (docs/sampling.md),
+    // pdf = F / rho where the table is proved non-negative.
+    BSDF(const Table &table, Density density) noexcept
+        : BSDF(table, density == Density::grid ? &detail::table_state(table).grid() : nullptr,
+               0) {}
+    // With a sampling grid built from the same table (sampling_grid.hpp)
+    // with other options: sample() and pdf() use its density. An empty grid
+    // or nullptr, or a grid whose shape is not the table's (built from
+    // another table: its arrays are sized by its own node count), leaves the
+    // table's own. Both objects must outlive the BSDF.
     BSDF(const Table &table, const SamplingGrid &grid) noexcept : BSDF(table, &grid) {}
-    // A grid whose shape is not the table's (built from another table) is
-    // not used: its arrays are sized by its own node count.
     BSDF(const Table &table, const SamplingGrid *grid) noexcept
-        : t_(&table),
-          g_(grid && !grid->empty() && grid->node_count() == table.node_count() &&
-                     grid->full_circle() == table.anisotropic()
-                 ? grid
-                 : nullptr) {
-#if FBSDF_DISPATCH_AVX2
-        avx2_ = simd::avx2_available();
-#endif
-    }
+        : BSDF(table,
+               fits(table, grid ? &grid->data() : nullptr)
+                   ? &grid->data()
+                   : &detail::table_state(table).grid(),
+               0) {}
     // A BSDF keeps pointers: a temporary table or grid would be gone before
     // the first query, so binding one does not compile.
     explicit BSDF(const Table &&) = delete;
+    BSDF(const Table &&, Density) = delete;
     BSDF(const Table &&, const SamplingGrid &) = delete;
     BSDF(const Table &, const SamplingGrid &&) = delete;
     BSDF(const Table &&, const SamplingGrid &&) = delete;
     BSDF(const Table &&, const SamplingGrid *) = delete;
 
+    // The density sample() and pdf() use: Density::grid (the table's or a
+    // SamplingGrid's) or Density::fourier.
+    Density density() const noexcept { return g_ ? Density::grid : Density::fourier; }
     const Table &table() const noexcept { return *t_; }
     int channels() const noexcept { return t_->channels(); }
     // The code the queries run: "avx2" for the copy compiled for AVX2, which
@@ -244,6 +261,19 @@ public:
     }
 
 private:
+    // grid (or nullptr) if it is non-empty and of the table's shape, else
+    // nullptr: the Fourier density.
+    static bool fits(const Table &table, const detail::GridData *grid) noexcept {
+        return grid && !grid->empty() && grid->node_count() == table.node_count() &&
+               grid->full_circle() == table.anisotropic();
+    }
+    BSDF(const Table &table, const detail::GridData *grid, int) noexcept
+        : t_(&table), g_(fits(table, grid) ? grid : nullptr) {
+#if FBSDF_DISPATCH_AVX2
+        avx2_ = simd::avx2_available();
+#endif
+    }
+
     // f(kernels) with the kernels of the copy this CPU runs.
     template <typename F>
     auto run(const F &f) const noexcept {
@@ -255,7 +285,7 @@ private:
     }
 
     const Table *t_;
-    const SamplingGrid *g_ = nullptr;  // non-empty, or nullptr
+    const detail::GridData *g_ = nullptr;  // non-empty, or nullptr (Fourier density)
     // The CPU runs the AVX2 copy. Present in every build, so that files
     // compiled with and without -mavx2 or FBSDF_NO_DISPATCH agree on the
     // layout of a BSDF.

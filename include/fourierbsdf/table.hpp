@@ -14,6 +14,7 @@
 
 #include "detail/fp_contract.hpp"
 #include "detail/table/build.hpp"
+#include "detail/table/grid_build.hpp"
 #include "detail/table/state.hpp"
 #include "error.hpp"
 #include "table_data.hpp"
@@ -28,6 +29,11 @@ struct LoadOptions {
     // reads). false widens them to float at load: twice the bytes, the
     // speed of an f32 table, the same values.
     bool keep_f16 = true;
+    // Build the table's default sampling density, the grid of GridOptions()
+    // (sampling_grid.hpp, docs/sampling.md "The grid sampler"). false skips
+    // it: a faster load, and BSDF(table) then samples the Fourier density
+    // (as BSDF(table, Density::fourier) does).
+    bool sampling_grid = true;
 };
 
 class Table;
@@ -39,9 +45,11 @@ class Table {
 public:
     Table() = default;
 
-    // Validates `data` and builds the sampling tables. `name` is used in
-    // error messages (a file name, or "<memory>").
-    static Table from_data(TableData data, const std::string &name = "<memory>");
+    // Validates `data` and builds the sampling tables and (unless
+    // options.sampling_grid is false) the default sampling grid. `name` is
+    // used in error messages (a file name, or "<memory>").
+    static Table from_data(TableData data, const std::string &name = "<memory>",
+                           const LoadOptions &options = LoadOptions());
 
     // Reads a SCATFUN v1 / v2 or .fbsdf file, told apart by its magic bytes:
     // defined in io/load.hpp (the umbrella header includes it), so that this
@@ -81,7 +89,13 @@ public:
     TableData copy_data() const { return s_.copy_data(); }
     TableData float_data() const { return s_.float_data(); }
 
-    // Bytes held in memory by this table.
+    // Whether the table holds its default sampling grid (LoadOptions::
+    // sampling_grid, and within the grid's limits), and its bytes (part of
+    // memory_bytes()).
+    bool has_sampling_grid() const noexcept { return !s_.grid().empty(); }
+    size_t sampling_grid_bytes() const noexcept { return s_.grid().memory_bytes(); }
+
+    // Bytes held in memory by this table, its sampling grid included.
     size_t memory_bytes() const noexcept { return s_.memory_bytes(); }
 
 private:
@@ -100,7 +114,8 @@ inline const Table &empty_table() noexcept {
 }
 }  // namespace detail
 
-inline Table Table::from_data(TableData data, const std::string &name) {
+inline Table Table::from_data(TableData data, const std::string &name,
+                             const LoadOptions &options) {
     auto fail = [&](const std::string &field, const std::string &msg) -> Error {
         return Error(name + ": " + field + ": " + msg);
     };
@@ -175,6 +190,8 @@ inline Table Table::from_data(TableData data, const std::string &name) {
         s.max_md_ = std::max(s.max_md_, int(p.md));
     }
     s.build_sampling_tables();
+    if (options.sampling_grid)
+        s.grid_.build(s, GridOptions());
     return t;
 }
 

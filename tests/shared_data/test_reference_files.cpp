@@ -118,7 +118,7 @@ bool at_pole(const Vec &v) { return v.x == 0 && v.y == 0; }
 template <typename T>
 void compare(const fbsdf::Table &table, const std::vector<RefLine> &ref, double rel,
              const std::string &name) {
-    fbsdf::BSDF<T> bsdf(table);
+    fbsdf::BSDF<T> bsdf(table, fbsdf::Density::fourier);
     double vmax = 0, pmax = 0;
     for (const RefLine &l : ref) {
         for (double v : l.value)

@@ -30,7 +30,7 @@ inline Table Table::load(const std::string &path, const LoadOptions &options) {
     if (got == 0)
         FBSDF_THROW Error(path + ": header: no bytes to read (an empty file, or a directory)");
     if (got >= 7 && std::memcmp(magic, detail::kScatfunMagic, 7) == 0)
-        return read_scatfun(path);
+        return read_scatfun(path, options);
     if (got == 8 && std::memcmp(magic, detail::kFbsdfMagic, 8) == 0)
         return read_fbsdf(path, options);
     FBSDF_THROW Error(path + ": header: unknown file format (expected the magic bytes of SCATFUN "

@@ -98,7 +98,7 @@ inline bool is_scatfun_file(const std::string &path) {
     return in.read(magic, 7) && std::memcmp(magic, detail::kScatfunMagic, 7) == 0;
 }
 
-inline Table read_scatfun(const std::string &path) {
+inline Table read_scatfun(const std::string &path, const LoadOptions &options = LoadOptions()) {
     using detail::mul_u64;
     detail::FileReader in(path);
     auto fail = [&](const std::string &field, const std::string &msg) {
@@ -265,7 +265,7 @@ inline Table read_scatfun(const std::string &path) {
                 d.coeffs[size_t(q.offset) + size_t(r) * q.md + j] *= 2.0f;
     });
     in.close();  // its buffer is not held while the sampling tables are built
-    return Table::from_data(std::move(d), path);
+    return Table::from_data(std::move(d), path, options);
 }
 
 // Writes SCATFUN version 1 (isotropic tables) or 2 (anisotropic), loadable by

@@ -370,7 +370,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
 
     if (!samp.present)
         src.release();  // (SAMP is read after the table is built)
-    Table t = Table::from_data(std::move(d), name);
+    Table t = Table::from_data(std::move(d), name, options);
     if (samp.present) {
         // Section 5.5: the reader rebuilds the sampling tables and checks that
         // the stored ones agree (relative 1e-5), so a stale SAMP is caught.

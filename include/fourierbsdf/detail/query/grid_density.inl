@@ -77,7 +77,7 @@
     // over the bin's solid angle (w / S) (2 pi / B).
     double grid_node_pdf(int i, int jb, double phi) const noexcept {
         const uint32_t row = g_->row(i, jb);
-        const int lb = SamplingGrid::row_bits(row);
+        const int lb = Grid::row_bits(row);
         if (!lb)
             return 0.0;
         const int B = 1 << lb;
@@ -86,7 +86,7 @@
         const int b = std::min(B - 1, std::max(0, int(phi * bins)));
         const float *m = g_->marginal(i);
         const uint16_t *c = g_->row_cdf(row);
-        constexpr double unit = SamplingGrid::kPhiCdfUnit;
+        constexpr double unit = Grid::kPhiCdfUnit;
         const double pm = double(m[jb + 1]) - double(m[jb]);
         const double pb = ((b + 1 < B ? double(c[b + 1]) : unit) - double(c[b])) * (1.0 / unit);
         // A bin spans 2 pi / B of azimuth either way (an isotropic one in two

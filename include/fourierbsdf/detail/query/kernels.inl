@@ -1,5 +1,6 @@
 // detail::Kernels<T>: the code behind the queries of BSDF<T> (bsdf.hpp),
-// a view of a Table and an optional SamplingGrid. bsdf.hpp includes this
+// a view of a Table and the grid it samples (its own or a SamplingGrid's),
+// or none for the Fourier density. bsdf.hpp includes this
 // file inside a namespace once per instruction set: into fbsdf for the
 // translation unit's own target, and into fbsdf::avx2 under an AVX2 target
 // pragma where FBSDF_DISPATCH_AVX2 holds (detail/simd/simd.hpp). The
@@ -22,7 +23,10 @@ class Kernels {
 public:
     // The kernels read the table's whole state (detail/table/state.hpp).
     using State = fbsdf::detail::TableState;
-    Kernels(const Table &table, const SamplingGrid *grid) noexcept
+    // The grid sampler's arrays (detail/table/grid.hpp); nullptr: the
+    // Fourier density.
+    using Grid = fbsdf::detail::GridData;
+    Kernels(const Table &table, const Grid *grid) noexcept
         : t_(&fbsdf::detail::table_state(table)), g_(grid) {}
 
     template <typename V>
@@ -107,7 +111,7 @@ public:
     }
 
     const State *t_;
-    const SamplingGrid *g_;  // non-empty and of the table's shape, or nullptr
+    const Grid *g_;  // non-empty and of the table's shape, or nullptr
 };
 
 #include "sample.inl"

@@ -235,12 +235,12 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     // m[0] = 0 <= u < m[nb] = 1: the bin with m[jb] <= u < m[jb + 1] (never
     // one without mass).
     const uint32_t *guide = g_->marginal_guide(i);
-    const int gk = int(u * SamplingGrid::kMarginalGuide);  // exact: G is a power of two
+    const int gk = int(u * Grid::kMarginalGuide);  // exact: G is a power of two
     const int g0 = int(guide[gk]);
-    const int g1 = gk + 1 < SamplingGrid::kMarginalGuide ? int(guide[gk + 1]) : nb - 1;
+    const int g1 = gk + 1 < Grid::kMarginalGuide ? int(guide[gk + 1]) : nb - 1;
     const int jb = g0 + grid_search(m + g0, g1 - g0 + 1, u);
     const uint32_t row = g_->row(i, jb);
-    const int lb = SamplingGrid::row_bits(row);
+    const int lb = Grid::row_bits(row);
     const double inv_w = g_->inv_bin_width(jb);
     if (!lb || !(inv_w > 0))
         return r;
@@ -253,7 +253,7 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     // Isotropic: [0, pi] mirrored by half of u2. Anisotropic: all of u2 over
     // [0, 2 pi). In the row's 16-bit units, below the last (a bin of no
     // units is then never picked).
-    constexpr double unit = SamplingGrid::kPhiCdfUnit;
+    constexpr double unit = Grid::kPhiCdfUnit;
     const bool full = g_->full_circle(), mirror = !full && u2 >= T(0.5);
     const double v = std::min(
         (full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2)) * unit,

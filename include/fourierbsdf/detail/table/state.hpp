@@ -3,7 +3,8 @@
 // detail::TableState: everything a Table holds, the checked arrays and the
 // tables that the queries and the sampler read (the marginal and its CDF per
 // slot, the ringing certificates and envelopes, the node buckets and spline
-// scales; docs/representation.md sections 2-4, docs/sampling.md). Table
+// scales, the default sampling grid; docs/representation.md sections 2-4,
+// docs/sampling.md). Table
 // (table.hpp) shows users the accessors they need; the kernels, the grid
 // build, the ringing build and the writers read this through
 // detail::table_state(table). Immutable after the build; every const member
@@ -21,6 +22,7 @@
 #include "../math/half.hpp"
 #include "../math/spline.hpp"
 #include "../ringing/data.hpp"
+#include "grid.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
@@ -122,6 +124,10 @@ struct TableState {
     // Envelopes and cell certificates for sampling ringing series
     // (detail/ringing/).
     const RingingData &ringing() const noexcept { return ring_; }
+    // The default sampling density (grid.hpp): what BSDF(table) samples;
+    // empty where the load skipped it (LoadOptions::sampling_grid) or the
+    // table is beyond the grid's limits, and then the Fourier density.
+    const GridData &grid() const noexcept { return grid_; }
 
     // The spline segment of x as catmull_rom_weights finds it (the last
     // node <= x, at most n - 2), or -1 when x is NaN or outside the nodes:
@@ -154,7 +160,8 @@ struct TableState {
                recip_.size() * (sizeof(double) + sizeof(float)) +
                scales_.size() * (sizeof(SegmentScales<double>) + sizeof(SegmentScales<float>)) +
                edges_.size() * (sizeof(double) + sizeof(float)) + ring_.memory_bytes() +
-               bucket_.size() * sizeof(uint16_t) + full_.bytes() + d_.metadata.size();
+               bucket_.size() * sizeof(uint16_t) + full_.bytes() + d_.metadata.size() +
+               grid_.memory_bytes();
     }
 
     // detail/table/build.hpp.
@@ -171,6 +178,7 @@ struct TableState {
     std::vector<double> recip_;
     std::vector<float> recip_f_;
     RingingData ring_;
+    GridData grid_;
     std::vector<double> edges_;
     std::vector<float> edges_f_;
     CellBits full_;                 // full_cell

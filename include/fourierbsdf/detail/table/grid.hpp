@@ -1,0 +1,128 @@
+#pragma once
+
+// detail::GridData: the arrays of the tabulated sampling density (the grid
+// sampler, docs/sampling.md "The grid sampler"; sampling_grid.hpp describes
+// the density), held by a Table as its default density (TableState::grid)
+// or by a SamplingGrid built with other options. Built by GridData::build
+// (grid_build.hpp) from a TableState, so that the table's state can hold
+// one without including table.hpp. Immutable after the build; the queries
+// only read it (thread-safe).
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "../fp_contract.hpp"
+
+FBSDF_NO_CONTRACT_BEGIN
+namespace fbsdf {
+
+// Limits of what a grid holds (SamplingGrid::build leaves it empty beyond):
+// the build sums about 5 series per cell, so 2^21 cells (about 1000 nodes)
+// bound it to seconds; real tables have a few hundred nodes at most.
+constexpr size_t kMaxGridCells = size_t(1) << 21;
+constexpr size_t kMaxGridBins = size_t(1) << 27;  // offsets << 4 fit 32 bits
+
+struct GridOptions {
+    int mu_bins = 2;        // bins per mu_o spline segment (1 .. 16)
+    // B per pi of phi_d: next_pow2(bins_per_order x the longest series of
+    // the bin's pairs), clamped to [min_phi_bins, max_phi_bins] (powers of two).
+    double bins_per_order = 4.0;
+    int min_phi_bins = 16;
+    int max_phi_bins = 1024;
+    // Weight of the uniform-sphere lobe, in (0, 1): where the bins miss a
+    // direction with F+ > 0 its weight is at most F+ 4 pi / eps; each unit
+    // of it costs about eps of relative variance (albedo^2 eps).
+    double defensive = 1e-3;
+    // Anisotropic tables: phi_i nodes over [0, pi), 0 for next_pow2(4 K)
+    // clamped to [8, 64] (K the table's largest order in phi_s); else 1 .. 256.
+    int phi_i_nodes = 0;
+    // Merging a component's fine bins (grid_build.hpp) stops once its bins
+    // fit its share of memory_ratio x the table's bytes (without a grid), or
+    // once it would add more than `coarsen` to the relative variance of the
+    // weights, in [0, 1) (0 keeps every fine bin).
+    double coarsen = 5e-3;
+    double memory_ratio = 1.45;
+};
+
+namespace detail {
+
+struct TableState;
+
+class GridData {
+public:
+    GridData() = default;  // empty: the queries use the Fourier density
+    // Builds the grid of table t (grid_build.hpp); beyond kMaxGridCells or
+    // kMaxGridBins it stays empty.
+    void build(const TableState &t, const GridOptions &o);
+
+    bool empty() const noexcept { return n_ == 0; }
+    double defensive() const noexcept { return eps_; }
+    int node_count() const noexcept { return n_; }
+    int mu_bins() const noexcept { return S_; }
+    // phi_i nodes: 1 for an isotropic table.
+    int phi_i_nodes() const noexcept { return P_; }
+    // Whether the phi_d bins cover [0, 2 pi) (anisotropic table) or [0, pi],
+    // mirrored onto (pi, 2 pi) (isotropic).
+    bool full_circle() const noexcept { return aniso_; }
+    // The component of incident node i and phi_i node q (i for an isotropic
+    // table): what the accessors below take as c.
+    int component(int i, int q = 0) const noexcept { return i * P_ + q; }
+    // Bins of mu_o: (n - 1) * mu_bins, bin jb = segment * mu_bins + part.
+    int outgoing_bins() const noexcept { return (n_ - 1) * S_; }
+    // Whether component c has a density (its F+ is not zero everywhere).
+    bool node_ok(int c) const noexcept { return ok_[size_t(c)] != 0; }
+    // Cumulative mass of component c over the mu_o bins: outgoing_bins() + 1
+    // floats from 0 to 1.
+    const float *marginal(int c) const noexcept {
+        return marg_.data() + size_t(c) * size_t(outgoing_bins() + 1);
+    }
+    // Where to start looking for u in marginal(c): entry k of the
+    // kMarginalGuide entries is the last mu_o bin jb with marginal(c)[jb] <=
+    // k / kMarginalGuide, so the bin of u lies between entries floor(u G) and
+    // floor(u G) + 1 (nb - 1 after the last): a bucket of about 1 / G of the
+    // mass, a few bins where the density is high.
+    static constexpr int kMarginalGuide = 64;
+    const uint32_t *marginal_guide(int c) const noexcept {
+        return guide_.data() + size_t(c) * size_t(kMarginalGuide);
+    }
+    // Component c's phi_d bins of mu_o bin jb: log2 B (0 where the bin has
+    // no mass) and the cumulative masses before each bin in units of
+    // 1 / kPhiCdfUnit, P[0 .. B-1] from P[0] = 0 (P[B] = kPhiCdfUnit is not
+    // stored). 16 bits: half the memory of floats, and the queries use the
+    // rounded masses, so sample() still draws exactly the density pdf() gives.
+    static constexpr double kPhiCdfUnit = 65535.0;
+    int phi_bits(int c, int jb) const noexcept { return row_bits(row(c, jb)); }
+    const uint16_t *phi_cdf(int c, int jb) const noexcept { return row_cdf(row(c, jb)); }
+    // The same from one read: the row's offset << 4 | log2 B.
+    uint32_t row(int c, int jb) const noexcept { return rows_[cell(c, jb)]; }
+    static int row_bits(uint32_t row) noexcept { return int(row & 15u); }
+    const uint16_t *row_cdf(uint32_t row) const noexcept { return cdf_.data() + (row >> 4); }
+    // S / width of the mu_o bin's segment (0 for a zero-width segment).
+    double inv_bin_width(int jb) const noexcept { return inv_dmu_[size_t(jb)]; }
+    double bin_lower(int jb) const noexcept { return lo_[size_t(jb)]; }
+
+    size_t memory_bytes() const noexcept {
+        return ok_.size() + marg_.size() * sizeof(float) + guide_.size() * 4 + rows_.size() * 4 +
+               cdf_.size() * sizeof(uint16_t) + inv_dmu_.size() * 8 + lo_.size() * 8;
+    }
+
+private:
+    size_t cell(int c, int jb) const noexcept {
+        return size_t(c) * size_t(outgoing_bins()) + size_t(jb);
+    }
+    int n_ = 0, S_ = 1, P_ = 1;
+    bool aniso_ = false;
+    double eps_ = 1e-3;
+    std::vector<uint8_t> ok_;       // per component
+    std::vector<float> marg_;       // per component: outgoing_bins() + 1
+    std::vector<uint32_t> guide_;   // per component: kMarginalGuide
+    std::vector<uint32_t> rows_;    // per (component, mu_o bin): offset into cdf_ << 4 | log2 B
+                                    // (log2 B = 0: no mass)
+    std::vector<uint16_t> cdf_;
+    std::vector<double> inv_dmu_, lo_;  // per mu_o bin
+};
+
+}  // namespace detail
+}  // namespace fbsdf
+FBSDF_NO_CONTRACT_END

@@ -1,0 +1,393 @@
+#pragma once
+
+// GridData::build (grid.hpp): the grid sampler's bins from a table's state
+// (docs/sampling.md, "The grid sampler"; the density is described in
+// sampling_grid.hpp).
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "../fp_contract.hpp"
+#include "../math/fft.hpp"
+#include "../math/fourier.hpp"
+#include "../math/spline.hpp"
+#include "grid.hpp"
+#include "state.hpp"
+
+FBSDF_NO_CONTRACT_BEGIN
+namespace fbsdf {
+namespace detail {
+
+// Per (component, mu_o bin) row, the fine bins first: B from the longest
+// series of the segment's pairs (GridOptions::bins_per_order), each bin's
+// mass the integral of the spline of F over the bin (docs/representation.md
+// section 2), exact: the cumulative integral of a pair's series in phi_d at
+// the bins' edges comes from one FFT per pair, and the Catmull-Rom weights,
+// cubic in mu_o, are integrated over the bin by Simpson's rule (exact for
+// cubics). Where F rings below zero that integral undercounts F+, so a bin
+// holds at least the trapezoid rule of F+ at its edges (the same FFT gives
+// F there; Simpson along mu_o), and never less than zero. Then each
+// component's rows are merged (adjacent bins in pairs, halving B) cheapest
+// first: merging bins of masses a, b (fractions of the component's mass,
+// equal areas) raises the second moment of the weights F / p by about
+// (a - b)^2 / (a + b), so rows of little mass or of a flat shape end with
+// few bins and the peak rows keep theirs. Merging stops once the
+// component's bins fit its share of GridOptions::memory_ratio, or before
+// it adds more than GridOptions::coarsen.
+inline void GridData::build(const TableState &t, const GridOptions &o) {
+    if (t.node_count() < 2)
+        return;
+    // (Before this grid changes: it may be t's own.)
+    const double table_bytes = double(t.memory_bytes() - t.grid().memory_bytes());
+    const bool aniso = t.anisotropic();
+    const int n = t.node_count(), S = std::min(16, std::max(1, o.mu_bins));
+    const int K = aniso ? t.max_order_s() : 0;
+    const int P = !aniso ? 1
+                  : o.phi_i_nodes > 0
+                      ? std::min(256, o.phi_i_nodes)
+                      : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
+    // B >= 2: log2 B = 0 marks a bin without mass. Bins per pi: an
+    // anisotropic row holds twice as many, over 2 pi.
+    const int bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
+    const int bmax =
+        std::max(bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    const int circle = aniso ? 2 : 1, row_max = circle * bmax;
+    const float *nd = t.nodes();
+    const int nb = (n - 1) * S;
+    // A grid of more than kMaxGridCells (component, mu_o bin) cells or
+    // kMaxGridBins bins stays empty (hostile node counts).
+    if (double(n) * P * nb > double(kMaxGridCells))
+        return;
+    n_ = n;
+    S_ = S;
+    P_ = P;
+    aniso_ = aniso;
+    eps_ = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
+    const double budget = o.coarsen >= 0.0 && o.coarsen < 1.0 ? o.coarsen : 0.0;
+    const size_t comps = size_t(n) * size_t(P);
+    // The bins memory_ratio leaves after the arrays per cell and per
+    // component (2 bytes a bin), shared by the components still to build:
+    // what one leaves goes to the next.
+    const double fixed = double(comps) * (double(nb) * 8.0 + kMarginalGuide * 4.0 + 1.0);
+    double room = std::max(0.0, (o.memory_ratio > 0.0 ? o.memory_ratio : 0.0) * table_bytes -
+                                    fixed) / 2.0;
+    ok_.assign(comps, 0);
+    marg_.assign(comps * size_t(nb + 1), 0.0f);
+    guide_.assign(comps * size_t(kMarginalGuide), 0);
+    rows_.assign(comps * size_t(nb), 0);
+    inv_dmu_.assign(size_t(nb), 0.0);
+    lo_.assign(size_t(nb), 0.0);
+    for (int j = 0; j + 1 < n; ++j) {
+        const double w = double(nd[j + 1]) - double(nd[j]);
+        for (int s = 0; s < S; ++s) {
+            lo_[size_t(j * S + s)] = double(nd[j]) + w * s / S;
+            inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
+        }
+    }
+    // Both kinds of row as one: F(phi) = Re sum_m C_m exp(i m phi), edges
+    // phi_k = 2 pi k / N, k = 0 .. B, N = 2B for an isotropic row over
+    // [0, pi] (C_m = A[0, m], real) and N = B for an anisotropic one over
+    // [0, 2 pi). Its integral from 0,
+    //   H(phi) = Re[C_0 phi + sum_{m != 0} D_m (exp(i m phi) - 1)],  D_m = C_m / (i m),
+    // takes the sum at the N edges from one FFT of the D_m folded modulo N
+    // (exact there). A pair is transformed once per component, at the
+    // largest N of the segments that use it; a segment of smaller N takes
+    // every (N' / N)-th edge.
+    const size_t nmax = size_t(2 * bmax);
+    std::vector<FFT> plans;  // per log2 N: contiguous twiddles for every size
+    for (size_t m = 1; m <= nmax; m <<= 1)
+        plans.emplace_back(m);
+    std::vector<std::complex<double>> x(nmax), cm;
+    std::vector<std::complex<double>> rot(size_t(K + 1));
+    std::vector<float> scratch;
+    // Per segment j of the incident node: its rows' fine B and N (0: no row).
+    std::vector<int> seg_b(size_t(n - 1)), seg_n(size_t(n - 1));
+    // H and F of pairs j - 1 .. j + 2 (slot o % 4) at their N + 1 edges.
+    std::vector<double> hs(4 * (nmax + 1)), fs(4 * (nmax + 1));
+    std::vector<std::complex<double>> x2(nmax);
+    int slot_pair[4], slot_n[4];
+    // A component's fine rows (bin masses, B per row) before coarsening.
+    std::vector<double> fine(size_t(nb) * size_t(row_max));
+    std::vector<double> rows(static_cast<size_t>(nb));
+    std::vector<int> rb(static_cast<size_t>(nb));
+    std::vector<double> tv(size_t(row_max) + 1), tr(3 * size_t(row_max));
+    std::vector<double> cum(size_t(nb + 1));
+    std::vector<std::pair<double, int>> heap;
+    std::vector<double> cost(static_cast<size_t>(nb));  // of a row's next merge
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j + 1 < n; ++j) {
+            // The longest series: orders m = s + d in [-K, K + md - 1].
+            int md = 0, order = 0;
+            for (int c = j - 1; c <= j + 2; ++c)
+                if (c >= 0 && c < n) {
+                    const TableData::Pair &p = t.pair(i, c);
+                    md = std::max(md, int(p.md));
+                    if (p.md > 0)
+                        order = std::max(order, int(p.ms / 2) + int(p.md));
+                }
+            const double want = std::min(4096.0, std::max(1.0, order * o.bins_per_order));
+            const int B = circle * std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
+            seg_b[size_t(j)] = B;
+            seg_n[size_t(j)] =
+                md > 0 && double(nd[j + 1]) - double(nd[j]) > 0 ? (aniso ? B : 2 * B) : 0;
+        }
+        for (int q = 0; q < P; ++q) {
+            const int comp = i * P + q;
+            // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
+            const std::complex<double> r1 = std::polar(1.0, 2.0 * kPi * q / P);
+            for (int k = 0; k <= K; ++k)
+                rot[size_t(k)] = k ? rot[size_t(k - 1)] * r1 : std::complex<double>(1.0, 0.0);
+            for (int c = 0; c < 4; ++c)
+                slot_pair[c] = -1;
+            // Pair (i, oo)'s H into its slot, at the largest N of segments
+            // oo - 2 .. oo + 1.
+            auto transform = [&](int oo) {
+                const int sl = oo & 3;
+                slot_pair[sl] = oo;
+                slot_n[sl] = 0;
+                const TableData::Pair &p = t.pair(i, oo);
+                int N = 0;
+                for (int j = std::max(0, oo - 2); j <= std::min(n - 2, oo + 1); ++j)
+                    N = std::max(N, seg_n[size_t(j)]);
+                if (p.md == 0 || N == 0)
+                    return;
+                slot_n[sl] = N;
+                const float *a = t.pair_coeffs(p, scratch);
+                // C_m = sum A[s, d] exp(2 i s phi_i), m = s + d (channel 0,
+                // rows s = -Kp .. Kp). (An isotropic table is the case K = 0:
+                // C_m = A[0, m].)
+                const int Kp = int(p.ms / 2);
+                cm.assign(size_t(2 * K + p.md), 0.0);
+                for (int s2 = -Kp; s2 <= Kp; ++s2) {
+                    const std::complex<double> e =
+                        s2 >= 0 ? rot[size_t(s2)] : std::conj(rot[size_t(-s2)]);
+                    const float *row = a + size_t(s2 + Kp) * p.md;
+                    for (int d = 0; d < p.md; ++d)
+                        cm[size_t(s2 + d + K)] += double(row[d]) * e;
+                }
+                // conj(C_m) and conj(D_m) folded modulo N: the FFT's kernel
+                // is exp(-i ...), so Re of its output is Re sum C_m exp(i m
+                // phi_k) = F(phi_k), and likewise for the D_m. An isotropic
+                // row's C_m are real, the D_m imaginary: one transform of
+                // both, as F(phi_k) -/+ sum D_m ... is Re of bin N - k.
+                std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
+                if (aniso)
+                    std::fill(x2.begin(), x2.begin() + std::ptrdiff_t(N), 0.0);
+                const std::ptrdiff_t NN = std::ptrdiff_t(N);
+                double dsum = 0.0;
+                for (int mm = -K; mm < K + int(p.md); ++mm) {
+                    const size_t at = size_t(((mm % NN) + NN) % NN);
+                    x[at] += std::conj(cm[size_t(mm + K)]);
+                    if (mm == 0)
+                        continue;
+                    const std::complex<double> d =
+                        cm[size_t(mm + K)] / std::complex<double>(0.0, double(mm));
+                    dsum += d.real();
+                    (aniso ? x2 : x)[at] += std::conj(d);
+                }
+                int lg = 0;
+                while ((1 << lg) < N)
+                    ++lg;
+                plans[size_t(lg)].forward(x.data());
+                if (aniso)
+                    plans[size_t(lg)].forward(x2.data());
+                const double c0 = cm[size_t(K)].real(), dphi = kTwoPi / N;
+                double *h = hs.data() + size_t(sl) * (nmax + 1);
+                double *f = fs.data() + size_t(sl) * (nmax + 1);
+                for (int k = 0; k <= N; ++k) {
+                    const double a = x[size_t(k % N)].real();
+                    double g = 0.0;
+                    if (aniso) {
+                        f[k] = a;
+                        g = x2[size_t(k % N)].real();
+                    } else {
+                        const double b = x[size_t((N - k % N) % N)].real();
+                        f[k] = 0.5 * (a + b);
+                        g = 0.5 * (a - b);
+                    }
+                    h[k] = c0 * dphi * k + g - dsum;
+                }
+            };
+            double total = 0.0;
+            for (int j = 0; j + 1 < n; ++j) {
+                const double w = double(nd[j + 1]) - double(nd[j]);
+                const int B = seg_b[size_t(j)], N = seg_n[size_t(j)];
+                for (int s = 0; s < S; ++s) {
+                    rows[size_t(j * S + s)] = 0.0;
+                    rb[size_t(j * S + s)] = B;
+                }
+                if (N == 0)
+                    continue;
+                for (int oo = std::max(0, j - 1); oo <= std::min(n - 1, j + 2); ++oo)
+                    if (slot_pair[oo & 3] != oo)
+                        transform(oo);
+                // Simpson's weights of each pair over the mu_o bins (the
+                // spline weights are cubic in mu_o: exact), times the
+                // bin's dmu and the mirror of an isotropic row.
+                double W[16][4] = {}, cw[16][3][4];
+                int off = 0;
+                static const double sw[3] = {1.0, 4.0, 1.0};
+                const double scale = (w / S) / 6.0 * (aniso ? 1.0 : 2.0);
+                for (int s = 0; s < S; ++s)
+                    for (int a = 0; a < 3; ++a) {
+                        catmull_rom_segment_weights(
+                            nd, n, j, double(nd[j]) + w * (2 * s + a) / (2 * S), off, cw[s][a]);
+                        for (int c = 0; c < 4; ++c)
+                            W[s][c] += sw[a] * cw[s][a][c] * scale;
+                    }
+                for (int s = 0; s < S; ++s) {
+                    const int jb = j * S + s;
+                    double *mb = fine.data() + size_t(jb) * size_t(row_max);
+                    std::fill(mb, mb + B, 0.0);
+                    for (int c = 0; c < 4; ++c) {
+                        const int oo = off + c;
+                        if (oo < 0 || oo >= n || W[s][c] == 0.0 || !slot_n[oo & 3])
+                            continue;
+                        const double *h = hs.data() + size_t(oo & 3) * (nmax + 1);
+                        const size_t step = size_t(slot_n[oo & 3] / N);
+                        const double wc = W[s][c];
+                        for (int b = 0; b < B; ++b)
+                            mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
+                    }
+                    // Where F rings below zero inside a bin its integral
+                    // undercounts F+: the bin takes at least the trapezoid
+                    // rule of F+ at its edges (Simpson along mu_o), so that
+                    // a bin whose edges see F+ > 0 keeps mass.
+                    for (int a = 0; a < 3; ++a) {
+                        double *v = tv.data();
+                        std::fill(v, v + B + 1, 0.0);
+                        for (int c = 0; c < 4; ++c) {
+                            const int oo = off + c;
+                            if (oo < 0 || oo >= n || cw[s][a][c] == 0.0 || !slot_n[oo & 3])
+                                continue;
+                            const double *f = fs.data() + size_t(oo & 3) * (nmax + 1);
+                            const size_t step = size_t(slot_n[oo & 3] / N);
+                            for (int e = 0; e <= B; ++e)
+                                v[e] += cw[s][a][c] * f[size_t(e) * step];
+                        }
+                        const double wa = sw[a] * scale * 0.5 * (kTwoPi / N);
+                        for (int b = 0; b < B; ++b)
+                            tr[size_t(a * B + b)] =
+                                wa * (std::max(0.0, v[b]) + std::max(0.0, v[b + 1]));
+                    }
+                    double row = 0.0;
+                    for (int b = 0; b < B; ++b) {
+                        const double t3 = tr[size_t(b)] + tr[size_t(B + b)] + tr[size_t(2 * B + b)];
+                        const double m = std::max(mb[b], t3);
+                        mb[b] = std::isfinite(m) && m > 0.0 ? m : 0.0;
+                        row += mb[b];
+                    }
+                    rows[size_t(jb)] = row;
+                    total += row;
+                }
+            }
+            if (!(total > 0.0) || !std::isfinite(total))
+                continue;
+            // Coarsening, cheapest merge first, within the budget.
+            auto merge_cost = [&](int jb) {
+                const double *mb = fine.data() + size_t(jb) * size_t(row_max);
+                double c = 0.0;
+                for (int b = 0; b + 1 < rb[size_t(jb)]; b += 2) {
+                    const double sum = mb[b] + mb[b + 1], d = mb[b] - mb[b + 1];
+                    c += sum > 0.0 ? d * d / sum : 0.0;
+                }
+                return c / total;
+            };
+            // Per merge its cost per bin it saves (B / 2): the greedy order
+            // of the least variance for the bytes. A merge beyond what is
+            // left of the budget ends its row; the others go on until the
+            // component's bins fit its share.
+            heap.clear();
+            for (int jb = 0; jb < nb; ++jb)
+                if (rows[size_t(jb)] > 0.0 && rb[size_t(jb)] > 2) {
+                    cost[size_t(jb)] = merge_cost(jb);
+                    heap.emplace_back(-cost[size_t(jb)] / rb[size_t(jb)], jb);
+                }
+            std::make_heap(heap.begin(), heap.end());
+            double spent = 0.0, bins = 0.0;
+            for (int jb = 0; jb < nb; ++jb)
+                bins += rows[size_t(jb)] > 0.0 ? rb[size_t(jb)] : 0;
+            const double share = room / double(comps - size_t(comp));
+            while (!heap.empty() && bins > share) {
+                std::pop_heap(heap.begin(), heap.end());
+                const int jb = heap.back().second;
+                heap.pop_back();
+                if (spent + cost[size_t(jb)] > budget)
+                    continue;
+                spent += cost[size_t(jb)];
+                double *mb = fine.data() + size_t(jb) * size_t(row_max);
+                const int B = rb[size_t(jb)] / 2;
+                for (int b = 0; b < B; ++b)
+                    mb[b] = mb[2 * b] + mb[2 * b + 1];
+                rb[size_t(jb)] = B;
+                bins -= B;
+                if (B > 2) {
+                    cost[size_t(jb)] = merge_cost(jb);
+                    heap.emplace_back(-cost[size_t(jb)] / B, jb);
+                    std::push_heap(heap.begin(), heap.end());
+                }
+            }
+            room = std::max(0.0, room - bins);
+            cum[0] = 0.0;
+            for (int jb = 0; jb < nb; ++jb) {
+                cum[size_t(jb + 1)] = cum[size_t(jb)] + rows[size_t(jb)];
+                if (!(rows[size_t(jb)] > 0.0))
+                    continue;
+                const int B = rb[size_t(jb)];
+                int lb = 0;
+                while ((1 << lb) < B)
+                    ++lb;
+                if (cdf_.size() + size_t(B) > kMaxGridBins) {
+                    *this = GridData();
+                    return;
+                }
+                rows_[cell(comp, jb)] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
+                // Exclusive sums: P[b] = mass before bin b, P[0] = 0
+                // (P[B] = 1 implied), so that the sampler's search starts
+                // at a bound; in units of 1 / kPhiCdfUnit, rounded
+                // (non-decreasing, as the sums are). A bin of a quarter
+                // unit up to one gets exactly one, the others share the
+                // rest by rounding: a bin rounded to none is left to the
+                // defensive lobe, whose weights there cost variance as
+                // the square of the bin's mass.
+                const double *mb = fine.data() + size_t(jb) * size_t(row_max);
+                const double units = kPhiCdfUnit / rows[size_t(jb)];
+                auto forced = [&](int b) {
+                    return mb[b] * units >= 0.25 && mb[b] * units < 1.0;
+                };
+                int nf = 0;
+                double rest = 0.0;
+                for (int b = 0; b < B; ++b) {
+                    nf += forced(b);
+                    rest += forced(b) ? 0.0 : mb[b];
+                }
+                const double scale = rest > 0.0 ? (kPhiCdfUnit - nf) / rest : 0.0;
+                double acc = 0.0;
+                int before = 0;
+                for (int b = 0; b < B; ++b) {
+                    cdf_.push_back(uint16_t(
+                        std::min(kPhiCdfUnit, before + std::floor(acc * scale + 0.5))));
+                    before += forced(b);
+                    acc += forced(b) ? 0.0 : mb[b];
+                }
+            }
+            ok_[size_t(comp)] = 1;
+            float *m = marg_.data() + size_t(comp) * size_t(nb + 1);
+            for (int jb = 0; jb < nb; ++jb)
+                m[jb] = float(cum[size_t(jb)] / total);
+            m[nb] = 1.0f;
+            uint32_t *g = guide_.data() + size_t(comp) * size_t(kMarginalGuide);
+            for (int k = 0; k < kMarginalGuide; ++k)
+                g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
+        }
+    }
+    cdf_.shrink_to_fit();
+}
+
+}  // namespace detail
+}  // namespace fbsdf
+FBSDF_NO_CONTRACT_END
