@@ -51,7 +51,7 @@ void usage(int code) {
                  "  --max-phi-bins N    GridOptions (default 1024)\n"
                  "  --defensive X       GridOptions: uniform lobe weight (default 0.001)\n"
                  "  --coarsen X         GridOptions: relative variance the merged bins may add\n"
-                 "                      (default 0.005; 0 keeps the fine bins)\n"
+                 "                      (default 0.005; 1e-12 keeps the fine bins)\n"
                  "  --memory-ratio X    GridOptions: merging stops once the bins fit X times\n"
                  "                      the table's bytes (default 1.45)\n"
                  "  --phi-i-nodes N     GridOptions: phi_i nodes of an anisotropic table (default\n"

@@ -3,18 +3,20 @@
 // The tabulated sampling density (docs/sampling.md, "The grid sampler"):
 // every Table builds one at load with the default GridOptions, and
 // sample() and pdf() of BSDF(table) draw from and report it; a SamplingGrid
-// is the same density built with other options, for BSDF(table, grid). Both still describe one density exactly (pdf()
-// is the density sample() draws from), and eval() is unchanged; the density
-// only approximates F+ / rho+, so the weights eval / pdf vary a little more.
+// is the same density built with other options, for BSDF(table, grid).
+// Both still describe one density exactly (pdf() is the density sample()
+// draws from), and eval() is unchanged; the density only approximates
+// F+ / rho+, so the weights eval / pdf vary a little more than F / rho would.
 //
 // Per incident node i the density of outgoing directions is piecewise
 // constant on bins of (mu_o, phi_d): each mu_o spline segment split into
 // `mu_bins` equal parts, phi_d in [0, pi] into B equal parts mirrored onto
-// (pi, 2 pi) (an isotropic series is even), B a power of two from the
-// longest series of the segment's pairs. A bin's height is the Simpson mean
-// of the luminance F+ = max(0, F) over 3 x 3 points of the bin, the series
-// summed on the phi grid by one FFT per pair (blended at the mu_o points
-// afterwards: the transform is linear). Between incident nodes
+// (pi, 2 pi) (an isotropic series is even), B a power of two per row. A
+// row's fine B comes from the longest series of the segment's pairs, a fine
+// bin's mass is the integral of the luminance F over it (at least the
+// trapezoid rule of F+ = max(0, F) at its edges), and rows are then merged
+// pairwise where that costs the least variance for the bytes
+// (detail/table/grid_build.hpp). Between incident nodes
 // the density is the mixture (1 - t) p_i + t p_{i+1} (t linear in mu_i on
 // the segment), which follows the Catmull-Rom blend of eval to first order,
 // and a uniform-sphere lobe of weight eps (GridOptions::defensive) keeps
@@ -30,7 +32,7 @@
 // even in phi_d). The mixture is bilinear in (mu_i, phi_i) over the four
 // components around the incident direction. At fixed phi_i the series is
 //   F(phi_d) = Re sum_m C_m exp(i m phi_d),  C_m = sum_{s + d = m} A[s, d] exp(2 i s phi_i)
-// (s phi_s + d phi_d = 2 s phi_i + (s + d) phi_d), summed by one FFT per
+// (s phi_s + d phi_d = 2 s phi_i + (s + d) phi_d), integrated by FFTs per
 // pair as in the isotropic case.
 //
 // Immutable after construction; the queries only read it (thread-safe). It

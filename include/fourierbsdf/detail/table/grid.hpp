@@ -25,8 +25,9 @@ constexpr size_t kMaxGridBins = size_t(1) << 27;  // offsets << 4 fit 32 bits
 
 struct GridOptions {
     int mu_bins = 2;        // bins per mu_o spline segment (1 .. 16)
-    // B per pi of phi_d: next_pow2(bins_per_order x the longest series of
-    // the bin's pairs), clamped to [min_phi_bins, max_phi_bins] (powers of two).
+    // The fine B per pi of phi_d, before merging: next_pow2(bins_per_order
+    // x the longest series of the bin's pairs), clamped to [min_phi_bins,
+    // max_phi_bins] (powers of two); merged rows keep B >= 2.
     double bins_per_order = 4.0;
     int min_phi_bins = 16;
     int max_phi_bins = 1024;
