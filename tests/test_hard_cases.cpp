@@ -486,10 +486,10 @@ TEST_CASE("hard case: projected GGX conductor at alpha 0.02 and 0.05", "[hard][p
 TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard]") {
     const fbsdf::Table t = fbsdf_test::aniso_reflection_table(3, 12).table();
     // The Fourier density, continuous: a scaled direction that rounds
-    // across a grid bin's edge would change the default's pdf (the default
-    // is swept below through bf).
+    // across a grid bin's edge would change the default's pdf (the default,
+    // bg, gets a density and samples for the scaled directions below).
     fbsdf::BSDF<double> b(t, fbsdf::Density::fourier);
-    fbsdf::BSDF<float> bf(t);
+    fbsdf::BSDF<float> bf(t, fbsdf::Density::fourier), bg(t);
     fbsdf::TableData with_eta = t.copy_data();
     with_eta.eta = 1.5f;
     const fbsdf::Table t_eta = fbsdf::Table::from_data(with_eta);
@@ -515,6 +515,11 @@ TEST_CASE("hard case: unnormalized, NaN, Inf and zero-length directions", "[hard
         CHECK(bf.eval(c, a)[1] == Approx(b.eval(wo, wi)[1]).epsilon(1e-3));
         const auto smp = bf.sample(a, 0.25f, 0.75f);
         CHECK(smp.valid);
+        CHECK(bg.pdf(a, c) > 0.0f);
+        CHECK(std::isfinite(bg.pdf(a, c)));
+        const auto smg = bg.sample(a, 0.25f, 0.75f);
+        CHECK(smg.valid);
+        CHECK(smg.pdf == bg.pdf(a, smg.wo));
         // Tiny components must not change the side (the product of the two
         // z underflows in float): wi outside, wo inside gives 1 / eta^2.
         CHECK(bf_eta.radiance_scale(a, Vec3f{c.x, c.y, -c.z * 1e-30f}) ==

@@ -39,7 +39,8 @@ struct GridOptions {
     // clamped to [8, 64] (K the table's largest order in phi_s); else 1 .. 256.
     int phi_i_nodes = 0;
     // Merging a component's fine bins (grid_build.hpp) stops once its bins
-    // fit its share of memory_ratio x the table's bytes (without a grid), or
+    // fit its share of memory_ratio x the table's bytes (without a grid,
+    // coefficients counted as floats: f16 kept or widened, the same grid), or
     // once it would add more than `coarsen` to the relative variance of the
     // weights, in [0, 1) (0 keeps every fine bin).
     double coarsen = 5e-3;

@@ -41,8 +41,13 @@ namespace detail {
 inline void GridData::build(const TableState &t, const GridOptions &o) {
     if (t.node_count() < 2)
         return;
-    // (Before this grid changes: it may be t's own.)
-    const double table_bytes = double(t.memory_bytes() - t.grid().memory_bytes());
+    // The table's bytes without a grid, its coefficients counted as floats:
+    // an f16 table kept as binary16 gets the grid of the same file widened
+    // (the same answers either way). (Before this grid changes: it may be
+    // t's own.)
+    const double table_bytes = double(t.memory_bytes() - t.grid().memory_bytes()) -
+                               double(t.data().coeff_bytes()) +
+                               double(t.coeff_count()) * double(sizeof(float));
     const bool aniso = t.anisotropic();
     const int n = t.node_count(), S = std::min(16, std::max(1, o.mu_bins));
     const int K = aniso ? t.max_order_s() : 0;
@@ -199,15 +204,15 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                 double *h = hs.data() + size_t(sl) * (nmax + 1);
                 double *f = fs.data() + size_t(sl) * (nmax + 1);
                 for (int k = 0; k <= N; ++k) {
-                    const double a = x[size_t(k % N)].real();
+                    const double here = x[size_t(k % N)].real();
                     double g = 0.0;
                     if (aniso) {
-                        f[k] = a;
+                        f[k] = here;
                         g = x2[size_t(k % N)].real();
                     } else {
-                        const double b = x[size_t((N - k % N) % N)].real();
-                        f[k] = 0.5 * (a + b);
-                        g = 0.5 * (a - b);
+                        const double there = x[size_t((N - k % N) % N)].real();
+                        f[k] = 0.5 * (here + there);
+                        g = 0.5 * (here - there);
                     }
                     h[k] = c0 * dphi * k + g - dsum;
                 }
