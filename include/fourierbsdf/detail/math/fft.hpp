@@ -67,17 +67,27 @@ private:
                 std::swap(x[i * stride], x[j * stride]);
         }
         // Butterflies in explicit real arithmetic: std::complex multiplication
-        // goes through the NaN-checking __muldc3 unless -ffast-math. The
-        // twiddle is read in place: a std::complex copy of it made GCC 12's
-        // SLP vectorizer store its halves to the stack and reload them as
-        // one vector, a store-forwarding stall per butterfly (6x slower).
+        // goes through the NaN-checking __muldc3 unless -ffast-math.
         for (size_t len = 2; len <= n; len <<= 1) {
             const size_t half = len / 2, step = n / len * scale;
             for (size_t i = 0; i < n; i += len)
                 for (size_t k = 0; k < half; ++k) {
                     double *a = reinterpret_cast<double *>(&x[(i + k) * stride]);
                     double *b = reinterpret_cast<double *>(&x[(i + k + half) * stride]);
+#if defined(__GNUC__) && !defined(__clang__) && defined(__FMA__)
+                    // With FMA, GCC 12's vectorizer at -O3 recognizes the
+                    // twiddle read in place as a complex multiply and fuses it
+                    // (a vfmaddsub, whatever fp-contract says): the copy keeps
+                    // the default build's bits (tests/bits/query_bits.cpp).
+                    const std::complex<double> wc = tw_[k * step];
+                    const double w[2] = {wc.real(), wc.imag()};
+#else
+                    // Without FMA the twiddle is read in place: a std::complex
+                    // copy made GCC 12's SLP vectorizer store its halves to the
+                    // stack and reload them as one vector, a store-forwarding
+                    // stall per butterfly (6x slower).
                     const double *w = reinterpret_cast<const double *>(&tw_[k * step]);
+#endif
                     double tr = b[0] * w[0] - b[1] * w[1];
                     double ti = b[0] * w[1] + b[1] * w[0];
                     b[0] = a[0] - tr;
