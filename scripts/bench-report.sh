@@ -202,12 +202,13 @@ if want sweep; then
         --threads 2 "${SWEEP_ARGS[@]}" | tee "$OUT/sweep.txt"
 fi
 
-# 4. The headline measurement on rough gold, with the grid
-# sampler's rows (impl grid) beside the library's.
+# 4. The headline measurement on rough gold: the library's default path
+# (impl library, the table's own grid) and the opt-in Fourier density's rows
+# (impl fourier) beside it.
 if want headline && [ -f "$DATA/roughgold_alpha_0.2.bsdf" ]; then
     stage headline "roughgold_alpha_0.2 (fbsdf_bench)"
     "$BENCH" --table "$DATA/roughgold_alpha_0.2.bsdf" --types f32,f64 --streams incoherent \
-        --threads 1 --grid "${HEAD_ARGS[@]}" --csv "$OUT/headline.csv" --markdown "$OUT/headline.md" |
+        --threads 1 --fourier "${HEAD_ARGS[@]}" --csv "$OUT/headline.csv" --markdown "$OUT/headline.md" |
         tee "$OUT/headline.txt"
 fi
 

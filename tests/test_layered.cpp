@@ -52,6 +52,7 @@ fbsdf::TableData on_stack_nodes(const Model &m, const fbsdf::Quadrature &q, doub
     o.channels = 1;
     o.tolerance = tolerance;
     o.max_order_d = 64;
+    o.taper = false;  // as the layering's own projection (layer_projection.hpp)
     return fbsdf::project(m, o);
 }
 
@@ -240,6 +241,7 @@ TEST_CASE("the quadrature projection matches the models and project", "[layered]
     po.node_list = fbsdf::stack_nodes(q);
     po.tolerance = 1e-5;
     po.max_order_d = 64;
+    po.taper = false;
     const fbsdf::TableData theirs_c = fbsdf::project(c, po);
     for (int m : {0, 1, 4, 20}) {
         fbsdf::ScatteringMatrices a, b;

@@ -136,31 +136,42 @@ TEST_CASE("fbsdf sample prints wo, pdf and C weights, zeros on failure", "[tool]
             CHECK(v == 0.0);
 }
 
-TEST_CASE("fbsdf eval and sample --grid use the grid sampler's density", "[tool]") {
+TEST_CASE("fbsdf eval and sample use the table's grid, --fourier the Fourier density",
+          "[tool]") {
     fbsdf::Table table = iso_reflection_table(1).table();
     std::string path = out_path("tool_iso_grid.bsdf");
     fbsdf::save_scatfun(table, path);
     fbsdf::Table loaded = fbsdf::Table::load(path);
-    const fbsdf::SamplingGrid grid(loaded);
-    fbsdf::BSDF<double> g(loaded, grid), f(loaded, fbsdf::Density::fourier);
+    const fbsdf::BSDF<double> g(loaded), f(loaded, fbsdf::Density::fourier);
+    REQUIRE(g.density() == fbsdf::Density::grid);
     const Vec3 wi{0.3, 0.1, 0.9};
-    auto s = g.sample(wi, 0.7, 0.1);
-    REQUIRE(s.valid);
-    char line[256];
-    std::snprintf(line, sizeof line, "%.17g %.17g %.17g %.17g %.17g %.17g\n", wi.x, wi.y, wi.z,
-                  s.wo.x, s.wo.y, s.wo.z);
-    std::string out;
-    REQUIRE(run_tool("sample", "sample \"" + path + "\" --grid", "0.3 0.1 0.9 0.7 0.1\n", out) ==
-            0);
-    auto rows = parse_lines(out);
-    REQUIRE(rows.size() == 1);
-    CHECK(rows[0][2] == Approx(s.wo.z).margin(1e-8));
-    CHECK(rows[0][3] == Approx(s.pdf).epsilon(1e-8));
-    REQUIRE(run_tool("eval", "eval \"" + path + "\" --grid", line, out) == 0);
-    rows = parse_lines(out);
-    REQUIRE(rows.size() == 1);
-    CHECK(rows[0][1] == Approx(g.pdf(wi, s.wo)).epsilon(1e-8));
+    // The default, --grid (the default, as before) and --fourier: each the
+    // density of the BSDF it names, in sample's pdf and in eval's.
+    struct Case {
+        const char *flag;
+        const fbsdf::BSDF<double> *b;
+    };
+    for (const Case &c : {Case{"", &g}, Case{" --grid", &g}, Case{" --fourier", &f}}) {
+        INFO("flag '" << c.flag << "'");
+        auto s = c.b->sample(wi, 0.7, 0.1);
+        REQUIRE(s.valid);
+        char line[256];
+        std::snprintf(line, sizeof line, "%.17g %.17g %.17g %.17g %.17g %.17g\n", wi.x, wi.y,
+                      wi.z, s.wo.x, s.wo.y, s.wo.z);
+        std::string out;
+        REQUIRE(run_tool("sample", "sample \"" + path + "\"" + c.flag, "0.3 0.1 0.9 0.7 0.1\n",
+                         out) == 0);
+        auto rows = parse_lines(out);
+        REQUIRE(rows.size() == 1);
+        CHECK(rows[0][2] == Approx(s.wo.z).margin(1e-8));
+        CHECK(rows[0][3] == Approx(s.pdf).epsilon(1e-8));
+        REQUIRE(run_tool("eval", "eval \"" + path + "\"" + c.flag, line, out) == 0);
+        rows = parse_lines(out);
+        REQUIRE(rows.size() == 1);
+        CHECK(rows[0][1] == Approx(c.b->pdf(wi, s.wo)).epsilon(1e-8));
+    }
     // The two densities differ: the flag is not ignored.
+    const auto s = g.sample(wi, 0.7, 0.1);
     CHECK(std::fabs(g.pdf(wi, s.wo) - f.pdf(wi, s.wo)) > 1e-6 * f.pdf(wi, s.wo));
 }
 

@@ -32,8 +32,9 @@ int usage(std::FILE *out) {
                  "                                print the C values (R G B if C = 3) and the pdf\n"
                  "  sample FILE                   read 'wix wiy wiz u1 u2' lines from stdin,\n"
                  "                                print 'wox woy woz pdf w_1 .. w_C'\n"
-                 "                                (eval, sample: --grid for the grid sampler's\n"
-                 "                                density, docs/sampling.md)\n"
+                 "                                (eval, sample: the density of the table's own\n"
+                 "                                sampling grid; --fourier: the two-step Fourier\n"
+                 "                                density, docs/sampling.md; --grid: the default)\n"
                  "  make MODEL [options] -o OUT   project an analytic BSDF (fbsdf make --help)\n"
                  "  convert IN OUT [options]      truncate / convert a table (fbsdf convert --help)\n"
                  "  version                       print the library version\n"
@@ -198,7 +199,7 @@ bool skip_line(const std::string &line) {
 struct QueryArgs {
     std::string path;
     bool radiance_scale = false;
-    bool grid = false;  // --grid: the grid sampler's density (sampling_grid.hpp)
+    bool fourier = false;  // --fourier: the Fourier density (else the table's grid)
 };
 
 bool parse_query_args(const char *cmd, int argc, char **argv, bool allow_scale, QueryArgs &q,
@@ -207,8 +208,10 @@ bool parse_query_args(const char *cmd, int argc, char **argv, bool allow_scale, 
         std::string arg = argv[a];
         if (allow_scale && arg == "--radiance-scale")
             q.radiance_scale = true;
-        else if (arg == "--grid")
-            q.grid = true;
+        else if (arg == "--fourier")
+            q.fourier = true;
+        else if (arg == "--grid")  // the default; accepted as before
+            q.fourier = false;
         else if (q.path.empty() && (arg.empty() || arg[0] != '-'))
             q.path = arg;
         else {
@@ -248,8 +251,7 @@ int cmd_eval(int argc, char **argv) {
     if (!parse_query_args("eval", argc, argv, true, q, status))
         return status;
     fbsdf::Table t = fbsdf::Table::load(q.path);
-    const fbsdf::SamplingGrid grid = q.grid ? fbsdf::SamplingGrid(t) : fbsdf::SamplingGrid();
-    fbsdf::BSDF<double> bsdf(t, grid);
+    fbsdf::BSDF<double> bsdf(t, q.fourier ? fbsdf::Density::fourier : fbsdf::Density::grid);
     const int C = t.channels();
     return for_each_line<6>("eval", "wix wiy wiz wox woy woz", [&](const double *v) {
         Vec wi{v[0], v[1], v[2]}, wo{v[3], v[4], v[5]};
@@ -267,8 +269,7 @@ int cmd_sample(int argc, char **argv) {
     if (!parse_query_args("sample", argc, argv, false, q, status))
         return status;
     fbsdf::Table t = fbsdf::Table::load(q.path);
-    const fbsdf::SamplingGrid grid = q.grid ? fbsdf::SamplingGrid(t) : fbsdf::SamplingGrid();
-    fbsdf::BSDF<double> bsdf(t, grid);
+    fbsdf::BSDF<double> bsdf(t, q.fourier ? fbsdf::Density::fourier : fbsdf::Density::grid);
     const int C = t.channels();
     return for_each_line<5>("sample", "wix wiy wiz u1 u2", [&](const double *v) {
         Vec wi{v[0], v[1], v[2]};

@@ -86,9 +86,9 @@ if(FBSDF_BUILD_TESTS)
     set_tests_properties(minipt_cli_bad_flag PROPERTIES WILL_FAIL TRUE LABELS "minipt")
     add_test(NAME minipt_cli_bad_sampler COMMAND minipt --sampler fast --width 8 --height 8)
     set_tests_properties(minipt_cli_bad_sampler PROPERTIES WILL_FAIL TRUE LABELS "minipt")
-    add_test(NAME minipt_cli_grid
-        COMMAND minipt --width 40 --height 24 --spp 2 --threads 2 --seed 3 --sampler grid
-                -o ${CMAKE_CURRENT_BINARY_DIR}/test_output/cli_grid.exr)
-    set_tests_properties(minipt_cli_grid PROPERTIES LABELS "minipt" TIMEOUT 300
+    add_test(NAME minipt_cli_fourier
+        COMMAND minipt --width 40 --height 24 --spp 2 --threads 2 --seed 3 --sampler fourier
+                -o ${CMAKE_CURRENT_BINARY_DIR}/test_output/cli_fourier.exr)
+    set_tests_properties(minipt_cli_fourier PROPERTIES LABELS "minipt" TIMEOUT 300
         ENVIRONMENT "MINIPT_CACHE_DIR=${MINIPT_CACHE_DIR}")
 endif()

@@ -167,12 +167,16 @@ class BSDF:
 
     dtype 'float32' (the default path, as fbsdf::BSDF<float>) or 'float64'
     (fbsdf::BSDF<double>); the arrays passed in must have that dtype.
-    grid=True uses the grid sampler (docs/sampling.md): faster pdf and sample,
-    the same eval. threads: threads per batch call (None: all cores for large
-    batches, 1 for small ones). The batch calls release the GIL.
+    density: the density of sample() and pdf() (docs/sampling.md): 'grid',
+    the table's own sampling grid (the default, as fbsdf::BSDF(table)), or
+    'fourier', the two-step Fourier density (pdf = F / rho where the table is
+    proved non-negative; slower where tables ring). grid=True / grid=False are
+    the older spellings of 'grid' / 'fourier'. threads: threads per batch
+    call (None: all cores for large batches, 1 for small ones). The batch
+    calls release the GIL.
     """
 
-    def __init__(self, table: Table, dtype="float32", grid: bool = False, threads=None):
+    def __init__(self, table: Table, dtype="float32", grid=None, threads=None, density=None):
         if not isinstance(table, Table):
             raise TypeError(f"BSDF: expected a fourierbsdf.Table, got {type(table).__name__}")
         key = np.dtype(dtype).name if not isinstance(dtype, str) else dtype
@@ -180,11 +184,19 @@ class BSDF:
             raise ValueError(f"BSDF: dtype must be 'float32' or 'float64', got {dtype!r}")
         self.table = table
         self.dtype = np.dtype(_DTYPES[key])
-        self.grid = bool(grid)
+        if density is None:
+            density = "grid" if grid is None or grid else "fourier"
+        elif density not in ("grid", "fourier"):
+            raise ValueError(f"BSDF: density must be 'grid' or 'fourier', got {density!r}")
+        elif grid is not None and bool(grid) != (density == "grid"):
+            raise ValueError(f"BSDF: grid={grid!r} contradicts density={density!r}")
         self.threads = 0 if threads is None else int(threads)
         if self.threads < 0:
             raise ValueError("BSDF: threads must be >= 1 (or None)")
-        self._b = _core.BSDF(table._t, self.grid)
+        self._b = _core.BSDF(table._t, density == "fourier")
+        # what the queries use: 'fourier' also for a table without a grid
+        self.density = self._b.density()
+        self.grid = self.density == "grid"
         sfx = "f32" if key == "float32" else "f64"
         self._eval = getattr(self._b, "eval_" + sfx)
         self._pdf = getattr(self._b, "pdf_" + sfx)
@@ -250,7 +262,7 @@ class BSDF:
         return self._time_eval(wi, wo)
 
     def __repr__(self):
-        return (f"<fourierbsdf.BSDF {self.dtype.name}{' grid' if self.grid else ''} "
+        return (f"<fourierbsdf.BSDF {self.dtype.name} {self.density} "
                 f"of {self.table!r}>")
 
 

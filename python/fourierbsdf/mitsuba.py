@@ -4,12 +4,14 @@
     mi.set_variant("scalar_rgb")                # or "llvm_ad_rgb"
     import fourierbsdf.mitsuba
     fourierbsdf.mitsuba.register()
-    bsdf = {"type": "fourier", "filename": "gold.fbsdf"}      # optional: "grid": True
+    bsdf = {"type": "fourier", "filename": "gold.fbsdf"}  # optional: "density": "fourier"
 
 Properties: `filename` (a table file, resolved with Mitsuba's file resolver),
-`grid` (bool, default False: the grid sampler of docs/sampling.md instead of
-the exact Fourier density). A table object can also be passed directly with
-`register(...)`'s companion `table_bsdf(table)`.
+`density` ("grid", the default: the table's own sampling grid, as
+fbsdf::BSDF(table); "fourier": the two-step Fourier density, docs/sampling.md),
+`grid` (bool, the older spelling: true "grid", false "fourier"). A table
+object can also be passed directly with `register(...)`'s companion
+`table_bsdf(table)`.
 
 Variants (SUPPORTED_VARIANTS): `scalar_rgb`, where Mitsuba calls a Python BSDF
 once per query, and `llvm_ad_rgb`, where it calls it once per wavefront of
@@ -60,10 +62,11 @@ def _setup(bsdf, mi, props, table):
                     else mi.Thread.thread().file_resolver())
         resolved = str(resolver.resolve(filename))
         table = _load(resolved if os.path.exists(resolved) else filename)
-    use_grid = bool(props["grid"]) if "grid" in props else False
+    density = str(props["density"]) if "density" in props else None
+    grid = bool(props["grid"]) if "grid" in props else None
     bsdf.table = table
     bsdf.filename = table.name
-    bsdf._bsdf = _BSDF(table, grid=use_grid)
+    bsdf._bsdf = _BSDF(table, grid=grid, density=density)
     bsdf._eta = float(table.eta)
     info = table.info()
     bsdf._trans = info["front_transmission"] or info["back_transmission"]
@@ -113,7 +116,7 @@ def _base_class(mi):
 
         def to_string(self):
             return (f"FourierBSDF[filename={self.filename!r}, eta={self._eta:g}, "
-                    f"grid={self._bsdf.grid}]")
+                    f"density={self._bsdf.density}]")
 
     return FourierBase
 
@@ -290,13 +293,14 @@ def register(name: str = "fourier") -> None:
     mi.register_bsdf(name, lambda props: cls(props))
 
 
-def table_bsdf(table: _Table, grid: bool = False):
-    """A Mitsuba BSDF object of an in-memory table (register() first, same variant)."""
+def table_bsdf(table: _Table, density: str = "grid"):
+    """A Mitsuba BSDF object of an in-memory table (register() first, same
+    variant); density as the property of that name."""
     import mitsuba as mi
 
     cls = _registered.get(mi.variant())
     if cls is None:
         raise RuntimeError("fourierbsdf.mitsuba.table_bsdf: call register() first")
     props = mi.Properties("fourier")
-    props["grid"] = bool(grid)
+    props["density"] = str(density)
     return cls(props, table=table)

@@ -463,16 +463,16 @@ DirectionPairs<T> direction_pairs(const In2<T> &wi, const In2<T> &wo, bool finit
 }
 
 struct PyBSDF {
-    PyTable table;
-    std::shared_ptr<const fbsdf::SamplingGrid> grid;  // or null
+    PyTable table;  // keeps the table (and its own sampling grid) alive
     fbsdf::BSDF<float> f32;
     fbsdf::BSDF<double> f64;
 
-    PyBSDF(const PyTable &t, bool use_grid)
+    // fourier: the two-step Fourier density, else the table's own grid
+    // (the default path, BSDF(table)).
+    PyBSDF(const PyTable &t, bool fourier)
         : table(t),
-          grid(use_grid ? std::make_shared<const fbsdf::SamplingGrid>(*t.t) : nullptr),
-          f32(*t.t, grid.get()),
-          f64(*t.t, grid.get()) {}
+          f32(*t.t, fourier ? fbsdf::Density::fourier : fbsdf::Density::grid),
+          f64(*t.t, fourier ? fbsdf::Density::fourier : fbsdf::Density::grid) {}
 
     template <typename T>
     const fbsdf::BSDF<T> &get() const {
@@ -651,8 +651,11 @@ NB_MODULE(_core, m) {
           "tolerance"_a, "channels"_a, "threads"_a, "energy_compensation"_a);
 
     nb::class_<PyBSDF>(m, "BSDF")
-        .def(nb::init<const PyTable &, bool>(), "table"_a, "grid"_a)
+        .def(nb::init<const PyTable &, bool>(), "table"_a, "fourier"_a)
         .def("isa", [](const PyBSDF &b) { return std::string(b.f32.isa()); })
+        .def("density", [](const PyBSDF &b) {
+            return std::string(b.f32.density() == fbsdf::Density::fourier ? "fourier" : "grid");
+        })
         .def("eval_f32", &PyBSDF::eval<float>)
         .def("eval_f64", &PyBSDF::eval<double>)
         .def("pdf_f32", &PyBSDF::pdf<float>)

@@ -65,11 +65,13 @@ def test_values_equal_cli(cli, tmp_path, gold, glass, aniso):
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
-@pytest.mark.parametrize("grid", [False, True])
+@pytest.mark.parametrize("density", ["grid", "fourier"])
 @pytest.mark.parametrize("which", ["gold", "glass", "aniso"])
-def test_sample_pdf_eval_consistent(dtype, grid, which, request):
+def test_sample_pdf_eval_consistent(dtype, density, which, request):
     t = request.getfixturevalue(which)
-    b = fb.BSDF(t, dtype=dtype, grid=grid)
+    b = fb.BSDF(t, dtype=dtype, density=density)
+    assert b.density == density and fb.BSDF(t).density == "grid"
+    assert fb.BSDF(t, grid=False).density == "fourier"
     rng = np.random.default_rng(11)
     n = 100_000
     wi = directions(rng, n, b.dtype, upper=None if t.transmission else True)

@@ -43,8 +43,8 @@ def test_coated_white_lambert_energy():
     (f |cos|) over the upper hemisphere by the midpoint rule on a 2000 (mu_o) x 720
     (phi_o) grid, lies in (0.8, 1 + 5e-3] (it is 0.922: the single-scattering
     interface loses the rest); the grid's quadrature error is far below the 5e-3
-    allowed (it agrees with the sampler's weight, which is the table's order-0
-    albedo, to 1e-5). The report's energy albedo over all incident nodes is
+    allowed (it agrees with the Fourier density's sample weight, which is the
+    table's order-0 albedo, to 1e-5). The report's energy albedo over all incident nodes is
     <= 1 + 5e-3 too (make_layered fails above 1.005)."""
     t = fb.make_layered(["dielectric eta=1.5 alpha=0.1", "lambert albedo=1"], channels=1,
                         energy_compensation="off")
@@ -60,7 +60,9 @@ def test_coated_white_lambert_energy():
     wi = np.tile([np.sqrt(0.75), 0.0, 0.5], (len(wo), 1))
     albedo = b.eval(wi, wo)[:, 0].sum() / nm * (2 * np.pi / nphi)
     assert 0.8 < albedo <= 1 + 5e-3, albedo
-    s = b.sample(wi[:1000], np.random.default_rng(3).random((1000, 2)))
+    # the Fourier density samples F / rho exactly: each weight is rho
+    bf = fb.BSDF(t, dtype="float64", density="fourier")
+    s = bf.sample(wi[:1000], np.random.default_rng(3).random((1000, 2)))
     assert np.all(s.valid) and np.all(s.reflection)
     assert np.allclose(s.weight[:, 0], albedo, rtol=0, atol=1e-5)
 

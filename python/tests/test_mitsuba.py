@@ -93,8 +93,9 @@ def test_render_conductor(conductor_file):
     assert r["rmse_fa"] < 1.2 * r["rmse_ab"] and r["rmse_fb"] < 1.2 * r["rmse_ab"]
 
 
-def test_render_conductor_grid(conductor_file):
-    r = compare(ROUGHCONDUCTOR, {"type": "fourier", "filename": conductor_file, "grid": True})
+def test_render_conductor_fourier_density(conductor_file):
+    r = compare(ROUGHCONDUCTOR, {"type": "fourier", "filename": conductor_file,
+                                 "density": "fourier"})
     assert abs(r["rel_mean"]) < 0.02
     assert r["rmse_fa"] < 1.2 * r["rmse_ab"] and r["rmse_fb"] < 1.2 * r["rmse_ab"]
 

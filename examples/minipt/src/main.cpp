@@ -1,6 +1,6 @@
 // minipt: a small Embree path tracer rendering fourierbsdf materials.
 // Usage: minipt [--scene FILE] [--width N] [--height N] [--spp N] [--threads N]
-//               [--seed N] [--sampler fourier|grid] [-o|--output FILE.exr]
+//               [--seed N] [--sampler grid|fourier] [-o|--output FILE.exr]
 
 #include "image_io.hpp"
 #include "render.hpp"
@@ -27,8 +27,9 @@ void usage(std::FILE *f) {
                  "  --spp N          samples per pixel (default: from the scene, 64)\n"
                  "  --threads N      worker threads (default: all hardware threads)\n"
                  "  --seed N         random seed (default 1); same seed + scene = same image\n"
-                 "  --sampler S      fourier (default): sample the tables' Fourier density;\n"
-                 "                   grid: the grid sampler (docs/sampling.md), one per table\n"
+                 "  --sampler S      grid (default): sample the tables' own sampling grids (the\n"
+                 "                   library's default, docs/sampling.md); fourier: their\n"
+                 "                   two-step Fourier density\n"
                  "  -o, --output F   OpenEXR output (default minipt.exr); a tonemapped PNG is\n"
                  "                   written beside it (F with .png instead of .exr)\n"
                  "  -h, --help       this text\n"
@@ -66,7 +67,7 @@ int main(int argc, char **argv) {
     using namespace minipt;
     std::string scene_path, output = "minipt.exr";
     long long width = -1, height = -1, spp = -1, threads = 0, seed = -1;
-    bool grid = false;
+    bool fourier = false;
     for (int i = 1; i < argc; ++i) {
         std::string arg = argv[i], value;
         const size_t eq = arg.find('=');
@@ -121,7 +122,7 @@ int main(int argc, char **argv) {
                              value.c_str());
                 return 2;
             }
-            grid = value == "grid";
+            fourier = value == "fourier";
         }
     }
     if (output.empty()) {
@@ -136,7 +137,7 @@ int main(int argc, char **argv) {
         st.render.height = 360;
         LoadOptions lo;
         lo.cache_dir = default_cache_dir();
-        lo.grid = grid;
+        lo.fourier = fourier;
         if (scene_path.empty())
             parse_scene(kDefaultScene, "<default scene>", "", lo, scene, st);
         else

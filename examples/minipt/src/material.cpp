@@ -17,15 +17,14 @@ Material Material::lambert(const Color &albedo) {
 }
 
 Material Material::fourier(std::shared_ptr<const fbsdf::Table> table, std::string source,
-                           std::shared_ptr<const fbsdf::SamplingGrid> grid) {
+                           fbsdf::Density density) {
     Material m;
     m.kind_ = Kind::Fourier;
     m.transmissive_ = table_transmits(*table);
     m.table_ = std::move(table);
-    if (grid && !grid->empty()) {
-        m.grid_ = std::move(grid);
-        source += ", grid sampler";
-    }
+    m.density_ = density;
+    if (fbsdf::BSDF<float>(*m.table_, density).density() == fbsdf::Density::fourier)
+        source += ", Fourier density";
     char buf[160];
     std::snprintf(buf, sizeof buf, " (%s, %s, %d nodes, orders %d/%d)",
                   m.transmissive_ ? "transmissive" : "reflective",
@@ -45,7 +44,7 @@ MaterialEval Material::eval_pdf(const vec3 &wi, const vec3 &wo) const {
         e.pdf = c;
         return e;
     }
-    const fbsdf::BSDF<float> bsdf(*table_, grid_.get());
+    const fbsdf::BSDF<float> bsdf(*table_, density_);
     const fbsdf::EvalPdf<float> ep = bsdf.eval_pdf(wi, wo);
     const float scale = bsdf.radiance_scale(wi, wo);
     e.value = Color(ep.value[0], ep.value[1], ep.value[2]) * scale;
@@ -66,7 +65,7 @@ MaterialSample Material::sample(const vec3 &wi, float u1, float u2) const {
         s.valid = s.pdf > 0.0f;
         return s;
     }
-    const fbsdf::BSDF<float> bsdf(*table_, grid_.get());
+    const fbsdf::BSDF<float> bsdf(*table_, density_);
     const auto r = bsdf.sample(wi, u1, u2);
     if (!r.valid || !(r.pdf > 0.0f))
         return s;

@@ -33,10 +33,11 @@ class Material {
 public:
     // Built-in analytic Lambertian reflector (both sides, reflection only).
     static Material lambert(const Color &albedo);
-    // A tabulated Fourier BSDF, queried through fbsdf::BSDF<float>; with a
-    // sampling grid built from the table, sampled by the grid sampler.
+    // A tabulated Fourier BSDF, queried through fbsdf::BSDF<float>, sampled
+    // from the table's own grid (the library's default) or, with
+    // Density::fourier, its two-step Fourier density.
     static Material fourier(std::shared_ptr<const fbsdf::Table> table, std::string source,
-                            std::shared_ptr<const fbsdf::SamplingGrid> grid = nullptr);
+                            fbsdf::Density density = fbsdf::Density::grid);
 
     MaterialEval eval_pdf(const vec3 &wi, const vec3 &wo) const;
     MaterialSample sample(const vec3 &wi, float u1, float u2) const;
@@ -54,7 +55,7 @@ private:
     Kind kind_ = Kind::Lambert;
     Color albedo_{0.0f};
     std::shared_ptr<const fbsdf::Table> table_;
-    std::shared_ptr<const fbsdf::SamplingGrid> grid_;  // null: the Fourier density
+    fbsdf::Density density_ = fbsdf::Density::grid;
     bool transmissive_ = false;
     std::string description_;
 };

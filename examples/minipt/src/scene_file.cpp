@@ -406,9 +406,9 @@ private:
                        "' (expected lambert, lambert_table, table, conductor, dielectric, "
                        "projected_lambert or layered)");
         }
-        const int id = scene_.add_material(name, Material::fourier(
-            table, source,
-            lo_.grid ? std::make_shared<const fbsdf::SamplingGrid>(*table) : nullptr));
+        const int id = scene_.add_material(
+            name, Material::fourier(table, source,
+                                    lo_.fourier ? fbsdf::Density::fourier : fbsdf::Density::grid));
         report(name, scene_.materials()[size_t(id)].description());
     }
 

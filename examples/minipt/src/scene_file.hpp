@@ -17,7 +17,7 @@ struct SceneSettings {
 struct LoadOptions {
     std::string cache_dir;  // projected tables (empty: no cache)
     bool verbose = true;    // one line per material on stderr
-    bool grid = false;      // --sampler grid: Fourier materials get a SamplingGrid
+    bool fourier = false;   // --sampler fourier: the tables' Fourier density (else their grids)
 };
 
 // Parses scene text; `name` is used in error messages ("file:line: ..."),

@@ -26,15 +26,16 @@ using namespace minipt;
 
 namespace {
 
-// grid: Fourier materials with the grid sampler (--sampler grid).
+// fourier: Fourier materials sampled from their Fourier density (--sampler
+// fourier); else from the tables' own grids, the default.
 std::unique_ptr<Scene> make_scene(const std::string &text, SceneSettings *st = nullptr,
-                                  bool grid = false) {
+                                  bool fourier = false) {
     auto scene = std::make_unique<Scene>();
     SceneSettings local;
     LoadOptions lo;
     lo.cache_dir = default_cache_dir();
     lo.verbose = false;
-    lo.grid = grid;
+    lo.fourier = fourier;
     parse_scene(text, "<test scene>", MINIPT_TEST_DIR, lo, *scene, st ? *st : local);
     scene->commit();
     return scene;
@@ -194,9 +195,9 @@ sphere center 0 0.5 0 radius 0.5 material m
 light quad center 0.8 1.8 0.8 u 0.5 0 0 v 0 -0.35 0.35 radiance 6 6 6
 )";
 
-void run_mis(const std::string &material, bool grid = false) {
+void run_mis(const std::string &material, bool fourier = false) {
     // The material line comes before the sphere that uses it.
-    auto scene = make_scene(material + "\n" + mis_scene_base, nullptr, grid);
+    auto scene = make_scene(material + "\n" + mis_scene_base, nullptr, fourier);
     RenderOptions o = small(24, 16, 1024, 21);
     o.strategy = Strategy::Mis;
     const RenderResult mis = render(*scene, o);
@@ -228,25 +229,26 @@ TEST_CASE("MIS consistency: BSDF-only, light-only and MIS agree (Lambert table)"
     run_mis("material m lambert_table 0.8 0.5 0.3");
 }
 
-TEST_CASE("MIS consistency: BSDF-only, light-only and MIS agree (rough gold, glass)", "[mis]") {
-    if (!have_projection()) {
-        WARN("skipped: minipt built without fourierbsdf/project.hpp");
-        return;
-    }
-    run_mis("material m conductor metal Au alpha 0.25 nodes 64 order_d 64");
-    run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48");
-}
-
-TEST_CASE("MIS consistency with the grid sampler (rough gold, glass, anisotropic gold)", "[mis]") {
+TEST_CASE("MIS consistency with the Fourier density (rough gold, glass)", "[mis]") {
     if (!have_projection()) {
         WARN("skipped: minipt built without fourierbsdf/project.hpp");
         return;
     }
     run_mis("material m conductor metal Au alpha 0.25 nodes 64 order_d 64", true);
     run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48", true);
+}
+
+TEST_CASE("MIS consistency: BSDF-only, light-only and MIS agree with the default grids (rough "
+          "gold, glass, anisotropic gold)",
+          "[mis]") {
+    if (!have_projection()) {
+        WARN("skipped: minipt built without fourierbsdf/project.hpp");
+        return;
+    }
+    run_mis("material m conductor metal Au alpha 0.25 nodes 64 order_d 64");
+    run_mis("material m dielectric eta 1.5 alpha 0.3 nodes 48 order_d 48");
     run_mis("material m conductor metal Au alpha_u 0.15 alpha_v 0.35 nodes 32 order_d 32 "
-            "order_s 4",
-            true);
+            "order_s 4");
 }
 
 TEST_CASE("MIS consistency under an EXR environment map with a bright spot", "[mis]") {
@@ -291,7 +293,9 @@ TEST_CASE("MIS consistency under an EXR environment map with a bright spot", "[m
 TEST_CASE("Lambert table: eval and pdf equal the analytic Lambert", "[lambert]") {
     const Color albedo(0.8f, 0.5f, 0.3f);
     const fbsdf::Table t = make_lambert_table(albedo);
-    const fbsdf::BSDF<float> bsdf(t);
+    // The Fourier density: pdf = F / rho exactly (the default grid's density
+    // is piecewise constant, with a uniform lobe on the other side).
+    const fbsdf::BSDF<float> bsdf(t, fbsdf::Density::fourier);
     std::mt19937 gen(5);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     int checked = 0;

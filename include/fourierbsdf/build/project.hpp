@@ -37,6 +37,8 @@ struct ProjectOptions {
     double floor = kReferenceFloor;  // floor of a pair's reference, share of its lobe's
     bool grazing_guards = true;  // nodes at mu = +-kGrazingGuard next to the doubled 0
                                  // (docs/make.md); false: the layout of fbsdf 1.x before it
+    bool taper = true;  // pairs the order cap holds short of the tolerance are tapered
+                        // (truncate.hpp, docs/format.md section 7); false: plain partial sums
     int channels = 3;         // 3: Y, R, B; 1: Y
     // Explicit nodes (ascending in [-1, 1], 0 twice, docs/representation.md
     // section 5), overriding `nodes`: what the layering code (layered.hpp)
@@ -500,7 +502,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                 p.ms = uint16_t(2 * keep.K + 1);
                 p.md = uint16_t(keep.md);
                 append_block(pr.a.data(), C, pr.K, pr.D, keep, data.coeffs);
-                if (capped_in_d(keep, tolerance, cap_md, pr.D))
+                if (opt.taper && capped_in_d(keep, tolerance, cap_md, pr.D))
                     taper_block(data.coeffs.data() + p.offset, C, keep, ref);
                 rep.max_order_s = std::max(rep.max_order_s, keep.K);
                 rep.max_order_d = std::max(rep.max_order_d, keep.md);
