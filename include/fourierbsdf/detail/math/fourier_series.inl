@@ -46,9 +46,18 @@ struct TrigLanesCS {
     L c8, s8;
 
     TrigLanesCS(double cx, double sx) noexcept {
-        // Multiples 0..8 by products of the powers 1, 2, 4: a dependency
-        // chain of three complex products instead of eight.
         double cs[9], sn[9];
+        multiples(cx, sx, cs, sn);
+        for (int j = 0; j < 8; ++j) {
+            c[j] = L(cs[j]);
+            s[j] = L(sn[j]);
+        }
+        c8 = L(cs[8]);
+        s8 = L(sn[8]);
+    }
+    // cos(j x), sin(j x) for j = 0..8 by products of the powers 1, 2, 4: a
+    // dependency chain of three complex products instead of eight.
+    FBSDF_INLINE static void multiples(double cx, double sx, double cs[9], double sn[9]) noexcept {
         cs[0] = 1.0;
         sn[0] = 0.0;
         cs[1] = cx;
@@ -63,12 +72,6 @@ struct TrigLanesCS {
             cs[4 + j] = cs[4] * cs[j] - sn[4] * sn[j];
             sn[4 + j] = sn[4] * cs[j] + cs[4] * sn[j];
         }
-        for (int j = 0; j < 8; ++j) {
-            c[j] = L(cs[j]);
-            s[j] = L(sn[j]);
-        }
-        c8 = L(cs[8]);
-        s8 = L(sn[8]);
     }
     void advance() noexcept {
         for (int j = 0; j < 8; ++j) {

@@ -6,16 +6,20 @@
     // segs: where not null, mu_i's and mu_o's spline segments as collect
     // found them (-1 where it found none), for the grid's density.
     Spectrum<T> eval_frame(const detail::Frame<T> &f, int *segs = nullptr) const noexcept {
-        detail::PairRef<T> pr[16];
-        int K, md, si = -1, so = -1;
-        const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+        int si = -1, so = -1;
+        T raw[3] = {T(0), T(0), T(0)};
+        if (!cosine_frame(f, si, so, raw)) {
+            detail::PairRef<T> pr[16];
+            int K, md;
+            si = so = -1;
+            const int np = f.valid ? collect(f.mu_i, f.mu_o, pr, K, md, si, so) : 0;
+            if (np)
+                series(pr, np, K, md, f, raw);
+        }
         if (segs) {
             segs[0] = si;
             segs[1] = so;
         }
-        T raw[3] = {T(0), T(0), T(0)};
-        if (np)
-            series(pr, np, K, md, f, raw);
         return to_rgb(raw);
     }
     T pdf_frame(const detail::Frame<T> &f) const noexcept {

@@ -36,25 +36,36 @@
     template <typename S>
     int collect_pairs(int oi, int oo, const T wi[4], const T wo[4], detail::PairRef<T> *out,
                       int &K, int &md) const noexcept {
+        // The maxima stay in locals: K and md are references that the
+        // stores to `out` could alias.
+        const S *coeffs = coefficient_base<S>();
+        int np = 0, kmax = 0, mdmax = 0;
+        walk_pairs(oi, oo, wi, wo, [&](size_t slot, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
+            const int k = int(p.ms / 2), m = int(p.md);
+            out[np++] = {coeffs + p.offset, k, m, int(slot), w};
+            kmax = k > kmax ? k : kmax;
+            mdmax = m > mdmax ? m : mdmax;
+            return true;
+        });
+        K = kmax;
+        md = mdmax;
+        return np;
+    }
+    // visit(slot, pair, weight) for the non-empty pairs of the cell at node
+    // offsets oi, oo with their weights wi[a] wo[b], in collect()'s order;
+    // false as soon as a visit returns false.
+    template <typename Visit>
+    FBSDF_INLINE bool walk_pairs(int oi, int oo, const T wi[4], const T wo[4],
+                                 Visit &&visit) const noexcept {
         // The neighbours in range: [a0, a1) x [b0, b1) (edge segments have
-        // fewer than four). The maxima stay in locals: K and md are
-        // references that the stores to `out` could alias.
+        // fewer than four).
         const int n = t_->node_count();
         const int a0 = std::max(0, -oi), a1 = std::min(4, n - oi);
         const int b0 = std::max(0, -oo), b1 = std::min(4, n - oo);
-        const S *coeffs = coefficient_base<S>();
-        // (Table pointers in locals too: the stores to `out` could alias
-        // the table's vectors, whose data would be reloaded per pair.)
+        // (Table pointers in locals: the visits' stores could alias the
+        // table's vectors, whose data would be reloaded per pair.)
         const State::RowSlots *rows = t_->row_slot_data();
         const TableData::Pair *pairs = t_->pair_slot_data();
-        int np = 0, kmax = 0, mdmax = 0;
-        // Pair p of `slot` with weight w as entry `at`.
-        auto put = [&](int at, size_t slot, const TableData::Pair &p, T w) {
-            const int k = int(p.ms / 2), m = int(p.md);
-            out[at] = {coeffs + p.offset, k, m, int(slot), w};
-            kmax = k > kmax ? k : kmax;
-            mdmax = m > mdmax ? m : mdmax;
-        };
         if (a0 == 0 && a1 == 4 && b0 == 0 && b1 == 4 && t_->full_cell(oi + 1, oo + 1)) {
             // Most queries: the sixteen pairs in the walk's order, as
             // straight-line code with no branch per pair, the walk's branches
@@ -65,30 +76,27 @@
                 const State::RowSlots r = rows[oi + a];
                 const size_t first = size_t(r.base) + size_t(oo - int(r.lo));
                 for (int b = 0; b < 4; ++b)
-                    put(4 * a + b, first + size_t(b), pairs[first + size_t(b)], wi[a] * wo[b]);
+                    if (!visit(first + size_t(b), pairs[first + size_t(b)], wi[a] * wo[b]))
+                        return false;
             }
-            np = 16;
-        } else {
-            for (int a = a0; a < a1; ++a) {
-                if (wi[a] == T(0))
-                    continue;
-                // Row oi + a holds slots for o in [lo, hi] (an o outside is
-                // an empty pair): the columns b in [c0, c1).
-                const State::RowSlots r = rows[oi + a];
-                const int c0 = std::max(b0, int(r.lo) - oo),
-                          c1 = std::min(b1, int(r.hi) - oo + 1);
-                const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));
-                for (int b = c0; b < c1; ++b) {
-                    // (A zero weight wo[b], at a node, is kept: it adds
-                    // zeros, and testing it costs every pair a float compare.)
-                    const size_t slot = first + size_t(b - c0);
-                    const TableData::Pair &p = pairs[slot];
-                    if (p.ms != 0)
-                        put(np++, slot, p, wi[a] * wo[b]);
-                }
+            return true;
+        }
+        for (int a = a0; a < a1; ++a) {
+            if (wi[a] == T(0))
+                continue;
+            // Row oi + a holds slots for o in [lo, hi] (an o outside is an
+            // empty pair): the columns b in [c0, c1).
+            const State::RowSlots r = rows[oi + a];
+            const int c0 = std::max(b0, int(r.lo) - oo), c1 = std::min(b1, int(r.hi) - oo + 1);
+            const size_t first = size_t(r.base) + size_t(oo + c0 - int(r.lo));
+            for (int b = c0; b < c1; ++b) {
+                // (A zero weight wo[b], at a node, is kept: it adds zeros,
+                // and testing it costs every pair a float compare.)
+                const size_t slot = first + size_t(b - c0);
+                const TableData::Pair &p = pairs[slot];
+                if (p.ms != 0 && !visit(slot, p, wi[a] * wo[b]))
+                    return false;
             }
         }
-        K = kmax;
-        md = mdmax;
-        return np;
+        return true;
     }

@@ -133,76 +133,197 @@
             out[c] = simd::hsum8<T>(acc[c]);
     }
 
+    // cos(d phi_d) for the orders d < len into cd, extended on demand eight
+    // orders at a time by the three-term recurrence cos((d + 8) x) =
+    // 2 cos(8 x) cos(d x) - cos((d - 8) x) in eight double lanes (cur: the
+    // next eight, prev: the eight before them), two operations per lane
+    // where the rotation takes six (it also needs the sines); its error
+    // grows like (d / 8)^2 ulp of double, below 1e-12 for d < kChunk. The
+    // entries do not depend on how the extensions were split. (The caller's
+    // locals, not a struct, and copied into locals for the loop: GCC keeps
+    // packs it reaches through a struct or a reference in memory.)
+    FBSDF_INLINE static void cosine_start(const detail::Frame<T> &f, simd::pack8<double> &cur,
+                             simd::pack8<double> &prev, simd::pack8<double> &two_c8) noexcept {
+        double c[9], s[9];
+        TrigLanesCS<>::multiples(double(f.cd), double(f.sd), c, s);
+        cur = simd::set8<double>(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+        prev = simd::set8<double>(c[8], c[7], c[6], c[5], c[4], c[3], c[2], c[1]);
+        two_c8 = simd::splat8<double>(2.0 * c[8]);
+    }
+    // m <= kChunk.
+    FBSDF_INLINE static void cosine_extend(T *cd, int &len, int m, simd::pack8<double> &cur,
+                                           simd::pack8<double> &prev,
+                                           const simd::pack8<double> &two_c8) noexcept {
+        if (len >= m)
+            return;
+        simd::pack8<double> c = cur, p = prev;
+        const simd::pack8<double> two = two_c8;
+        for (; len < m; len += 8) {
+            simd::store8_from<T>(cd + len, c);
+            const simd::pack8<double> next = two * c - p;
+            p = c;
+            c = next;
+        }
+        cur = c;
+        prev = p;
+    }
+
+    // a0 (a1, a2) += lane sums of w sum_d row_c[d] cos(d phi_d), d < m, for
+    // the C channel rows m apart (a cosine series pair). The weight goes
+    // into the eight cosines of a block once for all channels and the
+    // channels add into the caller's accumulators (named, in registers): a
+    // pair costs a splat and per block one multiply and a multiply-add per
+    // channel, with no dot product or horizontal sum of its own. The last
+    // partial block is the window [m - 8, m) with the already summed lanes
+    // masked out; a row shorter than eight reads 8 - m finite entries below
+    // it (cosine_stored ensures them) against the zeros below cd[0].
+    template <int C, typename S>
+    FBSDF_INLINE static void cosine_pair(const S *row, int m, T w, const T *cd,
+                                         simd::pack8<T> &a0, simd::pack8<T> &a1,
+                                         simd::pack8<T> &a2) noexcept {
+        static_assert(C == 1 || C == 3, "one or three channels");
+        using P = simd::pack8<T>;
+        alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
+                                                    1, 1, 1, 1, 1, 1, 1, 1};
+        const P wv = simd::splat8<T>(w);
+        const S *r1 = row + m, *r2 = row + 2 * m;
+        int d = 0;
+        for (; d + 8 <= m; d += 8) {
+            const P t = wv * simd::load8t<T>(cd + d);
+            a0 += simd::load8<T>(row + d) * t;
+            if (C == 3) {
+                a1 += simd::load8<T>(r1 + d) * t;
+                a2 += simd::load8<T>(r2 + d) * t;
+            }
+        }
+        if (d < m) {
+            const int w0 = m - 8;
+            const P t = wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (m - d)));
+            a0 += simd::load8<T>(row + w0) * t;
+            if (C == 3) {
+                a1 += simd::load8<T>(r1 + w0) * t;
+                a2 += simd::load8<T>(r2 + w0) * t;
+            }
+        }
+    }
+
+    // cosine_pair of pair coefficients c (storage S) with m orders: through
+    // the widened block where widened() gives one, and through a copy with
+    // eight zeros below it for a row shorter than eight at the start of the
+    // table's coefficients (nothing to read below it).
+    template <int C, typename S>
+    FBSDF_INLINE void cosine_stored(const S *c, int m, T w, const T *cd, const S *base,
+                                    float *block, simd::pack8<T> &a0, simd::pack8<T> &a1,
+                                    simd::pack8<T> &a2) const noexcept {
+        if (const float *wide = widened<C, S>(c, m, block))
+            return cosine_pair<C, float>(wide, m, w, cd, a0, a1, a2);
+        if (m < 8 && c - base < 8) {
+            S low[8 + 3 * 8] = {};
+            std::copy(c, c + C * m, low + 8);
+            return cosine_pair<C, S>(low + 8, m, w, cd, a0, a1, a2);
+        }
+        cosine_pair<C, S>(c, m, w, cd, a0, a1, a2);
+    }
+
     // series_values where every pair is a cosine series (K = 0: isotropic
-    // tables) of at most kChunk orders: one table of cos(d phi_d), then one
-    // dot product per stored row. The table comes from the three-term
-    // recurrence cos((d + 8) x) = 2 cos(8 x) cos(d x) - cos((d - 8) x) in
-    // eight double lanes, two operations per lane where the rotation takes
-    // six (it also needs the sines); its error grows like (d / 8)^2 ulp of
-    // double, below 1e-12 for d < kChunk.
+    // tables) of at most kChunk orders: one table of cos(d phi_d), then
+    // cosine_pair per pair.
     template <int C, typename S>
     void cosine_values(const detail::PairRef<T> *pr, int np, int md, const detail::Frame<T> &f,
                        T *out) const noexcept {
         using P = simd::pack8<T>;
-        using PD = simd::pack8<double>;
-        // Eight zeros below cd[0] and below the widened block: see short_row.
         alignas(64) T cd_mem[8 + detail::kChunk];
         T *const cd = cd_mem + 8;
         std::fill(cd_mem, cd, T(0));
-        const TrigLanesCS<> lanes(double(f.cd), double(f.sd));
-        alignas(64) const double back[8] = {lanes.c8,   lanes.c[7], lanes.c[6], lanes.c[5],
-                                            lanes.c[4], lanes.c[3], lanes.c[2], lanes.c[1]};
-        PD cur = simd::load8t<double>(lanes.c), prev = simd::load8t<double>(back);
-        const PD two_c8 = simd::splat8<double>(2.0 * lanes.c8);
-        for (int k = 0; k < md; k += 8) {
-            simd::store8_from<T>(cd + k, cur);
-            const PD next = two_c8 * cur - prev;
-            prev = cur;
-            cur = next;
-        }
-        P acc[size_t(C)];
-        for (int c = 0; c < C; ++c)
-            acc[c] = simd::zero8<T>();
+        simd::pack8<double> cur, prev, two_c8;
+        cosine_start(f, cur, prev, two_c8);
+        int len = 0;
+        cosine_extend(cd, len, md, cur, prev, two_c8);
+        // Even and odd pairs in two sets of accumulators: two dependency
+        // chains of additions per channel instead of one through all pairs.
+        P a0 = simd::zero8<T>(), a1 = a0, a2 = a0, b0 = a0, b1 = a0, b2 = a0;
         alignas(64) float block_mem[8 + kWideBlock];
         float *const block = block_mem + 8;
         std::fill(block_mem, block, 0.0f);
         const S *base = coefficient_base<S>();
         for (int k = 0; k < np; ++k) {
-            const detail::PairRef<T> &p = pr[k];
-            P v[size_t(C)];
-            if (const float *wide = widened<C, S>(p, block)) {
-                if (p.md < 8)
-                    short_row<C>(wide, p.md, p.md, cd, v);
-                else
-                    row_dot<C>(wide, p.md, p.md, cd, v);
-            } else {
-                const S *c = p.template coeffs<S>();
-                if (p.md < 8 && c - base >= 8)
-                    short_row<C>(c, p.md, p.md, cd, v);
-                else
-                    row_dot<C>(c, p.md, p.md, cd, v);
-            }
-            const P w = simd::splat8<T>(p.w);
-            for (int c = 0; c < C; ++c)
-                acc[c] += w * v[c];
+            cosine_stored<C, S>(pr[k].template coeffs<S>(), pr[k].md, pr[k].w, cd, base, block,
+                                a0, a1, a2);
+            swap_sets(a0, a1, a2, b0, b1, b2);
         }
-        for (int c = 0; c < C; ++c)
-            out[c] = simd::hsum8<T>(acc[c]);
+        finish_channels<C>(a0 + b0, a1 + b1, a2 + b2, out);
+    }
+    // The next pair adds into the other set (a + b is b + a bit for bit:
+    // the sum does not depend on which set a pair went to).
+    FBSDF_INLINE static void swap_sets(simd::pack8<T> &a0, simd::pack8<T> &a1, simd::pack8<T> &a2,
+                                       simd::pack8<T> &b0, simd::pack8<T> &b1,
+                                       simd::pack8<T> &b2) noexcept {
+        std::swap(a0, b0);
+        std::swap(a1, b1);
+        std::swap(a2, b2);
     }
 
-    // row_dot of a row shorter than eight: one pack, the window [m - 8, m),
-    // whose first 8 - m lanes meet the zeros below t[0] (the caller puts
-    // them there, and at least 8 - m finite values below the row) instead of
-    // lanes filled one store at a time and read back as a pack, which
-    // store forwarding cannot serve. Many pairs of real tables have fewer
-    // than eight orders.
-    template <int C, typename S>
-    FBSDF_INLINE static void short_row(const S *row, int stride, int m, const T *t,
-                                       simd::pack8<T> v[size_t(C)]) noexcept {
-        const simd::pack8<T> tm = simd::load8t<T>(t + m - 8);
-        for (int c = 0; c < C; ++c)
-            v[c] = simd::load8<T>(row + c * stride + m - 8) * tm;
+    // eval's value for an isotropic table (all pairs cosine series): the
+    // pair walk fused with cosine_values (the same pairs in the same order,
+    // the same cosines and sums: the same bits), the table of cosines
+    // extended as the pairs need it; no list of pairs is written and read
+    // back. False where it does not apply (an anisotropic table, or a pair
+    // of more than kChunk orders): collect() and series() then give the
+    // value. seg_i, seg_o as collect() sets them.
+    bool cosine_frame(const detail::Frame<T> &f, int &seg_i, int &seg_o, T *raw) const noexcept {
+        if (t_->max_order_s() != 0)
+            return false;
+        int oi, oo;
+        T wi[4], wo[4];
+        if (!f.valid || !weights(f.mu_i, oi, wi) || !weights(f.mu_o, oo, wo))
+            return true;
+        seg_i = oi + 1;
+        seg_o = oo + 1;
+        if (t_->channels() == 3)
+            return t_->f16() ? cosine_cell<3, uint16_t>(f, oi, oo, wi, wo, raw)
+                             : cosine_cell<3, float>(f, oi, oo, wi, wo, raw);
+        return t_->f16() ? cosine_cell<1, uint16_t>(f, oi, oo, wi, wo, raw)
+                         : cosine_cell<1, float>(f, oi, oo, wi, wo, raw);
     }
+    template <int C, typename S>
+    bool cosine_cell(const detail::Frame<T> &f, int oi, int oo, const T wi[4], const T wo[4],
+                     T *out) const noexcept {
+        using P = simd::pack8<T>;
+        alignas(64) T cd_mem[8 + detail::kChunk];
+        T *const cd = cd_mem + 8;
+        std::fill(cd_mem, cd, T(0));
+        simd::pack8<double> cur, prev, two_c8;
+        cosine_start(f, cur, prev, two_c8);
+        int len = 0;
+        P a0 = simd::zero8<T>(), a1 = a0, a2 = a0, b0 = a0, b1 = a0, b2 = a0;
+        alignas(64) float block_mem[8 + kWideBlock];
+        float *const block = block_mem + 8;
+        std::fill(block_mem, block, 0.0f);
+        const S *base = coefficient_base<S>();
+        const bool all = walk_pairs(oi, oo, wi, wo,
+                                    [&](size_t, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
+            const int m = int(p.md);
+            if (p.ms != 1 || m > detail::kChunk)
+                return false;
+            cosine_extend(cd, len, m, cur, prev, two_c8);
+            cosine_stored<C, S>(base + p.offset, m, w, cd, base, block, a0, a1, a2);
+            swap_sets(a0, a1, a2, b0, b1, b2);
+            return true;
+        });
+        if (all)
+            finish_channels<C>(a0 + b0, a1 + b1, a2 + b2, out);
+        return all;
+    }
+    template <int C>
+    static void finish_channels(const simd::pack8<T> &a0, const simd::pack8<T> &a1,
+                                const simd::pack8<T> &a2, T *out) noexcept {
+        out[0] = simd::hsum8<T>(a0);
+        if (C == 3) {
+            out[C - 2] = simd::hsum8<T>(a1);
+            out[C - 1] = simd::hsum8<T>(a2);
+        }
+    }
+
     // The start of the table's coefficients in storage type S.
     template <typename S>
     const S *coefficient_base() const noexcept {
@@ -230,16 +351,22 @@
     static constexpr int kWideBlock = 3072;
     template <int C, typename S>
     static const float *widened(const detail::PairRef<T> &p, float *block) noexcept {
+        return widened<C, S>(p.template coeffs<S>(), p.stride(), block);
+    }
+    // The same for coefficients c with `stride` entries per channel.
+    template <int C, typename S>
+    FBSDF_INLINE static const float *widened(const S *c, int stride, float *block) noexcept {
 #if FBSDF_KERNELS_F16C_AT_RUN_TIME
         if constexpr (std::is_same<S, uint16_t>::value) {
-            const int n = C * p.stride();
+            const int n = C * stride;
             if (n >= 8 && n <= kWideBlock && simd::f16c_available()) {
-                simd::halves_to_floats(p.template coeffs<uint16_t>(), 0, n, 1, block, 0);
+                simd::halves_to_floats(c, 0, n, 1, block, 0);
                 return block;
             }
         }
 #else
-        (void)p;
+        (void)c;
+        (void)stride;
         (void)block;
 #endif
         return nullptr;
@@ -270,8 +397,7 @@
         alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
                                                     1, 1, 1, 1, 1, 1, 1, 1};
         if (m < 8) {
-            // Short rows (grazing pairs): lane 8 - m + j holds term j, as
-            // in short_row, so that both give the same sums.
+            // Short rows (grazing pairs): lane 8 - m + j holds term j.
             alignas(64) T x[size_t(C)][8] = {};
             for (int j = 0; j < m; ++j)
                 for (int c = 0; c < C; ++c)

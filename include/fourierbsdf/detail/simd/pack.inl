@@ -76,6 +76,25 @@ inline pack8<T> splat8(T x) noexcept {
         r.v[k] = typename pack8<T>::V{} + x;
     return r;
 }
+// The pack of lanes x0..x7, built in registers (a pack loaded from eight
+// scalars just stored waits for the stores: no store forwarding).
+template <typename T>
+FBSDF_INLINE pack8<T> set8(T x0, T x1, T x2, T x3, T x4, T x5, T x6, T x7) noexcept {
+    typedef typename pack8<T>::V V;
+    pack8<T> r;
+    if constexpr (pack8<T>::L == 8) {
+        r.v[0] = V{x0, x1, x2, x3, x4, x5, x6, x7};
+    } else if constexpr (pack8<T>::L == 4) {
+        r.v[0] = V{x0, x1, x2, x3};
+        r.v[1] = V{x4, x5, x6, x7};
+    } else {
+        r.v[0] = V{x0, x1};
+        r.v[1] = V{x2, x3};
+        r.v[2] = V{x4, x5};
+        r.v[3] = V{x6, x7};
+    }
+    return r;
+}
 // Unaligned loads in GCC's idiom (a may_alias vector type of element
 // alignment): memcpy into the pack leaves dead stack stores behind.
 typedef float f32x4 __attribute__((vector_size(16)));
@@ -151,6 +170,31 @@ inline void store8_from(T *p, const pack8<double> &x) noexcept {
             const F y = __builtin_convertvector(x.v[k], F);
             std::memcpy(p + L * k, &y, sizeof y);
         }
+    }
+}
+
+// Eight doubles as T (rounded when T is float), in registers: store8_from
+// without the trip through memory.
+template <typename T>
+FBSDF_INLINE pack8<T> convert8(const pack8<double> &x) noexcept {
+    if constexpr (std::is_same<T, double>::value) {
+        return x;
+    } else {
+        pack8<float> r;
+#if FBSDF_PACK_BYTES == 16
+        // Two lanes per double vector, four per float vector.
+        typedef float F __attribute__((vector_size(8)));
+        for (int k = 0; k < 2; ++k)
+            r.v[k] = __builtin_shufflevector(__builtin_convertvector(x.v[2 * k], F),
+                                             __builtin_convertvector(x.v[2 * k + 1], F), 0, 1,
+                                             2, 3);
+#else
+        // Four lanes per double vector, eight per float vector.
+        r.v[0] = __builtin_shufflevector(__builtin_convertvector(x.v[0], f32x4),
+                                         __builtin_convertvector(x.v[1], f32x4), 0, 1, 2, 3, 4,
+                                         5, 6, 7);
+#endif
+        return r;
     }
 }
 
@@ -320,6 +364,17 @@ template <typename T>
 inline void store8_from(T *p, const pack8<double> &x) noexcept {
     for (int j = 0; j < 8; ++j)
         p[j] = T(x.v[j]);
+}
+template <typename T>
+inline pack8<T> set8(T x0, T x1, T x2, T x3, T x4, T x5, T x6, T x7) noexcept {
+    return pack8<T>{{x0, x1, x2, x3, x4, x5, x6, x7}};
+}
+template <typename T>
+inline pack8<T> convert8(const pack8<double> &x) noexcept {
+    pack8<T> r;
+    for (int j = 0; j < 8; ++j)
+        r.v[j] = T(x.v[j]);
+    return r;
 }
 
 template <typename T>

@@ -51,8 +51,10 @@
 // memory).
 #if defined(__GNUC__) || defined(__clang__)
 #define FBSDF_INLINE inline __attribute__((always_inline))
+#define FBSDF_INLINE_LAMBDA __attribute__((always_inline))  // after a lambda's parameters
 #else
 #define FBSDF_INLINE inline
+#define FBSDF_INLINE_LAMBDA
 #endif
 
 
