@@ -187,23 +187,27 @@
                                                     1, 1, 1, 1, 1, 1, 1, 1};
         const P wv = simd::splat8<T>(w);
         const S *r1 = row + m, *r2 = row + 2 * m;
-        int d = 0;
-        for (; d + 8 <= m; d += 8) {
-            const P t = wv * simd::load8t<T>(cd + d);
+        auto block = [&](int d, const P &t) FBSDF_INLINE_LAMBDA {
             a0 += simd::load8<T>(row + d) * t;
             if (C == 3) {
                 a1 += simd::load8<T>(r1 + d) * t;
                 a2 += simd::load8<T>(r2 + d) * t;
             }
+        };
+        // Two blocks per trip (the same sums in the same order): half the
+        // loop's own instructions.
+        int d = 0;
+        for (; d + 16 <= m; d += 16) {
+            block(d, wv * simd::load8t<T>(cd + d));
+            block(d + 8, wv * simd::load8t<T>(cd + d + 8));
+        }
+        if (d + 8 <= m) {
+            block(d, wv * simd::load8t<T>(cd + d));
+            d += 8;
         }
         if (d < m) {
             const int w0 = m - 8;
-            const P t = wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (m - d)));
-            a0 += simd::load8<T>(row + w0) * t;
-            if (C == 3) {
-                a1 += simd::load8<T>(r1 + w0) * t;
-                a2 += simd::load8<T>(r2 + w0) * t;
-            }
+            block(w0, wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (m - d))));
         }
     }
 
@@ -302,8 +306,8 @@
         const S *base = coefficient_base<S>();
         const bool all = walk_pairs(oi, oo, wi, wo,
                                     [&](size_t, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
-            const int m = int(p.md);
-            if (p.ms != 1 || m > detail::kChunk)
+            const int m = int(p.md);  // (p.ms is 1: an isotropic table)
+            if (m > detail::kChunk)
                 return false;
             cosine_extend(cd, len, m, cur, prev, two_c8);
             cosine_stored<C, S>(base + p.offset, m, w, cd, base, block, a0, a1, a2);
