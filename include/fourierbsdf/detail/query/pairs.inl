@@ -40,13 +40,14 @@
         // stores to `out` could alias.
         const S *coeffs = coefficient_base<S>();
         int np = 0, kmax = 0, mdmax = 0;
-        walk_pairs(oi, oo, wi, wo, [&](size_t slot, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
+        auto put = [&](size_t slot, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
             const int k = int(p.ms / 2), m = int(p.md);
             out[np++] = {coeffs + p.offset, k, m, int(slot), w};
             kmax = k > kmax ? k : kmax;
             mdmax = m > mdmax ? m : mdmax;
             return true;
-        });
+        };
+        walk_pairs(oi, oo, wi, wo, put);
         K = kmax;
         md = mdmax;
         return np;

@@ -143,7 +143,8 @@
     // locals, not a struct, and copied into locals for the loop: GCC keeps
     // packs it reaches through a struct or a reference in memory.)
     FBSDF_INLINE static void cosine_start(const detail::Frame<T> &f, simd::pack8<double> &cur,
-                             simd::pack8<double> &prev, simd::pack8<double> &two_c8) noexcept {
+                                          simd::pack8<double> &prev,
+                                          simd::pack8<double> &two_c8) noexcept {
         double c[9], s[9];
         TrigLanesCS<>::multiples(double(f.cd), double(f.sd), c, s);
         cur = simd::set8<double>(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
@@ -258,13 +259,17 @@
         finish_channels<C>(a0 + b0, a1 + b1, a2 + b2, out);
     }
     // The next pair adds into the other set (a + b is b + a bit for bit:
-    // the sum does not depend on which set a pair went to).
+    // the sum does not depend on which set a pair went to). Double packs
+    // keep one set: two would not leave registers for the loop (AVX2: two
+    // registers per pack).
     FBSDF_INLINE static void swap_sets(simd::pack8<T> &a0, simd::pack8<T> &a1, simd::pack8<T> &a2,
                                        simd::pack8<T> &b0, simd::pack8<T> &b1,
                                        simd::pack8<T> &b2) noexcept {
-        std::swap(a0, b0);
-        std::swap(a1, b1);
-        std::swap(a2, b2);
+        if constexpr (sizeof(T) == 4) {
+            std::swap(a0, b0);
+            std::swap(a1, b1);
+            std::swap(a2, b2);
+        }
     }
 
     // eval's value for an isotropic table (all pairs cosine series): the
@@ -304,8 +309,7 @@
         float *const block = block_mem + 8;
         std::fill(block_mem, block, 0.0f);
         const S *base = coefficient_base<S>();
-        const bool all = walk_pairs(oi, oo, wi, wo,
-                                    [&](size_t, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
+        auto add = [&](size_t, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
             const int m = int(p.md);  // (p.ms is 1: an isotropic table)
             if (m > detail::kChunk)
                 return false;
@@ -313,7 +317,8 @@
             cosine_stored<C, S>(base + p.offset, m, w, cd, base, block, a0, a1, a2);
             swap_sets(a0, a1, a2, b0, b1, b2);
             return true;
-        });
+        };
+        const bool all = walk_pairs(oi, oo, wi, wo, add);
         if (all)
             finish_channels<C>(a0 + b0, a1 + b1, a2 + b2, out);
         return all;
