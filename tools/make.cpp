@@ -49,6 +49,8 @@ const char *kMakeUsage =
     "  --check              compare the written table with the model (docs/make.md,\n"
     "                       \"Accuracy\"): max |table - model| / P(wi), and per lobe\n"
     "                       the median and p90 relative error and the L1 error\n"
+    "                       (check lobe), and the median and p90 of the plain\n"
+    "                       |table - model| / model (check plain)\n"
     "  --quiet              print nothing on success\n";
 
 struct Args {
@@ -119,7 +121,8 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
         std::printf("  check         max |table - model| / P(wi) = %.3g over %ld queries\n",
                     c.max_error, c.queries);
         // Per lobe (model_check.hpp, check_lobes): random pairs with both
-        // |cos| >= 0.3, relative error |table - model| / max(model, 1e-3 P_lobe).
+        // |cos| >= 0.3, relative error |table - model| / max(model, 1e-3 P_lobe)
+        // (check lobe) and |table - model| / model (check plain).
         const fbsdf::LobeCheck lobes = fbsdf::check_lobes(model, written);
         for (int k = 0; k < 4; ++k) {
             const fbsdf::LobeError &e = lobes.lobe[k];
@@ -130,6 +133,14 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
                 std::printf("  check lobe    %-24s median %.3g, p90 %.3g over %ld pairs "
                             "(%ld where the model is 0), L1 %.3g\n",
                             fbsdf::lobe_name(k), e.median, e.p90, e.pairs, e.zero_pairs, e.l1);
+        }
+        // The same pairs under the plain measure |table - model| / model.
+        for (int k = 0; k < 4; ++k) {
+            const fbsdf::LobeError &e = lobes.lobe[k];
+            if (e.model_sum != 0.0)
+                std::printf("  check plain   %-24s median %.3g, p90 %.3g over %ld pairs "
+                            "(|table - model| / model)\n",
+                            fbsdf::lobe_name(k), e.plain_median, e.plain_p90, e.pairs);
         }
     }
     return 0;

@@ -148,11 +148,16 @@ ModelCheck check_against_model(const Model &model, const Table &table, int incid
 // and are counted apart. `l1` is sum |table - model| / sum model over
 // the pairs and channels (the lobe's L1 error, a Monte Carlo estimate), and
 // a lobe whose model is black (model_sum == 0) reports table_sum instead.
+// `plain_median`, `plain_p90`: the same pairs under the plain measure
+// |table - model| / model (no floor; channels where the model is > 0), the
+// one an outside check of a table most likely takes.
 struct LobeError {
     long pairs = 0;            // pairs compared (model > 0 in some channel)
     long zero_pairs = 0;       // pairs where the model is 0 (not in median, p90; in l1)
     double median = 0.0;       // median relative error
     double p90 = 0.0;          // 90th percentile
+    double plain_median = 0.0; // median of |table - model| / model
+    double plain_p90 = 0.0;    // 90th percentile of |table - model| / model
     double l1 = 0.0;           // sum |table - model| / sum model
     double model_sum = 0.0;    // sum of the model values (0: a black lobe)
     double table_sum = 0.0;    // sum of the table values
@@ -175,7 +180,7 @@ LobeCheck check_lobes(const Model &model, const Table &table, long pairs = 3000,
     const double eta = model.table_eta();
     const int C = table.channels();
     LobeCheck r;
-    std::vector<double> rel;
+    std::vector<double> rel, plain;
     for (int lobe = 0; lobe < 4; ++lobe) {
         const double si = lobe < 2 ? 1.0 : -1.0;
         const double so = (lobe == 0 || lobe == 3) ? 1.0 : -1.0;
@@ -189,6 +194,7 @@ LobeCheck check_lobes(const Model &model, const Table &table, long pairs = 3000,
         };
         LobeError &e = r.lobe[lobe];
         rel.clear();
+        plain.clear();
         double diff = 0.0;
         for (long k = 0; k < pairs; ++k) {
             const detail::CheckDir wi =
@@ -215,7 +221,7 @@ LobeCheck check_lobes(const Model &model, const Table &table, long pairs = 3000,
                                         2 * kPi * (double(q % 8) + 0.5) / 8.0));
             const analytic::RGB m = model.eval(wi, wo);
             const Spectrum<double> t = b.eval(wi, wo);
-            double worst = 0.0;
+            double worst = 0.0, worst_plain = 0.0;
             bool black = true;
             for (int c = 0; c < (C == 1 ? 1 : 3); ++c) {
                 const double mv = value(m, c), tv = t[c];
@@ -225,18 +231,26 @@ LobeCheck check_lobes(const Model &model, const Table &table, long pairs = 3000,
                 if (mv > 0.0) {
                     black = false;
                     worst = std::max(worst, std::abs(tv - mv) / std::max(mv, floor * peak[c]));
+                    worst_plain = std::max(worst_plain, std::abs(tv - mv) / mv);
                 }
             }
             if (black)
                 ++e.zero_pairs;  // no relative error; counted in the L1
-            else
+            else {
                 rel.push_back(worst);
+                plain.push_back(worst_plain);
+            }
         }
         e.pairs = long(rel.size());
         if (!rel.empty()) {
-            std::sort(rel.begin(), rel.end());
-            e.median = rel[rel.size() / 2];
-            e.p90 = rel[std::min(rel.size() - 1, size_t(0.9 * double(rel.size())))];
+            auto quantile = [](std::vector<double> &v, double q) {
+                std::sort(v.begin(), v.end());
+                return v[std::min(v.size() - 1, size_t(q * double(v.size())))];
+            };
+            e.median = quantile(rel, 0.5);
+            e.p90 = quantile(rel, 0.9);
+            e.plain_median = quantile(plain, 0.5);
+            e.plain_p90 = quantile(plain, 0.9);
         }
         e.l1 = e.model_sum > 0.0 ? diff / e.model_sum : 0.0;
     }
