@@ -155,4 +155,43 @@ TEST_CASE("Lambert reflects its albedo and rejects bad directions", "[analytic]"
     REQUIRE_FALSE(an::find_metal("unobtainium", eta, k));
 }
 
+TEST_CASE("a dielectric's continued transmission equals it wherever it is not 0",
+          "[analytic]") {
+    // eval_continued (what the projection samples next to the horizon of the
+    // generalized half vector) differs from eval only where eval is 0, and
+    // there, for GGX, it continues the value eval jumps from (D(horizontal)).
+    std::mt19937 rng(9);
+    an::Dielectric glass;
+    glass.alpha = 0.3;
+    glass.eta = 1.33;
+    int continued = 0;
+    for (auto dist : {an::Distribution::GGX, an::Distribution::Beckmann}) {
+        glass.distribution = dist;
+        for (int k = 0; k < 20000; ++k) {
+            const an::Vec3 wi = random_dir(rng, k % 2 == 0), wo = random_dir(rng, k % 3 == 0);
+            const double v = glass.eval(wi, wo)[0], c = glass.eval_continued(wi, wo)[0];
+            if (v > 0.0 || wi.z * wo.z > 0.0)
+                REQUIRE(c == v);
+            else if (c > 0.0)
+                ++continued;
+        }
+    }
+    REQUIRE(continued > 100);
+    // Across the horizon (top -> bottom: mu_o = -mu_i / eta) the continuation
+    // is continuous where eval jumps: wo at the refracted azimuth, just on
+    // either side.
+    glass.distribution = an::Distribution::GGX;
+    const double mu_i = 0.8, s_i = std::sqrt(1.0 - mu_i * mu_i);
+    const an::Vec3 wi{s_i, 0.0, mu_i};
+    auto wo_at = [&](double mu) {
+        const double s = std::sqrt(1.0 - mu * mu);
+        return an::Vec3{-s, 0.0, -mu};
+    };
+    const double h = mu_i / glass.eta, d = 1e-7;
+    const double inside = glass.eval(wi, wo_at(h + d))[0];
+    REQUIRE(inside > 0.0);
+    REQUIRE(glass.eval(wi, wo_at(h - d))[0] == 0.0);
+    REQUIRE(glass.eval_continued(wi, wo_at(h - d))[0] == Approx(inside).epsilon(1e-4));
+}
+
 }  // namespace test_analytic

@@ -277,6 +277,41 @@ TEST_CASE("made dielectrics match their model in every lobe at the default toler
     }
 }
 
+TEST_CASE("made GGX dielectrics match their model under the plain relative error",
+          "[make][accuracy][lobes]") {
+    // The same pairs as above (check_lobes) under |table - model| / model,
+    // without the floor, pairs where the model is 0 left out: the measure an
+    // outside check (Mitsuba 3's roughdielectric) most likely takes. The
+    // transmissions at eta 1.33 are the hardest of the 24 tables of
+    // docs/make.md ("Per lobe"): before the continuation across the horizon
+    // of the generalized half vector (analytic.hpp, project.hpp), the
+    // tolerance 1e-5 and the floor 1e-4, their 90th percentiles were 10.3 %
+    // (alpha 0.3) and 7.0 % (alpha 0.5).
+    for (const double alpha : {0.3, 0.5}) {
+        an::Dielectric m;
+        m.distribution = an::Distribution::GGX;
+        m.alpha = alpha;
+        m.eta = 1.33;
+        fbsdf::ProjectOptions opt;  // automatic tolerance, floor, nodes and orders
+        opt.channels = 1;
+        const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::project(m, opt));
+        const fbsdf::LobeCheck c = fbsdf::check_lobes(m, t);
+        for (int k = 0; k < 4; ++k) {
+            const fbsdf::LobeError &e = c.lobe[k];
+            INFO("GGX alpha " << alpha << " eta 1.33, " << fbsdf::lobe_name(k) << ": plain median "
+                              << e.plain_median << ", p90 " << e.plain_p90 << " over " << e.pairs
+                              << " pairs");
+            if (measuring())
+                std::printf("dielectric ggx alpha %.2f eta 1.33 %-26s plain median %.4f p90 %.4f "
+                            "(%ld pairs)\n",
+                            alpha, fbsdf::lobe_name(k), e.plain_median, e.plain_p90, e.pairs);
+            REQUIRE(e.pairs > 500);
+            CHECK(e.plain_median <= 0.01);
+            CHECK(e.plain_p90 <= 0.05);
+        }
+    }
+}
+
 TEST_CASE("a made Lambert table keeps its value at grazing incidence", "[make][grazing]") {
     // The grazing guards (project.hpp, docs/make.md): without them the table
     // fell to 0 within the first node segment next to mu = 0, 33 % too dark

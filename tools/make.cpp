@@ -38,10 +38,13 @@ const char *kMakeUsage =
     "  --max-order-s K, --max-order-d L\n"
     "  --tolerance t        per-pair truncation error, relative to the pair's own peak,\n"
     "                       at least X of its lobe's (docs/format.md section 7;\n"
-    "                       default 1e-3, dielectric 1e-4)\n"
+    "                       default 1e-3, dielectric 1e-5)\n"
     "  --floor X            that floor, a share in [0, 1] of the lobe's reference\n"
-    "                       (default 1e-2)\n"
+    "                       (default 1e-2, dielectric 1e-4)\n"
     "  --channels 1|3       Y only, or Y, R, B (default 3; dielectric 1)\n"
+    "  --no-continuation    a dielectric's transmission next to the horizon of its\n"
+    "                       microfacets from the model alone (default: continued\n"
+    "                       beyond it, docs/make.md \"What a table cannot follow\")\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
     "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
@@ -215,6 +218,8 @@ int run(int argc, char **argv) {
             format = fbsdf_tool::parse_format(a.value(arg)), have_format = true;
         else if (arg == "--sampling-tables")
             sampling = true;
+        else if (arg == "--no-continuation" && model == "dielectric")
+            opt.continuation = false;
         else if (arg == "--quiet")
             quiet = true;
         else if (arg == "--check")

@@ -98,8 +98,9 @@ def make(model: str, **params) -> Table:
                         distribution ('ggx', 'beckmann')
     model 'dielectric': alpha (default 0.1), eta (interior over exterior, default 1.5),
                         distribution
-    all:                tolerance (default automatic: 1e-3, dielectric 1e-4), floor (of the
-                        per-pair truncation reference, default 1e-2: fbsdf make --floor),
+    all:                tolerance (default automatic: 1e-3, dielectric 2e-5), floor (of the
+                        per-pair truncation reference, default 1e-2, dielectric 1e-4:
+                        fbsdf make --floor),
                         nodes (0: automatic), max_order_s, max_order_d, channels (3; dielectric 1)
     """
     if model not in _MODELS:

@@ -15,8 +15,9 @@ transmission bottom->top) random pairs uniform in solid angle with both
 |cos| in [0.3, 1] (fixed seed), where Mitsuba's value is > 0; a pair's error
 is |table - mitsuba| / max(mitsuba, 1e-3 P), P the largest Mitsuba value
 of the lobe from wi over its mirror or refracted direction and 16 fixed
-directions (the measure of fbsdf make --check, build/model_check.hpp).
-Asserted: the median within 1 % and the 90th percentile within 5 %.
+directions (the measure of fbsdf make --check, build/model_check.hpp), and
+under the plain |table - mitsuba| / mitsuba (check plain). Asserted under
+both: the median within 1 % and the 90th percentile within 5 %.
 """
 
 import numpy as np
@@ -96,3 +97,5 @@ def test_dielectric_lobes_against_roughdielectric(alpha, eta):
         assert e["pairs"] > 300, name
         assert e["median"] <= 0.01, (name, e)
         assert e["p90"] <= 0.05, (name, e)
+        assert e["pure_median"] <= 0.01, (name, e)
+        assert e["pure_p90"] <= 0.05, (name, e)

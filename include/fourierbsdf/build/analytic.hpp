@@ -238,31 +238,20 @@ struct Dielectric {
 
     template <class V>
     RGB eval(const V &wi_, const V &wo_) const {
-        Vec3 wi, wo;
-        if (!unit(wi_, wi) || !unit(wo_, wo) || wi.z == 0.0 || wo.z == 0.0)
-            return {0.0, 0.0, 0.0};
-        bool reflect = wi.z * wo.z > 0.0;
-        double e = reflect ? 1.0 : (wi.z > 0.0 ? eta : 1.0 / eta);
-        Vec3 m{wi.x + e * wo.x, wi.y + e * wo.y, wi.z + e * wo.z};
-        double len = std::sqrt(dot(m, m));
-        if (!(len > 0.0))
-            return {0.0, 0.0, 0.0};
-        double sgn = m.z < 0.0 ? -1.0 : 1.0;
-        m = {sgn * m.x / len, sgn * m.y / len, sgn * m.z / len};
-        Microfacet mf{distribution, alpha, alpha};
-        double G = mf.G(wi, wo, m);  // includes the side checks (chi+)
-        if (G == 0.0)
-            return {0.0, 0.0, 0.0};
-        double D = mf.D(m), ci = dot(wi, m), co = dot(wo, m);
-        double F = fresnel_dielectric(ci, eta);
-        double v;
-        if (reflect) {
-            v = F * D * G / (4.0 * std::abs(wi.z));
-        } else {
-            double den = ci + e * co;
-            v = (1.0 - F) * D * G * e * e * std::abs(ci * co) / (std::abs(wi.z) * den * den);
-        }
-        return {v, v, v};
+        return evaluate(wi_, wo_, false);
+    }
+
+    // The transmission continued across the horizon of its generalized half
+    // vector: where wi + e wo turns upward (m.z < 0 once oriented as on the
+    // side where the model is > 0), eval is 0 with a jump of D(horizontal)
+    // (GGX); here m keeps that orientation and D, even in m.z, goes on
+    // smoothly. Equal to eval wherever eval is > 0 and for reflection. The
+    // projection (project.hpp) samples it in the pairs next to the horizon,
+    // so that the node spline blurs the jump on the side where the model
+    // is 0 (docs/make.md, "What a table cannot follow").
+    template <class V>
+    RGB eval_continued(const V &wi_, const V &wo_) const {
+        return evaluate(wi_, wo_, true);
     }
     bool isotropic() const { return true; }
     double table_eta() const { return eta; }
@@ -280,6 +269,37 @@ struct Dielectric {
         s << "{\"model\": \"dielectric\", \"distribution\": \"" << distribution_name(distribution)
           << "\", \"alpha\": " << alpha << ", \"eta\": " << eta << "}";
         return s.str();
+    }
+
+private:
+    template <class V>
+    RGB evaluate(const V &wi_, const V &wo_, bool continued) const {
+        Vec3 wi, wo;
+        if (!unit(wi_, wi) || !unit(wo_, wo) || wi.z == 0.0 || wo.z == 0.0)
+            return {0.0, 0.0, 0.0};
+        bool reflect = wi.z * wo.z > 0.0;
+        double e = reflect ? 1.0 : (wi.z > 0.0 ? eta : 1.0 / eta);
+        Vec3 m{wi.x + e * wo.x, wi.y + e * wo.y, wi.z + e * wo.z};
+        double len = std::sqrt(dot(m, m));
+        if (!(len > 0.0))
+            return {0.0, 0.0, 0.0};
+        // A transmission's m is -(wi + e wo) / len on the side where it is > 0.
+        double sgn = (continued && !reflect) || m.z < 0.0 ? -1.0 : 1.0;
+        m = {sgn * m.x / len, sgn * m.y / len, sgn * m.z / len};
+        Microfacet mf{distribution, alpha, alpha};
+        double G = mf.G(wi, wo, m);  // includes the side checks (chi+)
+        if (G == 0.0)
+            return {0.0, 0.0, 0.0};
+        double D = mf.D({m.x, m.y, std::abs(m.z)}), ci = dot(wi, m), co = dot(wo, m);
+        double F = fresnel_dielectric(ci, eta);
+        double v;
+        if (reflect) {
+            v = F * D * G / (4.0 * std::abs(wi.z));
+        } else {
+            double den = ci + e * co;
+            v = (1.0 - F) * D * G * e * e * std::abs(ci * co) / (std::abs(wi.z) * den * den);
+        }
+        return {v, v, v};
     }
 };
 

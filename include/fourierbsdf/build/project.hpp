@@ -16,6 +16,8 @@
 #include <cstdint>
 #include <sstream>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "../error.hpp"
@@ -34,20 +36,29 @@ struct ProjectOptions {
     double tolerance = 0.0;   // truncation error per pair, relative to the pair's reference
                               // (truncate.hpp, docs/format.md section 7); 0 = automatic
                               // (automatic_tolerance: 1e-3, 1e-4 for a dielectric)
-    double floor = kReferenceFloor;  // floor of a pair's reference, share of its lobe's
+    double floor = -1.0;      // floor of a pair's reference, share of its lobe's, in [0, 1];
+                              // < 0 = automatic (automatic_floor: kReferenceFloor, 1e-4 for
+                              // a dielectric)
     bool grazing_guards = true;  // nodes at mu = +-kGrazingGuard next to the doubled 0
                                  // (docs/make.md); false: the layout of fbsdf 1.x before it
     bool taper = true;  // pairs the order cap holds short of the tolerance are tapered
                         // (truncate.hpp, docs/format.md section 7); false: plain partial sums
+    bool continuation = true;  // a model's eval_continued next to the jump where it ends
+                               // (project(); docs/make.md, "What a table cannot follow");
+                               // not with node_list
     int channels = 3;         // 3: Y, R, B; 1: Y
     // Explicit nodes (ascending in [-1, 1], 0 twice, docs/representation.md
     // section 5), overriding `nodes`: what the layering code (layered.hpp)
-    // passes so that every interface of a stack shares its quadrature.
+    // passes so that every interface of a stack shares its quadrature. A
+    // projection on them is the layering's own (layer_projection.hpp): the
+    // automatic floor is kReferenceFloor and there is no continuation, which
+    // would add energy beyond the horizon to every interface of a stack.
     std::vector<float> node_list;
 };
 
 struct ProjectReport {
     double tolerance = 0.0;  // the tolerance used (ProjectOptions::tolerance or automatic)
+    double floor = 0.0;      // the reference floor used (ProjectOptions::floor or automatic)
     int nodes = 0;
     int max_order_s = 0, max_order_d = 0;
     uint64_t coefficients = 0;
@@ -62,16 +73,24 @@ inline double luminance(double r, double g, double b) {
     return 0.212671 * r + 0.715160 * g + 0.072169 * b;
 }
 
-// The automatic tolerance (ProjectOptions::tolerance = 0, the default of
-// `fbsdf make`): 1e-3 for models without transmission, 1e-4 for a
-// dielectric (table_eta() != 1), whose transmitted lobes are narrow in the
-// azimuth: a pair's error is bounded relative to its peak over the azimuth,
-// and most of a narrow lobe's pairs are queried far below their peak
-// (docs/make.md, "Accuracy" has the measured figures). Its automatic order
-// cap (below) keeps the table small at that tolerance.
+// The automatic tolerance and reference floor (ProjectOptions::tolerance = 0,
+// floor < 0, the defaults of `fbsdf make`): 1e-3 and kReferenceFloor for
+// models without transmission; 2e-5 and 1e-4 for a dielectric (table_eta()
+// != 1), whose transmitted lobes are narrow in the azimuth and reach far
+// below their peak within the pairs that hold them (a narrow lobe's tails,
+// the onset where the microfacets' transmission sets in): a pair's error is
+// bounded relative to its peak over the azimuth (at least the floor's share
+// of its lobe's), and an outside check of |table - model| / model
+// (check_lobes' plain measure) counts those pairs (docs/make.md, "Per
+// lobe", has the measured figures). Its automatic order cap (below) keeps
+// the table small at that tolerance.
 template <class Model>
 double automatic_tolerance(const Model &model) {
-    return model.table_eta() != 1.0 ? 1e-4 : 1e-3;
+    return model.table_eta() != 1.0 ? 2e-5 : 1e-3;
+}
+template <class Model>
+double automatic_floor(const Model &model) {
+    return model.table_eta() != 1.0 ? 1e-4 : kReferenceFloor;
 }
 
 // Nodes per hemisphere for a lobe of angular width `width` (radians, about
@@ -209,20 +228,84 @@ private:
     std::vector<AngleGrid> grids_;
 };
 
+// Models whose value ends at a jump that the table may blur on the side
+// where they are 0 provide eval_continued (analytic::Dielectric: the horizon
+// of a transmission's generalized half vector); others evaluate eval.
+template <class Model, class = void>
+struct HasContinuation : std::false_type {};
+template <class Model>
+struct HasContinuation<Model, decltype(void(std::declval<const Model &>().eval_continued(
+                                  std::declval<const Dir &>(), std::declval<const Dir &>())))>
+    : std::true_type {};
+
+template <class Model>
+inline std::array<double, 3> eval_model(const Model &model, const Dir &wi, const Dir &wo,
+                                        bool continued) {
+    if constexpr (HasContinuation<Model>::value) {
+        if (continued)
+            return model.eval_continued(wi, wo);
+    }
+    return model.eval(wi, wo);
+}
+
 // Table-convention angles to API-convention directions (docs/api.md):
 // wi = (sin_i cos phi_i, sin_i sin phi_i, mu_i), wo = -(sin_o cos phi_o, ...).
 template <class Model>
 inline void eval_channels(const Model &model, double mu_i, double si, double ci_phi,
                           double si_phi, double mu_o, double so, double co_phi, double so_phi,
-                          int channels, double *out) {
+                          int channels, double *out, bool continued = false) {
     Dir wi{si * ci_phi, si * si_phi, mu_i};
     Dir wo{-so * co_phi, -so * so_phi, -mu_o};
-    std::array<double, 3> rgb = model.eval(wi, wo);
+    std::array<double, 3> rgb = eval_model(model, wi, wo, continued);
     out[0] = luminance(rgb[0], rgb[1], rgb[2]);
     if (channels == 3) {
         out[1] = rgb[0];
         out[2] = rgb[2];
     }
+}
+
+// kContinuedNodes: see project(). The test for 0 at every azimuth: 64
+// azimuths of phi_d in [0, pi] (the model is even in phi_d).
+constexpr int kContinuedNodes = 1;
+template <class Model>
+std::vector<char> continued_pairs(const Model &model, const std::vector<float> &nodes,
+                                  uint64_t &evaluations) {
+    const int n = int(nodes.size()), azimuths = 64;
+    std::vector<char> nonzero(size_t(n) * size_t(n), 0), out(size_t(n) * size_t(n), 0);
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            const double mu_i = double(nodes[size_t(i)]), mu_o = double(nodes[size_t(o)]);
+            if (mu_i == 0.0 || mu_o == 0.0)
+                continue;
+            const double s_i = std::sqrt(std::max(0.0, 1.0 - mu_i * mu_i)),
+                         s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
+            for (int b = 0; b < azimuths && !nonzero[size_t(i) * size_t(n) + size_t(o)]; ++b) {
+                const double phi = kPi * double(b) / double(azimuths - 1);
+                double v[3];
+                eval_channels(model, mu_i, s_i, 1.0, 0.0, mu_o, s_o, std::cos(phi),
+                              std::sin(phi), 3, v);
+                ++evaluations;
+                nonzero[size_t(i) * size_t(n) + size_t(o)] = v[0] != 0.0 || v[1] != 0.0 ||
+                                                             v[2] != 0.0;
+            }
+        }
+    auto side = [&](int k) { return node_below(nodes.data(), n, k); };
+    for (int i = 0; i < n; ++i)
+        for (int o = 0; o < n; ++o) {
+            if (nonzero[size_t(i) * size_t(n) + size_t(o)] || nodes[size_t(i)] == 0.0f ||
+                nodes[size_t(o)] == 0.0f)
+                continue;
+            bool near = false;
+            for (int k = -kContinuedNodes; k <= kContinuedNodes && !near; ++k) {
+                const int o2 = o + k, i2 = i + k;
+                near = (o2 >= 0 && o2 < n && side(o2) == side(o) &&
+                        nonzero[size_t(i) * size_t(n) + size_t(o2)]) ||
+                       (i2 >= 0 && i2 < n && side(i2) == side(i) &&
+                        nonzero[size_t(i2) * size_t(n) + size_t(o)]);
+            }
+            out[size_t(i) * size_t(n) + size_t(o)] = near;
+        }
+    return out;
 }
 
 }  // namespace detail
@@ -247,8 +330,11 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
         opt.max_order_s > kMaxOrderS)
         FBSDF_THROW Error("project: max orders: expected 0 .. " + std::to_string(kMaxOrderS) +
                           " (phi_s) and 0 .. " + std::to_string(kMaxOrderD) + " (phi_d)");
-    if (!(opt.floor >= 0.0 && opt.floor <= 1.0))
-        FBSDF_THROW Error("project: floor: expected a value in [0, 1]");
+    if (!(opt.floor <= 1.0))
+        FBSDF_THROW Error("project: floor: expected a value in [0, 1], or < 0: automatic");
+    const double floor = opt.floor >= 0.0        ? opt.floor
+                         : opt.node_list.empty() ? automatic_floor(model)
+                                                 : kReferenceFloor;
     if (!opt.node_list.empty()) {
         const std::vector<float> &v = opt.node_list;
         int zeros = 0;
@@ -309,9 +395,23 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     // is smaller still for a decaying spectrum).
     const double resolve = 0.1 * tolerance;
 
+    // The pairs sampled from eval_continued (a model with a continuation,
+    // isotropic): those where the model is 0 at every azimuth but within
+    // kContinuedNodes nodes, along their row or column on the same side, of a
+    // pair where it is not. The Catmull-Rom segment across the jump then
+    // ends at the model's continuation, so the model's side keeps its value
+    // and the blur of the jump falls beyond it, where it adds about a node
+    // segment's width of the value at the jump to the transmission (one
+    // continued node, not two: half that energy for a little less accuracy
+    // on the model's side; docs/make.md, "What a table cannot follow", has
+    // the figures).
     detail::Projector proj;
     ProjectReport rep;
+    std::vector<char> continued;
+    if (iso && opt.continuation && opt.node_list.empty() && detail::HasContinuation<Model>::value)
+        continued = detail::continued_pairs(model, data.nodes, rep.model_evaluations);
     rep.tolerance = tolerance;
+    rep.floor = floor;
     rep.nodes = n;
     std::vector<std::complex<double>> x;
     std::vector<double> values;  // [c][a][b]
@@ -371,6 +471,8 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
             const double mu_o = double(data.nodes[size_t(o)]),
                          s_o = std::sqrt(std::max(0.0, 1.0 - mu_o * mu_o));
             double *ref = lobe_ref[node_below(data.nodes.data(), n, o) ? 1 : 0];
+            const bool pair_continued =
+                !continued.empty() && continued[size_t(i) * size_t(n) + size_t(o)];
             // Start from the previous pair's grid (neighbours are alike), halved
             // where that pair kept less than an eighth of it.
             for (;;) {
@@ -399,7 +501,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                             spo = ss * cd + cs * sd;
                         }
                         detail::eval_channels(model, mu_i, s_i, cpi, spi, mu_o, s_o, cpo, spo, C,
-                                              v);
+                                              v, pair_continued);
                         ++rep.model_evaluations;
                         for (int c = 0; c < C; ++c) {
                             values[(size_t(c) * ns + a) * nd + b] = v[c];
@@ -452,7 +554,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
                 bool grow_s = false, grow_d = false;
                 for (int c = 0; c < C; ++c) {
                     ref[c] = std::max(ref[c], peak[c] / std::abs(mu_o));
-                    q[c] = std::max(peak[c], opt.floor * std::abs(mu_o) * ref[c]);
+                    q[c] = std::max(peak[c], floor * std::abs(mu_o) * ref[c]);
                     grow_s = grow_s || tail_s[c] > resolve * q[c];
                     grow_d = grow_d || tail_d[c] > resolve * q[c];
                 }
@@ -485,7 +587,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
             }
         }
         // Cut every pair against its exact reference Q_c(i, o).
-        pair_references(row_peaks.data(), data.nodes.data(), n, C, opt.floor, refs.data());
+        pair_references(row_peaks.data(), data.nodes.data(), n, C, floor, refs.data());
         for (int o = 0; o < n; ++o) {
             const Projected &pr = row[size_t(o)];
             if (pr.D == 0)
@@ -516,7 +618,7 @@ TableData project(const Model &model, const ProjectOptions &opt, ProjectReport *
     meta.precision(9);
     meta << "{\"generator\": \"fbsdf make\", \"version\": \"" << version_string
          << "\", \"model\": " << model.describe() << ", \"tolerance\": " << tolerance
-         << ", \"reference_floor\": " << opt.floor << ", \"grazing_guard\": "
+         << ", \"reference_floor\": " << floor << ", \"grazing_guard\": "
          << (opt.grazing_guards && per_h >= 5 + kGrazingLadder ? kGrazingGuard : 0.0)
          << ", \"nodes\": " << n << ", \"channels\": " << C
          << ", \"max_truncation_error\": " << rep.max_truncation_error << "}";
