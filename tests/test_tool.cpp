@@ -265,6 +265,29 @@ TEST_CASE("fbsdf make and convert --floor set the truncation reference's floor",
     }
 }
 
+// A dielectric's automatic floor (1e-4, project.hpp) is recorded;
+// --no-continuation leaves out the pairs beyond the horizon that the
+// continuation fills (docs/make.md, "What a table cannot follow"), so it
+// keeps fewer coefficients; other models reject it.
+TEST_CASE("fbsdf make dielectric records its floor and takes --no-continuation", "[tool]") {
+    std::string out;
+    const std::string made = out_path("tool_continuation.fbsdf");
+    auto coefficients = [&](const std::string &options) {
+        REQUIRE(run_tool("continuation", "make dielectric --alpha 0.5 --eta 1.33 --nodes 24 " +
+                                             options + " -o \"" + made + "\"",
+                         "", out) == 0);
+        const size_t at = out.find("coefficients");
+        REQUIRE(at != std::string::npos);
+        return std::stol(out.substr(at + 12));
+    };
+    const long continued = coefficients(""), plain = coefficients("--no-continuation");
+    CHECK(plain < continued);
+    REQUIRE(run_tool("continuation", "info --json \"" + made + "\"", "", out) == 0);
+    CHECK(out.find("\\\"reference_floor\\\": 0.0001") != std::string::npos);
+    CHECK(run_tool("continuation", "make conductor --no-continuation -o \"" + made + "\"", "",
+                   out) != 0);
+}
+
 }  // namespace test_tool
 
 #endif  // FBSDF_TOOL_PATH
