@@ -38,10 +38,13 @@ const char *kMakeUsage =
     "  --max-order-s K, --max-order-d L\n"
     "  --tolerance t        per-pair truncation error, relative to the pair's own peak,\n"
     "                       at least X of its lobe's (docs/format.md section 7;\n"
-    "                       default 1e-3, dielectric 1e-4)\n"
+    "                       default 1e-3, dielectric 1e-5)\n"
     "  --floor X            that floor, a share in [0, 1] of the lobe's reference\n"
-    "                       (default 1e-2)\n"
+    "                       (default 1e-2, dielectric 1e-4)\n"
     "  --channels 1|3       Y only, or Y, R, B (default 3; dielectric 1)\n"
+    "  --no-continuation    a dielectric's transmission next to the horizon of its\n"
+    "                       microfacets from the model alone (default: continued\n"
+    "                       beyond it, docs/make.md \"What a table cannot follow\")\n"
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
     "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
@@ -49,6 +52,8 @@ const char *kMakeUsage =
     "  --check              compare the written table with the model (docs/make.md,\n"
     "                       \"Accuracy\"): max |table - model| / P(wi), and per lobe\n"
     "                       the median and p90 relative error and the L1 error\n"
+    "                       (check lobe), and the median and p90 of the plain\n"
+    "                       |table - model| / model (check plain)\n"
     "  --quiet              print nothing on success\n";
 
 struct Args {
@@ -119,7 +124,8 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
         std::printf("  check         max |table - model| / P(wi) = %.3g over %ld queries\n",
                     c.max_error, c.queries);
         // Per lobe (model_check.hpp, check_lobes): random pairs with both
-        // |cos| >= 0.3, relative error |table - model| / max(model, 1e-3 P_lobe).
+        // |cos| >= 0.3, relative error |table - model| / max(model, 1e-3 P_lobe)
+        // (check lobe) and |table - model| / model (check plain).
         const fbsdf::LobeCheck lobes = fbsdf::check_lobes(model, written);
         for (int k = 0; k < 4; ++k) {
             const fbsdf::LobeError &e = lobes.lobe[k];
@@ -130,6 +136,14 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
                 std::printf("  check lobe    %-24s median %.3g, p90 %.3g over %ld pairs "
                             "(%ld where the model is 0), L1 %.3g\n",
                             fbsdf::lobe_name(k), e.median, e.p90, e.pairs, e.zero_pairs, e.l1);
+        }
+        // The same pairs under the plain measure |table - model| / model.
+        for (int k = 0; k < 4; ++k) {
+            const fbsdf::LobeError &e = lobes.lobe[k];
+            if (e.model_sum != 0.0)
+                std::printf("  check plain   %-24s median %.3g, p90 %.3g over %ld pairs "
+                            "(|table - model| / model)\n",
+                            fbsdf::lobe_name(k), e.plain_median, e.plain_p90, e.pairs);
         }
     }
     return 0;
@@ -204,6 +218,8 @@ int run(int argc, char **argv) {
             format = fbsdf_tool::parse_format(a.value(arg)), have_format = true;
         else if (arg == "--sampling-tables")
             sampling = true;
+        else if (arg == "--no-continuation" && model == "dielectric")
+            opt.continuation = false;
         else if (arg == "--quiet")
             quiet = true;
         else if (arg == "--check")
