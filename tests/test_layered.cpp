@@ -373,7 +373,7 @@ TEST_CASE("white furnace: a clear coat over a white base loses only what the int
     lo.nodes = 40;
     fbsdf::LayeredReport rep;
     fbsdf::make_layered(stack_of({"dielectric eta=1.5 alpha=0.2", "lambert albedo=1"}), lo, &rep);
-    CHECK(rep.max_albedo <= 1.0 + 1e-12);
+    CHECK(rep.max_albedo_nodes <= 1.0 + 1e-12);
     CHECK(rep.max_albedo > 0.8);
 }
 
@@ -483,7 +483,7 @@ TEST_CASE("energy compensation: non-absorbing stacks return all the light", "[la
             const fbsdf::Table t =
                 fbsdf::Table::from_data(fbsdf::make_layered(stack_of(c.specs), lo, &rep));
             const fbsdf::BSDF<double> b(t);
-            CHECK(rep.max_albedo <= 1.0 + 1e-9);
+            CHECK(rep.max_albedo_nodes <= 1.0 + 1e-9);
             for (double mu : {0.2, 0.5, 0.9, -0.3, -0.8}) {
                 if (mu < 0 && !c.transmits)
                     continue;
@@ -568,7 +568,7 @@ TEST_CASE("fbsdf make layered: a bad stack exits 2 and writes no file", "[layere
                    "albedo=0.5\" --nodes 32 --channels 1 --quiet -o \"" + good + "\"",
                    err) == 0);
     const fbsdf::Table t = fbsdf::Table::load(good);
-    CHECK(t.node_count() == 34);
+    CHECK(t.node_count() == 44);  // 32 + 2, and 5 grazing nodes a side
     CHECK(t.channels() == 1);
 }
 #endif

@@ -36,7 +36,8 @@ const char *kLayeredUsage =
     "\n"
     "options:\n"
     "  --nodes N             zenith quadrature nodes over both hemispheres (even; the table\n"
-    "                        has N + 2 nodes; default: from the narrowest alpha, 12 / alpha)\n"
+    "                        has N + 12 nodes, 5 grazing ones a side; default: from the\n"
+    "                        narrowest alpha, 12 / alpha)\n"
     "  --max-orders S,D      S must be 0 (isotropic); cap the Fourier orders at D\n"
     "                        (default: 27 / alpha)\n"
     "  --tolerance t         per-pair truncation error, as fbsdf make (default 1e-3)\n"
@@ -150,7 +151,8 @@ int run(int argc, char **argv) {
         std::printf("fbsdf make layered: %s (%s)\n", out.c_str(),
                     fbsdf_tool::format_label(format, t, precision).c_str());
         std::printf("  layers        %s\n", fbsdf::describe_stack(stack).c_str());
-        std::printf("  nodes         %d (quadrature %d)\n", t.node_count(), rep.quadrature_nodes);
+        std::printf("  nodes         %d (quadrature %d, grazing %d a side)\n", t.node_count(),
+                    rep.quadrature_nodes, rep.grazing_nodes);
         std::printf("  orders        %d added (cap %d), md <= %d kept\n", rep.orders,
                     rep.order_cap, t.max_order_d());
         std::printf("  channels      %d (layered as %d)\n", t.channels(), rep.channels_layered);
@@ -158,7 +160,9 @@ int run(int argc, char **argv) {
         std::printf("  bytes         %llu\n", fbsdf_tool::file_bytes(out));
         std::printf("  truncation    max %.3g of the row peak (tolerance %.3g)\n",
                     rep.max_truncation_error, opt.tolerance);
-        std::printf("  albedo        max %.6f (energy, all incident nodes)\n", rep.max_albedo);
+        std::printf("  albedo        max %.6f (energy, all incident nodes; %.6f on the "
+                    "quadrature's)\n",
+                    rep.max_albedo, rep.max_albedo_nodes);
         std::printf("  interfaces    largest discrete row energy %.4f (rows above 1 scaled to 1)\n",
                     rep.max_interface_energy);
         if (rep.doublings)

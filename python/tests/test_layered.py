@@ -100,4 +100,4 @@ def test_bad_options():
     with pytest.raises(TypeError):
         fb.make_layered(["lambert albedo=0.5", 3])
     t = fb.make_layered(ok, energy_compensation="off", nodes=16, max_orders=8, channels=1)
-    assert t.channels == 1 and t.node_count == 18
+    assert t.channels == 1 and t.node_count == 28  # 16 + 2, and 5 grazing nodes a side

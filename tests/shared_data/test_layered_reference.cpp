@@ -39,7 +39,8 @@ TEST_CASE("a layered coated gold matches layerlab's coated_gold.bsdf", "[layered
     opt.max_orders = 267;
     opt.threads = 2;
     const fbsdf::Table ours = fbsdf::Table::from_data(fbsdf::make_layered(stack, opt));
-    REQUIRE(ours.node_count() == ref.node_count());
+    // The same quadrature, and five grazing nodes a side (docs/layered.md section 7).
+    REQUIRE(ours.node_count() == ref.node_count() + 10);
     const fbsdf::BSDF<double> a(ours), b(ref);
 
     const double pi = 3.14159265358979323846;

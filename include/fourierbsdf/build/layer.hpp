@@ -42,19 +42,42 @@ inline double order_weight(int m) { return m == 0 ? 2.0 * kLayerPi : kLayerPi; }
 //   Tb  light from below transmitted up     (mu_i < 0, mu_o < 0)
 // An opaque layer (a conductor or Lambert base) has only Rt; the others are
 // empty vectors and read as zero.
+//
+// Directions at which the output is wanted but the quadrature has no node
+// (the grazing nodes of docs/layered.md section 7), `e` of them, carry no
+// weight: a block's ExtraBlock holds light arriving along extra direction k
+// as a row `from` (e x n: w_m A(e_k, b) sqrt(q_b)), light leaving along it
+// as a column `to` (n x e: w_m sqrt(q_a) A(a, e_k)), `both` (e x e:
+// w_m A(e_k, e_l)) and `delta` (e: the unscattered light along e_k, which
+// the identity is on the nodes). Between two events only `delta` carries
+// light along an extra direction (a smooth kernel gives a single direction
+// no measure), so composition is
+//   (X Y).from  = X.from Y + delta_X Y.from
+//   (X Y).to    = X Y.to + X.to delta_Y
+//   (X Y).both  = X.from Y.to + delta_X Y.both + X.both delta_Y
+//   (X Y).delta = delta_X delta_Y.
+// Empty vectors read as zero (a layer need not have every part).
+struct ExtraBlock {
+    std::vector<double> from, to, both, delta;
+};
+
 struct ScatteringMatrices {
     int n = 0;
+    int e = 0;  // extra directions
     bool opaque = false;
     std::vector<double> Rt, Tt, Rb, Tb;
+    ExtraBlock Rt_e, Tt_e, Rb_e, Tb_e;
 
-    void resize(int nodes, bool is_opaque) {
+    void resize(int nodes, bool is_opaque, int extra = 0) {
         n = nodes;
+        e = extra;
         opaque = is_opaque;
         const size_t s = size_t(nodes) * size_t(nodes);
         Rt.assign(s, 0.0);
         Tt.assign(is_opaque ? 0 : s, 0.0);
         Rb.assign(is_opaque ? 0 : s, 0.0);
         Tb.assign(is_opaque ? 0 : s, 0.0);
+        Rt_e = Tt_e = Rb_e = Tb_e = ExtraBlock();
     }
 };
 
@@ -225,10 +248,108 @@ inline void solve_right(double *A, double *B, size_t rows, size_t n, std::vector
 
 }  // namespace detail
 
+namespace detail {
+
+// C += A B for row-major A (r x k) and B (k x c): the products of the extra
+// parts, where r or c is the count of extra directions.
+inline void mul_rect(const double *A, const double *B, double *C, size_t r, size_t k, size_t c) {
+    for (size_t i = 0; i < r; ++i) {
+        double *ci = C + i * c;
+        for (size_t j = 0; j < k; ++j) {
+            const double a = A[i * k + j];
+            if (a == 0.0)
+                continue;
+            const double *b = B + j * c;
+            for (size_t l = 0; l < c; ++l)
+                ci[l] += a * b[l];
+        }
+    }
+}
+
+inline double *grown(std::vector<double> &v, size_t size) {
+    if (v.empty())
+        v.assign(size, 0.0);
+    return v.data();
+}
+
+constexpr unsigned kExtraFrom = 1, kExtraTo = 2, kExtraBoth = 4, kExtraDelta = 8,
+                   kExtraAll = 15;
+
+// out += the `parts` of the extra parts of the composition X Y (the rules
+// of ExtraBlock), X and Y the n x n matrices on the nodes (nullptr: zero).
+inline void add_extra_product(const double *X, const ExtraBlock &Xe, const double *Y,
+                              const ExtraBlock &Ye, size_t n, size_t e, unsigned parts,
+                              ExtraBlock &out) {
+    if (parts & kExtraFrom) {
+        if (Y && !Xe.from.empty())
+            mul_rect(Xe.from.data(), Y, grown(out.from, e * n), e, n, n);
+        if (!Xe.delta.empty() && !Ye.from.empty()) {
+            double *o = grown(out.from, e * n);
+            for (size_t k = 0; k < e; ++k)
+                for (size_t b = 0; b < n; ++b)
+                    o[k * n + b] += Xe.delta[k] * Ye.from[k * n + b];
+        }
+    }
+    if (parts & kExtraTo) {
+        if (X && !Ye.to.empty())
+            mul_rect(X, Ye.to.data(), grown(out.to, n * e), n, n, e);
+        if (!Xe.to.empty() && !Ye.delta.empty()) {
+            double *o = grown(out.to, n * e);
+            for (size_t a = 0; a < n; ++a)
+                for (size_t k = 0; k < e; ++k)
+                    o[a * e + k] += Xe.to[a * e + k] * Ye.delta[k];
+        }
+    }
+    if (parts & kExtraBoth) {
+        if (!Xe.from.empty() && !Ye.to.empty())
+            mul_rect(Xe.from.data(), Ye.to.data(), grown(out.both, e * e), e, n, e);
+        if (!Xe.delta.empty() && !Ye.both.empty()) {
+            double *o = grown(out.both, e * e);
+            for (size_t k = 0; k < e; ++k)
+                for (size_t l = 0; l < e; ++l)
+                    o[k * e + l] += Xe.delta[k] * Ye.both[k * e + l];
+        }
+        if (!Xe.both.empty() && !Ye.delta.empty()) {
+            double *o = grown(out.both, e * e);
+            for (size_t k = 0; k < e; ++k)
+                for (size_t l = 0; l < e; ++l)
+                    o[k * e + l] += Xe.both[k * e + l] * Ye.delta[l];
+        }
+    }
+    if ((parts & kExtraDelta) && !Xe.delta.empty() && !Ye.delta.empty()) {
+        double *o = grown(out.delta, e);
+        for (size_t k = 0; k < e; ++k)
+            o[k] += Xe.delta[k] * Ye.delta[k];
+    }
+}
+
+inline void add_extra(const ExtraBlock &d, ExtraBlock &out) {
+    const std::vector<double> *from[4] = {&d.from, &d.to, &d.both, &d.delta};
+    std::vector<double> *to[4] = {&out.from, &out.to, &out.both, &out.delta};
+    for (int k = 0; k < 4; ++k) {
+        if (from[k]->empty())
+            continue;
+        double *o = grown(*to[k], from[k]->size());
+        for (size_t j = 0; j < from[k]->size(); ++j)
+            o[j] += (*from[k])[j];
+    }
+}
+
+inline bool has_extras(const ScatteringMatrices &s) {
+    const ExtraBlock *b[4] = {&s.Rt_e, &s.Tt_e, &s.Rb_e, &s.Tb_e};
+    for (const ExtraBlock *x : b)
+        if (!x->from.empty() || !x->to.empty() || !x->both.empty() || !x->delta.empty())
+            return true;
+    return false;
+}
+
+}  // namespace detail
+
 // Work space of add_layers, kept between calls (one per thread).
 struct AddScratch {
     std::vector<double> a, uv, p, w;
     std::vector<size_t> piv;
+    ExtraBlock z, u, v, pe, we, qe;
 };
 
 // Adds layer `bottom` below layer `top` (the adding equations, Jakob et al.
@@ -241,27 +362,95 @@ struct AddScratch {
 // (the last from (I - R1' R2)^-1 = I + R1' A^-1 R2). An opaque bottom gives
 // an opaque result and needs only the first. Where R2 or R1' is zero, A = I
 // and the terms through R2 or R1' vanish. `out` must be neither input.
+//
+// The extra directions (ExtraBlock) follow from the same equations with
+// A^-1 the series sum_k (R2 R1')^k of the extended composition: with
+// Z = R2 R1' (no delta: reflections have none), its extra rows are those
+// of X = T1 or R1' solved against A, (X.from + delta_X Z.from) A^-1; its
+// columns X A^-1 Z.to + X.to, and X's `both` (X A^-1).from Z.to +
+// delta_X Z.both + X.both (docs/layered.md section 7). They cost
+// O(n^2 e) next to the n^3 of the nodes, and parts a layer does not have
+// (empty) cost nothing.
 inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &bottom,
                        ScatteringMatrices &out, AddScratch &s) {
-    if (top.n != bottom.n)
+    if (top.n != bottom.n || top.e != bottom.e)
         FBSDF_THROW Error("add_layers: the layers have different quadratures");
     if (top.opaque) {
         out = top;  // nothing reaches the bottom layer
         return;
     }
-    const size_t n = size_t(top.n), nn = n * n;
-    out.resize(top.n, bottom.opaque);
+    const size_t n = size_t(top.n), nn = n * n, e = size_t(top.e);
+    out.resize(top.n, bottom.opaque, top.e);
+    const bool extras = e > 0 && (detail::has_extras(top) || detail::has_extras(bottom));
     const bool r2 = !detail::is_zero(bottom.Rt), r1b = !detail::is_zero(top.Rb);
+    using detail::add_extra_product;
+    using detail::kExtraAll;
+    using detail::kExtraBoth;
+    using detail::kExtraFrom;
+    using detail::kExtraTo;
+    // Z = R2 R1' on the extra directions, and the extra rows to solve.
+    size_t eu = 0, ev = 0;
+    if (extras) {
+        s.z = ExtraBlock();
+        add_extra_product(bottom.Rt.data(), bottom.Rt_e, top.Rb.data(), top.Rb_e, n, e,
+                          kExtraAll, s.z);
+        s.u = ExtraBlock();
+        s.u.from = top.Tt_e.from;
+        if (!top.Tt_e.delta.empty() && !s.z.from.empty()) {
+            double *o = detail::grown(s.u.from, e * n);
+            for (size_t k = 0; k < e; ++k)
+                for (size_t b = 0; b < n; ++b)
+                    o[k * n + b] += top.Tt_e.delta[k] * s.z.from[k * n + b];
+        }
+        s.v = ExtraBlock();
+        s.v.from = top.Rb_e.from;
+        eu = s.u.from.empty() ? 0 : e;
+        ev = s.v.from.empty() || bottom.opaque ? 0 : e;
+    }
     const double *U = top.Tt.data(), *V = top.Rb.data();
     if (r2 && r1b) {
-        // A = I - R2 R1', [U; V] = [T1; R1'] A^-1
+        // A = I - R2 R1', [U; U.from; V; V.from] = [T1; ..; R1'; ..] A^-1
         detail::identity_minus_product(bottom.Rt.data(), top.Rb.data(), n, s.a);
-        s.uv.resize(2 * nn);
+        const size_t rows = bottom.opaque ? n + eu : 2 * n + eu + ev;
+        s.uv.resize(rows * n);
         std::copy(top.Tt.begin(), top.Tt.end(), s.uv.begin());
-        std::copy(top.Rb.begin(), top.Rb.end(), s.uv.begin() + long(nn));
-        detail::solve_right(s.a.data(), s.uv.data(), bottom.opaque ? n : 2 * n, n, s.piv);
+        if (eu)
+            std::copy(s.u.from.begin(), s.u.from.end(), s.uv.begin() + long(nn));
+        if (!bottom.opaque) {
+            std::copy(top.Rb.begin(), top.Rb.end(), s.uv.begin() + long(nn + eu * n));
+            if (ev)
+                std::copy(s.v.from.begin(), s.v.from.end(),
+                          s.uv.begin() + long(2 * nn + eu * n));
+        }
+        detail::solve_right(s.a.data(), s.uv.data(), rows, n, s.piv);
         U = s.uv.data();
-        V = s.uv.data() + nn;
+        V = s.uv.data() + nn + eu * n;
+        if (eu)
+            std::copy(s.uv.begin() + long(nn), s.uv.begin() + long(nn + eu * n),
+                      s.u.from.begin());
+        if (ev)
+            std::copy(s.uv.begin() + long(2 * nn + eu * n),
+                      s.uv.begin() + long(2 * nn + (eu + ev) * n), s.v.from.begin());
+    }
+    if (extras) {
+        s.u.delta = top.Tt_e.delta;
+        if (!bottom.opaque) {
+            // U's and V's columns and `both` (U A^-1 Z.to + T1.to, ...).
+            s.u.to = top.Tt_e.to;
+            s.u.both = top.Tt_e.both;
+            s.v.to = top.Rb_e.to;
+            s.v.both = top.Rb_e.both;
+            ExtraBlock zt;
+            zt.to = s.z.to;
+            add_extra_product(U, s.u, nullptr, zt, n, e, kExtraTo | kExtraBoth, s.u);
+            add_extra_product(V, s.v, nullptr, zt, n, e, kExtraTo | kExtraBoth, s.v);
+            if (!top.Tt_e.delta.empty() && !s.z.both.empty()) {
+                double *o = detail::grown(s.u.both, e * e);
+                for (size_t k = 0; k < e; ++k)
+                    for (size_t l = 0; l < e; ++l)
+                        o[k * e + l] += top.Tt_e.delta[k] * s.z.both[k * e + l];
+            }
+        }
     }
     // P = R2 T1', R = R1 + U P
     out.Rt = top.Rt;
@@ -270,10 +459,20 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
         detail::mat_mul(bottom.Rt.data(), top.Tb.data(), s.p.data(), n, false);
         detail::mat_mul(U, s.p.data(), out.Rt.data(), n, true);
     }
+    const double *P = r2 ? s.p.data() : nullptr;
+    if (extras) {
+        s.pe = ExtraBlock();
+        add_extra_product(bottom.Rt.data(), bottom.Rt_e, top.Tb.data(), top.Tb_e, n, e,
+                          kExtraAll, s.pe);
+        out.Rt_e = top.Rt_e;
+        add_extra_product(U, s.u, P, s.pe, n, e, kExtraFrom | kExtraTo | kExtraBoth, out.Rt_e);
+    }
     if (bottom.opaque)
         return;
     // T = U T2
     detail::mat_mul(U, bottom.Tt.data(), out.Tt.data(), n, false);
+    if (extras)
+        add_extra_product(U, s.u, bottom.Tt.data(), bottom.Tt_e, n, e, kExtraAll, out.Tt_e);
     // R' = R2' + (T2' V) T2
     out.Rb = bottom.Rb;
     if (r1b) {
@@ -281,11 +480,24 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
         detail::mat_mul(bottom.Tb.data(), V, s.w.data(), n, false);
         detail::mat_mul(s.w.data(), bottom.Tt.data(), out.Rb.data(), n, true);
     }
+    if (extras) {
+        s.we = ExtraBlock();
+        add_extra_product(bottom.Tb.data(), bottom.Tb_e, V, s.v, n, e, kExtraAll, s.we);
+        out.Rb_e = bottom.Rb_e;
+        add_extra_product(r1b ? s.w.data() : nullptr, s.we, bottom.Tt.data(), bottom.Tt_e, n, e,
+                          kExtraFrom | kExtraTo | kExtraBoth, out.Rb_e);
+    }
     // T' = T2' (T1' + V P)
     s.a = top.Tb;
     if (r2 && r1b)
         detail::mat_mul(V, s.p.data(), s.a.data(), n, true);
     detail::mat_mul(bottom.Tb.data(), s.a.data(), out.Tb.data(), n, false);
+    if (extras) {
+        s.qe = top.Tb_e;
+        add_extra_product(V, s.v, P, s.pe, n, e, kExtraAll, s.qe);
+        add_extra_product(bottom.Tb.data(), bottom.Tb_e, s.a.data(), s.qe, n, e, kExtraAll,
+                          out.Tb_e);
+    }
 }
 
 inline ScatteringMatrices add_layers(const ScatteringMatrices &top,
@@ -303,7 +515,7 @@ inline ScatteringMatrices add_layers(const ScatteringMatrices &top,
 inline void add_symmetric_twin(const ScatteringMatrices &layer, ScatteringMatrices &out,
                                AddScratch &s) {
     const size_t n = size_t(layer.n), nn = n * n;
-    out.resize(layer.n, false);
+    out.resize(layer.n, false, layer.e);
     out.Rt = layer.Rt;
     if (detail::is_zero(layer.Rt)) {
         detail::mat_mul(layer.Tt.data(), layer.Tt.data(), out.Tt.data(), n, false);
@@ -322,10 +534,12 @@ inline void add_symmetric_twin(const ScatteringMatrices &layer, ScatteringMatric
 
 // Doubling (Jakob et al. 2014, section 5.2; docs/layered.md section 4): a
 // homogeneous layer added to itself `times` times, thickness x 2^times.
-// A layer with Rb = Rt and Tb = Tt doubles by add_symmetric_twin.
+// A layer with Rb = Rt and Tb = Tt doubles by add_symmetric_twin (one with
+// extra directions by add_layers).
 inline void double_layer(ScatteringMatrices &layer, int times, AddScratch &s) {
     ScatteringMatrices next;
-    const bool symmetric = !layer.opaque && layer.Rb == layer.Rt && layer.Tb == layer.Tt;
+    const bool symmetric = !layer.opaque && layer.Rb == layer.Rt && layer.Tb == layer.Tt &&
+                           !detail::has_extras(layer);
     for (int k = 0; k < times; ++k) {
         if (symmetric)
             add_symmetric_twin(layer, next, s);

@@ -40,20 +40,22 @@
 
 namespace fbsdf {
 
-// The table nodes of a stack on the hemisphere quadrature x_0 < .. < x_{h-1}:
+// The table nodes of a stack on the hemisphere's directions x_0 < .. < x_{h-1}
+// (hemisphere_directions: the extra directions, then the quadrature's nodes):
 //   -x_{h-1} .. -x_0, 0, 0, x_0 .. x_{h-1}
 // (docs/representation.md section 5), so +x_a has index h + 2 + a and -x_a
 // index h - 1 - a. The x_a are expected to be floats already.
 inline std::vector<float> stack_nodes(const Quadrature &hemi) {
-    const size_t h = hemi.nodes.size();
+    const std::vector<double> x = hemisphere_directions(hemi);
+    const size_t h = x.size();
     std::vector<float> v;
     v.reserve(2 * h + 2);
     for (size_t a = h; a-- > 0;)
-        v.push_back(-float(hemi.nodes[a]));
+        v.push_back(-float(x[a]));
     v.push_back(0.0f);
     v.push_back(0.0f);
     for (size_t a = 0; a < h; ++a)
-        v.push_back(float(hemi.nodes[a]));
+        v.push_back(float(x[a]));
     return v;
 }
 
@@ -323,14 +325,15 @@ struct ProjectedRow {
 template <class PairEval>
 inline void project_row(PairEval ev, const std::vector<float> &nodes, size_t h, int block,
                         size_t a, size_t first, int channels, int cap, double tolerance,
-                        double floor, const AzimuthGrid &grid, ProjectedRow &out) {
+                        double floor, const AzimuthGrid &grid, ProjectedRow &out,
+                        size_t lobe_first = 0) {
     const size_t nmax = grid.n_max;
     const int C = channels;
     const double mu_i = double(nodes[block_row(h, block, a)]);
     // The lobe's reference (of f = F / |mu_o|) from below: the model at
     // phi_d = 0 and pi of every pair, where lobes peak.
     double lobe[3] = {0.0, 0.0, 0.0};
-    for (size_t b = 0; b < h; ++b) {
+    for (size_t b = lobe_first; b < h; ++b) {
         const double mu_o = double(nodes[block_col(h, block, b)]);
         ev.begin(mu_i, mu_o);
         for (size_t j : {size_t(0), nmax}) {
@@ -441,6 +444,10 @@ struct QuadratureProjection {
     // f(wi, wo) / n_o^2 = f(wo, wi) / n_i^2, eta = model.table_eta()). For
     // models whose eval is f |wo.z| and obeys both.
     bool reciprocal = false;
+    // With the quadrature's extra directions: the pairs that have one on
+    // the side above (light arriving or leaving there: blocks Rt, Tt's rows,
+    // Tb's columns) and below (Rb, Tt's columns, Tb's rows).
+    bool extra_above = true, extra_below = true;
 };
 
 // Every pair of the blocks asked for, on stack_nodes(q); the other pairs are
@@ -453,7 +460,8 @@ inline TableData project_on_quadrature(const Model &model, const Quadrature &q,
     if (opt.max_orders < 1 || opt.max_orders > kMaxOrderD)
         FBSDF_THROW Error("project_on_quadrature: max orders: expected 1 .. " +
                           std::to_string(kMaxOrderD));
-    const size_t h = q.nodes.size();
+    const std::vector<double> x = hemisphere_directions(q);
+    const size_t h = x.size(), ne = q.extra.size();
     TableData data;
     data.nodes = stack_nodes(q);
     data.channels = opt.channels;
@@ -463,10 +471,16 @@ inline TableData project_on_quadrature(const Model &model, const Quadrature &q,
     const size_t nt = data.nodes.size();
     data.pairs.resize(nt * nt);
     const bool recip = opt.reciprocal;
+    // The first direction of a block's rows and columns: 0 where that side
+    // has its extra directions, else the first node.
+    auto row_first = [&](int bl) { return (bl < 2 ? opt.extra_above : opt.extra_below) ? 0 : ne; };
+    auto col_first = [&](int bl) {
+        return (bl == 0 || bl == 3 ? opt.extra_above : opt.extra_below) ? 0 : ne;
+    };
     std::vector<int> jobs;  // block * h + a
     for (int bl = 0; bl < 4; ++bl)
         if ((opt.blocks & (1u << bl)) && !(recip && bl == 3 && (opt.blocks & 2u)))
-            for (size_t a = 0; a < h; ++a)
+            for (size_t a = row_first(bl); a < h; ++a)
                 jobs.push_back(bl * int(h) + int(a));
     // The finest grid as project's largest: next_pow2(2 cap + 2) / 2 > cap
     // intervals on [0, pi], so that the orders kept are not aliased by those
@@ -478,9 +492,10 @@ inline TableData project_on_quadrature(const Model &model, const Quadrature &q,
     detail::parallel_for(int(jobs.size()), threads, [&](int k, int) {
         const int bl = jobs[size_t(k)] / int(h);
         const size_t a = size_t(jobs[size_t(k)] % int(h));
-        const size_t first = recip && (bl == 0 || bl == 2) ? a : 0;
+        const size_t cf = col_first(bl);
+        const size_t first = std::max(cf, recip && (bl == 0 || bl == 2) ? a : size_t(0));
         detail::project_row(ev, data.nodes, h, bl, a, first, opt.channels, opt.max_orders,
-                            opt.tolerance, opt.floor, grid, rows[size_t(k)]);
+                            opt.tolerance, opt.floor, grid, rows[size_t(k)], cf);
     });
     size_t total = 0;
     for (const detail::ProjectedRow &r : rows)
@@ -510,11 +525,11 @@ inline TableData project_on_quadrature(const Model &model, const Quadrature &q,
             const float *c = r.coeffs.data() + at;
             at += md * C;
             put(block_row(h, bl, a), block_col(h, bl, b), c, md, 1.0);
-            const double x = q.nodes[a] / q.nodes[b];
+            const double xr = x[a] / x[b];
             if (recip && (bl == 0 || bl == 2) && b != a)
-                put(block_row(h, bl, b), block_col(h, bl, a), c, md, x);
+                put(block_row(h, bl, b), block_col(h, bl, a), c, md, xr);
             if (recip && bl == 1 && (opt.blocks & 8u))
-                put(block_row(h, 3, b), block_col(h, 3, a), c, md, x / eta2);
+                put(block_row(h, 3, b), block_col(h, 3, a), c, md, xr / eta2);
         }
     }
     return data;

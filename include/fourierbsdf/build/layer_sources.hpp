@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "../detail/math/spline.hpp"
 #include "../table_data.hpp"
 #include "analytic.hpp"
 #include "layer.hpp"
@@ -48,14 +49,21 @@ inline int table_orders(const TableData &t) {
     return m;
 }
 
+// Which sides of a layer get their extra directions (ExtraBlock): light
+// arriving or leaving above (Rt, Tt's rows, Tb's columns) and below.
+constexpr unsigned kExtraAbove = 1, kExtraBelow = 2, kExtraSides = 3;
+
 namespace detail {
 
 // S[a][b] = w_m sqrt(q_a) A sqrt(q_b) of one block from the table's pairs
-// (row node index row(a), column node index col(b)).
+// (row(j), col(j): table node index of hemisphere direction j, extra
+// directions first), and the extra parts of rows (`rows_x`) and columns
+// (`cols_x`) along the extra directions, whose weight is 1.
 template <class Row, class Col>
 inline void fill_block(const TableData &t, const Quadrature &q, int m, int rgb, Row row, Col col,
-                       std::vector<double> &S) {
-    const size_t h = q.nodes.size();
+                       std::vector<double> &S, ExtraBlock *x = nullptr, bool rows_x = false,
+                       bool cols_x = false) {
+    const size_t h = q.nodes.size(), e = q.extra.size();
     const double w = order_weight(m);
     double sq[512];  // sqrt(q_b); make_layered's stacks have at most 256 per hemisphere
     if (h > 512)
@@ -64,25 +72,92 @@ inline void fill_block(const TableData &t, const Quadrature &q, int m, int rgb, 
         sq[b] = std::sqrt(q.weights[b]);
     for (size_t a = 0; a < h; ++a)
         for (size_t b = 0; b < h; ++b)
-            S[a * h + b] = w * sq[a] * sq[b] * pair_coefficient(t, row(a), col(b), rgb, m);
+            S[a * h + b] = w * sq[a] * sq[b] * pair_coefficient(t, row(e + a), col(e + b), rgb, m);
+    if (!x || e == 0)
+        return;
+    if (rows_x) {
+        x->from.assign(e * h, 0.0);
+        for (size_t k = 0; k < e; ++k)
+            for (size_t b = 0; b < h; ++b)
+                x->from[k * h + b] = w * sq[b] * pair_coefficient(t, row(k), col(e + b), rgb, m);
+    }
+    if (cols_x) {
+        x->to.assign(h * e, 0.0);
+        for (size_t a = 0; a < h; ++a)
+            for (size_t k = 0; k < e; ++k)
+                x->to[a * e + k] = w * sq[a] * pair_coefficient(t, row(e + a), col(k), rgb, m);
+    }
+    if (rows_x && cols_x) {
+        x->both.assign(e * e, 0.0);
+        for (size_t k = 0; k < e; ++k)
+            for (size_t l = 0; l < e; ++l)
+                x->both[k * e + l] = w * pair_coefficient(t, row(k), col(l), rgb, m);
+    }
 }
 
 }  // namespace detail
 
 // An interface's order m from its table projected on stack_nodes(q): all
-// four blocks, or only Rt for an opaque one (a conductor).
+// four blocks, or only Rt for an opaque one (a conductor); with q's extra
+// directions on the sides `extra` (kExtraAbove, kExtraBelow).
 inline void interface_matrices(const TableData &t, const Quadrature &q, int m, int rgb,
-                               bool opaque, ScatteringMatrices &out) {
-    const size_t h = q.nodes.size();
-    out.resize(int(h), opaque);
-    auto down = [h](size_t a) { return node_down(h, a); };
-    auto up = [h](size_t a) { return node_up(h, a); };
-    detail::fill_block(t, q, m, rgb, down, up, out.Rt);
+                               bool opaque, ScatteringMatrices &out,
+                               unsigned extra = kExtraSides) {
+    const size_t h = q.nodes.size(), H = h + q.extra.size();
+    out.resize(int(h), opaque, int(q.extra.size()));
+    auto down = [H](size_t a) { return node_down(H, a); };
+    auto up = [H](size_t a) { return node_up(H, a); };
+    const bool above = (extra & kExtraAbove) != 0, below = (extra & kExtraBelow) != 0;
+    detail::fill_block(t, q, m, rgb, down, up, out.Rt, &out.Rt_e, above, above);
     if (opaque)
         return;
-    detail::fill_block(t, q, m, rgb, down, down, out.Tt);
-    detail::fill_block(t, q, m, rgb, up, down, out.Rb);
-    detail::fill_block(t, q, m, rgb, up, up, out.Tb);
+    detail::fill_block(t, q, m, rgb, down, down, out.Tt, &out.Tt_e, above, below);
+    detail::fill_block(t, q, m, rgb, up, down, out.Rb, &out.Rb_e, below, below);
+    detail::fill_block(t, q, m, rgb, up, up, out.Tb, &out.Tb_e, below, above);
+}
+
+// The weights c_j of the hemisphere's directions (hemisphere_directions)
+// in the integral over mu of a table row's spline, int F dmu = sum_j c_j F_j
+// (F = 0 on the doubled zero): how a made table integrates a row over the
+// outgoing directions (docs/layered.md section 5).
+inline std::vector<double> direction_weights(const Quadrature &q) {
+    const std::vector<float> nodes = stack_nodes(q);
+    const size_t H = q.nodes.size() + q.extra.size(), nt = nodes.size();
+    std::vector<double> c(H), f(nt, 0.0), cum(nt);
+    for (size_t j = 0; j < H; ++j) {
+        f[node_down(H, j)] = 1.0;
+        integrate_catmull_rom(nodes.data(), int(nt), f.data(), cum.data());
+        c[j] = cum[nt - 1];
+        f[node_down(H, j)] = 0.0;
+    }
+    return c;
+}
+
+// The energy of light arriving along each extra direction (side above: R =
+// Rt_e, T = Tt_e; below: Rb_e, Tb_e) in S-space: the reflected part as the
+// made table integrates it (direction_weights c, over the nodes and the
+// extra directions), the transmitted part on the nodes, as the light that
+// enters the stack (docs/layered.md section 5). Empty where R has no rows.
+inline std::vector<double> extra_row_energy(const ExtraBlock &R, const ExtraBlock &T,
+                                            const Quadrature &q, const std::vector<double> &c,
+                                            int m = 0) {
+    const size_t h = q.nodes.size(), e = q.extra.size();
+    std::vector<double> E;
+    if (R.from.empty() && T.from.empty())
+        return E;
+    E.assign(e, 0.0);
+    const double w = order_weight(m) / (2.0 * kLayerPi);  // S = w_m A, albedo 2 pi int A
+    for (size_t k = 0; k < e; ++k) {
+        double r = 0.0, t = 0.0;
+        for (size_t b = 0; b < h && !R.from.empty(); ++b)
+            r += c[e + b] * R.from[k * h + b] / std::sqrt(q.weights[b]);
+        for (size_t l = 0; l < e && !R.both.empty(); ++l)
+            r += c[l] * R.both[k * e + l];
+        for (size_t b = 0; b < h && !T.from.empty(); ++b)
+            t += T.from[k * h + b] * std::sqrt(q.weights[b]);
+        E[k] = r / w + t;
+    }
+    return E;
 }
 
 // The quadrature guard (docs/layered.md section 5): an interface's discrete
@@ -91,42 +166,76 @@ inline void interface_matrices(const TableData &t, const Quadrature &q, int m, i
 // interface returns at most what arrives, so E_a > 1 is the quadrature not
 // resolving a narrow lobe; row_guard gives 1 / E_a there (1 elsewhere), the
 // factor that scale_rows applies to that row of every order.
+// With q's extra directions the result has their factors first (the
+// order of hemisphere_directions), from extra_row_energy: the reflected
+// light as the table integrates it, the transmitted light on the nodes.
 inline std::vector<double> row_guard(const TableData &t, const Quadrature &q, int rgb,
                                      bool opaque, int side, double *worst = nullptr) {
-    const size_t h = q.nodes.size();
-    std::vector<double> g(h, 1.0);
+    const size_t h = q.nodes.size(), ne = q.extra.size(), H = h + ne;
+    std::vector<double> g(H, 1.0);
     if (opaque && side == 1)
         return g;
     for (size_t a = 0; a < h; ++a) {
-        const size_t i = side == 0 ? node_down(h, a) : node_up(h, a);
+        const size_t i = side == 0 ? node_down(H, ne + a) : node_up(H, ne + a);
         double e = 0.0;
         for (size_t b = 0; b < h; ++b) {
-            e += q.weights[b] * pair_coefficient(t, i, side == 0 ? node_up(h, b) : node_down(h, b), rgb, 0);
+            const size_t j = ne + b;
+            e += q.weights[b] *
+                 pair_coefficient(t, i, side == 0 ? node_up(H, j) : node_down(H, j), rgb, 0);
             if (!opaque)
                 e += q.weights[b] *
-                     pair_coefficient(t, i, side == 0 ? node_down(h, b) : node_up(h, b), rgb, 0);
+                     pair_coefficient(t, i, side == 0 ? node_down(H, j) : node_up(H, j), rgb, 0);
         }
         e *= order_weight(0);
         if (worst)
             *worst = std::max(*worst, e);
         if (e > 1.0)
-            g[a] = 1.0 / e;
+            g[ne + a] = 1.0 / e;
     }
+    if (ne == 0)
+        return g;
+    ScatteringMatrices m0;
+    interface_matrices(t, q, 0, rgb, opaque, m0, side == 0 ? kExtraAbove : kExtraBelow);
+    const std::vector<double> c = direction_weights(q);
+    const std::vector<double> E =
+        side == 0 ? extra_row_energy(m0.Rt_e, m0.Tt_e, q, c)
+                  : extra_row_energy(m0.Rb_e, m0.Tb_e, q, c);
+    for (size_t k = 0; k < E.size(); ++k)
+        if (E[k] > 1.0)
+            g[k] = 1.0 / E[k];
     return g;
 }
 
+// Scales the rows of light arriving above by `top`, below by `bottom`
+// (row_guard's factors, the extra directions first).
 inline void scale_rows(ScatteringMatrices &s, const std::vector<double> &top,
                        const std::vector<double> &bottom) {
-    const size_t n = size_t(s.n);
+    const size_t n = size_t(s.n), e = top.size() - n;
     for (size_t a = 0; a < n; ++a)
         for (size_t b = 0; b < n; ++b) {
-            s.Rt[a * n + b] *= top[a];
+            s.Rt[a * n + b] *= top[e + a];
             if (!s.opaque) {
-                s.Tt[a * n + b] *= top[a];
-                s.Rb[a * n + b] *= bottom[a];
-                s.Tb[a * n + b] *= bottom[a];
+                s.Tt[a * n + b] *= top[e + a];
+                s.Rb[a * n + b] *= bottom[e + a];
+                s.Tb[a * n + b] *= bottom[e + a];
             }
         }
+    if (e == 0)
+        return;
+    auto scale = [&](ExtraBlock &x, const std::vector<double> &f) {
+        for (size_t j = 0; j < x.from.size(); ++j)
+            x.from[j] *= f[j / n];
+        for (size_t j = 0; j < x.to.size(); ++j)
+            x.to[j] *= f[e + j / e];
+        for (size_t j = 0; j < x.both.size(); ++j)
+            x.both[j] *= f[j / e];
+    };
+    scale(s.Rt_e, top);
+    if (!s.opaque) {
+        scale(s.Tt_e, top);
+        scale(s.Rb_e, bottom);
+        scale(s.Tb_e, bottom);
+    }
 }
 
 // Energy compensation (docs/layered.md section 5): what a single-scattering
@@ -173,6 +282,48 @@ inline void add_rank_one(std::vector<double> &S, const std::vector<double> &u,
                             v[b] * q.nodes[b];
 }
 
+// The extra parts of that block that `shape` has (an interface's own), with
+// u, v over the hemisphere's directions (extra directions first).
+inline void add_rank_one_extra(ExtraBlock &X, const ExtraBlock &shape, const std::vector<double> &u,
+                               const std::vector<double> &v, double c, const Quadrature &q) {
+    const size_t h = q.nodes.size(), e = q.extra.size();
+    const double w = order_weight(0) * c;
+    if (!shape.from.empty()) {
+        double *o = detail::grown(X.from, e * h);
+        for (size_t k = 0; k < e; ++k)
+            for (size_t b = 0; b < h; ++b)
+                o[k * h + b] += w * std::sqrt(q.weights[b]) * u[k] * v[e + b] * q.nodes[b];
+    }
+    if (!shape.to.empty()) {
+        double *o = detail::grown(X.to, h * e);
+        for (size_t a = 0; a < h; ++a)
+            for (size_t k = 0; k < e; ++k)
+                o[a * e + k] += w * std::sqrt(q.weights[a]) * u[e + a] * v[k] * q.extra[k];
+    }
+    if (!shape.both.empty()) {
+        double *o = detail::grown(X.both, e * e);
+        for (size_t k = 0; k < e; ++k)
+            for (size_t l = 0; l < e; ++l)
+                o[k * e + l] += w * u[k] * v[l] * q.extra[l];
+    }
+}
+
+// The losses over the hemisphere's directions: the extra ones' from
+// extra_row_energy (0 where the layer has none), then the nodes'.
+inline std::vector<double> direction_losses(const std::vector<double> &nodes,
+                                            const ExtraBlock &R, const ExtraBlock &T,
+                                            const Quadrature &q) {
+    const size_t e = q.extra.size();
+    std::vector<double> l(e, 0.0);
+    if (e > 0) {
+        const std::vector<double> E = extra_row_energy(R, T, q, direction_weights(q));
+        for (size_t k = 0; k < E.size(); ++k)
+            l[k] = std::max(0.0, 1.0 - E[k]);
+    }
+    l.insert(l.end(), nodes.begin(), nodes.end());
+    return l;
+}
+
 inline double cosine_moment(const std::vector<double> &l, const Quadrature &q) {
     double s = 0.0;
     for (size_t b = 0; b < l.size(); ++b)
@@ -207,13 +358,24 @@ inline ScatteringMatrices dielectric_compensation(const ScatteringMatrices &orde
     else if (L > 0.0)
         tau = std::min(tau, eta2 * Lb / L);
     const double ct = Lb > 0.0 ? tau / Lb : 0.0;
+    const double cr = L > 0.0 ? (1.0 - tau) / L : 0.0,
+                 crb = Lb > 0.0 ? std::max(0.0, 1.0 - ct * L / eta2) / Lb : 0.0;
     if (L > 0.0)
-        add_rank_one(d.Rt, l, l, (1.0 - tau) / L, q);
+        add_rank_one(d.Rt, l, l, cr, q);
     if (Lb > 0.0)
-        add_rank_one(d.Rb, lb, lb, std::max(0.0, 1.0 - ct * L / eta2) / Lb, q);
+        add_rank_one(d.Rb, lb, lb, crb, q);
     if (ct > 0.0) {
         add_rank_one(d.Tt, l, lb, ct, q);
         add_rank_one(d.Tb, lb, l, ct / eta2, q);
+    }
+    if (!q.extra.empty()) {
+        // The same lobes along the extra directions, with their own losses.
+        const std::vector<double> u = direction_losses(l, order0.Rt_e, order0.Tt_e, q),
+                                  ub = direction_losses(lb, order0.Rb_e, order0.Tb_e, q);
+        add_rank_one_extra(d.Rt_e, order0.Rt_e, u, u, cr, q);
+        add_rank_one_extra(d.Rb_e, order0.Rb_e, ub, ub, crb, q);
+        add_rank_one_extra(d.Tt_e, order0.Tt_e, u, ub, ct, q);
+        add_rank_one_extra(d.Tb_e, order0.Tb_e, ub, u, ct / eta2, q);
     }
     return d;
 }
@@ -243,6 +405,10 @@ inline ScatteringMatrices conductor_compensation(const ScatteringMatrices &white
     }
     const double f_ms = f_avg * f_avg * e_avg / (1.0 - f_avg * (1.0 - e_avg));
     add_rank_one(d.Rt, l, l, f_ms / L, q);
+    if (!q.extra.empty()) {
+        const std::vector<double> u = direction_losses(l, white0.Rt_e, ExtraBlock(), q);
+        add_rank_one_extra(d.Rt_e, white0.Rt_e, u, u, f_ms / L, q);
+    }
     return d;
 }
 
@@ -252,24 +418,40 @@ inline void add_matrices(ScatteringMatrices &s, const ScatteringMatrices &d) {
     for (int k = 0; k < 4; ++k)
         for (size_t j = 0; j < from[k]->size() && j < to[k]->size(); ++j)
             (*to[k])[j] += (*from[k])[j];
+    detail::add_extra(d.Rt_e, s.Rt_e);
+    if (!s.opaque) {
+        detail::add_extra(d.Tt_e, s.Tt_e);
+        detail::add_extra(d.Rb_e, s.Rb_e);
+        detail::add_extra(d.Tb_e, s.Tb_e);
+    }
 }
 
 // A Lambertian base: F = albedo |mu_o| / pi, order 0 only. Normalized by the
 // quadrature's own 2 sum_b q_b x_b (1 up to its error) so that a white base
 // returns exactly all light in the discrete system (docs/layered.md
 // section 5, the white furnace).
-inline void lambert_matrices(double albedo, const Quadrature &q, int m, ScatteringMatrices &out) {
-    const size_t h = q.nodes.size();
-    out.resize(int(h), true);
+// With `extra`, the extra directions too.
+inline void lambert_matrices(double albedo, const Quadrature &q, int m, ScatteringMatrices &out,
+                             bool extra = true) {
+    const size_t h = q.nodes.size(), e = q.extra.size();
+    out.resize(int(h), true, int(e));
     if (m != 0)
         return;
     double norm = 0.0;
     for (size_t b = 0; b < h; ++b)
         norm += 2.0 * q.weights[b] * q.nodes[b];
+    const double c = 2.0 * albedo / norm;  // w_0 A / x_b
     for (size_t a = 0; a < h; ++a)
         for (size_t b = 0; b < h; ++b)
-            out.Rt[a * h + b] = 2.0 * kLayerPi * std::sqrt(q.weights[a] * q.weights[b]) * albedo *
-                                q.nodes[b] / (kLayerPi * norm);
+            out.Rt[a * h + b] = c * std::sqrt(q.weights[a] * q.weights[b]) * q.nodes[b];
+    if (!extra || e == 0)
+        return;
+    const std::vector<double> one(h + e, 1.0);
+    ExtraBlock all;
+    all.from.resize(1);
+    all.to.resize(1);
+    all.both.resize(1);
+    add_rank_one_extra(out.Rt_e, all, one, one, c / order_weight(0), q);
 }
 
 // The Henyey-Greenstein phase function as a model for project.hpp: its value
@@ -316,27 +498,66 @@ struct HenyeyGreensteinPhase {
 //                 exp(-dtau / x_a) on the diagonal of S.
 // With phase == nullptr (orders the phase function does not have), only the
 // unscattered light: R = 0, T = diag(exp(-dtau / x_a)).
+// With `extra`, along q's extra directions too (their unscattered light
+// exp(-dtau / x) as `delta`).
 inline void medium_thin_matrices(const TableData *phase, const Quadrature &q, int m,
-                                 double albedo, double dtau, ScatteringMatrices &out) {
-    const size_t h = q.nodes.size();
-    out.resize(int(h), false);
+                                 double albedo, double dtau, ScatteringMatrices &out,
+                                 bool extra = true) {
+    const size_t h = q.nodes.size(), e = extra ? q.extra.size() : 0, ne = q.extra.size(),
+                 H = h + ne;
+    out.resize(int(h), false, int(ne));
     const double w = order_weight(m);
-    for (size_t a = 0; a < h; ++a) {
-        const double xa = q.nodes[a];
-        out.Tt[a * h + a] = out.Tb[a * h + a] = std::exp(-dtau / xa);
+    const std::vector<double> x = hemisphere_directions(q);
+    std::vector<double> wt(H, 1.0);
+    for (size_t a = 0; a < h; ++a)
+        wt[ne + a] = std::sqrt(q.weights[a]);
+    // Light along direction j (hemisphere index) into j2, each block; j, j2
+    // below ne - e are skipped (no extra directions wanted).
+    ExtraBlock *xb[4] = {&out.Rt_e, &out.Tt_e, &out.Rb_e, &out.Tb_e};
+    std::vector<double> *qq[4] = {&out.Rt, &out.Tt, &out.Rb, &out.Tb};
+    if (e > 0)
+        for (ExtraBlock *b : xb) {
+            b->from.assign(e * h, 0.0);
+            b->to.assign(h * e, 0.0);
+            b->both.assign(e * e, 0.0);
+        }
+    auto put = [&](int bl, size_t j, size_t j2, double v) {
+        if (j >= ne && j2 >= ne)
+            (*qq[bl])[(j - ne) * h + (j2 - ne)] += v;
+        else if (j < ne && j2 >= ne)
+            xb[bl]->from[j * h + (j2 - ne)] += v;
+        else if (j >= ne)
+            xb[bl]->to[(j - ne) * e + j2] += v;
+        else
+            xb[bl]->both[j * e + j2] += v;
+    };
+    const size_t first = ne - e;
+    for (size_t j = first; j < H; ++j) {
+        const double xa = x[j], t = std::exp(-dtau / xa);
+        if (j >= ne)
+            out.Tt[(j - ne) * h + (j - ne)] = out.Tb[(j - ne) * h + (j - ne)] = t;
         if (!phase || albedo == 0.0)
             continue;
-        for (size_t b = 0; b < h; ++b) {
-            const double xb = q.nodes[b], s = w * std::sqrt(q.weights[a] * q.weights[b]) * albedo;
-            const double gr = -std::expm1(-dtau * (1.0 / xa + 1.0 / xb)) * xb / (xa + xb);
-            const double gt = a == b ? dtau * std::exp(-dtau / xa) / xa
-                                     : (std::exp(-dtau / xb) - std::exp(-dtau / xa)) * xb / (xb - xa);
-            const size_t hd = h;
-            out.Rt[a * h + b] = s * gr * pair_coefficient(*phase, node_down(hd, a), node_up(hd, b), 0, m);
-            out.Rb[a * h + b] = s * gr * pair_coefficient(*phase, node_up(hd, a), node_down(hd, b), 0, m);
-            out.Tt[a * h + b] += s * gt * pair_coefficient(*phase, node_down(hd, a), node_down(hd, b), 0, m);
-            out.Tb[a * h + b] += s * gt * pair_coefficient(*phase, node_up(hd, a), node_up(hd, b), 0, m);
+        for (size_t j2 = first; j2 < H; ++j2) {
+            const double xb2 = x[j2], sc = w * wt[j] * wt[j2] * albedo;
+            const double gr = -std::expm1(-dtau * (1.0 / xa + 1.0 / xb2)) * xb2 / (xa + xb2);
+            const double gt = j == j2 ? dtau * std::exp(-dtau / xa) / xa
+                                      : (std::exp(-dtau / xb2) - std::exp(-dtau / xa)) * xb2 /
+                                            (xb2 - xa);
+            put(0, j, j2,
+                sc * gr * pair_coefficient(*phase, node_down(H, j), node_up(H, j2), 0, m));
+            put(2, j, j2,
+                sc * gr * pair_coefficient(*phase, node_up(H, j), node_down(H, j2), 0, m));
+            put(1, j, j2,
+                sc * gt * pair_coefficient(*phase, node_down(H, j), node_down(H, j2), 0, m));
+            put(3, j, j2, sc * gt * pair_coefficient(*phase, node_up(H, j), node_up(H, j2), 0, m));
         }
+    }
+    if (e > 0) {
+        out.Tt_e.delta.resize(e);
+        for (size_t k = 0; k < e; ++k)
+            out.Tt_e.delta[k] = std::exp(-dtau / x[k]);
+        out.Tb_e.delta = out.Tt_e.delta;
     }
 }
 
@@ -344,16 +565,17 @@ inline void medium_thin_matrices(const TableData *phase, const Quadrature &q, in
 // times, k the least with tau / 2^k <= dtau_max (docs/layered.md section 4).
 // Returns k.
 inline int medium_matrices(const TableData *phase, const Quadrature &q, int m, double albedo,
-                           double tau, double dtau_max, ScatteringMatrices &out, AddScratch &s) {
+                           double tau, double dtau_max, ScatteringMatrices &out, AddScratch &s,
+                           bool extra = true) {
     if (!phase || albedo == 0.0) {
         // No scattering: the unscattered light is exact at any depth.
-        medium_thin_matrices(nullptr, q, m, 0.0, tau, out);
+        medium_thin_matrices(nullptr, q, m, 0.0, tau, out, extra);
         return 0;
     }
     int k = 0;
     while (tau / std::ldexp(1.0, k) > dtau_max && k < 60)
         ++k;
-    medium_thin_matrices(phase, q, m, albedo, std::ldexp(tau, -k), out);
+    medium_thin_matrices(phase, q, m, albedo, std::ldexp(tau, -k), out, extra);
     double_layer(out, k, s);
     return k;
 }

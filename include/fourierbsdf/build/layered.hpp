@@ -50,10 +50,18 @@ struct LayeredOptions {
                                        // (docs/layered.md section 5)
     int threads = 0;                   // 0: std::thread::hardware_concurrency()
     double max_thin_depth = 1.0 / 1024.0;  // largest optical depth of doubling's start
+    // Output nodes at grazing incidence besides the quadrature's (the
+    // ladder and guards of fbsdf make: docs/layered.md section 7), so that
+    // the table keeps its value as mu -> 0. false: the quadrature's nodes.
+    bool grazing_nodes = true;
+    // Pairs the order cap holds short of the tolerance are tapered (as
+    // ProjectOptions::taper, truncate.hpp).
+    bool taper = true;
 };
 
 struct LayeredReport {
-    int quadrature_nodes = 0;  // n (the table has n + 2 nodes)
+    int quadrature_nodes = 0;  // n (the table has n + 2 + 2 grazing_nodes nodes)
+    int grazing_nodes = 0;     // output nodes per hemisphere off the quadrature
     int orders = 0;            // Fourier orders added (the stack's non-zero ones, <= the cap)
     int order_cap = 0;         // the cap (max_orders or automatic)
     int max_order_d = 0;       // largest md kept in the table
@@ -62,7 +70,10 @@ struct LayeredReport {
     int threads = 0;
     uint64_t coefficients = 0;
     double max_truncation_error = 0.0;
-    double max_albedo = 0.0;  // largest energy albedo over incident nodes and channels
+    double max_albedo = 0.0;  // largest energy albedo over incident directions and channels:
+                              // max_albedo_nodes and the grazing nodes' (as the table
+                              // integrates their rows)
+    double max_albedo_nodes = 0.0;  // over the quadrature's nodes (the discrete system)
     double max_interface_energy = 0.0;  // largest discrete energy of an interface's row before
                                         // the quadrature guard (above 1: guarded)
     double seconds_projection = 0.0, seconds_adding = 0.0, seconds_output = 0.0,
@@ -106,6 +117,7 @@ struct LayerSource {
     TableData table;
     bool has_table = false;
     int orders = 1;
+    unsigned extra = 0;  // the sides with the extra directions (kExtraAbove, kExtraBelow)
     std::vector<double> guard[3][2];  // row_guard per RGB channel and side (interfaces)
     ScatteringMatrices compensation[3];  // order 0, per RGB channel (energy compensation)
     bool compensated = false;
@@ -115,6 +127,38 @@ struct LayerSource {
 inline double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
+
+// The output's grazing directions below the quadrature's smallest node s,
+// ascending: fbsdf make's two guards and its ladder s/8, s/4, s/2
+// (project.hpp, docs/make.md "Grazing incidence"), as floats.
+inline std::vector<double> grazing_directions(double smallest) {
+    std::vector<double> x = {double(float(kGrazingGuard)),
+                             double(float(kGrazingGuard * (1.0 + kGrazingGuardGap)))};
+    for (int k = kGrazingLadder; k >= 1; --k)
+        x.push_back(double(float(std::ldexp(smallest, -k))));
+    return x;
+}
+
+}  // namespace detail
+
+// The sides of layer l of a stack whose light along an extra direction the
+// output needs (docs/layered.md section 7): between layers light travels
+// along one only unscattered (ExtraBlock), so above where every layer above
+// is a medium (the top layer always), below at the last layer of a
+// transmitting stack. A medium reached from above keeps both sides.
+inline unsigned layer_extra_sides(const Stack &s, size_t l, bool opaque) {
+    bool reached = true;
+    for (size_t k = 0; k < l; ++k)
+        reached = reached && s.layers[k].kind == LayerKind::medium;
+    unsigned sides = reached ? kExtraAbove : 0u;
+    if (!opaque && l + 1 == s.layers.size())
+        sides |= kExtraBelow;
+    if (s.layers[l].kind == LayerKind::medium && reached)
+        sides = kExtraSides;
+    return sides;
+}
+
+namespace detail {
 
 }  // namespace detail
 
@@ -142,12 +186,16 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     rep.order_cap = cap;
     rep.threads = threads;
 
-    // The shared quadrature, its nodes rounded to the table's floats.
+    // The shared quadrature, its nodes rounded to the table's floats, and
+    // the output's grazing directions.
     Quadrature q = hemisphere_quadrature(n);
     for (double &x : q.nodes)
         x = double(float(x));
-    const size_t h = q.nodes.size(), nt = 2 * h + 2;
+    if (opt.grazing_nodes)
+        q.extra = detail::grazing_directions(q.nodes[0]);
+    const size_t h = q.nodes.size(), ne = q.extra.size(), H = h + ne, nt = 2 * H + 2;
     const std::vector<float> nodes = stack_nodes(q);
+    rep.grazing_nodes = int(ne);
 
     // Relative indices, grey or not, and the projections (in parallel).
     bool grey = true, opaque = false;
@@ -169,6 +217,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         opaque = opaque || s.opaque();
         src[l].spec = s;
     }
+    for (size_t l = 0; l < src.size(); ++l)
+        src[l].extra = ne ? layer_extra_sides(stack, l, opaque) : 0u;
     const int C = grey ? 1 : 3;  // channels layered: grey stacks once
     const double eta_bottom = opaque ? 1.0 : above;
     rep.channels_layered = C;
@@ -183,6 +233,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         const LayerSpec &s = L.spec;
         QuadratureProjection o = po;
         o.reciprocal = s.kind != LayerKind::medium;
+        o.extra_above = (L.extra & kExtraAbove) != 0;
+        o.extra_below = (L.extra & kExtraBelow) != 0;
         if (s.kind == LayerKind::dielectric) {
             analytic::Dielectric m;
             m.distribution = s.distribution;
@@ -218,7 +270,7 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         L.compensated = true;
         if (s.kind == LayerKind::dielectric) {
             ScatteringMatrices m0;
-            interface_matrices(L.table, q, 0, 0, false, m0);
+            interface_matrices(L.table, q, 0, 0, false, m0, L.extra);
             scale_rows(m0, L.guard[0][0], L.guard[0][1]);
             L.compensation[0] = dielectric_compensation(m0, q, s.eta);
         } else {
@@ -228,10 +280,11 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
             QuadratureProjection wo = po;
             wo.reciprocal = true;
             wo.blocks = 1;
+            wo.extra_above = o.extra_above;
             const TableData w = project_on_quadrature(white, q, wo, threads);
             ScatteringMatrices w0;
-            interface_matrices(w, q, 0, 0, true, w0);
-            const std::vector<double> g = row_guard(w, q, 0, true, 0), one(h, 1.0);
+            interface_matrices(w, q, 0, 0, true, w0, L.extra);
+            const std::vector<double> g = row_guard(w, q, 0, true, 0), one(H, 1.0);
             scale_rows(w0, g, one);
             for (int c = 0; c < (s.grey() ? 1 : 3); ++c)
                 L.compensation[c] = conductor_compensation(w0, q, s.eta_rgb[size_t(c)],
@@ -252,13 +305,17 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     // layout with K = 0). Opaque stacks store the top reflection only.
     const int Cout = opt.channels;
     const size_t blocks = opaque ? 1 : 4, per_pair = size_t(Cout) * size_t(M);
-    std::vector<float> dense(blocks * h * h * per_pair, 0.0f);
-    std::vector<double> albedo_max(size_t(threads), 0.0);
+    std::vector<float> dense(blocks * H * H * per_pair, 0.0f);
+    std::vector<double> albedo_max(size_t(threads), 0.0), albedo_nodes(size_t(threads), 0.0);
     std::vector<int> doublings(size_t(threads), 0);
     std::vector<std::array<double, 3>> split(size_t(threads), {0.0, 0.0, 0.0});
-    std::vector<double> inv_sqrt_weight(h);
+    // 1 / the weight of a direction in S (layer.hpp): 1 / sqrt(q_a) on the
+    // nodes, 1 along the extra directions; and the table's integration
+    // weights, for the albedo along the extra directions.
+    std::vector<double> inv_sqrt_weight(H, 1.0);
     for (size_t a = 0; a < h; ++a)
-        inv_sqrt_weight[a] = 1.0 / std::sqrt(q.weights[a]);
+        inv_sqrt_weight[ne + a] = 1.0 / std::sqrt(q.weights[a]);
+    const std::vector<double> out_weights = ne ? direction_weights(q) : std::vector<double>();
     struct Work {
         std::vector<ScatteringMatrices> layers;
         ScatteringMatrices acc, tmp;
@@ -275,7 +332,7 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         AddScratch &scratch = wk.scratch;
         std::vector<double> &result = wk.result;
         layers.resize(src.size());
-        result.assign(size_t(C) * blocks * h * h, 0.0);
+        result.assign(size_t(C) * blocks * H * H, 0.0);
         const double w = order_weight(m);
         std::array<double, 3> &sp = split[size_t(id)];
         for (int rgb = 0; rgb < C; ++rgb) {
@@ -286,16 +343,17 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                     continue;  // the same matrices as channel 0
                 const LayerSpec &s = L.spec;
                 if (s.kind == LayerKind::lambert)
-                    lambert_matrices(s.albedo[size_t(rgb)], q, m, layers[l]);
+                    lambert_matrices(s.albedo[size_t(rgb)], q, m, layers[l], L.extra != 0);
                 else if (s.kind == LayerKind::medium) {
                     const TableData *phase = L.has_table && m < L.orders ? &L.table : nullptr;
                     const int k = medium_matrices(phase, q, m, s.albedo[size_t(rgb)], s.tau,
-                                                  opt.max_thin_depth, layers[l], scratch);
+                                                  opt.max_thin_depth, layers[l], scratch,
+                                                  L.extra != 0);
                     doublings[size_t(id)] = std::max(doublings[size_t(id)], k);
                     sp[1] += detail::seconds_since(t0);
                     continue;
                 } else {
-                    interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l]);
+                    interface_matrices(L.table, q, m, rgb, s.opaque(), layers[l], L.extra);
                     scale_rows(layers[l], L.guard[rgb][0], L.guard[rgb][1]);
                     if (m == 0 && L.compensated)
                         add_matrices(layers[l],
@@ -310,28 +368,58 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 std::swap(acc, tmp);
             }
             if (m == 0) {
-                // Energy albedo from above and (transmitting stacks) below.
+                // Energy albedo from above and (transmitting stacks) below:
+                // on the nodes, of the discrete system; along the extra
+                // directions, as the table integrates their rows.
+                double &worst = albedo_max[size_t(id)], &nodes_worst = albedo_nodes[size_t(id)];
                 for (double e : layer_albedo(acc, q.weights))
-                    albedo_max[size_t(id)] = std::max(albedo_max[size_t(id)], e);
+                    nodes_worst = std::max(nodes_worst, e);
+                const ExtraBlock none;
+                std::vector<double> ex = extra_row_energy(acc.Rt_e, none, q, out_weights);
                 if (!acc.opaque) {
                     ScatteringMatrices below;
                     below.n = acc.n;
                     below.Rt = acc.Rb;
                     below.Tt = acc.Tb;
                     for (double e : layer_albedo(below, q.weights))
-                        albedo_max[size_t(id)] = std::max(albedo_max[size_t(id)], e);
+                        nodes_worst = std::max(nodes_worst, e);
+                    const std::vector<double> tt = extra_row_energy(acc.Tt_e, none, q, out_weights),
+                                              rb = extra_row_energy(acc.Rb_e, none, q, out_weights),
+                                              tb = extra_row_energy(acc.Tb_e, none, q, out_weights);
+                    for (size_t k = 0; k < ne; ++k) {
+                        const double up = (ex.empty() ? 0.0 : ex[k]) + (tt.empty() ? 0.0 : tt[k]);
+                        const double down = (rb.empty() ? 0.0 : rb[k]) + (tb.empty() ? 0.0 : tb[k]);
+                        worst = std::max(worst, std::max(up, down));
+                    }
+                } else {
+                    for (double e : ex)
+                        worst = std::max(worst, e);
                 }
             }
+            // The blocks' BSDF coefficients on the hemisphere's directions.
             const std::vector<double> *mats[4] = {&acc.Rt, &acc.Tt, &acc.Rb, &acc.Tb};
-            for (size_t bl = 0; bl < blocks; ++bl)
+            const ExtraBlock *xs[4] = {&acc.Rt_e, &acc.Tt_e, &acc.Rb_e, &acc.Tb_e};
+            for (size_t bl = 0; bl < blocks; ++bl) {
+                double *r = result.data() + (size_t(rgb) * blocks + bl) * H * H;
+                const ExtraBlock &x = *xs[bl];
                 for (size_t a = 0; a < h; ++a)
                     for (size_t b = 0; b < h; ++b)
-                        result[((size_t(rgb) * blocks + bl) * h + a) * h + b] =
-                            (*mats[bl])[a * h + b] * inv_sqrt_weight[a] * inv_sqrt_weight[b] / w;
+                        r[(ne + a) * H + ne + b] = (*mats[bl])[a * h + b] *
+                                                   inv_sqrt_weight[ne + a] *
+                                                   inv_sqrt_weight[ne + b] / w;
+                for (size_t k = 0; k < ne; ++k) {
+                    for (size_t b = 0; b < h && !x.from.empty(); ++b)
+                        r[k * H + ne + b] = x.from[k * h + b] * inv_sqrt_weight[ne + b] / w;
+                    for (size_t a = 0; a < h && !x.to.empty(); ++a)
+                        r[(ne + a) * H + k] = x.to[a * ne + k] * inv_sqrt_weight[ne + a] / w;
+                    for (size_t l = 0; l < ne && !x.both.empty(); ++l)
+                        r[k * H + l] = x.both[k * ne + l] / w;
+                }
+            }
             sp[2] += detail::seconds_since(t0);
         }
         // Y (and R, B) into the order buffer.
-        const size_t plane = blocks * h * h;
+        const size_t plane = blocks * H * H;
         for (size_t k = 0; k < plane; ++k) {
             const double r = result[k], g = C == 3 ? result[plane + k] : r,
                          b = C == 3 ? result[2 * plane + k] : r;
@@ -345,7 +433,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     });
     rep.seconds_adding = detail::seconds_since(t_add);
     for (size_t t = 0; t < size_t(threads); ++t) {
-        rep.max_albedo = std::max(rep.max_albedo, albedo_max[t]);
+        rep.max_albedo_nodes = std::max(rep.max_albedo_nodes, albedo_nodes[t]);
+        rep.max_albedo = std::max(rep.max_albedo, std::max(albedo_max[t], albedo_nodes[t]));
         rep.doublings = std::max(rep.doublings, doublings[t]);
         rep.thread_seconds_layers += split[t][0];
         rep.thread_seconds_doubling += split[t][1];
@@ -370,16 +459,16 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     data.pairs.resize(nt * nt);
     // Block bl, row a, column b -> table pair; rows of the table -> (block, a).
     auto table_row = [&](size_t bl, size_t a) {
-        return bl < 2 ? node_down(h, a) : node_up(h, a);
+        return bl < 2 ? node_down(H, a) : node_up(H, a);
     };
     auto table_col = [&](size_t bl, size_t b) {
-        return bl == 0 || bl == 3 ? node_up(h, b) : node_down(h, b);
+        return bl == 0 || bl == 3 ? node_up(H, b) : node_down(H, b);
     };
     std::vector<double> peaks(nt * nt * size_t(Cout), 0.0);
     for (size_t bl = 0; bl < blocks; ++bl)
-        for (size_t a = 0; a < h; ++a)
-            for (size_t b = 0; b < h; ++b) {
-                const float *p = dense.data() + ((bl * h + a) * h + b) * per_pair;
+        for (size_t a = 0; a < H; ++a)
+            for (size_t b = 0; b < H; ++b) {
+                const float *p = dense.data() + ((bl * H + a) * H + b) * per_pair;
                 const size_t i = table_row(bl, a), o = table_col(bl, b);
                 for (int c = 0; c < Cout; ++c) {
                     double s0 = 0.0, s1 = 0.0;
@@ -396,9 +485,9 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
         pair_references(peaks.data() + i * nt * size_t(Cout), data.nodes.data(), int(nt), Cout,
                         kReferenceFloor, refs.data() + i * nt * size_t(Cout));
     for (size_t bl = 0; bl < blocks; ++bl)
-        for (size_t a = 0; a < h; ++a)
-            for (size_t b = 0; b < h; ++b) {
-                const float *p = dense.data() + ((bl * h + a) * h + b) * per_pair;
+        for (size_t a = 0; a < H; ++a)
+            for (size_t b = 0; b < H; ++b) {
+                const float *p = dense.data() + ((bl * H + a) * H + b) * per_pair;
                 const size_t i = table_row(bl, a), o = table_col(bl, b);
                 PairTruncation keep = truncate_pair(p, Cout, 0, M,
                                                     &refs[(i * nt + o) * size_t(Cout)],
@@ -413,12 +502,20 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
                 pr.ms = 1;
                 pr.md = uint16_t(keep.md);
                 append_block(p, Cout, 0, M, keep, data.coeffs);
+                // A pair the order cap holds short of the tolerance (its
+                // last order above it: a lobe narrower in azimuth than the
+                // orders resolve, both directions grazing) is tapered as
+                // project tapers it, so that its series does not ring
+                // (docs/layered.md section 5).
+                if (opt.taper && M >= cap && keep.md == M)
+                    taper_block(data.coeffs.data() + pr.offset, Cout, keep,
+                                &refs[(i * nt + o) * size_t(Cout)]);
                 rep.max_order_d = std::max(rep.max_order_d, keep.md);
             }
     rep.coefficients = data.coeffs.size();
     rep.seconds_output = detail::seconds_since(t_out);
     uint64_t bytes = uint64_t(dense.size()) * sizeof(float) +
-                     uint64_t(threads) * (src.size() + 6) * 4 * h * h * sizeof(double);
+                     uint64_t(threads) * (src.size() + 6) * 4 * H * H * sizeof(double);
     for (const detail::LayerSource &L : src)
         bytes += uint64_t(L.table.coeffs.size()) * sizeof(float) +
                  uint64_t(L.table.pairs.size()) * sizeof(TableData::Pair);
@@ -428,7 +525,8 @@ inline TableData make_layered(const Stack &stack, const LayeredOptions &opt,
     meta.precision(9);
     meta << "{\"generator\": \"fbsdf make layered\", \"version\": \"" << version_string
          << "\", \"layers\": " << describe_stack(stack) << ", \"quadrature_nodes\": " << n
-         << ", \"orders\": " << M << ", \"tolerance\": " << opt.tolerance
+         << ", \"grazing_nodes\": " << ne << ", \"orders\": " << M
+         << ", \"tolerance\": " << opt.tolerance
          << ", \"channels\": " << Cout << ", \"energy_compensation\": "
          << (opt.energy_compensation ? "true" : "false")
          << ", \"max_truncation_error\": " << rep.max_truncation_error

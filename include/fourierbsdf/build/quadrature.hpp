@@ -17,7 +17,19 @@ namespace fbsdf {
 struct Quadrature {
     std::vector<double> nodes;    // ascending
     std::vector<double> weights;  // of the same nodes
+    // Directions without weight, ascending and below nodes[0], at which the
+    // layers are evaluated too (ExtraBlock, layer.hpp): the output's grazing
+    // nodes (docs/layered.md section 7). Empty: the nodes alone.
+    std::vector<double> extra;
 };
+
+// The directions of one hemisphere, ascending: the extra ones, then the
+// nodes (index k < extra.size(): extra k; extra.size() + a: node a).
+inline std::vector<double> hemisphere_directions(const Quadrature &q) {
+    std::vector<double> d = q.extra;
+    d.insert(d.end(), q.nodes.begin(), q.nodes.end());
+    return d;
+}
 
 // n-point Gauss-Lobatto rule on [-1, 1] (n >= 2): the nodes are -1, 1 and
 // the roots of P'_{n-1}, the weights 2 / (n (n - 1) P_{n-1}(x)^2). The
