@@ -111,6 +111,39 @@ void lobe_l1(const fbsdf::BSDF<double> &a, const fbsdf::BSDF<double> &b, const V
     }
 }
 
+// The albedo of a made table at incidence mu_i (mu_i < 0: from below) by
+// eval: a midpoint rule over mu_o (nm points) and the azimuth (np points on
+// [0, pi], the tables are isotropic: exact for series of fewer than np
+// orders), reflected plus (`both`) transmitted light.
+double eval_albedo(const fbsdf::BSDF<double> &b, double mu_i, bool both, int nm = 400,
+                   int np = 180) {
+    const Vec wi{std::sqrt(1 - mu_i * mu_i), 0, mu_i};
+    double sum = 0;
+    for (int side = 0; side < (both ? 2 : 1); ++side)
+        for (int t = 0; t < nm; ++t) {
+            const double mu = (t + 0.5) / nm, st = std::sqrt(1 - mu * mu);
+            const double z = (side == 0) == (mu_i > 0) ? mu : -mu;
+            for (int p = 0; p < np; ++p) {
+                const double ph = (p + 0.5) / np * kPi;
+                sum += b.eval(wi, Vec{st * std::cos(ph), st * std::sin(ph), z})[0];
+            }
+        }
+    return sum / nm * (kPi / np) * 2.0;
+}
+
+// Largest |a - b| of two arrays relative to the largest |b|, at least
+// `floor` (0 for two empty ones; an empty `a` reads as zeros).
+double relative_distance(const std::vector<double> &a, const std::vector<double> &b,
+                         double floor = 0.0) {
+    REQUIRE((a.empty() || a.size() == b.size()));
+    double d = 0.0, m = floor;
+    for (size_t j = 0; j < b.size(); ++j) {
+        d = std::max(d, std::fabs((a.empty() ? 0.0 : a[j]) - b[j]));
+        m = std::max(m, std::fabs(b[j]));
+    }
+    return m > 0.0 ? d / m : d;
+}
+
 #ifdef FBSDF_TOOL_PATH
 int run_tool(const std::string &args, std::string &err) {
     const std::string e = case_temp_path("stderr.txt");
@@ -185,6 +218,142 @@ TEST_CASE("doubling k times equals adding 2^k thin layers", "[layered]") {
         fbsdf::ScatteringMatrices med;
         CHECK(fbsdf::medium_matrices(&ph, q, m, 0.9, 0.5, 1.0 / 32, med, s) == 4);
         CHECK(matrices_distance(med, doubled) < 1e-14);
+    }
+}
+
+// The extra directions (layer.hpp, ExtraBlock; docs/layered.md section 7):
+// the extended adding against plain adding on a quadrature that has them as
+// nodes of a tiny weight eps. There, light along an extra direction counts
+// eps times its value between events (its S entries are sqrt(eps) times the
+// extended rows, eps times `both`), except the unscattered light, which
+// the identity carries whatever the weight: so the two agree to O(eps),
+// deltas included, for stacks where a medium passes light along them.
+TEST_CASE("adding along extra directions equals adding with them as nodes of weight 0",
+          "[layered]") {
+    fbsdf::Quadrature q = quadrature(16);
+    q.extra = {double(0.01f), double(0.03f)};
+    const double eps = 1e-10;
+    fbsdf::Quadrature big;
+    big.nodes = fbsdf::hemisphere_directions(q);
+    big.weights = q.weights;
+    big.weights.insert(big.weights.begin(), q.extra.size(), eps);
+    const size_t n = q.nodes.size(), e = q.extra.size(), N = n + e;
+    // The tables on stack_nodes(q) == stack_nodes(big).
+    const fbsdf::TableData d1 = dielectric_table(q, 1.5, 0.3), d2 = dielectric_table(q, 1.3, 0.5),
+                           ph = phase_table(q, 0.5);
+    REQUIRE(fbsdf::stack_nodes(q) == fbsdf::stack_nodes(big));
+    fbsdf::AddScratch s;
+    // 'd' dielectric 1, 'e' dielectric 2, 'm' medium, 'l' Lambert; top first.
+    for (const std::string stack : {"mdl", "dme", "md", "mmd"})
+        for (int m : {0, 3}) {
+            auto layer = [&](char c, const fbsdf::Quadrature &qq) {
+                fbsdf::ScatteringMatrices x;
+                if (c == 'd')
+                    fbsdf::interface_matrices(d1, qq, m, 0, false, x);
+                else if (c == 'e')
+                    fbsdf::interface_matrices(d2, qq, m, 0, false, x);
+                else if (c == 'm')
+                    fbsdf::medium_matrices(&ph, qq, m, 0.8, 0.3, 1.0 / 16, x, s);
+                else
+                    fbsdf::lambert_matrices(0.7, qq, m, x);
+                return x;
+            };
+            fbsdf::ScatteringMatrices ext = layer(stack.back(), q), plain = layer(stack.back(), big);
+            for (size_t l = stack.size() - 1; l-- > 0;) {
+                ext = fbsdf::add_layers(layer(stack[l], q), ext);
+                plain = fbsdf::add_layers(layer(stack[l], big), plain);
+            }
+            const std::vector<double> *pb[4] = {&plain.Rt, &plain.Tt, &plain.Rb, &plain.Tb};
+            const std::vector<double> *pq[4] = {&ext.Rt, &ext.Tt, &ext.Rb, &ext.Tb};
+            const fbsdf::ExtraBlock *px[4] = {&ext.Rt_e, &ext.Tt_e, &ext.Rb_e, &ext.Tb_e};
+            for (int bl = 0; bl < (ext.opaque ? 1 : 4); ++bl) {
+                const std::vector<double> &P = *pb[bl];
+                const fbsdf::ExtraBlock &x = *px[bl];
+                std::vector<double> qq(n * n), from(e * n), to(n * e), both(e * e), delta(e, 0.0);
+                for (size_t a = 0; a < n; ++a)
+                    for (size_t b = 0; b < n; ++b)
+                        qq[a * n + b] = P[(e + a) * N + e + b];
+                for (size_t k = 0; k < e; ++k) {
+                    for (size_t b = 0; b < n; ++b) {
+                        from[k * n + b] = P[k * N + e + b] / std::sqrt(eps);
+                        to[b * e + k] = P[(e + b) * N + k] / std::sqrt(eps);
+                    }
+                    if (!x.delta.empty())
+                        delta[k] = x.delta[k];
+                    for (size_t l = 0; l < e; ++l)
+                        both[k * e + l] = (P[k * N + l] - (k == l ? delta[k] : 0.0)) / eps;
+                }
+                // Parts that vanish (light from below at a grazing angle
+                // that a dielectric sends nowhere) are O(eps) in the plain
+                // system: against a floor of the block's size.
+                double floor = 0.0;
+                for (double v : qq)
+                    floor = std::max(floor, 1e-6 * std::fabs(v));
+                INFO("stack " << stack << ", order " << m << ", block " << bl);
+                CHECK(relative_distance(*pq[bl], qq) < 1e-8);
+                CHECK(relative_distance(x.from, from, floor) < 1e-5);
+                CHECK(relative_distance(x.to, to, floor) < 1e-5);
+                CHECK(relative_distance(x.both, both, floor) < 1e-4);
+                if (bl == 1 || bl == 3) {
+                    std::vector<double> d = x.delta;
+                    d.resize(e, 0.0);
+                    std::vector<double> diag(e);
+                    for (size_t k = 0; k < e; ++k)
+                        diag[k] = P[k * N + k] - eps * both[k * e + k];
+                    CHECK(relative_distance(d, diag, 1e-6) < 1e-8);
+                }
+            }
+        }
+}
+
+// What make_layered gives each layer along the extra directions (the sides
+// layer_extra_sides picks) leaves the output's parts as with all of them.
+TEST_CASE("the layers' extra sides make_layered picks give the output's parts", "[layered]") {
+    fbsdf::Quadrature q = quadrature(16);
+    q.extra = {double(0.01f), double(0.03f)};
+    const fbsdf::TableData d1 = dielectric_table(q, 1.5, 0.3), d2 = dielectric_table(q, 1.3, 0.5),
+                           ph = phase_table(q, 0.5);
+    fbsdf::AddScratch s;
+    const std::vector<std::vector<std::string>> stacks = {
+        {"dielectric eta=1.5 alpha=0.3", "lambert albedo=0.7"},
+        {"dielectric eta=1.5 alpha=0.3", "medium tau=0.3 albedo=0.8", "lambert albedo=0.7"},
+        {"medium tau=0.3 albedo=0.8", "dielectric eta=1.5 alpha=0.3", "lambert albedo=0.7"},
+        {"dielectric eta=1.5 alpha=0.3", "medium tau=0.3 albedo=0.8",
+         "dielectric eta=1.3 alpha=0.5"},
+        {"medium tau=0.3 albedo=0.8", "dielectric eta=1.3 alpha=0.5"},
+    };
+    for (const auto &specs : stacks) {
+        const fbsdf::Stack st = stack_of(specs);
+        const bool opaque = specs.back().find("lambert") == 0;
+        for (int m : {0, 2}) {
+            auto layer = [&](size_t l, unsigned sides) {
+                fbsdf::ScatteringMatrices x;
+                const std::string &k = specs[l];
+                if (k.find("dielectric") == 0)
+                    fbsdf::interface_matrices(l == 0 ? d1 : d2, q, m, 0, false, x, sides);
+                else if (k.find("medium") == 0)
+                    fbsdf::medium_matrices(&ph, q, m, 0.8, 0.3, 1.0 / 16, x, s, sides != 0);
+                else
+                    fbsdf::lambert_matrices(0.7, q, m, x, sides != 0);
+                return x;
+            };
+            const size_t last = specs.size() - 1;
+            fbsdf::ScatteringMatrices all = layer(last, fbsdf::kExtraSides),
+                                      picked = layer(last, fbsdf::layer_extra_sides(st, last, opaque));
+            for (size_t l = last; l-- > 0;) {
+                all = fbsdf::add_layers(layer(l, fbsdf::kExtraSides), all);
+                picked = fbsdf::add_layers(layer(l, fbsdf::layer_extra_sides(st, l, opaque)), picked);
+            }
+            INFO(specs[0] << " / " << specs[1] << ", order " << m);
+            const fbsdf::ExtraBlock *pa[4] = {&all.Rt_e, &all.Tt_e, &all.Rb_e, &all.Tb_e};
+            const fbsdf::ExtraBlock *pp[4] = {&picked.Rt_e, &picked.Tt_e, &picked.Rb_e,
+                                             &picked.Tb_e};
+            for (int bl = 0; bl < (opaque ? 1 : 4); ++bl) {
+                CHECK(relative_distance(pp[bl]->from, pa[bl]->from) < 1e-12);
+                CHECK(relative_distance(pp[bl]->to, pa[bl]->to) < 1e-12);
+                CHECK(relative_distance(pp[bl]->both, pa[bl]->both) < 1e-12);
+            }
+        }
     }
 }
 
@@ -386,13 +555,15 @@ TEST_CASE("layered reflection is reciprocal: f(wi, wo) = f(wo, wi)", "[layered]"
                   "conductor material=Cu alpha=0.4"}),
         lo));
     const fbsdf::BSDF<double> b(t);
-    // At node cosines (the spline gives the nodes' own values) and random azimuths.
+    // At node cosines (the spline gives the nodes' own values), the grazing
+    // ones included (docs/layered.md section 7), and random azimuths.
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> u(0.0, 2.0 * kPi);
     std::vector<double> mus;
     for (int k = 0; k < t.node_count(); ++k)
-        if (t.nodes()[k] > 0.15f)
+        if (t.nodes()[k] > 0.0f)
             mus.push_back(double(t.nodes()[k]));
+    REQUIRE(mus.front() < 2e-4f);
     double worst = 0, peak = 0;
     for (int trial = 0; trial < 400; ++trial) {
         const double mi = mus[size_t(rng()) % mus.size()], mo = mus[size_t(rng()) % mus.size()];
@@ -429,6 +600,17 @@ TEST_CASE("no layered table has an albedo above 1.005", "[layered]") {
             INFO(specs[0] << " / " << specs[1] << (compensated ? ", compensated" : "")
                           << ": matrices' albedo " << rep.max_albedo);
             CHECK(rep.max_albedo <= 1.005);
+            // Between nodes and at grazing incidence, by eval (readers clamp
+            // a negative series to zero, which a ringing one turns into
+            // light): 360 azimuths, exact for the 270 orders of alpha 0.1.
+            const fbsdf::BSDF<double> b(t);
+            for (double mu : {0.005, 0.03, -0.02}) {
+                if (mu < 0 && t.eta() == 1.0f)
+                    continue;
+                const double e = eval_albedo(b, mu, t.eta() != 1.0f, 100, 360);
+                INFO("mu_i " << mu << ": albedo by eval " << e);
+                CHECK(e <= 1.005);
+            }
             if (t.eta() == 1.0f) {
                 // Opaque: the table's own albedo, 2 pi times the spline integral of a row.
                 double best = 0;
@@ -446,56 +628,111 @@ TEST_CASE("no layered table has an albedo above 1.005", "[layered]") {
 // transmitted light, from either side) and a rough near-perfect conductor
 // return all the light; without it they lose what the single-scattering
 // interface loses. The table's own albedo by a midpoint rule over wo
-// (400 x 180, far finer than these broad lobes), at incidences between the
-// quadrature's grazing nodes and the pole.
+// (200 x 360, far finer than these broad lobes), at incidences from grazing
+// (0.02, below the quadrature's smallest node 0.033) to the pole.
 TEST_CASE("energy compensation: non-absorbing stacks return all the light", "[layered]") {
-    auto albedo = [](const fbsdf::BSDF<double> &b, double mu_i, bool lower) {
-        const int nm = 400, np = 180;
-        const Vec wi{std::sqrt(1 - mu_i * mu_i), 0, mu_i};
-        double sum = 0;
-        for (int t = 0; t < nm; ++t) {
-            const double mu = (t + 0.5) / nm, st = std::sqrt(1 - mu * mu);
-            for (int p = 0; p < np; ++p) {
-                const double ph = (p + 0.5) / np * 2 * kPi;
-                sum += b.eval(wi, Vec{st * std::cos(ph), st * std::sin(ph), lower ? -mu : mu})[0];
-            }
-        }
-        return sum / nm * (2 * kPi / np);
-    };
     fbsdf::LayeredOptions lo;
-    lo.nodes = 48;
     lo.threads = 2;
     lo.channels = 1;
     struct Case {
         std::vector<std::string> specs;
         bool transmits;
+        int nodes, azimuths;
     };
     const std::vector<Case> cases = {
-        {{"dielectric eta=1.5 alpha=0.5", "lambert albedo=1"}, false},
-        {{"dielectric eta=1.33 alpha=0.3 distribution=beckmann", "lambert albedo=1"}, false},
-        {{"dielectric eta=1.5 alpha=0.6"}, true},
-        {{"conductor eta=0.2,0.2,0.2 k=30,30,30 alpha=0.8"}, false},
+        {{"dielectric eta=1.5 alpha=0.5", "lambert albedo=1"}, false, 48, 180},
+        {{"dielectric eta=1.33 alpha=0.3 distribution=beckmann", "lambert albedo=1"}, false, 48,
+         180},
+        {{"dielectric eta=1.5 alpha=0.6"}, true, 48, 180},
+        {{"conductor eta=0.2,0.2,0.2 k=30,30,30 alpha=0.8"}, false, 48, 180},
+        // The automatic nodes of alpha 0.1 (270 orders: 360 azimuths).
+        {{"dielectric eta=1.5 alpha=0.1", "lambert albedo=1"}, false, 120, 360},
     };
     for (const Case &c : cases)
         for (bool on : {false, true}) {
             lo.energy_compensation = on;
+            lo.nodes = c.nodes;
             fbsdf::LayeredReport rep;
             const fbsdf::Table t =
                 fbsdf::Table::from_data(fbsdf::make_layered(stack_of(c.specs), lo, &rep));
             const fbsdf::BSDF<double> b(t);
             CHECK(rep.max_albedo_nodes <= 1.0 + 1e-9);
-            for (double mu : {0.2, 0.5, 0.9, -0.3, -0.8}) {
+            for (double mu : {0.02, 0.05, 0.1, 0.2, 0.5, 0.9, -0.02, -0.1, -0.3, -0.8}) {
                 if (mu < 0 && !c.transmits)
                     continue;
-                const double e = albedo(b, mu, false) + (c.transmits ? albedo(b, mu, true) : 0.0);
+                const double e = eval_albedo(b, mu, c.transmits, 200, c.azimuths);
                 INFO(c.specs[0] << (on ? ", compensated" : "") << ": mu_i " << mu << ": albedo "
                                 << e);
+                // Within 0.5 % from mu = 0.1 up, 5 % below (the goals).
                 if (on)
-                    CHECK(std::fabs(e - 1.0) < 0.005);
+                    CHECK(std::fabs(e - 1.0) < (std::fabs(mu) >= 0.1 ? 0.005 : 0.05));
                 else
                     CHECK(e < 0.97);
             }
         }
+}
+
+// The output's grazing nodes (docs/layered.md section 7): the table at
+// grazing incidence against the adding evaluated there, along extra
+// directions mu_i = 0.01 and 0.03 (layer.hpp), order by order: the table's
+// coefficient of order m at (mu_i, x_b), the mean of eval times cos(m phi)
+// over the azimuth, against the adding's A_m(mu_i, x_b), for the nodes x_b
+// of the upper hemisphere. Before them the table fell to 0 below the
+// smallest node (0.05 here): 80 % low at 0.01.
+TEST_CASE("a layered table keeps its value at grazing incidence", "[layered]") {
+    const std::vector<std::string> specs = {"dielectric eta=1.5 alpha=0.3", "lambert albedo=0.5"};
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 32;
+    lo.threads = 2;
+    lo.channels = 1;
+    lo.tolerance = 1e-4;
+    fbsdf::LayeredReport rep;
+    const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::make_layered(stack_of(specs), lo, &rep));
+    const fbsdf::BSDF<double> bsdf(t);
+    // The adding along the extra directions, on make_layered's quadrature.
+    fbsdf::Quadrature q = quadrature(32);
+    q.extra = {0.01, 0.03};
+    fbsdf::analytic::Dielectric d;
+    d.eta = 1.5;
+    d.alpha = 0.3;
+    fbsdf::QuadratureProjection po;
+    po.tolerance = 1e-5;
+    po.max_orders = rep.orders;
+    po.reciprocal = true;
+    const fbsdf::TableData coat = fbsdf::project_on_quadrature(d, q, po, 2);
+    const size_t n = q.nodes.size(), e = q.extra.size();
+    const int np = 2 * rep.orders + 2;
+    for (size_t k = 0; k < e; ++k) {
+        const double mu_i = q.extra[k];
+        const Vec wi{std::sqrt(1 - mu_i * mu_i), 0, mu_i};
+        double worst = 0.0, peak = 0.0;
+        for (int m : {0, 1, 2, 4, 8}) {
+            fbsdf::ScatteringMatrices c, base, stack;
+            fbsdf::interface_matrices(coat, q, m, 0, false, c);
+            fbsdf::lambert_matrices(0.5, q, m, base);
+            stack = fbsdf::add_layers(c, base);
+            for (size_t b = 0; b < n; ++b) {
+                const double ref = stack.Rt_e.from[k * n + b] /
+                                   (fbsdf::order_weight(m) * std::sqrt(q.weights[b]));
+                // The table's A_m(mu_i, x_b): eval = sum_m A_m cos(m phi_d).
+                const double mo = q.nodes[b], so = std::sqrt(1 - mo * mo);
+                double am = 0.0;
+                for (int p = 0; p < np; ++p) {
+                    const double ph = (p + 0.5) * 2 * kPi / np;
+                    am += bsdf.eval(wi, Vec{so * std::cos(ph), so * std::sin(ph), mo})[0] *
+                          std::cos(m * ph);
+                }
+                am *= (m == 0 ? 1.0 : 2.0) / np;
+                // (phi_d = pi between wi's azimuth and the opposite of wo's: the sign
+                // of the odd orders.)
+                const double tab = m % 2 ? -am : am;
+                worst = std::max(worst, std::fabs(tab - ref));
+                peak = std::max(peak, std::fabs(ref));
+            }
+        }
+        INFO("mu_i " << mu_i << ": largest |table - adding| " << worst << " of " << peak);
+        CHECK(worst < 0.02 * peak);
+    }
 }
 
 TEST_CASE("layer specs: values, defaults and errors naming the layer and key", "[layered]") {
