@@ -258,7 +258,8 @@ TEST_CASE("adding along extra directions equals adding with them as nodes of wei
                     fbsdf::lambert_matrices(0.7, qq, m, x);
                 return x;
             };
-            fbsdf::ScatteringMatrices ext = layer(stack.back(), q), plain = layer(stack.back(), big);
+            fbsdf::ScatteringMatrices ext = layer(stack.back(), q);
+            fbsdf::ScatteringMatrices plain = layer(stack.back(), big);
             for (size_t l = stack.size() - 1; l-- > 0;) {
                 ext = fbsdf::add_layers(layer(stack[l], q), ext);
                 plain = fbsdf::add_layers(layer(stack[l], big), plain);
@@ -338,11 +339,12 @@ TEST_CASE("the layers' extra sides make_layered picks give the output's parts", 
                 return x;
             };
             const size_t last = specs.size() - 1;
+            auto sides = [&](size_t l) { return fbsdf::layer_extra_sides(st, l, opaque); };
             fbsdf::ScatteringMatrices all = layer(last, fbsdf::kExtraSides),
-                                      picked = layer(last, fbsdf::layer_extra_sides(st, last, opaque));
+                                      picked = layer(last, sides(last));
             for (size_t l = last; l-- > 0;) {
                 all = fbsdf::add_layers(layer(l, fbsdf::kExtraSides), all);
-                picked = fbsdf::add_layers(layer(l, fbsdf::layer_extra_sides(st, l, opaque)), picked);
+                picked = fbsdf::add_layers(layer(l, sides(l)), picked);
             }
             INFO(specs[0] << " / " << specs[1] << ", order " << m);
             const fbsdf::ExtraBlock *pa[4] = {&all.Rt_e, &all.Tt_e, &all.Rb_e, &all.Tb_e};

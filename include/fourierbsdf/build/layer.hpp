@@ -383,6 +383,8 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
     out.resize(top.n, bottom.opaque, top.e);
     const bool extras = e > 0 && (detail::has_extras(top) || detail::has_extras(bottom));
     const bool r2 = !detail::is_zero(bottom.Rt), r1b = !detail::is_zero(top.Rb);
+    // (nullptr: zero, for the extra parts' products)
+    const double *R2 = r2 ? bottom.Rt.data() : nullptr, *R1b = r1b ? top.Rb.data() : nullptr;
     using detail::add_extra_product;
     using detail::kExtraAll;
     using detail::kExtraBoth;
@@ -392,8 +394,7 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
     size_t eu = 0, ev = 0;
     if (extras) {
         s.z = ExtraBlock();
-        add_extra_product(bottom.Rt.data(), bottom.Rt_e, top.Rb.data(), top.Rb_e, n, e,
-                          kExtraAll, s.z);
+        add_extra_product(R2, bottom.Rt_e, R1b, top.Rb_e, n, e, kExtraAll, s.z);
         s.u = ExtraBlock();
         s.u.from = top.Tt_e.from;
         if (!top.Tt_e.delta.empty() && !s.z.from.empty()) {
@@ -432,6 +433,7 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
             std::copy(s.uv.begin() + long(2 * nn + eu * n),
                       s.uv.begin() + long(2 * nn + (eu + ev) * n), s.v.from.begin());
     }
+    const double *Vx = r1b ? V : nullptr;  // (V = R1' A^-1 is zero with R1')
     if (extras) {
         s.u.delta = top.Tt_e.delta;
         if (!bottom.opaque) {
@@ -443,7 +445,7 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
             ExtraBlock zt;
             zt.to = s.z.to;
             add_extra_product(U, s.u, nullptr, zt, n, e, kExtraTo | kExtraBoth, s.u);
-            add_extra_product(V, s.v, nullptr, zt, n, e, kExtraTo | kExtraBoth, s.v);
+            add_extra_product(Vx, s.v, nullptr, zt, n, e, kExtraTo | kExtraBoth, s.v);
             if (!top.Tt_e.delta.empty() && !s.z.both.empty()) {
                 double *o = detail::grown(s.u.both, e * e);
                 for (size_t k = 0; k < e; ++k)
@@ -462,8 +464,7 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
     const double *P = r2 ? s.p.data() : nullptr;
     if (extras) {
         s.pe = ExtraBlock();
-        add_extra_product(bottom.Rt.data(), bottom.Rt_e, top.Tb.data(), top.Tb_e, n, e,
-                          kExtraAll, s.pe);
+        add_extra_product(R2, bottom.Rt_e, top.Tb.data(), top.Tb_e, n, e, kExtraAll, s.pe);
         out.Rt_e = top.Rt_e;
         add_extra_product(U, s.u, P, s.pe, n, e, kExtraFrom | kExtraTo | kExtraBoth, out.Rt_e);
     }
@@ -482,7 +483,7 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
     }
     if (extras) {
         s.we = ExtraBlock();
-        add_extra_product(bottom.Tb.data(), bottom.Tb_e, V, s.v, n, e, kExtraAll, s.we);
+        add_extra_product(bottom.Tb.data(), bottom.Tb_e, Vx, s.v, n, e, kExtraAll, s.we);
         out.Rb_e = bottom.Rb_e;
         add_extra_product(r1b ? s.w.data() : nullptr, s.we, bottom.Tt.data(), bottom.Tt_e, n, e,
                           kExtraFrom | kExtraTo | kExtraBoth, out.Rb_e);
@@ -494,7 +495,7 @@ inline void add_layers(const ScatteringMatrices &top, const ScatteringMatrices &
     detail::mat_mul(bottom.Tb.data(), s.a.data(), out.Tb.data(), n, false);
     if (extras) {
         s.qe = top.Tb_e;
-        add_extra_product(V, s.v, P, s.pe, n, e, kExtraAll, s.qe);
+        add_extra_product(Vx, s.v, P, s.pe, n, e, kExtraAll, s.qe);
         add_extra_product(bottom.Tb.data(), bottom.Tb_e, s.a.data(), s.qe, n, e, kExtraAll,
                           out.Tb_e);
     }

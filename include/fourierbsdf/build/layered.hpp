@@ -7,7 +7,9 @@
 // at a time and in parallel over orders (they are independent), each
 // layer's scattering matrices (layer_sources.hpp) are added from the bottom
 // up (layer.hpp) and the result's coefficients are stored; last, every pair
-// is truncated to the tolerance as project does (truncate.hpp).
+// is truncated to the tolerance as project does (truncate.hpp). The output's
+// nodes are the quadrature's and grazing ones below them, along which the
+// adding runs on rectangular blocks (docs/layered.md section 7).
 //
 //   fbsdf::Stack s;
 //   s.layers.push_back(fbsdf::parse_layer_spec("dielectric eta=1.5 alpha=0.1", 0));
@@ -42,7 +44,8 @@ namespace fbsdf {
 
 struct LayeredOptions {
     int nodes = 0;       // quadrature nodes over both hemispheres (even, 8 .. 512); the table
-                         // has nodes + 2 (0 twice). 0: automatic (automatic_layered_nodes)
+                         // has nodes + 2 (0 twice) and the grazing nodes. 0: automatic
+                         // (automatic_layered_nodes)
     int max_orders = 0;  // cap on the Fourier orders (md); 0: automatic
     double tolerance = 1e-3;  // per-pair truncation error of the table, as project's
     int channels = 3;         // 3: Y, R, B; 1: Y
