@@ -625,6 +625,25 @@ TEST_CASE("no layered table has an albedo above 1.005", "[layered]") {
         }
 }
 
+// Grazing rows of a stack the quadrature does not resolve (docs/layered.md
+// section 5): a near mirror whose nodes' rows the quadrature guard holds to
+// 1 (no loss left to compensate) while its grazing rows lose light. The
+// compensation's lobe, normalized on the nodes, once put those losses over
+// a nil moment into the grazing columns (an albedo of 5e10).
+TEST_CASE("an under-resolved mirror keeps its grazing rows within the light that arrives",
+          "[layered]") {
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 16;
+    lo.max_orders = 64;
+    lo.threads = 2;
+    lo.channels = 1;
+    lo.energy_compensation = true;
+    fbsdf::LayeredReport rep;
+    CHECK_NOTHROW(fbsdf::make_layered(stack_of({"conductor material=Au alpha=0.02"}), lo, &rep));
+    INFO("albedo " << rep.max_albedo);
+    CHECK(rep.max_albedo <= 1.005);
+}
+
 // The energy compensation (docs/layered.md section 5) on non-absorbing
 // stacks: a rough clear coat over a white base, the bare coat (reflected plus
 // transmitted light, from either side) and a rough near-perfect conductor

@@ -127,7 +127,10 @@ inline std::vector<double> direction_weights(const Quadrature &q) {
     for (size_t j = 0; j < H; ++j) {
         f[node_down(H, j)] = 1.0;
         integrate_catmull_rom(nodes.data(), int(nt), f.data(), cum.data());
-        c[j] = cum[nt - 1];
+        // (The first guard's weight is slightly negative, the end derivative
+        // taken across the fall to 0: at 0 it keeps a huge grazing value of
+        // a near mirror from reading as a negative energy.)
+        c[j] = std::max(0.0, cum[nt - 1]);
         f[node_down(H, j)] = 0.0;
     }
     return c;
@@ -137,7 +140,9 @@ inline std::vector<double> direction_weights(const Quadrature &q) {
 // Rt_e, T = Tt_e; below: Rb_e, Tb_e) in S-space: the reflected part as the
 // made table integrates it (direction_weights c, over the nodes and the
 // extra directions), the transmitted part on the nodes, as the light that
-// enters the stack (docs/layered.md section 5). Empty where R has no rows.
+// enters the stack, or as the table integrates it where that is more (a
+// transmitted lobe the quadrature does not resolve; docs/layered.md
+// section 5). Empty where R has no rows.
 inline std::vector<double> extra_row_energy(const ExtraBlock &R, const ExtraBlock &T,
                                             const Quadrature &q, const std::vector<double> &c,
                                             int m = 0) {
@@ -147,15 +152,19 @@ inline std::vector<double> extra_row_energy(const ExtraBlock &R, const ExtraBloc
         return E;
     E.assign(e, 0.0);
     const double w = order_weight(m) / (2.0 * kLayerPi);  // S = w_m A, albedo 2 pi int A
+    auto table_rule = [&](const ExtraBlock &X, size_t k) {
+        double r = 0.0;
+        for (size_t b = 0; b < h && !X.from.empty(); ++b)
+            r += c[e + b] * X.from[k * h + b] / std::sqrt(q.weights[b]);
+        for (size_t l = 0; l < e && !X.both.empty(); ++l)
+            r += c[l] * X.both[k * e + l];
+        return r / w;
+    };
     for (size_t k = 0; k < e; ++k) {
-        double r = 0.0, t = 0.0;
-        for (size_t b = 0; b < h && !R.from.empty(); ++b)
-            r += c[e + b] * R.from[k * h + b] / std::sqrt(q.weights[b]);
-        for (size_t l = 0; l < e && !R.both.empty(); ++l)
-            r += c[l] * R.both[k * e + l];
+        double t = 0.0;
         for (size_t b = 0; b < h && !T.from.empty(); ++b)
             t += T.from[k * h + b] * std::sqrt(q.weights[b]);
-        E[k] = r / w + t;
+        E[k] = table_rule(R, k) + std::max(t, T.from.empty() ? 0.0 : table_rule(T, k));
     }
     return E;
 }
@@ -308,6 +317,25 @@ inline void add_rank_one_extra(ExtraBlock &X, const ExtraBlock &shape, const std
     }
 }
 
+// The lobes' outgoing factor v along the extra directions is scaled by
+// min(1, L_v / L_v'), L_v its cosine moment on the nodes (the constants'
+// normalization) and L_v' the same as the table integrates it over all its
+// directions: where the nodes' losses are nearly nil (rows the quadrature
+// guard held to 1) and the grazing ones are not, a lobe normalized on the
+// nodes would put the grazing losses over L_v into the table's grazing
+// columns. Elsewhere the two agree within the extra directions' share.
+inline double extra_lobe_scale(const std::vector<double> &v, const Quadrature &q) {
+    const std::vector<double> c = direction_weights(q), x = hemisphere_directions(q);
+    const size_t e = q.extra.size();
+    double nodes = 0.0, table = 0.0;
+    for (size_t j = 0; j < x.size(); ++j) {
+        table += c[j] * x[j] * v[j];
+        if (j >= e)
+            nodes += q.weights[j - e] * x[j] * v[j];
+    }
+    return table > nodes ? nodes / table : 1.0;
+}
+
 // The losses over the hemisphere's directions: the extra ones' from
 // extra_row_energy (0 where the layer has none), then the nodes'.
 inline std::vector<double> direction_losses(const std::vector<double> &nodes,
@@ -318,7 +346,7 @@ inline std::vector<double> direction_losses(const std::vector<double> &nodes,
     if (e > 0) {
         const std::vector<double> E = extra_row_energy(R, T, q, direction_weights(q));
         for (size_t k = 0; k < E.size(); ++k)
-            l[k] = std::max(0.0, 1.0 - E[k]);
+            l[k] = std::min(1.0, std::max(0.0, 1.0 - E[k]));
     }
     l.insert(l.end(), nodes.begin(), nodes.end());
     return l;
@@ -372,10 +400,13 @@ inline ScatteringMatrices dielectric_compensation(const ScatteringMatrices &orde
         // The same lobes along the extra directions, with their own losses.
         const std::vector<double> u = direction_losses(l, order0.Rt_e, order0.Tt_e, q),
                                   ub = direction_losses(lb, order0.Rb_e, order0.Tb_e, q);
-        add_rank_one_extra(d.Rt_e, order0.Rt_e, u, u, cr, q);
-        add_rank_one_extra(d.Rb_e, order0.Rb_e, ub, ub, crb, q);
-        add_rank_one_extra(d.Tt_e, order0.Tt_e, u, ub, ct, q);
-        add_rank_one_extra(d.Tb_e, order0.Tb_e, ub, u, ct / eta2, q);
+        const double su = extra_lobe_scale(u, q), sub = extra_lobe_scale(ub, q);
+        add_rank_one_extra(d.Rt_e, order0.Rt_e, u, u, cr * su, q);
+        add_rank_one_extra(d.Rb_e, order0.Rb_e, ub, ub, crb * sub, q);
+        // (one scale for both transmissions, which are each other's reciprocal)
+        const double st = std::min(su, sub);
+        add_rank_one_extra(d.Tt_e, order0.Tt_e, u, ub, ct * st, q);
+        add_rank_one_extra(d.Tb_e, order0.Tb_e, ub, u, ct / eta2 * st, q);
     }
     return d;
 }
@@ -407,7 +438,7 @@ inline ScatteringMatrices conductor_compensation(const ScatteringMatrices &white
     add_rank_one(d.Rt, l, l, f_ms / L, q);
     if (!q.extra.empty()) {
         const std::vector<double> u = direction_losses(l, white0.Rt_e, ExtraBlock(), q);
-        add_rank_one_extra(d.Rt_e, white0.Rt_e, u, u, f_ms / L, q);
+        add_rank_one_extra(d.Rt_e, white0.Rt_e, u, u, f_ms / L * extra_lobe_scale(u, q), q);
     }
     return d;
 }
