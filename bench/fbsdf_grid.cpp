@@ -10,8 +10,9 @@
 // GridOptions, timed as it is built), "default" (BSDF(table): the table's own
 // grid, its build timed as a SamplingGrid of GridOptions() is, the code the
 // load runs). Then a line with the ratios and Table::load's time with and
-// without the default grid (LoadOptions::sampling_grid) (docs/sampling.md,
-// "The grid sampler").
+// without the default grid (LoadOptions::sampling_grid), which an .fbsdf file
+// with a GRID section holds (docs/sampling.md, "The grid sampler";
+// docs/format.md section 5.7).
 
 #include <algorithm>
 #include <chrono>
@@ -202,13 +203,14 @@ int main(int argc, char **argv) {
         std::printf("GRID %s default %zu %.1f %.5f %.5f %.1f\n", l.c_str(), own, default_ms,
                     sd.rel_var, sd.zero, med[2]);
         std::printf("  %s: grid %s, %.2f x the table's bytes; default grid %s, %.2f x; load %.1f "
-                    "ms with the default grid, %.1f ms without (its build %.0f %% of the load); "
+                    "ms with the default grid, %.1f ms without (its %s %.0f %% of the load); "
                     "relative variance grid / Fourier %.3f, default / Fourier %.3f; time per "
                     "sample grid / Fourier %.3f, default / Fourier %.3f\n",
                     l.c_str(), grid.empty() ? "empty (beyond its limits)" : "built",
                     double(grid.memory_bytes()) / double(table_bytes),
                     t.has_sampling_grid() ? "built" : "empty (beyond its limits)",
                     double(own) / double(table_bytes), lw[1], lo[1],
+                    t.sampling_grid_stored() ? "read from the file" : "build",
                     100.0 * (lw[1] - lo[1]) / lw[1], sg.rel_var / sf.rel_var,
                     sd.rel_var / sf.rel_var, med[1] / med[0], med[2] / med[0]);
         std::fflush(stdout);

@@ -22,7 +22,8 @@ using fbsdf_tool::UsageError;
 const char *kConvertUsage =
     "usage: fbsdf convert IN OUT [--tolerance t] [--floor X] [--max-orders K,L]\n"
     "                            [--channels 1|3] [--precision f32|f16]\n"
-    "                            [--format fbsdf|scatfun] [--sampling-tables] [--quiet]\n"
+    "                            [--format fbsdf|scatfun] [--sampling-tables] [--no-grid]\n"
+    "                            [--quiet]\n"
     "\n"
     "  IN                   SCATFUN v1 / v2 or .fbsdf\n"
     "  --tolerance t        cut each pair to truncation error t (relative to the pair's\n"
@@ -35,6 +36,9 @@ const char *kConvertUsage =
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf);\n"
     "                       SCATFUN output is version 1 for isotropic tables, else 2\n"
+    "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
+    "  --no-grid            do not store the sampling grid in the .fbsdf file (loading\n"
+    "                       then builds it: docs/format.md section 5.7)\n"
     "Prints coefficients and bytes before and after and the error introduced: the\n"
     "largest sum over a pair's terms of |A_in - A_out|, which bounds the change of\n"
     "the value at every azimuth of that node pair (docs/format.md section 7).\n";
@@ -82,7 +86,7 @@ int run(int argc, char **argv) {
     fbsdf::RetruncateOptions opt;
     fbsdf::Precision precision = fbsdf::Precision::f32;
     fbsdf_tool::Format format = fbsdf_tool::Format::fbsdf;
-    bool have_format = false, sampling = false, quiet = false;
+    bool have_format = false, sampling = false, quiet = false, grid = true;
     for (int k = 1; k < argc; ++k) {
         const std::string arg = argv[k];
         auto value = [&]() -> std::string {
@@ -113,6 +117,8 @@ int run(int argc, char **argv) {
             have_format = true;
         } else if (arg == "--sampling-tables") {
             sampling = true;
+        } else if (arg == "--no-grid") {
+            grid = false;
         } else if (arg == "--quiet") {
             quiet = true;
         } else if (!arg.empty() && arg[0] == '-') {
@@ -139,7 +145,7 @@ int run(int argc, char **argv) {
     fbsdf::TableData data = fbsdf::retruncate(in, opt, peaks);
     data.metadata = with_conversion(data.metadata, in_path, in_label, opt, precision);
     fbsdf::Table cut = fbsdf::Table::from_data(std::move(data), out_path);
-    fbsdf_tool::write_table(cut, out_path, format, precision, sampling);
+    fbsdf_tool::write_table(cut, out_path, format, precision, sampling, grid);
     // Measure what was written: read the file back.
     fbsdf::Table out = fbsdf::Table::load(out_path);
     const fbsdf::ConversionError err = fbsdf::conversion_error(in, out, peaks, opt.floor);

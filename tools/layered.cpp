@@ -43,6 +43,8 @@ const char *kLayeredUsage =
     "  --channels 1|3        Y only, or Y, R, B (default 3)\n"
     "  --precision f32|f16   coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
+    "  --no-grid             do not store the sampling grid in the .fbsdf file (loading\n"
+    "                        then builds it: docs/format.md section 5.7)\n"
     "  --energy-compensation on|off   put back what single-scattering interfaces lose\n"
     "                                 (default off: docs/layered.md section 5)\n"
     "  --threads N           threads for the orders (default: all cores)\n"
@@ -71,7 +73,7 @@ int run(int argc, char **argv) {
     fbsdf::Stack stack;
     fbsdf::LayeredOptions opt;
     std::string out;
-    bool quiet = false, have_format = false;
+    bool quiet = false, have_format = false, grid = true;
     fbsdf::Precision precision = fbsdf::Precision::f32;
     fbsdf_tool::Format format = fbsdf_tool::Format::fbsdf;
     for (size_t k = 0; k < v.size(); ++k) {
@@ -125,6 +127,8 @@ int run(int argc, char **argv) {
                 throw UsageError{"--threads: expected 1 .. 256"};
         } else if (arg == "--quiet")
             quiet = true;
+        else if (arg == "--no-grid")
+            grid = false;
         else
             throw UsageError{"unexpected argument '" + arg + "'"};
     }
@@ -145,7 +149,7 @@ int run(int argc, char **argv) {
     fbsdf::LayeredReport rep;
     fbsdf::TableData data = fbsdf::make_layered(stack, opt, &rep);
     const fbsdf::Table t = fbsdf::Table::from_data(std::move(data), out);
-    fbsdf_tool::write_table(t, out, format, precision, false);
+    fbsdf_tool::write_table(t, out, format, precision, false, grid);
     if (!quiet) {
         std::printf("fbsdf make layered: %s (%s)\n", out.c_str(),
                     fbsdf_tool::format_label(format, t, precision).c_str());

@@ -45,6 +45,8 @@ const char *kMakeUsage =
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
     "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
+    "  --no-grid            do not store the sampling grid in the .fbsdf file (loading\n"
+    "                       then builds it: docs/format.md section 5.7)\n"
     "  -o OUT               output file\n"
     "  --check              compare the written table with the model (docs/make.md,\n"
     "                       \"Accuracy\"): max |table - model| / P(wi), and per lobe\n"
@@ -77,7 +79,7 @@ double positive(const std::string &option, double v) {
 
 template <class Model>
 int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string &out,
-               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool quiet,
+               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool grid, bool quiet,
                bool check) {
     auto t0 = std::chrono::steady_clock::now();
     fbsdf::ProjectReport rep;
@@ -93,7 +95,7 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
     }
     double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    fbsdf_tool::write_table(t, out, format, precision, sampling);
+    fbsdf_tool::write_table(t, out, format, precision, sampling, grid);
     if (!quiet) {
         std::printf("fbsdf make: %s (%s)\n", out.c_str(),
                     fbsdf_tool::format_label(format, t, precision).c_str());
@@ -154,6 +156,7 @@ int run(int argc, char **argv) {
     opt.channels = model == "dielectric" ? 1 : 3;
     std::string out, material;
     bool quiet = false, sampling = false, check = false, two_sided = false, have_format = false;
+    bool grid = true;
     bool have_alpha = false, have_au = false, have_av = false, have_eta = false, have_k = false;
     fbsdf::Precision precision = fbsdf::Precision::f32;
     fbsdf_tool::Format format = fbsdf_tool::Format::fbsdf;
@@ -204,6 +207,8 @@ int run(int argc, char **argv) {
             format = fbsdf_tool::parse_format(a.value(arg)), have_format = true;
         else if (arg == "--sampling-tables")
             sampling = true;
+        else if (arg == "--no-grid")
+            grid = false;
         else if (arg == "--quiet")
             quiet = true;
         else if (arg == "--check")
@@ -225,7 +230,7 @@ int run(int argc, char **argv) {
                 throw UsageError{"--albedo: expected values in [0, 1]"};
             m.albedo[c] = albedo[c];
         }
-        return make_table(m, opt, out, format, precision, sampling, quiet, check);
+        return make_table(m, opt, out, format, precision, sampling, grid, quiet, check);
     }
     if (model == "conductor") {
         an::Conductor m;
@@ -253,7 +258,7 @@ int run(int argc, char **argv) {
                 m.k[c] = k[c];
             }
         }  // else: the default, a perfect mirror Fresnel term (k = infinity)
-        return make_table(m, opt, out, format, precision, sampling, quiet, check);
+        return make_table(m, opt, out, format, precision, sampling, grid, quiet, check);
     }
     an::Dielectric m;
     m.distribution = dist;
@@ -263,7 +268,7 @@ int run(int argc, char **argv) {
             throw UsageError{"--eta: expected a positive index other than 1"};
         m.eta = eta[0];
     }
-    return make_table(m, opt, out, format, precision, sampling, quiet, check);
+    return make_table(m, opt, out, format, precision, sampling, grid, quiet, check);
 }
 
 }  // namespace

@@ -124,8 +124,10 @@ inline std::string format_label(Format f, const fbsdf::Table &t, fbsdf::Precisio
     return std::string(".fbsdf ") + fbsdf::precision_name(p);
 }
 
+// `grid`: an .fbsdf file also stores the table's sampling grid (GRID,
+// docs/format.md section 5.7), which loading then reads instead of building.
 inline void write_table(const fbsdf::Table &t, const std::string &path, Format f,
-                        fbsdf::Precision p, bool sampling_tables) {
+                        fbsdf::Precision p, bool sampling_tables, bool grid) {
     if (f == Format::scatfun) {
         if (p == fbsdf::Precision::f16)
             throw UsageError{"--precision f16: SCATFUN files store float32 coefficients"};
@@ -134,6 +136,7 @@ inline void write_table(const fbsdf::Table &t, const std::string &path, Format f
         fbsdf::FbsdfOptions o;
         o.precision = p;
         o.sampling_tables = sampling_tables;
+        o.sampling_grid = grid;
         fbsdf::save_fbsdf(t, path, o);
     }
 }

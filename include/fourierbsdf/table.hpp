@@ -39,6 +39,7 @@ struct LoadOptions {
 class Table;
 namespace detail {
 const TableState &table_state(const Table &t) noexcept;
+TableState &mutable_table_state(Table &t) noexcept;
 }  // namespace detail
 
 class Table {
@@ -94,18 +95,25 @@ public:
     // memory_bytes()).
     bool has_sampling_grid() const noexcept { return !s_.grid().empty(); }
     size_t sampling_grid_bytes() const noexcept { return s_.grid().memory_bytes(); }
+    // Whether that grid was read from the file (an .fbsdf GRID section,
+    // docs/format.md section 5.7) rather than built at load: the same grid.
+    bool sampling_grid_stored() const noexcept { return s_.grid_stored_; }
 
     // Bytes held in memory by this table, its sampling grid included.
     size_t memory_bytes() const noexcept { return s_.memory_bytes(); }
 
 private:
     friend const detail::TableState &detail::table_state(const Table &t) noexcept;
+    friend detail::TableState &detail::mutable_table_state(Table &t) noexcept;
     detail::TableState s_;
 };
 
 namespace detail {
 // What the kernels, the grid and ringing builds and the writers read.
 inline const TableState &table_state(const Table &t) noexcept { return t.s_; }
+// What the .fbsdf reader sets a stored grid through (detail/io/fbsdf_grid.hpp),
+// while the table is its own.
+inline TableState &mutable_table_state(Table &t) noexcept { return t.s_; }
 
 // The Table of a default-constructed BSDF: no nodes, no values.
 inline const Table &empty_table() noexcept {

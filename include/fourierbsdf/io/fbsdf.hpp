@@ -18,6 +18,7 @@
 #include "../detail/fp_contract.hpp"
 #include "../detail/io/bytes.hpp"
 #include "../detail/io/crc32.hpp"
+#include "../detail/io/fbsdf_grid.hpp"
 #include "../detail/io/fbsdf_layout.hpp"
 #include "../detail/io/fbsdf_reader.hpp"
 #include "../detail/io/file_magic.hpp"
@@ -57,6 +58,24 @@ inline uint64_t scatfun_bytes(const Table &t) {
     return 64 + 4 * n + 4 * cdf + 4 * n * n * (v2 ? 3 : 2) + 4 * detail::coefficient_count(t) +
            t.metadata().size();
 }
+
+namespace detail {
+// Whether t's own grid is what a reader builds for t written with metadata
+// `meta`, in f16 or not: the build reads the coefficients, the nodes and the
+// table's bytes (which count the metadata and the coefficient array), so
+// those must read back the same.
+inline bool grid_as_written(const Table &t, const std::string &meta, bool f16) {
+    const TableState &s = table_state(t);
+    if (s.grid().empty() || meta != t.metadata() || coefficient_count(t) != t.coeff_count())
+        return false;
+    if (!f16 || t.f16())
+        return true;
+    for (float v : t.data().coeffs)
+        if (half_to_float(float_to_half(v)) != v)
+            return false;
+    return true;
+}
+}  // namespace detail
 
 inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOptions &opt = {}) {
     using namespace detail;
@@ -145,8 +164,31 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
             sw.u64(bits);
         }
     }
-    sec.push_back({kTagMeta, {}});
     const std::string meta = metadata_json(t.metadata());
+    const GridData *grid = opt.sampling_grid ? &table_state(t).grid() : nullptr;
+    Table stored;
+    if (grid && !grid_as_written(t, meta, f16)) {
+        // The grid a reader builds for the table as written (f16 rounding,
+        // canonical metadata and offsets change what the build sees): that
+        // of the file read back.
+        FbsdfOptions plain = opt;
+        plain.sampling_grid = false;
+        const std::vector<unsigned char> bytes = encode_fbsdf(t, plain);
+        MemoryBytes src(bytes.data(), bytes.size());
+        stored = decode_fbsdf_from(src, t.name(), LoadOptions());
+        grid = &table_state(stored).grid();
+    }
+    if (grid && !grid->empty()) {
+        // Section 5.7: tied to the sections it was made from.
+        uint32_t crc[5];
+        for (int k = 0; k < 4; ++k)
+            crc[k] = crc32(sec[size_t(k)].w.bytes.data(), sec[size_t(k)].w.bytes.size());
+        crc[4] = crc32(meta.data(), meta.size());
+        sec.push_back({kTagGrid, {}});
+        write_grid_section(sec.back().w, *grid, crc);
+    }
+    const bool with_grid = sec.back().tag == kTagGrid;
+    sec.push_back({kTagMeta, {}});
     sec.back().w.raw(meta.data(), meta.size());
 
     uint32_t flags = (t.anisotropic() ? kFlagAnisotropic : 0) | (f16 ? kFlagF16 : 0) |
@@ -154,7 +196,7 @@ inline std::vector<unsigned char> encode_fbsdf(const Table &t, const FbsdfOption
     ByteWriter out;
     out.raw(kFbsdfMagic, 8);
     out.u16(kFbsdfMajor);
-    out.u16(kFbsdfMinor);
+    out.u16(with_grid ? kFbsdfMinorGrid : kFbsdfMinor);
     out.u32(flags);
     out.u32(uint32_t(C));
     out.u32(uint32_t(n));

@@ -20,6 +20,9 @@ inline const char *precision_name(Precision p) { return p == Precision::f16 ? "f
 struct FbsdfOptions {
     Precision precision = Precision::f32;
     bool sampling_tables = false;  // also write the SAMP section (section 5.5)
+    // Also write the GRID section (section 5.7): the table's default sampling
+    // grid, which Table::load then reads instead of building it.
+    bool sampling_grid = false;
 };
 
 // The fixed header (section 3), as read and checked by read_fbsdf_header.
@@ -37,7 +40,8 @@ struct FbsdfHeader {
 
 namespace detail {
 
-constexpr uint16_t kFbsdfMajor = 1, kFbsdfMinor = 0;
+// Minor 1 adds the GRID section; a file without one is written as 1.0.
+constexpr uint16_t kFbsdfMajor = 1, kFbsdfMinor = 0, kFbsdfMinorGrid = 1;
 constexpr uint32_t kFlagAnisotropic = 1, kFlagF16 = 2, kFlagComplex = 4, kFlagSampling = 8;
 constexpr uint32_t kFlagsKnown = 15;
 constexpr uint64_t kFbsdfHeaderBytes = 64, kFbsdfEntryBytes = 24, kFbsdfAlign = 64;
@@ -48,7 +52,8 @@ constexpr uint32_t fourcc(const char *s) {
 }
 constexpr uint32_t kTagNode = fourcc("NODE"), kTagRows = fourcc("ROWS"),
                    kTagPair = fourcc("PAIR"), kTagCoef = fourcc("COEF"),
-                   kTagSamp = fourcc("SAMP"), kTagMeta = fourcc("META");
+                   kTagSamp = fourcc("SAMP"), kTagMeta = fourcc("META"),
+                   kTagGrid = fourcc("GRID");
 
 inline std::string tag_name(uint32_t t) {
     std::string s;

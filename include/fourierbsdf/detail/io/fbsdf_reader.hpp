@@ -19,6 +19,7 @@
 #include "../math/spline.hpp"
 #include "bytes.hpp"
 #include "crc32.hpp"
+#include "fbsdf_grid.hpp"
 #include "fbsdf_layout.hpp"
 #include "file_magic.hpp"
 
@@ -172,7 +173,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
     // Directory (section 4): required sections once each, aligned, inside the
     // file, not overlapping. A section's CRC-32 is checked when it is read;
     // those of unknown tags here, which are otherwise skipped.
-    Span node, rows, pair, coef, samp, meta;
+    Span node, rows, pair, coef, samp, meta, gsec;
     std::vector<std::pair<uint64_t, uint64_t>> spans;
     const uint64_t dir_end = kFbsdfHeaderBytes + dir.size();
     for (uint32_t k = 0; k < h.sections; ++k) {
@@ -196,6 +197,7 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
                     : tag == kTagCoef ? &coef
                     : tag == kTagSamp ? &samp
                     : tag == kTagMeta ? &meta
+                    : tag == kTagGrid ? &gsec
                                       : nullptr;
         if (!dst) {
             stream_section(src, Span{off, len, crc, true}, tag_name(tag), name,
@@ -368,9 +370,34 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         FBSDF_THROW fail("section META", "not a JSON object (parse stops at byte " +
                                              std::to_string(at) + ")");
 
-    if (!samp.present)
-        src.release();  // (SAMP is read after the table is built)
-    Table t = Table::from_data(std::move(d), name, options);
+    // GRID (section 5.7): taken instead of a build where it is this reader's
+    // default grid of these very sections; otherwise only its CRC-32 is
+    // checked, as for an unknown tag. Its sizes are checked before anything
+    // is allocated for it, its content once its CRC-32 has matched.
+    StoredGridHeader gh;
+    GridShape gshape;
+    bool use_grid = false;
+    std::string grid_problem;
+    if (gsec.present) {
+        if (gsec.size < kGridHeaderBytes)
+            FBSDF_THROW fail("section GRID", std::to_string(gsec.size) +
+                                                 " bytes, expected at least " +
+                                                 std::to_string(kGridHeaderBytes));
+        unsigned char gb[kGridHeaderBytes];
+        src.read(gsec.offset, gb, kGridHeaderBytes, "section GRID");
+        gh = parse_grid_header(gb);
+        const uint32_t crcs[5] = {node.crc, rows.crc, pair.crc, coef.crc, meta.crc};
+        use_grid = options.sampling_grid && grid_is_current(gh, crcs);
+        if (use_grid)
+            grid_problem =
+                grid_header_problem(gh, int(n), int(h.max_order_s), gsec.size, gshape);
+    }
+
+    if (!samp.present && !gsec.present)
+        src.release();  // (SAMP and GRID are read after the table is built)
+    LoadOptions build = options;
+    build.sampling_grid = options.sampling_grid && !use_grid;
+    Table t = Table::from_data(std::move(d), name, build);
     if (samp.present) {
         // Section 5.5: the reader rebuilds the sampling tables and checks that
         // the stored ones agree (relative 1e-5), so a stale SAMP is caught.
@@ -416,6 +443,25 @@ Table decode_fbsdf_from(Source &src, const std::string &name, const LoadOptions 
         if (bad != UINT64_MAX)
             FBSDF_THROW fail("section SAMP", "entry " + std::to_string(bad) +
                                                  " disagrees with the coefficients");
+    }
+    if (gsec.present) {
+        StoredGridArrays ga;
+        const bool take = use_grid && grid_problem.empty();
+        if (take)
+            ga.allocate(gh);  // sizes bounded by the section, inside the file
+        stream_section(src, gsec, "GRID", name,
+                       [&](const unsigned char *p, uint64_t len, uint64_t pos) {
+                           if (take)
+                               ga.take(p, len, pos);
+                       });
+        if (!grid_problem.empty())
+            FBSDF_THROW fail("section GRID", grid_problem);
+        if (take) {
+            check_grid_arrays(gshape, ga, fail);
+            TableState &s = mutable_table_state(t);
+            s.grid_.adopt(gshape, t.nodes(), std::move(ga.marg), ga.bits, std::move(ga.cdf));
+            s.grid_stored_ = true;
+        }
     }
     return t;
 }

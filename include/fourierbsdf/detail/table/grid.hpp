@@ -47,7 +47,33 @@ struct GridOptions {
     double memory_ratio = 1.45;
 };
 
+// The revision of GridData::build: a grid stored in an .fbsdf file
+// (docs/format.md section 5.7) is taken as the table's own only where its
+// revision and options are this build's and GridOptions()'s, so that a
+// table loaded from a file samples what a fresh build would. Any change of
+// the build's results (or of GridOptions' defaults) raises it.
+constexpr uint32_t kGridRevision = 1;
+
 namespace detail {
+
+// What the build makes of the options for a table of n nodes and largest
+// order K in phi_s (grid_shape, grid_build.hpp): the bins of mu_o per
+// segment, the phi_i nodes, the clamped bins per pi and the lobe weight.
+struct GridShape {
+    int n = 0, S = 1, P = 1;
+    bool aniso = false;
+    int bmin = 16, bmax = 1024;
+    double eps = 1e-3;
+    // The largest log2 B of a row (B <= 2 bmax on the full circle).
+    int max_bits() const noexcept {
+        int lb = 0;
+        while ((1 << lb) < (aniso ? 2 : 1) * bmax)
+            ++lb;
+        return lb;
+    }
+    size_t components() const noexcept { return size_t(n) * size_t(P); }
+    int outgoing_bins() const noexcept { return (n - 1) * S; }
+};
 
 struct TableState;
 
@@ -57,6 +83,14 @@ public:
     // Builds the grid of table t (grid_build.hpp); beyond kMaxGridCells or
     // kMaxGridBins it stays empty.
     void build(const TableState &t, const GridOptions &o);
+    // The grid of arrays read back (an .fbsdf GRID section; grid_build.hpp),
+    // which the caller has checked (detail/io/fbsdf_grid.hpp): shape s over
+    // the nodes, the marginal of every component, log2 B of every cell (0:
+    // no row) and the rows' cumulative units in cell order. What build
+    // derives from them (offsets, guides, bin edges) it derives alike, so
+    // the grid is the built one bit for bit.
+    void adopt(const GridShape &s, const float *nodes, std::vector<float> marg,
+               const std::vector<uint8_t> &bits, std::vector<uint16_t> cdf);
 
     bool empty() const noexcept { return n_ == 0; }
     double defensive() const noexcept { return eps_; }
@@ -110,6 +144,8 @@ public:
     }
 
 private:
+    void set_shape(const GridShape &s, const float *nodes);
+    void set_guide(int c);
     size_t cell(int c, int jb) const noexcept {
         return size_t(c) * size_t(outgoing_bins()) + size_t(jb);
     }

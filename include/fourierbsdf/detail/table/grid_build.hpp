@@ -38,6 +38,75 @@ namespace detail {
 // few bins and the peak rows keep theirs. Merging stops once the
 // component's bins fit its share of GridOptions::memory_ratio, or before
 // it adds more than GridOptions::coarsen.
+inline GridShape grid_shape(int n, int K, const GridOptions &o) noexcept {
+    GridShape g;
+    g.n = n;
+    g.aniso = K > 0;
+    g.S = std::min(16, std::max(1, o.mu_bins));
+    g.P = !g.aniso ? 1
+          : o.phi_i_nodes > 0
+              ? std::min(256, o.phi_i_nodes)
+              : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
+    // B >= 2: log2 B = 0 marks a bin without mass.
+    g.bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
+    g.bmax =
+        std::max(g.bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    g.eps = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
+    return g;
+}
+
+// The shape and the bins' edges in mu_o, as build and adopt set them.
+inline void GridData::set_shape(const GridShape &g, const float *nd) {
+    n_ = g.n;
+    S_ = g.S;
+    P_ = g.P;
+    aniso_ = g.aniso;
+    eps_ = g.eps;
+    const int nb = g.outgoing_bins(), S = g.S;
+    inv_dmu_.assign(size_t(nb), 0.0);
+    lo_.assign(size_t(nb), 0.0);
+    for (int j = 0; j + 1 < g.n; ++j) {
+        const double w = double(nd[j + 1]) - double(nd[j]);
+        for (int s = 0; s < S; ++s) {
+            lo_[size_t(j * S + s)] = double(nd[j]) + w * s / S;
+            inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
+        }
+    }
+}
+
+// Component c's marginal guide (marginal_guide) from its marginal.
+inline void GridData::set_guide(int c) {
+    const int nb = outgoing_bins();
+    const float *m = marginal(c);
+    uint32_t *g = guide_.data() + size_t(c) * size_t(kMarginalGuide);
+    for (int k = 0; k < kMarginalGuide; ++k)
+        g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
+}
+
+inline void GridData::adopt(const GridShape &g, const float *nodes, std::vector<float> marg,
+                            const std::vector<uint8_t> &bits, std::vector<uint16_t> cdf) {
+    *this = GridData();
+    set_shape(g, nodes);
+    const size_t comps = g.components(), nb = size_t(g.outgoing_bins());
+    marg_ = std::move(marg);
+    cdf_ = std::move(cdf);
+    ok_.assign(comps, 0);
+    guide_.assign(comps * size_t(kMarginalGuide), 0);
+    rows_.assign(comps * nb, 0);
+    // Offsets in cell order: build appends the rows so.
+    size_t at = 0;
+    for (size_t k = 0; k < rows_.size(); ++k)
+        if (bits[k]) {
+            rows_[k] = uint32_t(at << 4) | uint32_t(bits[k]);
+            at += size_t(1) << bits[k];
+        }
+    for (size_t c = 0; c < comps; ++c)
+        if (marg_[c * (nb + 1) + nb] == 1.0f) {
+            ok_[c] = 1;
+            set_guide(int(c));
+        }
+}
+
 inline void GridData::build(const TableState &t, const GridOptions &o) {
     if (t.node_count() < 2)
         return;
@@ -49,17 +118,11 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                                double(t.data().coeff_bytes()) +
                                double(t.coeff_count()) * double(sizeof(float));
     const bool aniso = t.anisotropic();
-    const int n = t.node_count(), S = std::min(16, std::max(1, o.mu_bins));
+    const int n = t.node_count();
     const int K = aniso ? t.max_order_s() : 0;
-    const int P = !aniso ? 1
-                  : o.phi_i_nodes > 0
-                      ? std::min(256, o.phi_i_nodes)
-                      : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
-    // B >= 2: log2 B = 0 marks a bin without mass. Bins per pi: an
-    // anisotropic row holds twice as many, over 2 pi.
-    const int bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
-    const int bmax =
-        std::max(bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    const GridShape shape = grid_shape(n, K, o);
+    const int S = shape.S, P = shape.P, bmin = shape.bmin, bmax = shape.bmax;
+    // Bins per pi: an anisotropic row holds twice as many, over 2 pi.
     const int circle = aniso ? 2 : 1, row_max = circle * bmax;
     const float *nd = t.nodes();
     const int nb = (n - 1) * S;
@@ -67,11 +130,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     // kMaxGridBins bins stays empty (hostile node counts).
     if (double(n) * P * nb > double(kMaxGridCells))
         return;
-    n_ = n;
-    S_ = S;
-    P_ = P;
-    aniso_ = aniso;
-    eps_ = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
+    set_shape(shape, nd);
     const double budget = o.coarsen >= 0.0 && o.coarsen < 1.0 ? o.coarsen : 0.0;
     const size_t comps = size_t(n) * size_t(P);
     // The bins memory_ratio leaves after the arrays per cell and per
@@ -84,15 +143,6 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     marg_.assign(comps * size_t(nb + 1), 0.0f);
     guide_.assign(comps * size_t(kMarginalGuide), 0);
     rows_.assign(comps * size_t(nb), 0);
-    inv_dmu_.assign(size_t(nb), 0.0);
-    lo_.assign(size_t(nb), 0.0);
-    for (int j = 0; j + 1 < n; ++j) {
-        const double w = double(nd[j + 1]) - double(nd[j]);
-        for (int s = 0; s < S; ++s) {
-            lo_[size_t(j * S + s)] = double(nd[j]) + w * s / S;
-            inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
-        }
-    }
     // Both kinds of row as one: F(phi) = Re sum_m C_m exp(i m phi), edges
     // phi_k = 2 pi k / N, k = 0 .. B, N = 2B for an isotropic row over
     // [0, pi] (C_m = A[0, m], real) and N = B for an anisotropic one over
@@ -385,9 +435,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             for (int jb = 0; jb < nb; ++jb)
                 m[jb] = float(cum[size_t(jb)] / total);
             m[nb] = 1.0f;
-            uint32_t *g = guide_.data() + size_t(comp) * size_t(kMarginalGuide);
-            for (int k = 0; k < kMarginalGuide; ++k)
-                g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
+            set_guide(comp);
         }
     }
     cdf_.shrink_to_fit();

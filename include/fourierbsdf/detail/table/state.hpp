@@ -179,6 +179,7 @@ struct TableState {
     std::vector<float> recip_f_;
     RingingData ring_;
     GridData grid_;
+    bool grid_stored_ = false;  // grid_ read from the file, not built
     std::vector<double> edges_;
     std::vector<float> edges_f_;
     CellBits full_;                 // full_cell
