@@ -1,7 +1,7 @@
 // Writes the seed corpus of the fuzz targets: small valid tables of every
-// kind the readers accept (SCATFUN v1 / v2 and .fbsdf f32 / f16 / with SAMP;
-// 1 / 3 channels, ringing, empty pairs, transmission only). Run once; its
-// output is committed in fuzz/corpus/{scatfun,fbsdf}/.
+// kind the readers accept (SCATFUN v1 / v2 and .fbsdf f32 / f16 / with SAMP
+// / with GRID; 1 / 3 channels, ringing, empty pairs, transmission only). Run
+// once; its output is committed in fuzz/corpus/{scatfun,fbsdf}/.
 //   make_seeds OUT_DIR      (writes OUT_DIR/scatfun/*.bsdf, OUT_DIR/fbsdf/*.fbsdf)
 
 #include <fourierbsdf/fourierbsdf.hpp>
@@ -83,6 +83,7 @@ int main(int argc, char **argv) {
         fbsdf::FbsdfOptions opt;
         opt.precision = k % 2 ? fbsdf::Precision::f16 : fbsdf::Precision::f32;
         opt.sampling_tables = k % 3 == 0;
+        opt.sampling_grid = k % 2 == 0;
         const std::string fpath =
             dir + "/fbsdf/" + std::string(s.name, std::strlen(s.name) - 5) + ".fbsdf";
         fbsdf::save_fbsdf(t, fpath, opt);

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "support/grid_checks.hpp"
 #include "support/temp_dir.hpp"
 
 // Counting global allocator: every operator new of this test executable
@@ -939,6 +940,151 @@ TEST_CASE(".fbsdf loads allocate at most about 1.5 times the file size", "[hosti
                              true);
         }
     }
+}
+
+}  // namespace test_hostile_files
+
+namespace test_hostile_files {
+namespace {
+
+// A GRID section (docs/format.md section 5.7) broken in every field and
+// array, checksums rewritten: a load must fail with a clear error, or (where
+// the edit makes the grid another build's or another table's) build the
+// grid the file without GRID gets; never take a broken one.
+std::vector<Hostile> hostile_grid_corpus(const Bytes &good) {
+    std::vector<Hostile> out;
+    const std::vector<Section> secs = fbsdf_sections(good);
+    const Section &g = section(secs, "GRID");
+    auto add = [&](const std::string &what, const std::function<void(Bytes &)> &edit) {
+        Bytes b = good;
+        edit(b);
+        fix_crcs(b);
+        out.push_back({what, b});
+    };
+    const size_t h = g.offset;
+    const uint32_t comps = get_u32(good, h + 16), nb = get_u32(good, h + 20);
+    const uint64_t bins = get_u64(good, h + 24);
+    const size_t marg = h + 104, lbits = marg + 4 * size_t(comps) * (nb + 1);
+    const size_t pad = lbits + size_t(comps) * nb, cdf = (pad - h + 1) / 2 * 2 + h;
+    for (size_t at : {size_t(0), size_t(4), size_t(8), size_t(12), size_t(16), size_t(20),
+                      size_t(100)})
+        for (uint32_t v : {get_u32(good, h + at) + 1, 0xFFFFFFFFu})
+            add("GRID header word " + std::to_string(at) + " = " + std::to_string(v),
+                [=](Bytes &b) { put_u32(b, h + at, v); });
+    for (uint64_t v : {bins - 1, bins + 1, uint64_t(1) << 40, ~uint64_t(0)})
+        add("GRID bins = " + std::to_string(v), [=](Bytes &b) { put_u64(b, h + 24, v); });
+    for (size_t at : {size_t(32), size_t(40), size_t(80), size_t(96)})
+        add("GRID header byte " + std::to_string(at) + " flipped",
+            [=](Bytes &b) { b[h + at] ^= 0x20; });
+    add("GRID section 2 bytes short", [=](Bytes &b) { put_u64(b, g.entry + 16, g.size - 2); });
+    add("GRID section of its header only",
+        [=](Bytes &b) { put_u64(b, g.entry + 16, 104); });
+    add("GRID section shorter than its header",
+        [=](Bytes &b) { put_u64(b, g.entry + 16, 50); });
+    // The arrays of the first component with density, and of one without.
+    int ok = -1, empty = -1;
+    for (uint32_t c = 0; c < comps; ++c) {
+        const float last = fbsdf::detail::get_f32(&good[marg + 4 * (size_t(c) * (nb + 1) + nb)]);
+        if (last == 1.0f && ok < 0)
+            ok = int(c);
+        if (last != 1.0f && empty < 0)
+            empty = int(c);
+    }
+    REQUIRE(ok >= 0);
+    const size_t m = marg + 4 * size_t(ok) * (nb + 1);
+    add("marginal starts at 0.25", [=](Bytes &b) { put_f32(b, m, 0.25f); });
+    add("marginal ends at 0.5", [=](Bytes &b) { put_f32(b, m + 4 * nb, 0.5f); });
+    add("marginal NaN", [=](Bytes &b) { put_f32(b, m + 4, std::nanf("")); });
+    add("marginal 2", [=](Bytes &b) { put_f32(b, m + 4 * (nb / 2), 2.0f); });
+    add("marginal decreasing", [=](Bytes &b) {
+        put_f32(b, m + 4, 1.0f);
+        put_f32(b, m + 8, 0.5f);
+    });
+    if (empty >= 0) {
+        const size_t e = marg + 4 * size_t(empty) * (nb + 1);
+        add("mass in a component without density", [=](Bytes &b) { put_f32(b, e + 4, 0.5f); });
+        add("a row in a component without density",
+            [=](Bytes &b) { b[lbits + size_t(empty) * nb] = 1; });
+    }
+    // Its first bin of mass, its row and that row's units.
+    uint32_t jb = 0;
+    while (jb < nb && !(fbsdf::detail::get_f32(&good[m + 4 * (jb + 1)]) >
+                        fbsdf::detail::get_f32(&good[m + 4 * jb])))
+        ++jb;
+    REQUIRE(jb < nb);
+    const size_t cell = size_t(ok) * nb + jb;
+    size_t row = 0;
+    for (size_t k = 0; k < cell; ++k)
+        row += good[lbits + k] ? size_t(1) << good[lbits + k] : 0;
+    const int lb = good[lbits + cell];
+    REQUIRE(lb >= 1);
+    add("log2 B 0 where the bin has mass", [=](Bytes &b) { b[lbits + cell] = 0; });
+    for (uint8_t v : {uint8_t(lb + 1), uint8_t(12), uint8_t(15), uint8_t(255)})
+        add("log2 B " + std::to_string(v), [=](Bytes &b) { b[lbits + cell] = v; });
+    const size_t r = cdf + 2 * row;
+    add("row starts at 1 unit", [=](Bytes &b) { put_u16(b, r, 1); });
+    add("row decreasing", [=](Bytes &b) {
+        put_u16(b, r + 2, 40000);
+        if (lb > 1)
+            put_u16(b, r + 4, 30000);
+        else
+            put_u16(b, r, 40001);
+    });
+    if (cdf > pad)
+        add("padding after the row sizes", [=](Bytes &b) { b[pad] = 1; });
+    add("last row unit past the section", [=](Bytes &b) {
+        put_u64(b, h + 24, bins + 2);
+        put_u64(b, g.entry + 16, g.size + 4);
+    });
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("hostile GRID sections are rejected with a clear error or rebuilt",
+          "[hostile][fbsdf][grid]") {
+    size_t rejected = 0, rebuilt = 0;
+    for (bool aniso : {false, true}) {
+        const fbsdf::Table t = fbsdf::Table::from_data(small_table(1, aniso));
+        fbsdf::FbsdfOptions opt;
+        opt.sampling_grid = true;
+        const std::vector<unsigned char> enc = fbsdf::encode_fbsdf(t, opt);
+        const Bytes good(enc.begin(), enc.end());
+        // The reference: the same file with GRID under an unknown tag.
+        Bytes skipped = good;
+        std::memcpy(&skipped[section(fbsdf_sections(good), "GRID").entry], "XGRD", 4);
+        fix_crcs(skipped);
+        const std::string ref_path = out_dir() + "/hostile_grid_ref.fbsdf";
+        write_file(ref_path, skipped);
+        const fbsdf::Table ref = fbsdf::Table::load(ref_path);
+        REQUIRE(!ref.sampling_grid_stored());
+        const std::vector<Hostile> corpus = hostile_grid_corpus(good);
+        REQUIRE(corpus.size() >= 30);
+        for (size_t k = 0; k < corpus.size(); ++k) {
+            const Hostile &hf = corpus[k];
+            const std::string path = out_dir() + "/hostile_grid_" + std::to_string(k) + ".fbsdf";
+            write_file(path, hf.bytes);
+            INFO("file " << path << ": " << hf.what);
+            std::string msg;
+            try {
+                const fbsdf::Table x = fbsdf::Table::load(path);
+                REQUIRE(!x.sampling_grid_stored());
+                REQUIRE(fbsdf_test::same_grid(fbsdf::detail::table_state(x).grid(),
+                                              fbsdf::detail::table_state(ref).grid()));
+                ++rebuilt;
+            } catch (const fbsdf::Error &e) {
+                msg = e.what();
+                INFO("message: " << msg);
+                REQUIRE(msg.rfind(path + ": ", 0) == 0);
+                CHECK(msg.find(": ", path.size() + 2) != std::string::npos);
+                ++rejected;
+            }
+            std::remove(path.c_str());
+        }
+    }
+    std::printf("hostile GRID: %zu rejected, %zu rebuilt\n", rejected, rebuilt);
+    CHECK(rejected > 40);
+    CHECK(rebuilt >= 4);
 }
 
 }  // namespace test_hostile_files
