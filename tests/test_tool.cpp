@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "support/chi2.hpp"
+#include "support/grid_checks.hpp"
 #include "support/temp_dir.hpp"
 #include "support/test_tables.hpp"
 
@@ -268,3 +269,38 @@ TEST_CASE("fbsdf make and convert --floor set the truncation reference's floor",
 }  // namespace test_tool
 
 #endif  // FBSDF_TOOL_PATH
+
+namespace test_tool {
+
+TEST_CASE("fbsdf make, make layered and convert store the sampling grid, --no-grid leaves it out",
+          "[tool][grid]") {
+    std::string out;
+    const std::string made = out_path("tool_grid.fbsdf"), bare = out_path("tool_grid_bare.fbsdf");
+    const std::string layered = out_path("tool_grid_layered.fbsdf");
+    const std::string cut = out_path("tool_grid_cut.fbsdf");
+    const std::string cut_bare = out_path("tool_grid_cut_bare.fbsdf");
+    REQUIRE(run_tool("grid", "make conductor --alpha 0.4 --nodes 16 --quiet -o \"" + made + "\"",
+                     "", out) == 0);
+    REQUIRE(run_tool("grid", "make conductor --alpha 0.4 --nodes 16 --quiet --no-grid -o \"" +
+                                 bare + "\"",
+                     "", out) == 0);
+    REQUIRE(run_tool("grid",
+                     "make layered --layer \"conductor material=Au alpha=0.4\" --nodes 16 "
+                     "--quiet -o \"" + layered + "\"",
+                     "", out) == 0);
+    REQUIRE(run_tool("grid", "convert \"" + made + "\" \"" + cut + "\" --quiet", "", out) == 0);
+    REQUIRE(run_tool("grid", "convert \"" + made + "\" \"" + cut_bare + "\" --no-grid --quiet", "",
+                     out) == 0);
+    const fbsdf::Table a = fbsdf::Table::load(made), b = fbsdf::Table::load(bare),
+                       l = fbsdf::Table::load(layered), c = fbsdf::Table::load(cut),
+                       d = fbsdf::Table::load(cut_bare);
+    CHECK(a.sampling_grid_stored());
+    CHECK(l.sampling_grid_stored());
+    CHECK(c.sampling_grid_stored());
+    CHECK(!b.sampling_grid_stored());
+    CHECK(!d.sampling_grid_stored());
+    CHECK(b.has_sampling_grid());
+    CHECK(same_grid(fbsdf::detail::table_state(a).grid(), fbsdf::detail::table_state(b).grid()));
+}
+
+}  // namespace test_tool

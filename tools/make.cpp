@@ -79,8 +79,8 @@ double positive(const std::string &option, double v) {
 
 template <class Model>
 int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string &out,
-               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool grid, bool quiet,
-               bool check) {
+               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool grid,
+               bool quiet, bool check) {
     auto t0 = std::chrono::steady_clock::now();
     fbsdf::ProjectReport rep;
     fbsdf::TableData data = fbsdf::project(model, opt, &rep);
