@@ -52,7 +52,7 @@ struct GridOptions {
 // revision and options are this build's and GridOptions()'s, so that a
 // table loaded from a file samples what a fresh build would. Any change of
 // the build's results (or of GridOptions' defaults) raises it.
-constexpr uint32_t kGridRevision = 1;
+constexpr uint32_t kGridRevision = 2;
 
 namespace detail {
 

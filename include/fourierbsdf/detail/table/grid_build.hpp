@@ -163,7 +163,6 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     std::vector<int> seg_b(size_t(n - 1)), seg_n(size_t(n - 1));
     // H and F of pairs j - 1 .. j + 2 (slot o % 4) at their N + 1 edges.
     std::vector<double> hs(4 * (nmax + 1)), fs(4 * (nmax + 1));
-    std::vector<std::complex<double>> x2(nmax);
     int slot_pair[4], slot_n[4];
     // A component's fine rows (bin masses, B per row) before coarsening.
     std::vector<double> fine(size_t(nb) * size_t(row_max));
@@ -224,45 +223,51 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                     for (int d = 0; d < p.md; ++d)
                         cm[size_t(s2 + d + K)] += double(row[d]) * e;
                 }
-                // conj(C_m) and conj(D_m) folded modulo N: the FFT's kernel
-                // is exp(-i ...), so Re of its output is Re sum C_m exp(i m
-                // phi_k) = F(phi_k), and likewise for the D_m. An isotropic
-                // row's C_m are real, the D_m imaginary: one transform of
-                // both, as F(phi_k) -/+ sum D_m ... is Re of bin N - k.
+                // Isotropic: conj(C_m) and conj(D_m) folded modulo N. The
+                // FFT's kernel is exp(-i ...), so Re of its output is Re sum
+                // C_m exp(i m phi_k) = F(phi_k), and likewise for the D_m;
+                // the C_m are real, the D_m imaginary: one transform of both,
+                // as F(phi_k) -/+ sum D_m ... is Re of bin N - k.
+                // Anisotropic: F and G = Re sum D_m exp(i m phi) are real, so
+                // F + i G = sum z_m exp(i m phi) with z_m = (C_m + conj(C_-m))
+                // / 2 + i (D_m + conj(D_-m)) / 2 (Hermitian halves), one
+                // transform of z_m placed at bin -m: F is Re, G Im of bin k.
                 std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
-                if (aniso)
-                    std::fill(x2.begin(), x2.begin() + std::ptrdiff_t(N), 0.0);
                 const std::ptrdiff_t NN = std::ptrdiff_t(N);
+                auto bin = [NN](int m) { return size_t(((m % NN) + NN) % NN); };
+                const std::complex<double> I(0.0, 1.0);
                 double dsum = 0.0;
                 for (int mm = -K; mm < K + int(p.md); ++mm) {
-                    const size_t at = size_t(((mm % NN) + NN) % NN);
-                    x[at] += std::conj(cm[size_t(mm + K)]);
-                    if (mm == 0)
-                        continue;
+                    const std::complex<double> c = cm[size_t(mm + K)];
                     const std::complex<double> d =
-                        cm[size_t(mm + K)] / std::complex<double>(0.0, double(mm));
+                        mm == 0 ? 0.0 : c / std::complex<double>(0.0, double(mm));
                     dsum += d.real();
-                    (aniso ? x2 : x)[at] += std::conj(d);
+                    if (aniso) {
+                        x[bin(-mm)] += 0.5 * (c + I * d);
+                        x[bin(mm)] += 0.5 * (std::conj(c) + I * std::conj(d));
+                    } else {
+                        x[bin(mm)] += std::conj(c);
+                        if (mm != 0)
+                            x[bin(mm)] += std::conj(d);
+                    }
                 }
                 int lg = 0;
                 while ((1 << lg) < N)
                     ++lg;
                 plans[size_t(lg)].forward(x.data());
-                if (aniso)
-                    plans[size_t(lg)].forward(x2.data());
                 const double c0 = cm[size_t(K)].real(), dphi = kTwoPi / N;
                 double *h = hs.data() + size_t(sl) * (nmax + 1);
                 double *f = fs.data() + size_t(sl) * (nmax + 1);
                 for (int k = 0; k <= N; ++k) {
-                    const double here = x[size_t(k % N)].real();
+                    const std::complex<double> here = x[size_t(k % N)];
                     double g = 0.0;
                     if (aniso) {
-                        f[k] = here;
-                        g = x2[size_t(k % N)].real();
+                        f[k] = here.real();
+                        g = here.imag();
                     } else {
                         const double there = x[size_t((N - k % N) % N)].real();
-                        f[k] = 0.5 * (here + there);
-                        g = 0.5 * (here - there);
+                        f[k] = 0.5 * (here.real() + there);
+                        g = 0.5 * (here.real() - there);
                     }
                     h[k] = c0 * dphi * k + g - dsum;
                 }
@@ -305,14 +310,24 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                         const double *h = hs.data() + size_t(oo & 3) * (nmax + 1);
                         const size_t step = size_t(slot_n[oo & 3] / N);
                         const double wc = W[s][c];
-                        for (int b = 0; b < B; ++b)
-                            mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
+                        if (step == 1)  // (the usual case: a loop the compiler vectorizes)
+                            for (int b = 0; b < B; ++b)
+                                mb[b] += wc * (h[b + 1] - h[b]);
+                        else
+                            for (int b = 0; b < B; ++b)
+                                mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
                     }
                     // Where F rings below zero inside a bin its integral
                     // undercounts F+: the bin takes at least the trapezoid
                     // rule of F+ at its edges (Simpson along mu_o), so that
                     // a bin whose edges see F+ > 0 keeps mass.
                     for (int a = 0; a < 3; ++a) {
+                        // A part's first point is the previous part's last (the
+                        // same weights, the same Simpson weight 1).
+                        if (s > 0 && a == 0) {
+                            std::copy(tr.begin() + 2 * B, tr.begin() + 3 * B, tr.begin());
+                            continue;
+                        }
                         double *v = tv.data();
                         std::fill(v, v + B + 1, 0.0);
                         for (int c = 0; c < 4; ++c) {
@@ -321,8 +336,13 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                                 continue;
                             const double *f = fs.data() + size_t(oo & 3) * (nmax + 1);
                             const size_t step = size_t(slot_n[oo & 3] / N);
-                            for (int e = 0; e <= B; ++e)
-                                v[e] += cw[s][a][c] * f[size_t(e) * step];
+                            const double wc = cw[s][a][c];
+                            if (step == 1)
+                                for (int e = 0; e <= B; ++e)
+                                    v[e] += wc * f[e];
+                            else
+                                for (int e = 0; e <= B; ++e)
+                                    v[e] += wc * f[size_t(e) * step];
                         }
                         const double wa = sw[a] * scale * 0.5 * (kTwoPi / N);
                         for (int b = 0; b < B; ++b)
