@@ -36,6 +36,7 @@ struct Options {
     std::vector<std::string> tables;
     size_t incident = 200, samples = 4000;
     int rounds = 9;
+    int load_rounds = 3;
     fbsdf::GridOptions grid;
 };
 
@@ -46,6 +47,8 @@ void usage(int code) {
                  "                      (default 200)\n"
                  "  --samples N         samples per direction (default 4000)\n"
                  "  --rounds N          timing rounds, median reported (default 9)\n"
+                 "  --load-rounds N     alternating loads with and without the grid, median\n"
+                 "                      reported (default 3)\n"
                  "  --mu-bins N         GridOptions: bins per mu_o segment (default 2)\n"
                  "  --bins-per-order X  GridOptions (default 4)\n"
                  "  --min-phi-bins N    GridOptions (default 16)\n"
@@ -119,6 +122,8 @@ int main(int argc, char **argv) {
             o.samples = a.count(i);
         else if (s == "--rounds")
             o.rounds = int(a.count(i));
+        else if (s == "--load-rounds")
+            o.load_rounds = std::max(1, int(a.count(i)));
         else if (s == "--mu-bins")
             o.grid.mu_bins = int(a.count(i));
         else if (s == "--bins-per-order")
@@ -158,11 +163,12 @@ int main(int argc, char **argv) {
             .count();
     };
     for (const std::string &path : o.tables) {
-        // Load times, the median of 3, with and without the default grid.
+        // Load times, the median of --load-rounds, with and without the
+        // default grid.
         fbsdf::LoadOptions bare;
         bare.sampling_grid = false;
         std::vector<double> lw, lo;
-        for (int r = 0; r < 3; ++r) {
+        for (int r = 0; r < o.load_rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
             { const fbsdf::Table x = fbsdf::Table::load(path); }
             lw.push_back(ms_since(t0));
@@ -172,6 +178,7 @@ int main(int argc, char **argv) {
         }
         std::sort(lw.begin(), lw.end());
         std::sort(lo.begin(), lo.end());
+        const double with_ms = lw[lw.size() / 2], without_ms = lo[lo.size() / 2];
         const fbsdf::Table t = fbsdf::Table::load(path);
         auto t0 = std::chrono::steady_clock::now();
         const fbsdf::SamplingGrid grid(t, o.grid);
@@ -209,9 +216,9 @@ int main(int argc, char **argv) {
                     l.c_str(), grid.empty() ? "empty (beyond its limits)" : "built",
                     double(grid.memory_bytes()) / double(table_bytes),
                     t.has_sampling_grid() ? "built" : "empty (beyond its limits)",
-                    double(own) / double(table_bytes), lw[1], lo[1],
+                    double(own) / double(table_bytes), with_ms, without_ms,
                     t.sampling_grid_stored() ? "read from the file" : "build",
-                    100.0 * (lw[1] - lo[1]) / lw[1], sg.rel_var / sf.rel_var,
+                    100.0 * (with_ms - without_ms) / with_ms, sg.rel_var / sf.rel_var,
                     sd.rel_var / sf.rel_var, med[1] / med[0], med[2] / med[0]);
         std::fflush(stdout);
     }
