@@ -235,7 +235,10 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                 std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
                 const std::ptrdiff_t NN = std::ptrdiff_t(N);
                 auto bin = [NN](int m) { return size_t(((m % NN) + NN) % NN); };
-                const std::complex<double> I(0.0, 1.0);
+                // i z, exactly (a complex product could be fused in an FMA build).
+                auto times_i = [](std::complex<double> z) {
+                    return std::complex<double>(-z.imag(), z.real());
+                };
                 double dsum = 0.0;
                 for (int mm = -K; mm < K + int(p.md); ++mm) {
                     const std::complex<double> c = cm[size_t(mm + K)];
@@ -243,8 +246,8 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                         mm == 0 ? 0.0 : c / std::complex<double>(0.0, double(mm));
                     dsum += d.real();
                     if (aniso) {
-                        x[bin(-mm)] += 0.5 * (c + I * d);
-                        x[bin(mm)] += 0.5 * (std::conj(c) + I * std::conj(d));
+                        x[bin(-mm)] += 0.5 * (c + times_i(d));
+                        x[bin(mm)] += 0.5 * (std::conj(c) + times_i(std::conj(d)));
                     } else {
                         x[bin(mm)] += std::conj(c);
                         if (mm != 0)
