@@ -301,6 +301,12 @@ TEST_CASE("fbsdf make, make layered and convert store the sampling grid, --no-gr
     CHECK(!d.sampling_grid_stored());
     CHECK(b.has_sampling_grid());
     CHECK(same_grid(fbsdf::detail::table_state(a).grid(), fbsdf::detail::table_state(b).grid()));
+    REQUIRE(run_tool("grid", "info --json \"" + made + "\"", "", out) == 0);
+    CHECK(out.find("\"sampling_grid\": \"stored\"") != std::string::npos);
+    REQUIRE(run_tool("grid", "info --json \"" + bare + "\"", "", out) == 0);
+    CHECK(out.find("\"sampling_grid\": \"built\"") != std::string::npos);
+    REQUIRE(run_tool("grid", "info \"" + made + "\"", "", out) == 0);
+    CHECK(out.find("sampling grid ") != std::string::npos);
 }
 
 }  // namespace test_tool

@@ -122,6 +122,11 @@ int cmd_info(int argc, char **argv) {
     // Every (mu_i, mu_o) node pair (an .fbsdf table keeps no pair list).
     const size_t all_pairs = size_t(t.node_count()) * size_t(t.node_count());
     const char *kind = t.anisotropic() ? "anisotropic" : "isotropic";
+    // The default sampling grid: read from the file's GRID section
+    // (docs/format.md section 5.7), built at load, or none (beyond its limits).
+    const char *grid = !t.has_sampling_grid()     ? "none"
+                       : t.sampling_grid_stored() ? "stored"
+                                                  : "built";
     if (json) {
         std::printf("{\n");
         std::printf("  \"file\": \"%s\",\n", json_escape(path).c_str());
@@ -140,6 +145,8 @@ int cmd_info(int argc, char **argv) {
         std::printf("  \"coefficient_storage\": \"%s\",\n", t.f16() ? "f16" : "f32");
         std::printf("  \"bytes\": %llu,\n", k.bytes);
         std::printf("  \"memory_bytes\": %zu,\n", t.memory_bytes());
+        std::printf("  \"sampling_grid\": \"%s\",\n", grid);
+        std::printf("  \"sampling_grid_bytes\": %zu,\n", t.sampling_grid_bytes());
         std::printf("  \"scatfun_bytes\": %llu,\n",
                     static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)));
         std::printf("  \"fbsdf_bytes\": [%llu, %llu],\n",
@@ -161,6 +168,9 @@ int cmd_info(int argc, char **argv) {
         std::printf("coefficients  %zu\n", t.coeff_count());
         std::printf("storage       %s in memory\n", t.f16() ? "f16 (binary16)" : "f32");
         std::printf("bytes         %llu (file), %zu (in memory)\n", k.bytes, t.memory_bytes());
+        std::printf("sampling grid %zu bytes in memory, %s\n", t.sampling_grid_bytes(),
+                    grid[0] == 's' ? "read from the file" : grid[0] == 'b' ? "built at load"
+                                                                           : "none");
         std::printf("same table    %llu as SCATFUN v%d, %llu as .fbsdf f32, %llu as .fbsdf f16\n",
                     static_cast<unsigned long long>(fbsdf::scatfun_bytes(t)),
                     t.anisotropic() ? 2 : 1,
