@@ -138,16 +138,22 @@ int run(int argc, char **argv) {
         format = fbsdf_tool::format_for_path(out_path);
 
     const std::string in_label = describe_input(in_path);
-    fbsdf::Table in = fbsdf::Table::load(in_path);
+    // (The input and the file read back are only measured, never sampled:
+    // no grid. The one stored is built for `cut`, the table written.)
+    fbsdf::LoadOptions measured;
+    measured.sampling_grid = false;
+    fbsdf::LoadOptions to_write;
+    to_write.sampling_grid = grid && format == fbsdf_tool::Format::fbsdf;
+    fbsdf::Table in = fbsdf::Table::load(in_path, measured);
     if (opt.channels == 3 && in.channels() == 1)
         throw UsageError{"--channels 3: " + in_path + " has one channel"};
     const std::vector<double> peaks = fbsdf::table_peaks(in);
     fbsdf::TableData data = fbsdf::retruncate(in, opt, peaks);
     data.metadata = with_conversion(data.metadata, in_path, in_label, opt, precision);
-    fbsdf::Table cut = fbsdf::Table::from_data(std::move(data), out_path);
+    fbsdf::Table cut = fbsdf::Table::from_data(std::move(data), out_path, to_write);
     fbsdf_tool::write_table(cut, out_path, format, precision, sampling, grid);
     // Measure what was written: read the file back.
-    fbsdf::Table out = fbsdf::Table::load(out_path);
+    fbsdf::Table out = fbsdf::Table::load(out_path, measured);
     const fbsdf::ConversionError err = fbsdf::conversion_error(in, out, peaks, opt.floor);
     if (!quiet) {
         const unsigned long long b0 = fbsdf_tool::file_bytes(in_path),
