@@ -48,6 +48,8 @@ const char *kMakeUsage =
     "  --precision f32|f16  coefficient precision of .fbsdf output (default f32)\n"
     "  --format fbsdf|scatfun   (default from OUT: .bsdf is SCATFUN, else .fbsdf)\n"
     "  --sampling-tables    store the sampling tables in the .fbsdf file\n"
+    "  --no-grid            do not store the sampling grid in the .fbsdf file (loading\n"
+    "                       then builds it: docs/format.md section 5.7)\n"
     "  -o OUT               output file\n"
     "  --check              compare the written table with the model (docs/make.md,\n"
     "                       \"Accuracy\"): max |table - model| / P(wi), and per lobe\n"
@@ -82,8 +84,8 @@ double positive(const std::string &option, double v) {
 
 template <class Model>
 int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string &out,
-               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool quiet,
-               bool check) {
+               fbsdf_tool::Format format, fbsdf::Precision precision, bool sampling, bool grid,
+               bool quiet, bool check) {
     auto t0 = std::chrono::steady_clock::now();
     fbsdf::ProjectReport rep;
     fbsdf::TableData data = fbsdf::project(model, opt, &rep);
@@ -98,7 +100,7 @@ int make_table(const Model &model, fbsdf::ProjectOptions opt, const std::string 
     }
     double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    fbsdf_tool::write_table(t, out, format, precision, sampling);
+    fbsdf_tool::write_table(t, out, format, precision, sampling, grid);
     if (!quiet) {
         std::printf("fbsdf make: %s (%s)\n", out.c_str(),
                     fbsdf_tool::format_label(format, t, precision).c_str());
@@ -168,6 +170,7 @@ int run(int argc, char **argv) {
     opt.channels = model == "dielectric" ? 1 : 3;
     std::string out, material;
     bool quiet = false, sampling = false, check = false, two_sided = false, have_format = false;
+    bool grid = true;
     bool have_alpha = false, have_au = false, have_av = false, have_eta = false, have_k = false;
     fbsdf::Precision precision = fbsdf::Precision::f32;
     fbsdf_tool::Format format = fbsdf_tool::Format::fbsdf;
@@ -220,6 +223,8 @@ int run(int argc, char **argv) {
             sampling = true;
         else if (arg == "--no-continuation" && model == "dielectric")
             opt.continuation = false;
+        else if (arg == "--no-grid")
+            grid = false;
         else if (arg == "--quiet")
             quiet = true;
         else if (arg == "--check")
@@ -241,7 +246,7 @@ int run(int argc, char **argv) {
                 throw UsageError{"--albedo: expected values in [0, 1]"};
             m.albedo[c] = albedo[c];
         }
-        return make_table(m, opt, out, format, precision, sampling, quiet, check);
+        return make_table(m, opt, out, format, precision, sampling, grid, quiet, check);
     }
     if (model == "conductor") {
         an::Conductor m;
@@ -269,7 +274,7 @@ int run(int argc, char **argv) {
                 m.k[c] = k[c];
             }
         }  // else: the default, a perfect mirror Fresnel term (k = infinity)
-        return make_table(m, opt, out, format, precision, sampling, quiet, check);
+        return make_table(m, opt, out, format, precision, sampling, grid, quiet, check);
     }
     an::Dielectric m;
     m.distribution = dist;
@@ -279,7 +284,7 @@ int run(int argc, char **argv) {
             throw UsageError{"--eta: expected a positive index other than 1"};
         m.eta = eta[0];
     }
-    return make_table(m, opt, out, format, precision, sampling, quiet, check);
+    return make_table(m, opt, out, format, precision, sampling, grid, quiet, check);
 }
 
 }  // namespace

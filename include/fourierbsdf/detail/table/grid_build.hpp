@@ -38,6 +38,75 @@ namespace detail {
 // few bins and the peak rows keep theirs. Merging stops once the
 // component's bins fit its share of GridOptions::memory_ratio, or before
 // it adds more than GridOptions::coarsen.
+inline GridShape grid_shape(int n, int K, const GridOptions &o) noexcept {
+    GridShape g;
+    g.n = n;
+    g.aniso = K > 0;
+    g.S = std::min(16, std::max(1, o.mu_bins));
+    g.P = !g.aniso ? 1
+          : o.phi_i_nodes > 0
+              ? std::min(256, o.phi_i_nodes)
+              : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
+    // B >= 2: log2 B = 0 marks a bin without mass.
+    g.bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
+    g.bmax =
+        std::max(g.bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    g.eps = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
+    return g;
+}
+
+// The shape and the bins' edges in mu_o, as build and adopt set them.
+inline void GridData::set_shape(const GridShape &g, const float *nd) {
+    n_ = g.n;
+    S_ = g.S;
+    P_ = g.P;
+    aniso_ = g.aniso;
+    eps_ = g.eps;
+    const int nb = g.outgoing_bins(), S = g.S;
+    inv_dmu_.assign(size_t(nb), 0.0);
+    lo_.assign(size_t(nb), 0.0);
+    for (int j = 0; j + 1 < g.n; ++j) {
+        const double w = double(nd[j + 1]) - double(nd[j]);
+        for (int s = 0; s < S; ++s) {
+            lo_[size_t(j * S + s)] = double(nd[j]) + w * s / S;
+            inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
+        }
+    }
+}
+
+// Component c's marginal guide (marginal_guide) from its marginal.
+inline void GridData::set_guide(int c) {
+    const int nb = outgoing_bins();
+    const float *m = marginal(c);
+    uint32_t *g = guide_.data() + size_t(c) * size_t(kMarginalGuide);
+    for (int k = 0; k < kMarginalGuide; ++k)
+        g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
+}
+
+inline void GridData::adopt(const GridShape &g, const float *nodes, std::vector<float> marg,
+                            const std::vector<uint8_t> &bits, std::vector<uint16_t> cdf) {
+    *this = GridData();
+    set_shape(g, nodes);
+    const size_t comps = g.components(), nb = size_t(g.outgoing_bins());
+    marg_ = std::move(marg);
+    cdf_ = std::move(cdf);
+    ok_.assign(comps, 0);
+    guide_.assign(comps * size_t(kMarginalGuide), 0);
+    rows_.assign(comps * nb, 0);
+    // Offsets in cell order: build appends the rows so.
+    size_t at = 0;
+    for (size_t k = 0; k < rows_.size(); ++k)
+        if (bits[k]) {
+            rows_[k] = uint32_t(at << 4) | uint32_t(bits[k]);
+            at += size_t(1) << bits[k];
+        }
+    for (size_t c = 0; c < comps; ++c)
+        if (marg_[c * (nb + 1) + nb] == 1.0f) {
+            ok_[c] = 1;
+            set_guide(int(c));
+        }
+}
+
 inline void GridData::build(const TableState &t, const GridOptions &o) {
     if (t.node_count() < 2)
         return;
@@ -49,17 +118,11 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                                double(t.data().coeff_bytes()) +
                                double(t.coeff_count()) * double(sizeof(float));
     const bool aniso = t.anisotropic();
-    const int n = t.node_count(), S = std::min(16, std::max(1, o.mu_bins));
+    const int n = t.node_count();
     const int K = aniso ? t.max_order_s() : 0;
-    const int P = !aniso ? 1
-                  : o.phi_i_nodes > 0
-                      ? std::min(256, o.phi_i_nodes)
-                      : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
-    // B >= 2: log2 B = 0 marks a bin without mass. Bins per pi: an
-    // anisotropic row holds twice as many, over 2 pi.
-    const int bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
-    const int bmax =
-        std::max(bmin, int(next_pow2(size_t(std::max(1, std::min(4096, o.max_phi_bins))))));
+    const GridShape shape = grid_shape(n, K, o);
+    const int S = shape.S, P = shape.P, bmin = shape.bmin, bmax = shape.bmax;
+    // Bins per pi: an anisotropic row holds twice as many, over 2 pi.
     const int circle = aniso ? 2 : 1, row_max = circle * bmax;
     const float *nd = t.nodes();
     const int nb = (n - 1) * S;
@@ -67,11 +130,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     // kMaxGridBins bins stays empty (hostile node counts).
     if (double(n) * P * nb > double(kMaxGridCells))
         return;
-    n_ = n;
-    S_ = S;
-    P_ = P;
-    aniso_ = aniso;
-    eps_ = o.defensive > 1e-9 && o.defensive < 1.0 ? o.defensive : 1e-3;
+    set_shape(shape, nd);
     const double budget = o.coarsen >= 0.0 && o.coarsen < 1.0 ? o.coarsen : 0.0;
     const size_t comps = size_t(n) * size_t(P);
     // The bins memory_ratio leaves after the arrays per cell and per
@@ -84,15 +143,6 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     marg_.assign(comps * size_t(nb + 1), 0.0f);
     guide_.assign(comps * size_t(kMarginalGuide), 0);
     rows_.assign(comps * size_t(nb), 0);
-    inv_dmu_.assign(size_t(nb), 0.0);
-    lo_.assign(size_t(nb), 0.0);
-    for (int j = 0; j + 1 < n; ++j) {
-        const double w = double(nd[j + 1]) - double(nd[j]);
-        for (int s = 0; s < S; ++s) {
-            lo_[size_t(j * S + s)] = double(nd[j]) + w * s / S;
-            inv_dmu_[size_t(j * S + s)] = w > 0 ? S / w : 0.0;
-        }
-    }
     // Both kinds of row as one: F(phi) = Re sum_m C_m exp(i m phi), edges
     // phi_k = 2 pi k / N, k = 0 .. B, N = 2B for an isotropic row over
     // [0, pi] (C_m = A[0, m], real) and N = B for an anisotropic one over
@@ -113,7 +163,6 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     std::vector<int> seg_b(size_t(n - 1)), seg_n(size_t(n - 1));
     // H and F of pairs j - 1 .. j + 2 (slot o % 4) at their N + 1 edges.
     std::vector<double> hs(4 * (nmax + 1)), fs(4 * (nmax + 1));
-    std::vector<std::complex<double>> x2(nmax);
     int slot_pair[4], slot_n[4];
     // A component's fine rows (bin masses, B per row) before coarsening.
     std::vector<double> fine(size_t(nb) * size_t(row_max));
@@ -174,45 +223,54 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                     for (int d = 0; d < p.md; ++d)
                         cm[size_t(s2 + d + K)] += double(row[d]) * e;
                 }
-                // conj(C_m) and conj(D_m) folded modulo N: the FFT's kernel
-                // is exp(-i ...), so Re of its output is Re sum C_m exp(i m
-                // phi_k) = F(phi_k), and likewise for the D_m. An isotropic
-                // row's C_m are real, the D_m imaginary: one transform of
-                // both, as F(phi_k) -/+ sum D_m ... is Re of bin N - k.
+                // Isotropic: conj(C_m) and conj(D_m) folded modulo N. The
+                // FFT's kernel is exp(-i ...), so Re of its output is Re sum
+                // C_m exp(i m phi_k) = F(phi_k), and likewise for the D_m;
+                // the C_m are real, the D_m imaginary: one transform of both,
+                // as F(phi_k) -/+ sum D_m ... is Re of bin N - k.
+                // Anisotropic: F and G = Re sum D_m exp(i m phi) are real, so
+                // F + i G = sum z_m exp(i m phi) with z_m = (C_m + conj(C_-m))
+                // / 2 + i (D_m + conj(D_-m)) / 2 (Hermitian halves), one
+                // transform of z_m placed at bin -m: F is Re, G Im of bin k.
                 std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
-                if (aniso)
-                    std::fill(x2.begin(), x2.begin() + std::ptrdiff_t(N), 0.0);
                 const std::ptrdiff_t NN = std::ptrdiff_t(N);
+                auto bin = [NN](int m) { return size_t(((m % NN) + NN) % NN); };
+                // i z, exactly (a complex product could be fused in an FMA build).
+                auto times_i = [](std::complex<double> z) {
+                    return std::complex<double>(-z.imag(), z.real());
+                };
                 double dsum = 0.0;
                 for (int mm = -K; mm < K + int(p.md); ++mm) {
-                    const size_t at = size_t(((mm % NN) + NN) % NN);
-                    x[at] += std::conj(cm[size_t(mm + K)]);
-                    if (mm == 0)
-                        continue;
+                    const std::complex<double> c = cm[size_t(mm + K)];
                     const std::complex<double> d =
-                        cm[size_t(mm + K)] / std::complex<double>(0.0, double(mm));
+                        mm == 0 ? 0.0 : c / std::complex<double>(0.0, double(mm));
                     dsum += d.real();
-                    (aniso ? x2 : x)[at] += std::conj(d);
+                    if (aniso) {
+                        x[bin(-mm)] += 0.5 * (c + times_i(d));
+                        x[bin(mm)] += 0.5 * (std::conj(c) + times_i(std::conj(d)));
+                    } else {
+                        x[bin(mm)] += std::conj(c);
+                        if (mm != 0)
+                            x[bin(mm)] += std::conj(d);
+                    }
                 }
                 int lg = 0;
                 while ((1 << lg) < N)
                     ++lg;
                 plans[size_t(lg)].forward(x.data());
-                if (aniso)
-                    plans[size_t(lg)].forward(x2.data());
                 const double c0 = cm[size_t(K)].real(), dphi = kTwoPi / N;
                 double *h = hs.data() + size_t(sl) * (nmax + 1);
                 double *f = fs.data() + size_t(sl) * (nmax + 1);
                 for (int k = 0; k <= N; ++k) {
-                    const double here = x[size_t(k % N)].real();
+                    const std::complex<double> here = x[size_t(k % N)];
                     double g = 0.0;
                     if (aniso) {
-                        f[k] = here;
-                        g = x2[size_t(k % N)].real();
+                        f[k] = here.real();
+                        g = here.imag();
                     } else {
                         const double there = x[size_t((N - k % N) % N)].real();
-                        f[k] = 0.5 * (here + there);
-                        g = 0.5 * (here - there);
+                        f[k] = 0.5 * (here.real() + there);
+                        g = 0.5 * (here.real() - there);
                     }
                     h[k] = c0 * dphi * k + g - dsum;
                 }
@@ -255,14 +313,24 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                         const double *h = hs.data() + size_t(oo & 3) * (nmax + 1);
                         const size_t step = size_t(slot_n[oo & 3] / N);
                         const double wc = W[s][c];
-                        for (int b = 0; b < B; ++b)
-                            mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
+                        if (step == 1)  // (the usual case: a loop the compiler vectorizes)
+                            for (int b = 0; b < B; ++b)
+                                mb[b] += wc * (h[b + 1] - h[b]);
+                        else
+                            for (int b = 0; b < B; ++b)
+                                mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
                     }
                     // Where F rings below zero inside a bin its integral
                     // undercounts F+: the bin takes at least the trapezoid
                     // rule of F+ at its edges (Simpson along mu_o), so that
                     // a bin whose edges see F+ > 0 keeps mass.
                     for (int a = 0; a < 3; ++a) {
+                        // A part's first point is the previous part's last (the
+                        // same weights, the same Simpson weight 1).
+                        if (s > 0 && a == 0) {
+                            std::copy(tr.begin() + 2 * B, tr.begin() + 3 * B, tr.begin());
+                            continue;
+                        }
                         double *v = tv.data();
                         std::fill(v, v + B + 1, 0.0);
                         for (int c = 0; c < 4; ++c) {
@@ -271,8 +339,13 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                                 continue;
                             const double *f = fs.data() + size_t(oo & 3) * (nmax + 1);
                             const size_t step = size_t(slot_n[oo & 3] / N);
-                            for (int e = 0; e <= B; ++e)
-                                v[e] += cw[s][a][c] * f[size_t(e) * step];
+                            const double wc = cw[s][a][c];
+                            if (step == 1)
+                                for (int e = 0; e <= B; ++e)
+                                    v[e] += wc * f[e];
+                            else
+                                for (int e = 0; e <= B; ++e)
+                                    v[e] += wc * f[size_t(e) * step];
                         }
                         const double wa = sw[a] * scale * 0.5 * (kTwoPi / N);
                         for (int b = 0; b < B; ++b)
@@ -385,9 +458,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             for (int jb = 0; jb < nb; ++jb)
                 m[jb] = float(cum[size_t(jb)] / total);
             m[nb] = 1.0f;
-            uint32_t *g = guide_.data() + size_t(comp) * size_t(kMarginalGuide);
-            for (int k = 0; k < kMarginalGuide; ++k)
-                g[k] = uint32_t(last_not_above(m, nb, double(k) / kMarginalGuide));
+            set_guide(comp);
         }
     }
     cdf_.shrink_to_fit();
