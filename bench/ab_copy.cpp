@@ -28,13 +28,19 @@ struct Dir {
 
 struct Loaded {
     fbsdf::Table table;
-    fbsdf::SamplingGrid grid;  // empty without --grid: the Fourier density
+    fbsdf::SamplingGrid grid;  // empty without --grid: the table's own grid
     fbsdf::BSDF<float> f;
     fbsdf::BSDF<double> d;
-    Loaded(fbsdf::Table t, bool with_grid)
+    Loaded(fbsdf::Table t, int density)
         : table(std::move(t)),
-          grid(with_grid ? fbsdf::SamplingGrid(table) : fbsdf::SamplingGrid()),
-          f(table, grid), d(table, grid) {}
+          grid(density == fbsdf_ab::kSamplingGrid ? fbsdf::SamplingGrid(table)
+                                                  : fbsdf::SamplingGrid()),
+          f(make<float>(density)), d(make<double>(density)) {}
+    template <typename T>
+    fbsdf::BSDF<T> make(int density) const {
+        return density == fbsdf_ab::kFourier ? fbsdf::BSDF<T>(table, fbsdf::Density::fourier)
+                                             : fbsdf::BSDF<T>(table, grid);
+    }
 };
 
 // Sum of every output (the timed loop: nothing is optimized away), or with
@@ -74,9 +80,9 @@ double run(const fbsdf::BSDF<T> &b, int call, const T *q, size_t n, uint64_t *ha
     return sum;
 }
 
-void *load(const char *path, bool grid, char *err, size_t err_size) {
+void *load(const char *path, int density, char *err, size_t err_size) {
     try {
-        return new Loaded(fbsdf::Table::load(path), grid);
+        return new Loaded(fbsdf::Table::load(path), density);
     } catch (const std::exception &e) {
         std::strncpy(err, e.what(), err_size - 1);
         err[err_size - 1] = 0;

@@ -37,6 +37,8 @@ namespace {
                  "  --seed N         query seed (default 20140701)\n"
                  "  --grid           both copies sample and give the pdf with a SamplingGrid\n"
                  "                   built at load (the grid sampler; eval is unchanged)\n"
+                 "  --fourier        both copies with Density::fourier, the two-step\n"
+                 "                   Fourier density (eval is unchanged)\n"
                  "  --expect-same    exit status 1 unless both copies agree bit for bit (an\n"
                  "                   a/a build: the check that the two copies are kept apart)\n"
                  "Exit status 1 when a table does not load in either copy.\n");
@@ -72,7 +74,7 @@ struct Options {
     std::vector<std::string> tables, calls{"eval", "pdf", "eval_pdf", "sample"}, types{"f32"};
     std::vector<bench::Stream> streams{bench::Stream::Incoherent};
     size_t rounds = 300, chunk = 4000, queries = 200000, seed = 20140701;
-    bool expect_same = false, grid = false;
+    bool expect_same = false, grid = false, fourier = false;
 };
 
 // Returns the number of calls whose outputs differ between the copies.
@@ -143,6 +145,8 @@ int main(int argc, char **argv) {
             o.expect_same = true;
         else if (a == "--grid")
             o.grid = true;
+        else if (a == "--fourier")
+            o.fourier = true;
         else if (a == "--calls") {
             o.calls = bench::split_list(args.value(i));
             for (const auto &c : o.calls)
@@ -170,17 +174,21 @@ int main(int argc, char **argv) {
     if (o.tables.empty() || o.calls.empty() || o.types.empty() || o.streams.empty())
         usage(2);
     std::printf("# fbsdf_ab: %zu rounds of %zu queries per copy, a and b alternating first%s\n",
-                o.rounds, std::min(o.chunk, o.queries), o.grid ? ", grid sampler" : "");
+                o.rounds, std::min(o.chunk, o.queries),
+                o.fourier ? ", Fourier density" : o.grid ? ", grid sampler" : "");
+    const int density = o.fourier ? fbsdf_ab::kFourier
+                        : o.grid  ? fbsdf_ab::kSamplingGrid
+                                  : fbsdf_ab::kTableGrid;
     int status = 0, differ = 0;
     for (const std::string &path : o.tables) {
         char err[512] = {0};
-        void *ha = fbsdf_ab_copy_a()->load(path.c_str(), o.grid, err, sizeof err);
+        void *ha = fbsdf_ab_copy_a()->load(path.c_str(), density, err, sizeof err);
         if (!ha) {
             std::fprintf(stderr, "fbsdf_ab: copy a: %s\n", err);
             status = 1;
             continue;
         }
-        void *hb = fbsdf_ab_copy_b()->load(path.c_str(), o.grid, err, sizeof err);
+        void *hb = fbsdf_ab_copy_b()->load(path.c_str(), density, err, sizeof err);
         if (!hb) {
             std::fprintf(stderr, "fbsdf_ab: copy b: %s\n", err);
             fbsdf_ab_copy_a()->release(ha);
