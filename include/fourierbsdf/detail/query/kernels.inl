@@ -84,15 +84,16 @@ public:
                                  T u2) const noexcept;
     // The two-step sampler's main part (docs/sampling.md), and its retry
     // where that finds no direction for u1 (fourier_sample_edge).
+    // `kept`: incident()'s unproved cells of zi's row (zenith.inl).
     template <typename V>
     BSDFSample<T, V> fourier_sample(const V &wi, double z, double cz, double sz,
                                     detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
-                                    T u2) const noexcept;
+                                    T u2, const KeptCells *kept) const noexcept;
     template <typename V>
     BSDFSample<T, V> fourier_sample_edge(const V &wi, double z, double cz, double sz,
                                          const detail::Frame<T> &f,
-                                         const detail::Incident<T> &zi, T u1,
-                                         T u2) const noexcept;
+                                         const detail::Incident<T> &zi, T u1, T u2,
+                                         const KeptCells *kept) const noexcept;
     // A sample's pdf and weights eval / pdf from the value and density at its
     // direction, and valid; false where it has none to use (pdf 0, or a
     // value / pdf that overflows T).

@@ -20,7 +20,8 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
-    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi))
+    KeptCells kept;
+    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi, &kept))
         return r;
 
     // Defensive lobe (the grid sampler's, or on incident segments whose
@@ -46,8 +47,8 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     }
     if (g_)
         return grid_sample(wi, z, cz, sz, u1, u2);
-    const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2);
-    return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2);
+    const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2, &kept);
+    return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2, &kept);
 }
 
 // Rounding in the stored CDF (floats, blended with the spline's negative
@@ -63,12 +64,12 @@ template <typename T>
 template <typename V>
 BSDFSample<T, V> Kernels<T>::fourier_sample_edge(const V &wi, double z, double cz, double sz,
                                               const detail::Frame<T> &f,
-                                              const detail::Incident<T> &zi, T u1,
-                                              T u2) const noexcept {
+                                              const detail::Incident<T> &zi, T u1, T u2,
+                                              const KeptCells *kept) const noexcept {
     T good = T(0.5), bad = u1;
     if (bad == good)
         return BSDFSample<T, V>();
-    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2);
+    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2, kept);
     if (!r.valid)
         return r;
     // At most one step per bit of the mantissa: then good and bad are adjacent.
@@ -76,7 +77,7 @@ BSDFSample<T, V> Kernels<T>::fourier_sample_edge(const V &wi, double z, double c
         const T mid = T(0.5) * (good + bad);
         if (mid == good || mid == bad)
             break;
-        const BSDFSample<T, V> m = fourier_sample(wi, z, cz, sz, f, zi, mid, u2);
+        const BSDFSample<T, V> m = fourier_sample(wi, z, cz, sz, f, zi, mid, u2, kept);
         if (m.valid) {
             good = mid;
             r = m;
@@ -91,14 +92,14 @@ template <typename T>
 template <typename V>
 BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, double sz,
                                          detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
-                                         T u2) const noexcept {
+                                         T u2, const KeptCells *kept) const noexcept {
     BSDFSample<T, V> r;
     const T one_minus = kOneMinusEps;
     // Zenith: invert the CDF of max(0, g) along mu_o.
     const float *nodes = t_->nodes();
     int lo = 0;
     T tt = T(0);
-    if (!sample_zenith(zi, u1 * zi.total, lo, tt))
+    if (!sample_zenith(zi, u1 * zi.total, lo, tt, kept))
         return r;
     const T x0 = T(nodes[lo]), width = T(nodes[lo + 1]) - x0;
     f.mu_o = std::fmin(T(1), std::fmax(T(-1), x0 + tt * width));
@@ -269,7 +270,7 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     // wo is minus the table's outgoing direction, phi_o = phi_i + phi_d (as
     // in sample()).
     const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
-    const double sin_o = std::sqrt(std::fmax(0.0, 1.0 - mu_o * mu_o));
+    const double q = 1.0 - mu_o * mu_o, sin_o = std::sqrt(q > 0.0 ? q : 0.0);
     r.wo.x = decltype(r.wo.x)(-sin_o * co);
     r.wo.y = decltype(r.wo.y)(-sin_o * so_);
     r.wo.z = decltype(r.wo.z)(-mu_o);

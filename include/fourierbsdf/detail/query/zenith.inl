@@ -112,13 +112,34 @@
         c.corr = c.pos - hermite_segment_integral(c.s.f0, c.s.f1, c.s.d0, c.s.d1, c.s.width);
         return c;
     }
+    // The first unproved cells of a row as incident_weights computed them,
+    // for sample_zenith, which walks the same list from its start: on a
+    // table whose marginal rings the cubic roots of a cell are most of its
+    // cost, and the sampler would find them again (the same values).
+    // (Raw bytes: the grid sampler's sample() declares one too and should
+    // not pay for initializing it.)
+    static constexpr int kKeptCells = 16;
+    struct KeptCells {
+        int count = 0;
+        alignas(UnprovedCell) unsigned char bytes[kKeptCells * sizeof(UnprovedCell)];
+        void put(const UnprovedCell &c) noexcept {
+            std::memcpy(bytes + size_t(count++) * sizeof c, &c, sizeof c);
+        }
+        UnprovedCell get(int at) const noexcept {
+            UnprovedCell c;
+            std::memcpy(&c, bytes + size_t(at) * sizeof c, sizeof c);
+            return c;
+        }
+    };
 
     // Zenith step (docs/representation.md section 3.1, docs/sampling.md): the node segment
     // and the parameter t in it where the CDF of max(0, g) reaches target.
     // That CDF at node o is P(o) = S(o) + the corrections of the unproved
     // cells before o (S: the signed table), so between unproved cells it is a
     // binary search on the table, and inside one the inversion of its cubic.
-    bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t) const noexcept {
+    // `kept`: incident_weights' cells of z's row (nullptr: computed here).
+    bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t,
+                       const KeptCells *kept = nullptr) const noexcept {
         const int n = t_->node_count();
         T corr = T(0), dens;
         int start = 0, stop = n - 1;  // the proved stretch [start, stop] holding target
@@ -126,14 +147,15 @@
         if (!z.exact) {
             const uint16_t *cell, *last;
             t_->ringing().unproved(z.seg, cell, last);
-            for (; cell != last; ++cell) {
+            for (int at = 0; cell != last; ++cell, ++at) {
                 const int k = *cell;
                 const T pk = cdf_at(z, k) + corr;
                 if (target < pk && k > start) {
                     stop = k;  // in the proved stretch [start, k]
                     break;
                 }
-                const UnprovedCell c = unproved_cell(z, k, cache);
+                const UnprovedCell c =
+                    kept && at < kept->count ? kept->get(at) : unproved_cell(z, k, cache);
                 // (target < pk with k == start: rounding between the two sums.)
                 if (target < pk + c.pos || k + 2 == n) {
                     if (!(c.pos > T(0)))
@@ -222,11 +244,14 @@
     // proved non-negative the CDF table gives the normaliser directly;
     // otherwise it is the sum over segments of the integral of max(0, g)
     // (exact per segment, cubic roots), and a defensive lobe is mixed in.
-    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z) const noexcept {
-        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z);
+    // `kept`: where not null, receives the first unproved cells (sample()).
+    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z,
+                  KeptCells *kept = nullptr) const noexcept {
+        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z, kept);
     }
     // The same with z.off, z.w already set (collect() found them).
-    bool incident_weights(T ci, T si, detail::Incident<T> &z) const noexcept {
+    bool incident_weights(T ci, T si, detail::Incident<T> &z,
+                          KeptCells *kept = nullptr) const noexcept {
         z.seg = z.off + 1;
         z.nm = marginal_cosines(ci, si, z.c2, z.s2);
         z.exact = t_->ringing().marginal_row_ok[size_t(z.seg)] != 0;
@@ -238,8 +263,12 @@
             const uint16_t *cell, *last;
             t_->ringing().unproved(z.seg, cell, last);
             NodeValues known, *const cache = z.nm > 1 ? &known : nullptr;
-            for (; cell != last; ++cell)
-                z.total += unproved_cell(z, *cell, cache).corr;
+            for (; cell != last; ++cell) {
+                const UnprovedCell c = unproved_cell(z, *cell, cache);
+                if (kept && kept->count < kKeptCells)
+                    kept->put(c);
+                z.total += c.corr;
+            }
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {
