@@ -5,8 +5,10 @@
 
     // segs: where not null, mu_i's and mu_o's spline segments as collect
     // found them (-1 where it found none), for the grid's density.
-    Spectrum<T> eval_frame(const detail::Frame<T> &f, int *segs = nullptr) const noexcept {
-        int si = -1, so = -1;
+    // seg_i: f.mu_i's segment where the caller has it (the grid sampler).
+    Spectrum<T> eval_frame(const detail::Frame<T> &f, int *segs = nullptr,
+                           int seg_i = -1) const noexcept {
+        int si = seg_i, so = -1;
         T raw[3] = {T(0), T(0), T(0)};
         if (!cosine_frame(f, si, so, raw)) {
             detail::PairRef<T> pr[16];
@@ -73,9 +75,10 @@
 
     // Spline weights of x on the table's nodes (TableState::segment finds the
     // segment without a binary search, TableState::spline_scales its scales: no
-    // division).
-    bool weights(T x, int &off, T w[4]) const noexcept {
-        const int k = t_->segment(x);
+    // division). k: x's segment where the caller has it.
+    bool weights(T x, int &off, T w[4], int k = -1) const noexcept {
+        if (k < 0)
+            k = t_->segment(x);
         if (k < 0)
             return false;
         catmull_rom_segment_weights(t_->nodes(), t_->node_count(), k, x, t_->spline_scales<T>()[k],

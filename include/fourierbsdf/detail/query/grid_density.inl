@@ -13,6 +13,7 @@
     // sin phi_i (those of the frame).
     struct GridMix {
         int n = 0;
+        int seg = -1;  // mu_i's spline segment
         int comp[4] = {0, 0, 0, 0};
         double w[4] = {0, 0, 0, 0};
     };
@@ -23,6 +24,7 @@
             k = t_->segment(mu_i);
         if (k < 0)
             return false;
+        mx.seg = k;
         const double x = (double(mu_i) - double(t_->nodes()[k])) *
                          t_->spline_scales<double>()[k].inv_width;
         const double tt = std::min(1.0, std::max(0.0, x));
@@ -107,7 +109,16 @@
             base = X(a[base + half]) <= x ? base + half : base;
             len -= half;
         }
+        // (A window of exactly 32, every search of n >= 32 entries, n a
+        // power of two as a row's B: a loop of a fixed trip count, which the
+        // compiler vectorizes without a remainder; a[base] <= x is counted
+        // and taken off.)
         int count = 0;
+        if (len == 32) {
+            for (int j = 0; j < 32; ++j)
+                count += X(a[base + j]) <= x;
+            return base + count - 1;
+        }
         for (int j = 1; j < len; ++j)
             count += X(a[base + j]) <= x;
         return base + count;
@@ -177,7 +188,7 @@
                              const GridMix *mix = nullptr) const noexcept {
         EvalPdf<T> r;
         int segs[2];
-        r.value = eval_frame(f, segs);
+        r.value = eval_frame(f, segs, mix ? mix->seg : -1);
         r.pdf = f.valid ? grid_pdf(f, mix, segs) : T(0);
         return r;
     }

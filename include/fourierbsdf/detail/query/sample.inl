@@ -11,8 +11,10 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!direction(wi, z, cz, sz) || !(u1 == u1) || !(u2 == u2))
         return r;
     const T one_minus = kOneMinusEps;
-    u1 = std::fmin(std::fmax(u1, T(0)), one_minus);
-    u2 = std::fmin(std::fmax(u2, T(0)), one_minus);
+    // (No NaN is left: comparisons, not std::fmin / std::fmax, which are
+    // library calls on the sampler's chain of dependent steps.)
+    u1 = u1 > T(0) ? (u1 < one_minus ? u1 : one_minus) : T(0);
+    u2 = u2 > T(0) ? (u2 < one_minus ? u2 : one_minus) : T(0);
     detail::Frame<T> f;
     f.mu_i = T(detail::clamp1(z));
     f.ci = T(cz);
@@ -43,7 +45,8 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
             r.reflection = (zo > T(0) && z > 0.0) || (zo < T(0) && z < 0.0);
             return r;
         }
-        u1 = std::fmin((u1 - eps) / (T(1) - eps), one_minus);
+        const T v = (u1 - eps) / (T(1) - eps);
+        u1 = v < one_minus ? v : one_minus;
     }
     if (g_)
         return grid_sample(wi, z, cz, sz, u1, u2);

@@ -278,13 +278,16 @@
     // extended as the pairs need it; no list of pairs is written and read
     // back. False where it does not apply (an anisotropic table, or a pair
     // of more than kChunk orders): collect() and series() then give the
-    // value. seg_i, seg_o as collect() sets them.
+    // value. seg_i, seg_o as collect() sets them; seg_i on entry: f.mu_i's
+    // segment where the caller has it (else -1).
     bool cosine_frame(const detail::Frame<T> &f, int &seg_i, int &seg_o, T *raw) const noexcept {
         if (t_->max_order_s() != 0)
             return false;
         int oi, oo;
         T wi[4], wo[4];
-        if (!f.valid || !weights(f.mu_i, oi, wi) || !weights(f.mu_o, oo, wo))
+        const int known_i = seg_i;
+        seg_i = -1;
+        if (!f.valid || !weights(f.mu_i, oi, wi, known_i) || !weights(f.mu_o, oo, wo))
             return true;
         seg_i = oi + 1;
         seg_o = oo + 1;
