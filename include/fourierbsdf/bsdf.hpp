@@ -11,7 +11,8 @@
 // stays below ~56 KiB for eval / pdf in double, ~36 KiB in float (12 KiB of
 // it for a binary16 pair block widened to float; 4096 * sizeof(T) for the
 // rows s of an anisotropic table) and ~(2 * (kMaxOrderD + kMaxOrderS) +
-// 4096) * sizeof(T) more for sample.
+// 4096) * sizeof(T) more for sample (and 1.3 KiB in float, 2.5 KiB in
+// double, for the unproved cells the Fourier density's sample keeps).
 //
 // The queries' code is detail::Kernels<T> (detail/query/kernels.inl and the
 // files it includes; sample() is in detail/query/sample.inl), compiled here
