@@ -3,13 +3,8 @@
 // one density.
 //
 // Chi-square: 1e6 samples per case, fixed seeds, overall significance 0.01
-// over the kGridChi2Cases cases of this file with the Sidak correction. The
-// grid's density is piecewise constant, where a quadrature of pdf() over
-// (cos theta_o, phi_o) cells errs by ~0.5 % at its steps; so the cells here
-// are the grid's own bins (in the table convention: mu_o = -wo.z, phi_d the
-// azimuth of -wo minus phi_i), each split in two in mu_o and in phi_d, on
-// which the density is constant: a cell's expected count is pdf() at its
-// centre times its solid angle, exactly. Cells under 5 expected are pooled.
+// over the kGridChi2Cases cases of this file with the Sidak correction, on
+// the grid's own cells (support/grid_chi2.hpp).
 
 #include <catch2/catch.hpp>
 
@@ -20,6 +15,7 @@
 #include <vector>
 
 #include "support/chi2.hpp"
+#include "support/grid_chi2.hpp"
 #include "support/sample_checks.hpp"
 #include "support/test_tables.hpp"
 
@@ -46,24 +42,6 @@ std::vector<GridCase> grid_cases() {
             {"transmissive", transmissive_table(1), {1, -1}},
             {"ringing", ringing_table(false, true, 1), {1}},
             {"anisotropic", aniso_reflection_table(1), {1}, {0.4, 2.1, 4.7}}};
-}
-
-// The cells described above, for incident direction wi: per mu_o bin as
-// many as the finest row of the components of mu_i's two nodes has bins
-// (for every phi_i node of an anisotropic grid), each split in two (and the
-// mirror half of an isotropic row).
-struct GridCells {
-    std::vector<double> mu_lo, dmu;  // per mu cell (table convention)
-    std::vector<int> phis, first;    // phi_d cells over [0, 2 pi) per mu cell, first index
-    int total = 0;
-};
-
-// Last node <= x, at most n - 2 (the library's segment convention).
-int last_node(const fbsdf::Table &t, double x) {
-    int k = 0;
-    while (k + 2 < t.node_count() && double(t.nodes()[k + 1]) <= x)
-        ++k;
-    return k;
 }
 
 // Where (mu_i, mu_o) falls on the grid: mu_i's segment k and its t, mu_o's
@@ -96,67 +74,6 @@ double row_pdf(const fbsdf::SamplingGrid &g, int c, int jb, double phi, double s
     const double unit = fbsdf::SamplingGrid::kPhiCdfUnit;
     const double pb = ((b + 1 < B ? double(cdf[b + 1]) : unit) - double(cdf[b])) / unit;
     return (double(m[jb + 1]) - double(m[jb])) * pb * g.inv_bin_width(jb) * B / (2 * kPi);
-}
-
-GridCells grid_cells(const fbsdf::Table &t, const fbsdf::SamplingGrid &g, double mu_i) {
-    GridCells c;
-    const int n = t.node_count(), S = g.mu_bins(), k = last_node(t, mu_i);
-    for (int j = 0; j + 1 < n; ++j) {
-        const double w = double(t.nodes()[j + 1]) - double(t.nodes()[j]);
-        if (!(w > 0))
-            continue;
-        for (int s = 0; s < S; ++s) {
-            const int jb = j * S + s;
-            int B = 1;
-            for (int q = 0; q < g.phi_i_nodes(); ++q)
-                B = std::max({B, 1 << g.phi_bits(g.component(k, q), jb),
-                              1 << g.phi_bits(g.component(k + 1, q), jb)});
-            const int cells = (g.full_circle() ? 2 : 4) * B;
-            for (int half = 0; half < 2; ++half) {
-                c.mu_lo.push_back(double(t.nodes()[j]) + w * (2 * s + half) / (2 * S));
-                c.dmu.push_back(w / (2 * S));
-                c.phis.push_back(cells);
-                c.first.push_back(c.total);
-                c.total += cells;
-            }
-        }
-    }
-    return c;
-}
-
-template <typename T>
-Chi2Result grid_chi2_test(const fbsdf::BSDF<T> &bsdf, const fbsdf::Table &t,
-                          const fbsdf::SamplingGrid &g, const Vec3 &wi, long samples,
-                          uint64_t seed) {
-    Chi2Result r;
-    r.samples = samples;
-    const double mu_i = double(wi.z), phi_i = std::atan2(double(wi.y), double(wi.x));
-    const GridCells c = grid_cells(t, g, mu_i);
-    std::vector<double> expected(size_t(c.total)), observed(size_t(c.total), 0.0);
-    for (size_t m = 0; m < c.mu_lo.size(); ++m)
-        for (int q = 0; q < c.phis[m]; ++q) {
-            const double mu = c.mu_lo[m] + 0.5 * c.dmu[m], dphi = 2 * kPi / c.phis[m];
-            const double ph = phi_i + (q + 0.5) * dphi, st = std::sqrt(1 - mu * mu);
-            const Vec3 wo{float(-st * std::cos(ph)), float(-st * std::sin(ph)), float(-mu)};
-            expected[size_t(c.first[m] + q)] = double(bsdf.pdf(wi, wo)) * c.dmu[m] * dphi;
-        }
-    std::mt19937_64 rng(seed);
-    for (long k = 0; k < samples; ++k) {
-        const auto s = bsdf.sample(wi, uniform01<T>(rng), uniform01<T>(rng));
-        if (!s.valid)
-            continue;
-        ++r.valid;
-        const double mu = -double(s.wo.z);
-        size_t m = 0;
-        while (m + 1 < c.mu_lo.size() && c.mu_lo[m + 1] <= mu)
-            ++m;
-        double ph = std::atan2(-double(s.wo.y), -double(s.wo.x)) - phi_i;
-        ph -= 2 * kPi * std::floor(ph / (2 * kPi));
-        const int q = std::min(c.phis[m] - 1, int(ph / (2 * kPi) * c.phis[m]));
-        observed[size_t(c.first[m] + q)] += 1;
-    }
-    chi2_from_cells(expected, observed, r);
-    return r;
 }
 
 template <typename T>

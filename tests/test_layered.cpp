@@ -22,6 +22,9 @@
 #include <fourierbsdf/build/layered.hpp>
 #include <fourierbsdf/fourierbsdf.hpp>
 
+#include "support/chi2.hpp"
+#include "support/grid_chi2.hpp"
+#include "support/sample_checks.hpp"
 #include "support/temp_dir.hpp"
 
 namespace test_layered {
@@ -753,6 +756,63 @@ TEST_CASE("a layered table keeps its value at grazing incidence", "[layered]") {
         }
         INFO("mu_i " << mu_i << ": largest |table - adding| " << worst << " of " << peak);
         CHECK(worst < 0.02 * peak);
+    }
+}
+
+// Made layered tables ring like any other (docs/sampling.md): sample()
+// follows pdf() with the default density (the table's grid, on the grid's own
+// cells, support/grid_chi2.hpp) and with the Fourier density (20 x 40 cells
+// of (cos theta_o, phi_o), 6 x 6 x 64 quadrature points each), and every
+// sample is consistent with pdf() and eval(). An opaque coated gold and a
+// transmitting coat-medium-coat stack, incidence near the pole, oblique,
+// grazing and (transmitting) from below. Chi-square: fixed seeds, overall
+// significance 0.01 over the 14 cases with the Sidak correction.
+TEST_CASE("chi-square and sample consistency on made layered tables", "[layered][chi2]") {
+    struct Case {
+        std::vector<std::string> specs;
+        std::vector<double> cosines;
+        std::vector<int> sides;
+    };
+    const std::vector<Case> cases = {
+        {{"dielectric eta=1.5 alpha=0.2", "conductor material=Au alpha=0.3"}, {0.9, 0.4, 0.05}, {1}},
+        {{"dielectric eta=1.5 alpha=0.3", "medium tau=0.5 albedo=0.9 g=0.5",
+          "dielectric eta=1 alpha=0.4"},
+         {0.9, 0.4, 0.05, -0.6},
+         {1, -1}},
+    };
+    const double alpha = sidak(0.01, 14);
+    fbsdf::LayeredOptions lo;
+    lo.nodes = 40;
+    lo.threads = 2;
+    uint64_t seed = 4242;
+    for (const Case &c : cases) {
+        const fbsdf::Table t = fbsdf::Table::from_data(fbsdf::make_layered(stack_of(c.specs), lo));
+        const fbsdf::SamplingGrid grid(t);
+        const fbsdf::BSDF<double> by_grid(t), by_fourier(t, fbsdf::Density::fourier);
+        const fbsdf::BSDF<float> by_grid_f(t), by_fourier_f(t, fbsdf::Density::fourier);
+        for (double mu : c.cosines) {
+            const Vec3 wi = direction<Vec3>(mu, 0.7);
+            const Chi2Result rg = grid_chi2_test(by_grid, t, grid, wi, 1000000, ++seed);
+            const Chi2Result rf = chi2_test(by_fourier, wi, 200000, ++seed, 20, 40, 6);
+            INFO(c.specs[0] << " ... " << c.specs.back() << ", mu_i " << mu << ": grid "
+                            << rg.describe() << "; Fourier " << rf.describe() << " (alpha "
+                            << alpha << ")");
+            CHECK(rg.problem.empty());
+            CHECK(rg.p_value > alpha);
+            CHECK(rf.problem.empty());
+            CHECK(rf.p_value > alpha);
+        }
+        const double cosines[4] = {0.9, 0.4, 0.05, 0.01};
+        for (const auto *b : {&by_grid, &by_fourier})
+            sample_sweep(*b, c.sides, cosines, ++seed, 5000, [&](const Vec3 &wi, const auto &s) {
+                INFO(c.specs[0] << " wi " << wi.x << " " << wi.y << " " << wi.z);
+                require_consistent_sample(*b, wi, s, 1e-5);
+            });
+        for (const auto *b : {&by_grid_f, &by_fourier_f})
+            sample_sweep(*b, c.sides, cosines, ++seed, 5000, [&](const Vec3 &wi, const auto &s) {
+                INFO(c.specs[0] << " wi " << wi.x << " " << wi.y << " " << wi.z << " (float)");
+                require_consistent_sample(*b, wi, s, 1e-4);
+            });
     }
 }
 

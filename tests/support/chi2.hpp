@@ -154,8 +154,11 @@ double pdf_integral(const fbsdf::BSDF<T> &bsdf, const V &wi) {
 // The statistic of r.valid samples (r.samples drawn) binned into `observed`,
 // against `expected` (per-cell integrals of the density, scaled here to sum
 // to 1 over the cells): cells under 5 expected samples pooled into one;
-// r.problem set where a cell expecting nothing got samples or fewer than
-// 99.9 % of the samples were valid.
+// r.problem set where the cells expecting (almost) nothing, under 1e-9 of
+// the samples each, got more samples than their summed expectation makes
+// plausible (Poisson tail below 1e-6: with tens of thousands of cells their
+// sum can reach a tenth of a sample), or fewer than 99.9 % of the samples
+// were valid.
 inline void chi2_from_cells(const std::vector<double> &expected,
                             const std::vector<double> &observed, Chi2Result &r) {
     const long samples = r.samples;
@@ -163,14 +166,16 @@ inline void chi2_from_cells(const std::vector<double> &expected,
         r.expected_total += e;
     // Expected counts of valid samples: the sampler's density integrates to 1
     // over its support, so scale by the number of valid samples.
-    double pooled_e = 0, pooled_o = 0;
+    double pooled_e = 0, pooled_o = 0, empty_e = 0, empty_o = 0;
+    size_t empty_first = expected.size();
     for (size_t c = 0; c < expected.size(); ++c) {
         double e = expected[c] / r.expected_total * double(r.valid);
         double o = observed[c];
-        if (e < 1e-9 * double(r.valid) && o > 0 && r.problem.empty()) {
-            std::ostringstream m;
-            m << "cell " << c << " expects " << e << " samples but got " << o;
-            r.problem = m.str();
+        if (e < 1e-9 * double(r.valid)) {
+            empty_e += e;
+            empty_o += o;
+            if (o > 0 && empty_first == expected.size())
+                empty_first = c;
         }
         if (e < 5) {
             pooled_e += e;
@@ -186,6 +191,20 @@ inline void chi2_from_cells(const std::vector<double> &expected,
     }
     r.dof = r.cells - 1;
     r.p_value = r.dof > 0 ? gamma_q(0.5 * r.dof, 0.5 * r.chi2) : 0.0;
+    if (empty_o > 0) {
+        // P(X >= empty_o) for X ~ Poisson(empty_e).
+        double term = std::exp(-empty_e), below = 0;
+        for (int j = 0; j < int(empty_o); ++j) {
+            below += term;
+            term *= empty_e / (j + 1);
+        }
+        if (1 - below < 1e-6 && r.problem.empty()) {
+            std::ostringstream m;
+            m << "cells expecting " << empty_e << " samples in all got " << empty_o
+              << " (the first: cell " << empty_first << ")";
+            r.problem = m.str();
+        }
+    }
     if (r.valid < samples * 0.999 && r.problem.empty()) {
         std::ostringstream m;
         m << "only " << r.valid << " of " << samples << " samples valid";
