@@ -111,6 +111,23 @@ inline bool is_diagonal(const double *A, size_t n) {
     return true;
 }
 
+// C += A B for row-major A (r x k) and B (k x c): the products of the extra
+// parts, where r or c is the count of extra directions,
+// and the rows of mat_mul past its blocks of four.
+inline void mul_rect(const double *A, const double *B, double *C, size_t r, size_t k, size_t c) {
+    for (size_t i = 0; i < r; ++i) {
+        double *ci = C + i * c;
+        for (size_t j = 0; j < k; ++j) {
+            const double a = A[i * k + j];
+            if (a == 0.0)
+                continue;
+            const double *b = B + j * c;
+            for (size_t l = 0; l < c; ++l)
+                ci[l] += a * b[l];
+        }
+    }
+}
+
 // C = A B (or C += A B) for n x n row-major matrices; C aliases neither.
 // Blocks of four rows of C share each row of B (one load of B per four
 // rows); a diagonal B scales the columns of A.
@@ -141,17 +158,7 @@ inline void mat_mul(const double *A, const double *B, double *C, size_t n, bool 
             }
         }
     }
-    for (; i < n; ++i) {
-        double *c = C + i * n;
-        for (size_t k = 0; k < n; ++k) {
-            const double x = A[i * n + k];
-            if (x == 0.0)
-                continue;
-            const double *b = B + k * n;
-            for (size_t j = 0; j < n; ++j)
-                c[j] += x * b[j];
-        }
-    }
+    mul_rect(A + i * n, B, C + i * n, n - i, n, n);
 }
 
 // out = I - A B (n x n): the matrix of the inter-reflections of two layers.
@@ -244,26 +251,6 @@ inline void solve_right(double *A, double *B, size_t rows, size_t n, std::vector
         if (piv[k] != k)
             for (size_t i = 0; i < rows; ++i)
                 std::swap(B[i * n + k], B[i * n + piv[k]]);
-}
-
-}  // namespace detail
-
-namespace detail {
-
-// C += A B for row-major A (r x k) and B (k x c): the products of the extra
-// parts, where r or c is the count of extra directions.
-inline void mul_rect(const double *A, const double *B, double *C, size_t r, size_t k, size_t c) {
-    for (size_t i = 0; i < r; ++i) {
-        double *ci = C + i * c;
-        for (size_t j = 0; j < k; ++j) {
-            const double a = A[i * k + j];
-            if (a == 0.0)
-                continue;
-            const double *b = B + j * c;
-            for (size_t l = 0; l < c; ++l)
-                ci[l] += a * b[l];
-        }
-    }
 }
 
 inline double *grown(std::vector<double> &v, size_t size) {
