@@ -128,12 +128,18 @@ TEST_CASE("pdf integrates to 1 on ringing tables", "[ringing]") {
     for (const Case &c : cases()) {
         fbsdf::Table table = c.table.table();
         fbsdf::BSDF<double> bsdf(table, fbsdf::Density::fourier);
+        // The zenith floor jumps at the nodes (wo.z = -mu_o): pieces end there.
+        std::vector<double> breaks;
+        for (int k = 0; k < table.node_count(); ++k) {
+            breaks.push_back(table.nodes()[k]);
+            breaks.push_back(-table.nodes()[k]);
+        }
         for (int side : c.sides)
             for (double phi : c.phis)
                 for (double mu : {1.0, 0.7, 0.5, 0.1, 0.02}) {
                     Vec3 wi = direction<Vec3>(side * mu, phi);
                     INFO(c.name << " mu_i = " << side * mu << " phi_i = " << phi);
-                    CHECK(pdf_integral(bsdf, wi) == Approx(1.0).margin(1e-3));
+                    CHECK(pdf_integral_split(bsdf, wi, breaks) == Approx(1.0).margin(1e-3));
                 }
     }
 }
@@ -181,8 +187,11 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
                     << " samples where F+ = 0, " << unreachable << " unreachable directions");
         CHECK(valid == total);
         CHECK(unreachable == 0);
-        // The floor sends few samples where F+ = 0.
-        CHECK(zero_value < valid / 10);
+        // The floors send some samples where F+ = 0: on these tables, made to
+        // ring at every node, the zenith floor (a constant per node segment,
+        // over the whole incident segment) sends 12-18 %; on the shared
+        // files 0.1-4 % in all (docs/sampling.md).
+        CHECK(zero_value < valid / 5);
     }
 }
 
@@ -346,7 +355,7 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
                    "[ringing][certificates]", double, float) {
     // Rounding of the blend in TestType is all a certified cell may show.
     const double tol = sizeof(TestType) == 4 ? 1e-5 : 1e-12;
-    long certified_total = 0, refuted_total = 0;
+    long certified_total = 0, refuted_total = 0, negative_marginal = 0;
     for (const auto &named : certificate_tables()) {
         const fbsdf::Table t = named.second.table();
         const fbsdf::RingingData &rd = fbsdf::detail::table_state(t).ringing();
@@ -357,7 +366,7 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
         const std::vector<double> phis_i =
             t.anisotropic() ? std::vector<double>{0, 0.4, 1.3, 2.2, 2.9} : std::vector<double>{0};
         long certified = 0, negative_uncertified = 0, marginal_certified = 0;
-        double worst = 0, worst_marginal = 0;
+        double worst = 0, worst_marginal = 0, worst_floored = 0;
         for (int ki = 0; ki < ns; ++ki)
             for (int ko = 0; ko < ns; ++ko) {
                 if (!(x[ki + 1] > x[ki]) || !(x[ko + 1] > x[ko]))
@@ -382,6 +391,12 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
                                 blend_marginal<TestType>(t, mu_i, mu_o, phi_i, mscale);
                             if (mg && g < -tol * mscale)
                                 worst_marginal = std::min(worst_marginal, double(g));
+                            // Elsewhere the zenith floor covers the dips.
+                            if (!mg && g < -tol * mscale)
+                                ++negative_marginal;
+                            if (!mg && g + TestType(rd.zenith_floor(ki, ko)) < -tol * mscale)
+                                worst_floored = std::min(worst_floored,
+                                                         double(g) + rd.zenith_floor(ki, ko));
                             for (int k = 0; k < nphi && (az || !negative); ++k) {
                                 const TestType v = blend_series(bl, phi_i, 2 * kPi * k / nphi);
                                 if (v < -tol * bl.scale) {
@@ -397,9 +412,11 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
         INFO(named.first << ": " << certified << " cells certified (azimuth), "
                          << marginal_certified << " (marginal), " << negative_uncertified
                          << " uncertified cells found negative; worst certified value "
-                         << worst << " (relative), worst certified marginal " << worst_marginal);
+                         << worst << " (relative), worst certified marginal " << worst_marginal
+                         << ", worst marginal plus its zenith floor " << worst_floored);
         CHECK(worst == 0);
         CHECK(worst_marginal == 0);
+        CHECK(worst_floored == 0);
         certified_total += certified;
         refuted_total += negative_uncertified;
     }
@@ -407,6 +424,7 @@ TEMPLATE_TEST_CASE("certified cells are non-negative: dense (mu_i, mu_o, phi_i, 
     // where the certificate says no.
     CHECK(certified_total > 100);
     CHECK(refuted_total > 10);
+    CHECK(negative_marginal > 10);  // points where the floor is needed
 }
 
 TEST_CASE("the control-series certificates prove more cells than the envelope rule",
@@ -518,6 +536,8 @@ TEST_CASE("both envelope passes of the load give the same ringing data", "[ringi
         CHECK(w.all_marginal_ok == s.all_marginal_ok);
         CHECK(w.unproved_at == s.unproved_at);
         CHECK(w.unproved_ko == s.unproved_ko);
+        CHECK(w.unproved_floor == s.unproved_floor);
+        CHECK(w.row_floor_mass == s.row_floor_mass);
         // The table keeps what one of the two gives.
         CHECK(fbsdf::detail::table_state(t).ringing().env == w.env);
         const fbsdf::RingingData all = fbsdf::detail::ringing_envelopes(fbsdf::detail::table_state(t), k);

@@ -151,6 +151,45 @@ double pdf_integral(const fbsdf::BSDF<T> &bsdf, const V &wi) {
     return sum;
 }
 
+// The same with the cos theta_o pieces split at `breaks` (values in [-1, 1],
+// any order): where the density jumps along mu_o (the Fourier density's
+// zenith floor is constant per node segment), 8-point Gauss on pieces that
+// straddle a jump errs by about the jump times the piece, so the pieces end
+// at the table's nodes. Each stretch between breaks is cut into `sub`
+// pieces, phi into 128.
+template <typename T, typename V>
+double pdf_integral_split(const fbsdf::BSDF<T> &bsdf, const V &wi, std::vector<double> breaks,
+                          int sub = 4) {
+    breaks.push_back(-1.0);
+    breaks.push_back(1.0);
+    std::sort(breaks.begin(), breaks.end());
+    const double *gx = gl8_nodes(), *gw = gl8_weights();
+    const int np = 128;
+    const double hp = kPi / np;  // half a phi piece
+    double sum = 0;
+    for (size_t k = 0; k + 1 < breaks.size(); ++k) {
+        const double a = std::max(-1.0, breaks[k]), b = std::min(1.0, breaks[k + 1]);
+        if (!(b > a))
+            continue;
+        const double hm = (b - a) / sub / 2;
+        for (int s = 0; s < sub; ++s)
+            for (int p = 0; p < 8; ++p) {
+                const double mu = a + (2 * s + 1 + gx[p]) * hm;
+                const double st = std::sqrt(std::max(0.0, 1 - mu * mu));
+                for (int c = 0; c < np; ++c)
+                    for (int q = 0; q < 8; ++q) {
+                        const double ph = (2 * c + 1 + gx[q]) * hp;
+                        V wo;
+                        wo.x = decltype(wo.x)(st * std::cos(ph));
+                        wo.y = decltype(wo.y)(st * std::sin(ph));
+                        wo.z = decltype(wo.z)(mu);
+                        sum += gw[p] * gw[q] * hm * hp * double(bsdf.pdf(wi, wo));
+                    }
+            }
+    }
+    return sum;
+}
+
 // The statistic of r.valid samples (r.samples drawn) binned into `observed`,
 // against `expected` (per-cell integrals of the density, scaled here to sum
 // to 1 over the cells): cells under 5 expected samples pooled into one;

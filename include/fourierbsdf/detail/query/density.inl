@@ -82,9 +82,11 @@
         return T((rd.symmetric ? kPi : kTwoPi) / rd.bins);
     }
 
-    // The floor e_b = max(0, -L_b) and its running integral (the sampler).
-    void azimuth_floor(const detail::PairRef<T> *pr, int np, detail::Floor<T> &fl) const noexcept {
-        const int bins = floor_bins(pr, np, fl.e);
+    // The floor and its running integral (the sampler); az_ok and raise as
+    // in floor_bins.
+    void azimuth_floor(const detail::PairRef<T> *pr, int np, bool az_ok, T raise,
+                       detail::Floor<T> &fl) const noexcept {
+        const int bins = floor_bins(pr, np, az_ok, raise, fl.e);
         fl.bins = bins;
         fl.symmetric = t_->ringing().symmetric;
         fl.width = floor_width();
@@ -119,15 +121,35 @@
     }
     // What pdf() needs of the floor: its value in bin `bin` and its mass (the
     // same sums as azimuth_floor, without the running integral).
-    void floor_at(const detail::PairRef<T> *pr, int np, int bin, T &e, T &mass) const noexcept {
+    void floor_at(const detail::PairRef<T> *pr, int np, bool az_ok, T raise, int bin, T &e,
+                  T &mass) const noexcept {
         T eb[2 * kEnvelopeBinsPerPi];
-        floor_of_bins(eb, floor_bins(pr, np, eb), bin, e, mass);
+        const int bins = floor_bins(pr, np, az_ok, raise, eb);
+        e = mass = T(0);
+        if (bins)
+            floor_of_bins(eb, bins, bin, e, mass);
     }
-    // The floor's bins e_b = max(0, -L_b) (floor_lower_bounds); returns their count.
-    int floor_bins(const detail::PairRef<T> *pr, int np, T *eb) const noexcept {
-        const int bins = floor_lower_bounds(pr, np, eb);
-        for (int b = 0; b < bins; ++b)
-            eb[b] = eb[b] < T(0) ? -eb[b] : T(0);
+    // The floor's bins (docs/sampling.md "The density"): e_b = max(0, -L_b)
+    // (floor_lower_bounds) where the cell's azimuth is not proved (!az_ok),
+    // plus the cell's zenith floor `raise`, which spreads the mass it adds
+    // to the zenith density uniformly over phi_d. Returns their count (0:
+    // no floor).
+    int floor_bins(const detail::PairRef<T> *pr, int np, bool az_ok, T raise, T *eb) const
+        noexcept {
+        int bins = 0;
+        if (!az_ok) {
+            bins = floor_lower_bounds(pr, np, eb);
+            for (int b = 0; b < bins; ++b)
+                eb[b] = eb[b] < T(0) ? -eb[b] : T(0);
+        }
+        if (raise > T(0)) {
+            if (!bins) {
+                bins = t_->ringing().bins;
+                std::fill(eb, eb + bins, T(0));
+            }
+            for (int b = 0; b < bins; ++b)
+                eb[b] += raise;
+        }
         return bins;
     }
     // floor_at from the bins (floor_bins, or azimuth_floor's Floor::e).
@@ -183,8 +205,10 @@
         return a0;
     }
 
-    // The sampler's density (docs/sampling.md):
-    //   p = (1 - eps) g+(mu_o) / rho+ * (h+(phi_d) + e(phi_d)) / Z(mu_o) + eps / (4 pi),
+    // The sampler's density (docs/sampling.md "The density"):
+    //   p = (1 - eps) g'(mu_o) / rho * (h(phi_d) + e(phi_d)) / Z(mu_o) + eps / (4 pi),
+    // g' = a_0 + f (f the cell's zenith floor, 0 where its marginal is
+    // proved), rho the integral of g', e the azimuthal floor plus f,
     // Z = 2 pi a_0 + integral of e. Where both certificates hold (no ringing)
     // eps = 0, e = 0 and this is h / rho = F / rho, at the old cost.
     // `known_floor`: azimuth_floor of the same pairs and weights (sample()).
@@ -194,23 +218,25 @@
         const T hp = h > T(0) ? h : T(0);
         T main = T(0);
         if (z.total > T(0)) {
-            const bool az_ok = t_->ringing().azimuth_ok.cell(z.seg, seg_o);
+            const RingingData &rd = t_->ringing();
+            const bool az_ok = rd.azimuth_ok.cell(z.seg, seg_o);
             if (az_ok && z.exact) {
                 main = hp / (T(kTwoPi) * z.total);
             } else {
-                const T a0 = constant_term(pr, np, z);
-                if (a0 > T(0)) {
+                const T raise = z.exact ? T(0) : T(rd.zenith_floor(z.seg, seg_o));
+                const T a0 = constant_term(pr, np, z), g = a0 + raise;
+                if (g > T(0)) {
                     T e = T(0), mass = T(0);
-                    if (!az_ok) {
+                    if (!az_ok || raise > T(0)) {
                         if (known_floor)
                             floor_of_bins(known_floor->e, known_floor->bins, floor_bin_of(f), e,
                                           mass);
                         else
-                            floor_at(pr, np, floor_bin_of(f), e, mass);
+                            floor_at(pr, np, az_ok, raise, floor_bin_of(f), e, mass);
                     }
                     // The sampler inverts the CDF of h + e (>= 0: e covers h's dips).
                     const T he = h + e;
-                    main = he > T(0) ? (a0 / z.total) * he / (T(kTwoPi) * a0 + mass) : T(0);
+                    main = he > T(0) ? (g / z.total) * he / (T(kTwoPi) * a0 + mass) : T(0);
                 }
             }
         }

@@ -58,8 +58,8 @@ public:
 
     // Normalisation rho(mu_i, phi_i) = integral of F over the outgoing
     // sphere = 2 pi sum_j cos(2 j phi_i) CDF_j(mu_i, last node) (section 4).
-    // This is the signed integral; the sampling density uses the integral of
-    // the positive part (docs/sampling.md), equal to it where no ringing is.
+    // This is the signed integral; the Fourier density's normaliser adds the
+    // zenith floors' mass (docs/sampling.md), equal to it where no ringing is.
     T rho(T mu_i, T phi_i) const noexcept {
         detail::Incident<T> z;
         // (A NaN or infinite phi_i has no cosine: no value, as for mu_i.)
@@ -84,16 +84,15 @@ public:
                                  T u2) const noexcept;
     // The two-step sampler's main part (docs/sampling.md), and its retry
     // where that finds no direction for u1 (fourier_sample_edge).
-    // `kept`: incident()'s unproved cells of zi's row (zenith.inl).
     template <typename V>
     BSDFSample<T, V> fourier_sample(const V &wi, double z, double cz, double sz,
                                     detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
-                                    T u2, const KeptCells *kept) const noexcept;
+                                    T u2) const noexcept;
     template <typename V>
     BSDFSample<T, V> fourier_sample_edge(const V &wi, double z, double cz, double sz,
                                          const detail::Frame<T> &f,
-                                         const detail::Incident<T> &zi, T u1, T u2,
-                                         const KeptCells *kept) const noexcept;
+                                         const detail::Incident<T> &zi, T u1,
+                                         T u2) const noexcept;
     // A sample's pdf and weights eval / pdf from the value and density at its
     // direction, and valid; false where it has none to use (pdf 0, or a
     // value / pdf that overflows T).

@@ -22,8 +22,7 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
-    KeptCells kept;
-    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi, &kept))
+    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi))
         return r;
 
     // Defensive lobe (the grid sampler's, or on incident segments whose
@@ -50,8 +49,8 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     }
     if (g_)
         return grid_sample(wi, z, cz, sz, u1, u2);
-    const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2, &kept);
-    return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2, &kept);
+    const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2);
+    return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2);
 }
 
 // Rounding in the stored CDF (floats, blended with the spline's negative
@@ -67,12 +66,12 @@ template <typename T>
 template <typename V>
 BSDFSample<T, V> Kernels<T>::fourier_sample_edge(const V &wi, double z, double cz, double sz,
                                               const detail::Frame<T> &f,
-                                              const detail::Incident<T> &zi, T u1, T u2,
-                                              const KeptCells *kept) const noexcept {
+                                              const detail::Incident<T> &zi, T u1,
+                                              T u2) const noexcept {
     T good = T(0.5), bad = u1;
     if (bad == good)
         return BSDFSample<T, V>();
-    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2, kept);
+    BSDFSample<T, V> r = fourier_sample(wi, z, cz, sz, f, zi, good, u2);
     if (!r.valid)
         return r;
     // At most one step per bit of the mantissa: then good and bad are adjacent.
@@ -80,7 +79,7 @@ BSDFSample<T, V> Kernels<T>::fourier_sample_edge(const V &wi, double z, double c
         const T mid = T(0.5) * (good + bad);
         if (mid == good || mid == bad)
             break;
-        const BSDFSample<T, V> m = fourier_sample(wi, z, cz, sz, f, zi, mid, u2, kept);
+        const BSDFSample<T, V> m = fourier_sample(wi, z, cz, sz, f, zi, mid, u2);
         if (m.valid) {
             good = mid;
             r = m;
@@ -95,14 +94,14 @@ template <typename T>
 template <typename V>
 BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, double sz,
                                          detail::Frame<T> f, const detail::Incident<T> &zi, T u1,
-                                         T u2, const KeptCells *kept) const noexcept {
+                                         T u2) const noexcept {
     BSDFSample<T, V> r;
     const T one_minus = kOneMinusEps;
-    // Zenith: invert the CDF of max(0, g) along mu_o.
+    // Zenith: invert the CDF of the zenith density along mu_o.
     const float *nodes = t_->nodes();
     int lo = 0;
     T tt = T(0);
-    if (!sample_zenith(zi, u1 * zi.total, lo, tt, kept))
+    if (!sample_zenith(zi, u1 * zi.total, lo, tt))
         return r;
     const T x0 = T(nodes[lo]), width = T(nodes[lo + 1]) - x0;
     f.mu_o = std::fmin(T(1), std::fmax(T(-1), x0 + tt * width));
@@ -117,11 +116,14 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     alignas(64) T re[kMaxOrderD + kMaxOrderS + 8], im[kMaxOrderD + kMaxOrderS + 8];
     const int nq8 = azimuth_series(pr, np, K, md, zi, re, im);
     const T a0 = re[0];
-    if (!(a0 > T(0)))
+    const RingingData &rd = t_->ringing();
+    const bool az_ok = rd.azimuth_ok.cell(zi.seg, seg_o);
+    const T raise = zi.exact ? T(0) : T(rd.zenith_floor(zi.seg, seg_o));
+    if (!(a0 + raise > T(0)))
         return r;
     detail::Floor<T> fl;
-    if (!t_->ringing().azimuth_ok.cell(zi.seg, seg_o))
-        azimuth_floor(pr, np, fl);
+    if (!az_ok || raise > T(0))
+        azimuth_floor(pr, np, az_ok, raise, fl);
     // An isotropic series is even: sample [0, pi] and mirror with half of u2.
     const bool sym = t_->ringing().symmetric;
     bool mirror = false;

@@ -66,7 +66,7 @@ struct Incident {
     int lo[4] = {0, 0, 0, 0}, hi[4] = {0, 0, 0, 0};
     T wz[4] = {0, 0, 0, 0};
     bool exact = true;     // marginal proved >= 0 on this mu_i segment
-    T total = 0;           // integral of max(0, g) d mu_o / (2 pi)
+    T total = 0;           // integral of the zenith density g + f d mu_o / (2 pi)
     T eps = 0;             // defensive fraction
 };
 

@@ -58,121 +58,63 @@
     }
 
     // The zenith segment k of the marginal at the incident direction z:
-    // node values, end derivatives, width, and whether the cell is proved
-    // non-negative (then the signed integral is the positive one).
+    // node values, end derivatives (per unit of the segment's parameter) and width.
     struct Segment {
         T f0, f1, d0, d1, width;
-        bool proved;
     };
-    // The marginal at the last four nodes read, node o in slot o mod 4:
-    // consecutive unproved cells k, k + 1 share three of their four nodes,
-    // and on an anisotropic table each node is a blend of 4 x nm entries
-    // (on an isotropic one, nm = 1, four products: the callers pass no
-    // cache there). The same values as marginal_at, so the same bits.
-    struct NodeValues {
-        int o[4] = {-1, -1, -1, -1};
-        T g[4];
-    };
-    Segment zenith_segment(const detail::Incident<T> &z, int k,
-                           NodeValues *known = nullptr) const noexcept {
+    Segment zenith_segment(const detail::Incident<T> &z, int k) const noexcept {
         const int n = t_->node_count();
         const float *nodes = t_->nodes();
-        auto g = [&](int o) {
-            if (!known)
-                return marginal_at(z, o);
-            const int slot = o & 3;
-            if (known->o[slot] != o) {
-                known->o[slot] = o;
-                known->g[slot] = marginal_at(z, o);
-            }
-            return known->g[slot];
-        };
+        auto g = [&](int o) { return marginal_at(z, o); };
         Segment s;
         s.width = T(nodes[k + 1]) - T(nodes[k]);
         s.f0 = g(k);
         s.f1 = g(k + 1);
         catmull_rom_derivatives<T>(nodes, n, k, g, s.f0, s.f1, s.d0, s.d1);
-        s.proved = t_->ringing().marginal_ok.cell(z.seg, k);
         return s;
     }
-    // A zenith cell not proved non-negative: the integral of max(0, g) over
-    // it (exact, cubic roots) and its difference to the signed integral that
-    // the CDF table holds.
-    struct UnprovedCell {
-        Segment s;
-        PositiveCubic<T> pc;
-        T pos, corr;
-    };
-    UnprovedCell unproved_cell(const detail::Incident<T> &z, int k,
-                               NodeValues *known = nullptr) const noexcept {
-        UnprovedCell c;
-        c.s = zenith_segment(z, k, known);
-        c.pc = positive_cubic(c.s.f0, c.s.f1, c.s.d0, c.s.d1);
-        c.pos = c.pc.total * c.s.width;
-        c.corr = c.pos - hermite_segment_integral(c.s.f0, c.s.f1, c.s.d0, c.s.d1, c.s.width);
-        return c;
-    }
-    // The first unproved cells of a row as incident_weights computed them,
-    // for sample_zenith, which walks the same list from its start: on a
-    // table whose marginal rings the cubic roots of a cell are most of its
-    // cost, and the sampler would find them again (the same values).
-    // (Raw bytes: the grid sampler's sample() declares one too and should
-    // not pay for initializing it.)
-    static constexpr int kKeptCells = 16;
-    struct KeptCells {
-        int count = 0;
-        alignas(UnprovedCell) unsigned char bytes[kKeptCells * sizeof(UnprovedCell)];
-        void put(const UnprovedCell &c) noexcept {
-            std::memcpy(bytes + size_t(count++) * sizeof c, &c, sizeof c);
-        }
-        UnprovedCell get(int at) const noexcept {
-            UnprovedCell c;
-            std::memcpy(&c, bytes + size_t(at) * sizeof c, sizeof c);
-            return c;
-        }
-    };
-
-    // Zenith step (docs/representation.md section 3.1, docs/sampling.md): the node segment
-    // and the parameter t in it where the CDF of max(0, g) reaches target.
-    // That CDF at node o is P(o) = S(o) + the corrections of the unproved
-    // cells before o (S: the signed table), so between unproved cells it is a
-    // binary search on the table, and inside one the inversion of its cubic.
-    // `kept`: incident_weights' cells of z's row (nullptr: computed here).
-    bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t,
-                       const KeptCells *kept = nullptr) const noexcept {
+    // Zenith step (docs/representation.md section 3.1, docs/sampling.md "The
+    // density"): the node segment and the parameter t in it where the CDF of
+    // the zenith density reaches target. That density is g, plus the floor
+    // f_c on each cell c not proved non-negative (g + f_c >= 0 there), so its
+    // CDF at node o is S(o) (the signed table) plus the floors' masses of the
+    // unproved cells before o: a binary search on the table between unproved
+    // cells, and inside a cell the inversion of its cubic, raised by f_c.
+    bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t) const noexcept {
         const int n = t_->node_count();
         T corr = T(0), dens;
-        int start = 0, stop = n - 1;  // the proved stretch [start, stop] holding target
-        NodeValues known, *const cache = z.nm > 1 ? &known : nullptr;
+        int start = 0, stop = n - 1;  // the stretch [start, stop] holding target
+        const float *nodes = t_->nodes();
+        T raise = T(0);  // the floor of the cell found
+        bool in_cell = false;
         if (!z.exact) {
+            const RingingData &rd = t_->ringing();
             const uint16_t *cell, *last;
-            t_->ringing().unproved(z.seg, cell, last);
-            for (int at = 0; cell != last; ++cell, ++at) {
+            rd.unproved(z.seg, cell, last);
+            const float *fc = rd.unproved_floor.data() + (cell - rd.unproved_ko.data());
+            for (; cell != last; ++cell, ++fc) {
                 const int k = *cell;
                 const T pk = cdf_at(z, k) + corr;
                 if (target < pk && k > start) {
-                    stop = k;  // in the proved stretch [start, k]
+                    stop = k;  // in the stretch [start, k], no floor
                     break;
                 }
-                const UnprovedCell c =
-                    kept && at < kept->count ? kept->get(at) : unproved_cell(z, k, cache);
+                const T mass = T(*fc) * (T(nodes[k + 1]) - T(nodes[k]));
                 // (target < pk with k == start: rounding between the two sums.)
-                if (target < pk + c.pos || k + 2 == n) {
-                    if (!(c.pos > T(0)))
-                        return false;
-                    seg = k;
-                    const T y = std::min(c.pc.total, std::max(T(0), (target - pk) / c.s.width));
-                    t = invert_positive_cubic(c.pc, y, dens);
-                    return true;
+                if (target < cdf_at(z, k + 1) + corr + mass || k + 2 == n) {
+                    start = k;
+                    raise = T(*fc);
+                    in_cell = true;
+                    break;
                 }
-                corr += c.corr;
+                corr += mass;
                 start = k + 1;
             }
         }
         // Invariant P(lo) <= target < P(hi): it holds without monotonicity,
         // so the segment found carries the target.
         const T y = target - corr;
-        int lo = start, hi = stop;
+        int lo = start, hi = in_cell ? start + 1 : stop;
         if (!(hi > lo))
             return false;
         T p_lo = T(0);  // cdf_at(z, lo), kept from the probe that moved lo up
@@ -188,11 +130,24 @@
         }
         if (lo == start)
             p_lo = cdf_at(z, lo);
-        const Segment s = zenith_segment(z, lo, cache);
+        const Segment s = zenith_segment(z, lo);
         seg = lo;
-        t = s.width > T(0) ? invert_hermite_integral(s.f0, s.f1, s.d0, s.d1,
-                                                     (y - p_lo) / s.width, dens)
-                           : T(0);
+        // The cell's density g + f_c is the Hermite cubic of the raised node
+        // values (the derivatives unchanged).
+        const T f0 = s.f0 + raise, f1 = s.f1 + raise;
+        if (!(s.width > T(0))) {
+            t = T(0);
+            return true;
+        }
+        T yn = (y - p_lo) / s.width;
+        if (in_cell) {
+            T whole, value;
+            hermite_eval_integral(f0, f1, s.d0, s.d1, T(1), value, whole);
+            if (!(whole > T(0)))
+                return false;
+            yn = std::min(whole, std::max(T(0), yn));
+        }
+        t = invert_hermite_integral(f0, f1, s.d0, s.d1, yn, dens);
         return true;
     }
 
@@ -240,35 +195,22 @@
             z.total = T(0);
         return z.total > T(0);
     }
-    // Incident-side data of the density. On a mu_i segment whose marginal is
-    // proved non-negative the CDF table gives the normaliser directly;
-    // otherwise it is the sum over segments of the integral of max(0, g)
-    // (exact per segment, cubic roots), and a defensive lobe is mixed in.
-    // `kept`: where not null, receives the first unproved cells (sample()).
-    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z,
-                  KeptCells *kept = nullptr) const noexcept {
-        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z, kept);
+    // Incident-side data of the density. The normaliser is the CDF table's
+    // total, plus on a mu_i segment whose marginal is not proved
+    // non-negative the mass of its cells' zenith floors (a constant of the
+    // segment), and a defensive lobe is mixed in there.
+    bool incident(T mu_i, T ci, T si, detail::Incident<T> &z) const noexcept {
+        return weights(mu_i, z.off, z.w) && incident_weights(ci, si, z);
     }
     // The same with z.off, z.w already set (collect() found them).
-    bool incident_weights(T ci, T si, detail::Incident<T> &z,
-                          KeptCells *kept = nullptr) const noexcept {
+    bool incident_weights(T ci, T si, detail::Incident<T> &z) const noexcept {
         z.seg = z.off + 1;
         z.nm = marginal_cosines(ci, si, z.c2, z.s2);
         z.exact = t_->ringing().marginal_row_ok[size_t(z.seg)] != 0;
-        // Signed CDF table, plus the positive-part correction of each cell
-        // not proved non-negative (few per row): O(unproved cells), not O(n).
         set_incident_rows(z);
         z.eps = T(0);
         if (!z.exact) {
-            const uint16_t *cell, *last;
-            t_->ringing().unproved(z.seg, cell, last);
-            NodeValues known, *const cache = z.nm > 1 ? &known : nullptr;
-            for (; cell != last; ++cell) {
-                const UnprovedCell c = unproved_cell(z, *cell, cache);
-                if (kept && kept->count < kKeptCells)
-                    kept->put(c);
-                z.total += c.corr;
-            }
+            z.total += T(t_->ringing().row_floor_mass[size_t(z.seg)]);
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {

@@ -236,9 +236,12 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
     // (Node counts are at most 65536, Table::from_data: ko fits 16 bits.)
     r.unproved_at.assign(size_t(ns) + 1, 0);
     r.unproved_ko.clear();
+    r.unproved_floor.clear();
+    r.row_floor_mass.assign(size_t(ns), 0.0f);
     for (int ki = 0; ki < ns; ++ki) {
         r.unproved_at[size_t(ki)] = uint32_t(r.unproved_ko.size());
         bool row_ok = true;
+        double row_mass = 0;
         double bi[4][4], bo[4][4];
         weight_bernstein(nodes, n, ki, bi);
         window.rows_for(ki);
@@ -261,8 +264,15 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
             if (!m_ok)
                 m_ok = prover.marginal(ki, ko, bi, bo);
             r.marginal_ok.set(ki, ko, m_ok);
-            if (!m_ok)
+            if (!m_ok) {
                 r.unproved_ko.push_back(uint16_t(ko));
+                // (A float: the queries blend in float or double; rounded
+                // up, so it still covers the bound.)
+                const double low = prover.marginal_lower_bound(ki, ko, bi, bo);
+                const float floor = low < 0 ? std::nextafter(float(-low), HUGE_VALF) : 0.0f;
+                r.unproved_floor.push_back(floor);
+                row_mass += double(floor) * (double(nodes[ko + 1]) - double(nodes[ko]));
+            }
             row_ok = row_ok && m_ok;
             bool a_ok = true;
             for (int bin = 0; bin < r.bins && a_ok; ++bin) {
@@ -276,6 +286,7 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
             r.azimuth_ok.set(ki, ko, a_ok);
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
+        r.row_floor_mass[size_t(ki)] = float(row_mass);
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
     }
     r.unproved_at[size_t(ns)] = uint32_t(r.unproved_ko.size());

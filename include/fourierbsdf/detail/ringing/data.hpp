@@ -3,7 +3,8 @@
 // What the ringing build leaves in a table for sample() and pdf()
 // (docs/sampling.md): per node pair an envelope of its series over bins of
 // phi_d, per spline cell a bit saying its blended series is proved
-// non-negative (azimuth), per mu_i segment a bit for its marginal (zenith).
+// non-negative (azimuth), per mu_i segment a bit for its marginal (zenith),
+// and a floor for the marginal's cells that are not.
 // The proofs are in bounds.hpp, series_minimum.hpp and prover.hpp; the
 // build that runs them over a table in build.hpp.
 
@@ -94,10 +95,37 @@ struct RingingData {
     // the row's bytes cost every query O(n)).
     std::vector<uint32_t> unproved_at;
     std::vector<uint16_t> unproved_ko;
+    // Per unproved cell (parallel to unproved_ko) its zenith floor
+    // f >= max(0, -g) over the whole cell, every phi_i (g in the units of the
+    // marginal table, g(mu_o) / 2 pi), and per row ki the floor's mass
+    // sum f (x_{ko+1} - x_ko) over its unproved cells: the sampler's zenith
+    // density is g + f there (docs/sampling.md, "The density").
+    std::vector<float> unproved_floor;
+    std::vector<float> row_floor_mass;
     // Row ki's unproved cells as [first, last).
     void unproved(int ki, const uint16_t *&first, const uint16_t *&last) const noexcept {
         first = unproved_ko.data() + unproved_at[size_t(ki)];
         last = unproved_ko.data() + unproved_at[size_t(ki) + 1];
+    }
+    // The zenith floor of cell (ki, ko): 0 where its marginal is proved.
+    float zenith_floor(int ki, int ko) const noexcept {
+        if (marginal_ok.cell(ki, ko))
+            return 0.0f;
+        const uint16_t *first, *last;
+        unproved(ki, first, last);
+        // Ascending ko: halve to the cell (a row holds few).
+        const uint16_t *lo = first;
+        size_t len = size_t(last - first);
+        while (len > 0) {
+            const size_t half = len / 2;
+            if (lo[half] < ko) {
+                lo += half + 1;
+                len -= half + 1;
+            } else {
+                len = half;
+            }
+        }
+        return lo != last && *lo == ko ? unproved_floor[size_t(lo - unproved_ko.data())] : 0.0f;
     }
 
     // False for a pair without an envelope (it contributes nothing; env_at
@@ -139,7 +167,8 @@ struct RingingData {
     size_t memory_bytes() const noexcept {
         return env_at.size() * sizeof(uint16_t) + env_base.size() * sizeof(uint32_t) +
                env.size() + azimuth_ok.bytes() + marginal_ok.bytes() + marginal_row_ok.size() +
-               unproved_at.size() * sizeof(uint32_t) + unproved_ko.size() * sizeof(uint16_t);
+               unproved_at.size() * sizeof(uint32_t) + unproved_ko.size() * sizeof(uint16_t) +
+               (unproved_floor.size() + row_floor_mass.size()) * sizeof(float);
     }
 };
 // A group's blocks must stay within reach of 16-bit offsets.

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "../fp_contract.hpp"
@@ -58,11 +59,23 @@ public:
         // Control points can be negative where the marginal is not: halve
         // the cell in t and u (de Casteljau) and prove the quarters. Cheap:
         // the marginal has max_k + 1 coefficients.
-        std::vector<double> net(size_t(16) * size_t(nm_));
-        for (int l = 0; l < 4; ++l)
-            for (int m = 0; m < 4; ++m)
-                marginal_control(ki, ko, l, m, net.data() + size_t(l * 4 + m) * size_t(nm_));
+        const std::vector<double> net = marginal_net(ki, ko);
         return prove_subdivided(net.data(), kSubdivisions);
+    }
+
+    // A lower bound of the marginal over cell (ki, ko), every phi_i: for
+    // a cell it could not prove, the negative part of this is the cell's
+    // zenith floor (docs/sampling.md, "The density"). Halving down to
+    // parts of 1/64 of the cell (1/16 on anisotropic tables, whose control
+    // points each need a series bound) leaves the bound within a small
+    // fraction of the marginal's curvature over a part.
+    double marginal_lower_bound(int ki, int ko, const double (*bi)[4], const double (*bo)[4]) {
+        bi_ = bi[0];
+        bo_ = bo[0];
+        const std::vector<double> net = marginal_net(ki, ko);
+        double seen = std::numeric_limits<double>::infinity();
+        const double low = lower_bound_subdivided(net.data(), nm_ == 1 ? 6 : 4, seen);
+        return std::min(low, seen);
     }
 
 private:
@@ -83,7 +96,19 @@ private:
             return true;
         if (depth == 0)
             return false;
-        // Halves of a cubic's control points p0..p3 at 1/2 (de Casteljau).
+        std::vector<double> quarters(4 * 16 * size_t(nm_));
+        quarter(net, quarters.data());
+        for (int q = 0; q < 4; ++q)
+            if (!prove_subdivided(quarters.data() + size_t(q) * 16 * size_t(nm_), depth - 1))
+                return false;
+        return true;
+    }
+
+    // The nets of the four quarters of a cell (halves in t and in u, de
+    // Casteljau), 16 control series of nm_ coefficients each, quarter
+    // ht * 2 + hu at out + (ht * 2 + hu) * 16 * nm_.
+    void quarter(const double *net, double *out) const {
+        // Halves of a cubic's control points p0..p3 at 1/2.
         auto split = [](const double p[4], double lo[4], double hi[4]) {
             const double p01 = 0.5 * (p[0] + p[1]), p12 = 0.5 * (p[1] + p[2]),
                          p23 = 0.5 * (p[2] + p[3]), a = 0.5 * (p01 + p12), b = 0.5 * (p12 + p23),
@@ -92,7 +117,6 @@ private:
             hi[0] = mid, hi[1] = b, hi[2] = p23, hi[3] = p[3];
         };
         const size_t L = size_t(nm_);
-        std::vector<double> quarters(4 * 16 * L);
         for (size_t j = 0; j < L; ++j) {
             double t_half[2][4][4];  // [half in t][l][m]
             for (int m = 0; m < 4; ++m) {
@@ -110,19 +134,60 @@ private:
                     double lo[4], hi[4];
                     split(t_half[ht][l], lo, hi);
                     for (int m = 0; m < 4; ++m) {
-                        quarters[(size_t(ht * 2 + 0) * 16 + size_t(l * 4) + size_t(m)) * L + j] =
-                            lo[m];
-                        quarters[(size_t(ht * 2 + 1) * 16 + size_t(l * 4) + size_t(m)) * L + j] =
-                            hi[m];
+                        out[(size_t(ht * 2 + 0) * 16 + size_t(l * 4) + size_t(m)) * L + j] = lo[m];
+                        out[(size_t(ht * 2 + 1) * 16 + size_t(l * 4) + size_t(m)) * L + j] = hi[m];
                     }
                 }
         }
+    }
+    // A lower bound of the marginal on a part of a cell (its net): the least
+    // control point (each bounded over phi_i), tightened by halving (depth
+    // levels) where it is negative, branch and bound: a part whose least
+    // control point is not below `seen`, the least value of the marginal
+    // found at a corner so far, cannot hold anything lower than that value.
+    double lower_bound_subdivided(const double *net, int depth, double &seen) {
+        const size_t L = size_t(nm_);
+        double least = std::numeric_limits<double>::infinity();
+        for (int lm = 0; lm < 16; ++lm) {
+            const double *q = net + size_t(lm) * L;
+            const int l = lm / 4, m = lm % 4;
+            if ((l == 0 || l == 3) && (m == 0 || m == 3))
+                seen = std::min(seen, series_sample_min(q));
+            least = std::min(least, minimum_(q, 0, nm_));
+        }
+        if (least >= 0 || least >= seen || depth == 0)
+            return least;
+        std::vector<double> quarters(4 * 16 * L);
+        quarter(net, quarters.data());
         for (int q = 0; q < 4; ++q)
-            if (!prove_subdivided(quarters.data() + size_t(q) * 16 * L, depth - 1))
-                return false;
-        return true;
+            least = std::min(least, lower_bound_subdivided(quarters.data() + size_t(q) * 16 * L,
+                                                           depth - 1, seen));
+        return least;
+    }
+    // The least of a corner's series (the marginal itself there, a cosine
+    // series in 2 phi_i) at 16 values of phi_i: values it takes, so not below
+    // its minimum.
+    double series_sample_min(const double *c) const {
+        if (nm_ == 1)
+            return c[0];
+        double least = std::numeric_limits<double>::infinity();
+        for (int q = 0; q < 16; ++q) {
+            double v = 0;
+            for (int j = 0; j < nm_; ++j)
+                v += c[j] * std::cos(double(j * q) * (kPi / 8.0));
+            least = std::min(least, v);
+        }
+        return least;
     }
 
+    // The 16 control series Q_lm of the marginal on cell (ki, ko), l * 4 + m.
+    std::vector<double> marginal_net(int ki, int ko) const {
+        std::vector<double> net(size_t(16) * size_t(nm_));
+        for (int l = 0; l < 4; ++l)
+            for (int m = 0; m < 4; ++m)
+                marginal_control(ki, ko, l, m, net.data() + size_t(l * 4 + m) * size_t(nm_));
+        return net;
+    }
     // Control series Q_lm of the marginal on cell (ki, ko): nm_ coefficients
     // of the cosine series in 2 phi_i.
     void marginal_control(int ki, int ko, int l, int m, double *out) const {
