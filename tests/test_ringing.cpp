@@ -537,7 +537,7 @@ TEST_CASE("both envelope passes of the load give the same ringing data", "[ringi
         CHECK(w.unproved_at == s.unproved_at);
         CHECK(w.unproved_ko == s.unproved_ko);
         CHECK(w.unproved_floor == s.unproved_floor);
-        CHECK(w.row_floor_mass == s.row_floor_mass);
+        CHECK(w.unproved_cum == s.unproved_cum);
         // The table keeps what one of the two gives.
         CHECK(fbsdf::detail::table_state(t).ringing().env == w.env);
         const fbsdf::RingingData all = fbsdf::detail::ringing_envelopes(fbsdf::detail::table_state(t), k);

@@ -157,8 +157,10 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     // evaluations than Newton's. Bisection where the step is not defined.
     phi = detail::bracketed_root(
         a, b, phi, tol, T(4) * std::numeric_limits<T>::epsilon() * span, 64, [&](T x, T &next) {
-            cph = std::cos(double(x));
-            sph = std::sin(double(x));
+            // (In T: a float query's azimuth and direction are floats, and
+            // the float pair costs a third of the double one.)
+            cph = double(std::cos(x));
+            sph = double(std::sin(x));
             T H, dh;
             series_eval_cs(re, sym ? nullptr : im, recip, nq8, x, cph, sph, h, H, dh);
             const T val = h + fl.at(x), res = H + fl.integral(x) - yt;

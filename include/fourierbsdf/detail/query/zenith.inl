@@ -77,38 +77,51 @@
     // density"): the node segment and the parameter t in it where the CDF of
     // the zenith density reaches target. That density is g, plus the floor
     // f_c on each cell c not proved non-negative (g + f_c >= 0 there), so its
-    // CDF at node o is S(o) (the signed table) plus the floors' masses of the
-    // unproved cells before o: a binary search on the table between unproved
-    // cells, and inside a cell the inversion of its cubic, raised by f_c.
+    // CDF at node o is S(o) (the signed table) plus the floors' mass of the
+    // unproved cells before o (RingingData::floor_cum): a binary search over
+    // the row's unproved cells for the last that starts at or below target,
+    // then within that cell (the inversion of its cubic, raised by f_c) or
+    // on the table in the proved stretch after it.
     bool sample_zenith(const detail::Incident<T> &z, T target, int &seg, T &t) const noexcept {
         const int n = t_->node_count();
         T corr = T(0), dens;
         int start = 0, stop = n - 1;  // the stretch [start, stop] holding target
-        const float *nodes = t_->nodes();
-        T raise = T(0);  // the floor of the cell found
+        T raise = T(0);               // the floor of the cell found
         bool in_cell = false;
         if (!z.exact) {
             const RingingData &rd = t_->ringing();
             const uint16_t *cell, *last;
             rd.unproved(z.seg, cell, last);
-            const float *fc = rd.unproved_floor.data() + (cell - rd.unproved_ko.data());
-            for (; cell != last; ++cell, ++fc) {
-                const int k = *cell;
-                const T pk = cdf_at(z, k) + corr;
-                if (target < pk && k > start) {
-                    stop = k;  // in the stretch [start, k], no floor
-                    break;
+            const int count = int(last - cell);
+            const float *cum = rd.floor_cum(z.seg);
+            // j: the first unproved cell that starts above target (count: none).
+            int j = 0, len = count;
+            while (len > 0) {
+                const int half = len >> 1;
+                if (target < cdf_at(z, cell[j + half]) + T(cum[j + half])) {
+                    len = half;
+                } else {
+                    j += half + 1;
+                    len -= half + 1;
                 }
-                const T mass = T(*fc) * (T(nodes[k + 1]) - T(nodes[k]));
-                // (target < pk with k == start: rounding between the two sums.)
-                if (target < cdf_at(z, k + 1) + corr + mass || k + 2 == n) {
+            }
+            stop = j < count ? int(cell[j]) : n - 1;
+            if (j > 0) {
+                // Target at or past cell j - 1's start: in it, or after it.
+                const int k = cell[j - 1];
+                if (target < cdf_at(z, k + 1) + T(cum[j]) || k + 2 == n || k + 1 >= stop) {
                     start = k;
-                    raise = T(*fc);
+                    corr = T(cum[j - 1]);
+                    raise = T(rd.unproved_floor[size_t(cell - rd.unproved_ko.data()) + size_t(j - 1)]);
                     in_cell = true;
-                    break;
+                } else {
+                    start = k + 1;
+                    corr = T(cum[j]);
                 }
-                corr += mass;
-                start = k + 1;
+            } else if (stop == 0) {
+                // (Below the first cell's start, which is node 0: rounding.)
+                raise = T(rd.unproved_floor[size_t(cell - rd.unproved_ko.data())]);
+                in_cell = true;
             }
         }
         // Invariant P(lo) <= target < P(hi): it holds without monotonicity,
@@ -210,7 +223,7 @@
         set_incident_rows(z);
         z.eps = T(0);
         if (!z.exact) {
-            z.total += T(t_->ringing().row_floor_mass[size_t(z.seg)]);
+            z.total += T(t_->ringing().row_floor_mass(z.seg));
             z.eps = T(detail::kDefensiveFraction);
         }
         if (!(z.total > T(0)) || !std::isfinite(z.total)) {

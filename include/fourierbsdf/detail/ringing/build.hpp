@@ -237,7 +237,7 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
     r.unproved_at.assign(size_t(ns) + 1, 0);
     r.unproved_ko.clear();
     r.unproved_floor.clear();
-    r.row_floor_mass.assign(size_t(ns), 0.0f);
+    r.unproved_cum.clear();
     for (int ki = 0; ki < ns; ++ki) {
         r.unproved_at[size_t(ki)] = uint32_t(r.unproved_ko.size());
         bool row_ok = true;
@@ -271,6 +271,7 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
                 const double low = prover.marginal_lower_bound(ki, ko, bi, bo);
                 const float floor = low < 0 ? std::nextafter(float(-low), HUGE_VALF) : 0.0f;
                 r.unproved_floor.push_back(floor);
+                r.unproved_cum.push_back(float(row_mass));
                 row_mass += double(floor) * (double(nodes[ko + 1]) - double(nodes[ko]));
             }
             row_ok = row_ok && m_ok;
@@ -286,7 +287,7 @@ inline void prove_cells(const TableState &table, int max_k, RingingData &r, Seri
             r.azimuth_ok.set(ki, ko, a_ok);
         }
         r.marginal_row_ok[size_t(ki)] = row_ok;
-        r.row_floor_mass[size_t(ki)] = float(row_mass);
+        r.unproved_cum.push_back(float(row_mass));
         r.all_marginal_ok = r.all_marginal_ok && row_ok;
     }
     r.unproved_at[size_t(ns)] = uint32_t(r.unproved_ko.size());

@@ -97,11 +97,20 @@ struct RingingData {
     std::vector<uint16_t> unproved_ko;
     // Per unproved cell (parallel to unproved_ko) its zenith floor
     // f >= max(0, -g) over the whole cell, every phi_i (g in the units of the
-    // marginal table, g(mu_o) / 2 pi), and per row ki the floor's mass
-    // sum f (x_{ko+1} - x_ko) over its unproved cells: the sampler's zenith
-    // density is g + f there (docs/sampling.md, "The density").
+    // marginal table, g(mu_o) / 2 pi): the sampler's zenith density is g + f
+    // there (docs/sampling.md, "The density"). Per row ki, from
+    // unproved_cum[unproved_at[ki] + ki] on, the floors' mass
+    // f (x_{ko+1} - x_ko) summed over the row's unproved cells before each
+    // (one entry more than the row has cells: the last is the row's total).
     std::vector<float> unproved_floor;
-    std::vector<float> row_floor_mass;
+    std::vector<float> unproved_cum;
+    // Row ki's floor masses before each unproved cell, and after the last.
+    const float *floor_cum(int ki) const noexcept {
+        return unproved_cum.data() + unproved_at[size_t(ki)] + size_t(ki);
+    }
+    float row_floor_mass(int ki) const noexcept {
+        return unproved_cum[unproved_at[size_t(ki) + 1] + size_t(ki)];
+    }
     // Row ki's unproved cells as [first, last).
     void unproved(int ki, const uint16_t *&first, const uint16_t *&last) const noexcept {
         first = unproved_ko.data() + unproved_at[size_t(ki)];
@@ -168,7 +177,7 @@ struct RingingData {
         return env_at.size() * sizeof(uint16_t) + env_base.size() * sizeof(uint32_t) +
                env.size() + azimuth_ok.bytes() + marginal_ok.bytes() + marginal_row_ok.size() +
                unproved_at.size() * sizeof(uint32_t) + unproved_ko.size() * sizeof(uint16_t) +
-               (unproved_floor.size() + row_floor_mass.size()) * sizeof(float);
+               (unproved_floor.size() + unproved_cum.size()) * sizeof(float);
     }
 };
 // A group's blocks must stay within reach of 16-bit offsets.
