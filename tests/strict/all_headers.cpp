@@ -112,11 +112,8 @@ T splines(const float *nodes, int n) {
     fbsdf::catmull_rom_derivatives<T>(nodes, n, 1, [](int k) { return T(k); }, f0, f1, d0, d1);
     fbsdf::hermite_eval_integral(f0, f1, d0, d1, T(0.5), value, integral);
     const T y = fbsdf::invert_hermite_integral(f0, f1, d0, d1, T(0.5), density);
-    const fbsdf::PositiveCubic<T> pc = fbsdf::positive_cubic(f0, f1, d0, d1);
-    const T z = fbsdf::invert_positive_cubic(pc, T(0.5), density);
-    return w[0] + cdf[3] + value + integral + y + z + T(fbsdf::last_not_above(nodes, n, T(0))) +
-           fbsdf::hermite_segment_integral(f0, f1, d0, d1, T(1)) +
-           T(fbsdf::hermite_nonnegative(f0, f1, d0, d1));
+    return w[0] + cdf[3] + value + integral + y + T(fbsdf::last_not_above(nodes, n, T(0))) +
+           fbsdf::hermite_segment_integral(f0, f1, d0, d1, T(1));
 }
 
 // The Fourier series kernels, in T.
