@@ -187,11 +187,13 @@ TEMPLATE_TEST_CASE("ringing tables: sample's pdf is pdf(), weight * pdf is eval,
                     << " samples where F+ = 0, " << unreachable << " unreachable directions");
         CHECK(valid == total);
         CHECK(unreachable == 0);
-        // The floors send some samples where F+ = 0: on these tables, made to
-        // ring at every node, the zenith floor (a constant per node segment,
-        // over the whole incident segment) sends 12-18 %; on the shared
-        // files 0.1-4 % in all (docs/sampling.md).
-        CHECK(zero_value < valid / 5);
+        // The floors send some samples where F+ = 0. On these tables, made
+        // to ring at every node, the zenith floor (a constant per cell and
+        // over phi_i) sends 6-7 % (isotropic) and 18.5 % (anisotropic: its
+        // marginal is 1 + 0.9 cos 2 phi_i) in float, where the exact positive
+        // part sent 4-8 %; on the shared files 0.1-4.6 %, as before
+        // (docs/sampling.md).
+        CHECK(zero_value < valid / 4);
     }
 }
 

@@ -65,21 +65,27 @@ public:
 
     // A lower bound of the marginal over cell (ki, ko), every phi_i: for
     // a cell it could not prove, the negative part of this is the cell's
-    // zenith floor (docs/sampling.md, "The density"). Halving down to
-    // parts of 1/64 of the cell (1/16 on anisotropic tables, whose control
-    // points each need a series bound) leaves the bound within a small
-    // fraction of the marginal's curvature over a part.
+    // zenith floor (docs/sampling.md, "The density"). On an isotropic
+    // table halving down to parts of 1/64 of the cell leaves the bound
+    // within a small fraction of the marginal's curvature over a part; on
+    // an anisotropic one each control point needs a series bound, and the
+    // cell's own net is taken as it is (halving cost up to 29 % of a load
+    // for a change in the weights' variance in the fifth digit).
     double marginal_lower_bound(int ki, int ko, const double (*bi)[4], const double (*bo)[4]) {
         bi_ = bi[0];
         bo_ = bo[0];
         const std::vector<double> net = marginal_net(ki, ko);
         double seen = std::numeric_limits<double>::infinity();
-        const double low = lower_bound_subdivided(net.data(), nm_ == 1 ? 6 : 4, seen);
+        int budget = kFloorParts;
+        const double low = lower_bound_subdivided(net.data(), nm_ == 1 ? 6 : 0, seen, budget);
         return std::min(low, seen);
     }
 
 private:
     static constexpr int kSubdivisions = 4;
+    // Parts a cell's zenith floor may cut it into: the cost of a load stays
+    // bounded on a table whose every cell rings.
+    static constexpr int kFloorParts = 256;
 
     // net: 16 control series (l * 4 + m) of nm_ coefficients.
     bool prove_subdivided(const double *net, int depth) {
@@ -145,7 +151,9 @@ private:
     // levels) where it is negative, branch and bound: a part whose least
     // control point is not below `seen`, the least value of the marginal
     // found at a corner so far, cannot hold anything lower than that value.
-    double lower_bound_subdivided(const double *net, int depth, double &seen) {
+    // `budget`: parts this cell may still be cut into (each halving takes
+    // four); where it runs out a part keeps its own bound, which still holds.
+    double lower_bound_subdivided(const double *net, int depth, double &seen, int &budget) {
         const size_t L = size_t(nm_);
         double least = std::numeric_limits<double>::infinity();
         for (int lm = 0; lm < 16; ++lm) {
@@ -155,14 +163,16 @@ private:
                 seen = std::min(seen, series_sample_min(q));
             least = std::min(least, minimum_(q, 0, nm_));
         }
-        if (least >= 0 || least >= seen || depth == 0)
+        if (least >= 0 || least >= seen || depth == 0 || budget < 4)
             return least;
+        budget -= 4;
         std::vector<double> quarters(4 * 16 * L);
         quarter(net, quarters.data());
+        double low = std::numeric_limits<double>::infinity();
         for (int q = 0; q < 4; ++q)
-            least = std::min(least, lower_bound_subdivided(quarters.data() + size_t(q) * 16 * L,
-                                                           depth - 1, seen));
-        return least;
+            low = std::min(low, lower_bound_subdivided(quarters.data() + size_t(q) * 16 * L,
+                                                       depth - 1, seen, budget));
+        return low;
     }
     // The least of a corner's series (the marginal itself there, a cosine
     // series in 2 phi_i) at 16 values of phi_i: values it takes, so not below
