@@ -38,11 +38,11 @@ struct GridOptions {
     // Anisotropic tables: phi_i nodes over [0, pi), 0 for next_pow2(4 K)
     // clamped to [8, 64] (K the table's largest order in phi_s); else 1 .. 256.
     int phi_i_nodes = 0;
-    // Merging a component's fine bins (grid_build.hpp) stops once its bins
-    // fit its share of memory_ratio x the table's bytes (without a grid,
-    // coefficients counted as floats: f16 kept or widened, the same grid), or
-    // once it would add more than `coarsen` to the relative variance of the
-    // weights, in [0, 1) (0 keeps every fine bin).
+    // Merging the fine bins of all components (grid_build.hpp) stops once
+    // they fit memory_ratio x the table's bytes (without a grid, coefficients
+    // counted as floats: f16 kept or widened, the same grid), or once it
+    // would add more than `coarsen` to the relative variance of the weights
+    // (its mean over incident directions), in [0, 1) (0 keeps every fine bin).
     double coarsen = 5e-3;
     double memory_ratio = 1.45;
 };
@@ -52,7 +52,7 @@ struct GridOptions {
 // revision and options are this build's and GridOptions()'s, so that a
 // table loaded from a file samples what a fresh build would. Any change of
 // the build's results (or of GridOptions' defaults) raises it.
-constexpr uint32_t kGridRevision = 2;
+constexpr uint32_t kGridRevision = 3;
 
 namespace detail {
 

@@ -30,14 +30,14 @@ namespace detail {
 // cubic in mu_o, are integrated over the bin by Simpson's rule (exact for
 // cubics). Where F rings below zero that integral undercounts F+, so a bin
 // holds at least the trapezoid rule of F+ at its edges (the same FFT gives
-// F there; Simpson along mu_o), and never less than zero. Then each
-// component's rows are merged (adjacent bins in pairs, halving B) cheapest
+// F there; Simpson along mu_o), and never less than zero. Then the rows of
+// all components are merged (adjacent bins in pairs, halving B) cheapest
 // first: merging bins of masses a, b (fractions of the component's mass,
 // equal areas) raises the second moment of the weights F / p by about
 // (a - b)^2 / (a + b), so rows of little mass or of a flat shape end with
-// few bins and the peak rows keep theirs. Merging stops once the
-// component's bins fit its share of GridOptions::memory_ratio, or before
-// it adds more than GridOptions::coarsen.
+// few bins and the peak rows keep theirs. Merging stops once the bins fit
+// GridOptions::memory_ratio, or before it adds more than
+// GridOptions::coarsen to the mean over incident directions.
 inline GridShape grid_shape(int n, int K, const GridOptions &o) noexcept {
     GridShape g;
     g.n = n;
@@ -134,10 +134,9 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     const double budget = o.coarsen >= 0.0 && o.coarsen < 1.0 ? o.coarsen : 0.0;
     const size_t comps = size_t(n) * size_t(P);
     // The bins memory_ratio leaves after the arrays per cell and per
-    // component (2 bytes a bin), shared by the components still to build:
-    // what one leaves goes to the next.
+    // component (2 bytes a bin).
     const double fixed = double(comps) * (double(nb) * 8.0 + kMarginalGuide * 4.0 + 1.0);
-    double room = std::max(0.0, (o.memory_ratio > 0.0 ? o.memory_ratio : 0.0) * table_bytes -
+    const double room = std::max(0.0, (o.memory_ratio > 0.0 ? o.memory_ratio : 0.0) * table_bytes -
                                     fixed) / 2.0;
     ok_.assign(comps, 0);
     marg_.assign(comps * size_t(nb + 1), 0.0f);
@@ -169,9 +168,12 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     std::vector<double> rows(static_cast<size_t>(nb));
     std::vector<int> rb(static_cast<size_t>(nb));
     std::vector<double> tv(size_t(row_max) + 1), tr(3 * size_t(row_max));
-    std::vector<double> cum(size_t(nb + 1));
-    std::vector<std::pair<double, int>> heap;
-    std::vector<double> cost(static_cast<size_t>(nb));  // of a row's next merge
+    // Every component's fine rows (kept, at cell_at[cell], cell_b[cell]
+    // bins) and masses, for the merging over all components.
+    std::vector<float> kept;
+    std::vector<uint32_t> cell_at(comps * size_t(nb), 0);
+    std::vector<int> cell_b(comps * size_t(nb), 0);
+    std::vector<double> cell_mass(comps * size_t(nb), 0.0), comp_total(comps, 0.0);
     for (int i = 0; i < n; ++i) {
         for (int j = 0; j + 1 < n; ++j) {
             // The longest series: orders m = s + d in [-K, K + md - 1].
@@ -365,101 +367,144 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             }
             if (!(total > 0.0) || !std::isfinite(total))
                 continue;
-            // Coarsening, cheapest merge first, within the budget.
-            auto merge_cost = [&](int jb) {
-                const double *mb = fine.data() + size_t(jb) * size_t(row_max);
-                double c = 0.0;
-                for (int b = 0; b + 1 < rb[size_t(jb)]; b += 2) {
-                    const double sum = mb[b] + mb[b + 1], d = mb[b] - mb[b + 1];
-                    c += sum > 0.0 ? d * d / sum : 0.0;
-                }
-                return c / total;
-            };
-            // Per merge its cost per bin it saves (B / 2): the greedy order
-            // of the least variance for the bytes. A merge beyond what is
-            // left of the budget ends its row; the others go on until the
-            // component's bins fit its share.
-            heap.clear();
-            for (int jb = 0; jb < nb; ++jb)
-                if (rows[size_t(jb)] > 0.0 && rb[size_t(jb)] > 2) {
-                    cost[size_t(jb)] = merge_cost(jb);
-                    heap.emplace_back(-cost[size_t(jb)] / rb[size_t(jb)], jb);
-                }
-            std::make_heap(heap.begin(), heap.end());
-            double spent = 0.0, bins = 0.0;
-            for (int jb = 0; jb < nb; ++jb)
-                bins += rows[size_t(jb)] > 0.0 ? rb[size_t(jb)] : 0;
-            const double share = room / double(comps - size_t(comp));
-            while (!heap.empty() && bins > share) {
-                std::pop_heap(heap.begin(), heap.end());
-                const int jb = heap.back().second;
-                heap.pop_back();
-                if (spent + cost[size_t(jb)] > budget)
-                    continue;
-                spent += cost[size_t(jb)];
-                double *mb = fine.data() + size_t(jb) * size_t(row_max);
-                const int B = rb[size_t(jb)] / 2;
-                for (int b = 0; b < B; ++b)
-                    mb[b] = mb[2 * b] + mb[2 * b + 1];
-                rb[size_t(jb)] = B;
-                bins -= B;
-                if (B > 2) {
-                    cost[size_t(jb)] = merge_cost(jb);
-                    heap.emplace_back(-cost[size_t(jb)] / B, jb);
-                    std::push_heap(heap.begin(), heap.end());
-                }
-            }
-            room = std::max(0.0, room - bins);
-            cum[0] = 0.0;
+            // The component's fine rows, kept (as floats) for the merging
+            // over all components below.
+            comp_total[size_t(comp)] = total;
             for (int jb = 0; jb < nb; ++jb) {
-                cum[size_t(jb + 1)] = cum[size_t(jb)] + rows[size_t(jb)];
                 if (!(rows[size_t(jb)] > 0.0))
                     continue;
+                const size_t k = cell(comp, jb);
                 const int B = rb[size_t(jb)];
-                int lb = 0;
-                while ((1 << lb) < B)
-                    ++lb;
-                if (cdf_.size() + size_t(B) > kMaxGridBins) {
+                if (kept.size() + size_t(B) > kMaxGridBins) {
                     *this = GridData();
                     return;
                 }
-                rows_[cell(comp, jb)] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
-                // Exclusive sums: P[b] = mass before bin b, P[0] = 0
-                // (P[B] = 1 implied), so that the sampler's search starts
-                // at a bound; in units of 1 / kPhiCdfUnit, rounded
-                // (non-decreasing, as the sums are). A bin of a quarter
-                // unit up to one gets exactly one, the others share the
-                // rest by rounding: a bin rounded to none is left to the
-                // defensive lobe, whose weights there cost variance as
-                // the square of the bin's mass.
+                cell_mass[k] = rows[size_t(jb)];
+                cell_at[k] = uint32_t(kept.size());
+                cell_b[k] = B;
                 const double *mb = fine.data() + size_t(jb) * size_t(row_max);
-                const double units = kPhiCdfUnit / rows[size_t(jb)];
-                auto forced = [&](int b) {
-                    return mb[b] * units >= 0.25 && mb[b] * units < 1.0;
-                };
-                int nf = 0;
-                double rest = 0.0;
-                for (int b = 0; b < B; ++b) {
-                    nf += forced(b);
-                    rest += forced(b) ? 0.0 : mb[b];
-                }
-                const double scale = rest > 0.0 ? (kPhiCdfUnit - nf) / rest : 0.0;
-                double acc = 0.0;
-                int before = 0;
-                for (int b = 0; b < B; ++b) {
-                    cdf_.push_back(uint16_t(
-                        std::min(kPhiCdfUnit, before + std::floor(acc * scale + 0.5))));
-                    before += forced(b);
-                    acc += forced(b) ? 0.0 : mb[b];
-                }
+                kept.insert(kept.end(), mb, mb + B);
             }
-            ok_[size_t(comp)] = 1;
-            float *m = marg_.data() + size_t(comp) * size_t(nb + 1);
-            for (int jb = 0; jb < nb; ++jb)
-                m[jb] = float(cum[size_t(jb)] / total);
-            m[nb] = 1.0f;
-            set_guide(comp);
         }
+    }
+    // Coarsening over all components at once, cheapest merge first. A
+    // merge's cost is the relative variance it adds to its component's
+    // density (the sum of (a - b)^2 / (a + b) over the row's pairs, over
+    // the component's mass) times the share of incident directions that
+    // use the component (its node's hat function in mu_i, uniform in
+    // phi_i): the variance it adds to the mean over incident directions.
+    // Per merge its cost per bin it saves (B / 2): the greedy order of the
+    // least variance for the bytes. Merging stops once all bins fit
+    // memory_ratio; a merge beyond what is left of the budget (coarsen,
+    // for the mean) ends its row, the others go on.
+    std::vector<double> use(comps, 0.0);
+    double use_sum = 0.0;
+    for (size_t c = 0; c < comps; ++c)
+        if (comp_total[c] > 0.0) {
+            const int i = int(c) / P;
+            const double lo = double(nd[std::max(0, i - 1)]),
+                         hi = double(nd[std::min(n - 1, i + 1)]);
+            use[c] = std::max(0.0, hi - lo) / comp_total[c];
+            use_sum += use[c] * comp_total[c];
+        }
+    if (use_sum > 0.0)
+        for (size_t c = 0; c < comps; ++c)
+            use[c] /= use_sum;
+    const size_t cells = comps * size_t(nb);
+    auto merge_cost = [&](size_t k) {
+        const float *mb = kept.data() + cell_at[k];
+        double c = 0.0;
+        for (int b = 0; b + 1 < cell_b[k]; b += 2) {
+            const double a0 = mb[b], a1 = mb[b + 1], sum = a0 + a1, d = a0 - a1;
+            c += sum > 0.0 ? d * d / sum : 0.0;
+        }
+        return c * use[k / size_t(nb)];
+    };
+    std::vector<std::pair<double, uint32_t>> heap;
+    std::vector<double> cost(cells, 0.0);  // of a row's next merge
+    double bins = 0.0;
+    for (size_t k = 0; k < cells; ++k) {
+        bins += cell_b[k];
+        if (cell_b[k] > 2) {
+            cost[k] = merge_cost(k);
+            heap.emplace_back(-cost[k] / cell_b[k], uint32_t(k));
+        }
+    }
+    std::make_heap(heap.begin(), heap.end());
+    double spent = 0.0;
+    while (!heap.empty() && bins > room) {
+        std::pop_heap(heap.begin(), heap.end());
+        const size_t k = heap.back().second;
+        heap.pop_back();
+        if (spent + cost[k] > budget)
+            continue;
+        spent += cost[k];
+        float *mb = kept.data() + cell_at[k];
+        const int B = cell_b[k] / 2;
+        for (int b = 0; b < B; ++b)
+            mb[b] = mb[2 * b] + mb[2 * b + 1];
+        cell_b[k] = B;
+        bins -= B;
+        if (B > 2) {
+            cost[k] = merge_cost(k);
+            heap.emplace_back(-cost[k] / B, uint32_t(k));
+            std::push_heap(heap.begin(), heap.end());
+        }
+    }
+    std::vector<double>().swap(cost);
+    std::vector<std::pair<double, uint32_t>>().swap(heap);
+    // The rows' units and the marginals, in cell order.
+    cdf_.reserve(size_t(bins));
+    std::vector<double> cum(size_t(nb + 1));
+    for (size_t comp = 0; comp < comps; ++comp) {
+        if (!(comp_total[comp] > 0.0))
+            continue;
+        cum[0] = 0.0;
+        for (int jb = 0; jb < nb; ++jb) {
+            const size_t k = cell(int(comp), jb);
+            cum[size_t(jb + 1)] = cum[size_t(jb)] + cell_mass[k];
+            if (!(cell_mass[k] > 0.0))
+                continue;
+            const int B = cell_b[k];
+            int lb = 0;
+            while ((1 << lb) < B)
+                ++lb;
+            rows_[k] = uint32_t(cdf_.size() << 4) | uint32_t(lb);
+            // Exclusive sums: P[b] = mass before bin b, P[0] = 0
+            // (P[B] = 1 implied), so that the sampler's search starts
+            // at a bound; in units of 1 / kPhiCdfUnit, rounded
+            // (non-decreasing, as the sums are). A bin of a quarter
+            // unit up to one gets exactly one, the others share the
+            // rest by rounding: a bin rounded to none is left to the
+            // defensive lobe, whose weights there cost variance as
+            // the square of the bin's mass.
+            const float *mb = kept.data() + cell_at[k];
+            const double units = kPhiCdfUnit / cell_mass[k];
+            auto forced = [&](int b) {
+                return double(mb[b]) * units >= 0.25 && double(mb[b]) * units < 1.0;
+            };
+            int nf = 0;
+            double rest = 0.0;
+            for (int b = 0; b < B; ++b) {
+                nf += forced(b);
+                rest += forced(b) ? 0.0 : double(mb[b]);
+            }
+            const double scale = rest > 0.0 ? (kPhiCdfUnit - nf) / rest : 0.0;
+            double acc = 0.0;
+            int before = 0;
+            for (int b = 0; b < B; ++b) {
+                cdf_.push_back(
+                    uint16_t(std::min(kPhiCdfUnit, before + std::floor(acc * scale + 0.5))));
+                before += forced(b);
+                acc += forced(b) ? 0.0 : double(mb[b]);
+            }
+        }
+        ok_[comp] = 1;
+        float *m = marg_.data() + comp * size_t(nb + 1);
+        for (int jb = 0; jb < nb; ++jb)
+            m[jb] = float(cum[size_t(jb)] / comp_total[comp]);
+        m[nb] = 1.0f;
+        set_guide(int(comp));
     }
     cdf_.shrink_to_fit();
 }
