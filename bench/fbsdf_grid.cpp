@@ -57,9 +57,9 @@ void usage(int code) {
                  "  --coarsen X         GridOptions: relative variance the merged bins may add\n"
                  "                      (default 0.005; 1e-12 keeps the fine bins)\n"
                  "  --memory-ratio X    GridOptions: merging stops once the bins fit X times\n"
-                 "                      the table's bytes (default 1.45)\n"
+                 "                      the table's bytes (default 1.49)\n"
                  "  --phi-i-nodes N     GridOptions: phi_i nodes of an anisotropic table (default\n"
-                 "                      0: next_pow2(4 K) in [8, 64])\n");
+                 "                      0: 3 K rounded up to even, in [8, 64])\n");
     std::exit(code);
 }
 

@@ -219,7 +219,10 @@ TEST_CASE("grid sampler: importance sampling about as good as the Fourier densit
 // 0.2126 R + 0.7152 G + 0.0722 B) over its integral, to an L1 distance of
 // 0.1 in all: measured 0.018 - 0.060 on these tables. An anisotropic grid
 // whose phi_i rotation had the wrong sign measured 0.15 and 0.24 at two of
-// the four phi_i (0.098 at a third). (The Fourier density is farther on
+// the four phi_i (0.098 at a third). phi_i = 2.1 lies between mirrored
+// phi_i nodes (5 and 6 of the anisotropic case's 8, GridData::component):
+// read at phi_d instead of 2 pi - phi_d such nodes measured 0.69 - 0.86 on
+// the anisotropic gold reference file. (The Fourier density is farther on
 // tables that ring: 0.14 - 0.74 on these, 0.43 - 0.58 on the anisotropic
 // gold reference file; 0.004 on rough gold.)
 TEST_CASE("grid sampler: the density is the lobe's in place and oriented", "[grid]") {
@@ -327,11 +330,13 @@ TEST_CASE("grid sampler: rows of 16-bit cumulative units", "[grid]") {
                     ++rows;
                     const double mu_i = table.nodes()[i], phi_i = q * kPi / P;
                     const double mu_o = grid.bin_lower(jb) + 0.5 / grid.inv_bin_width(jb);
+                    // phi_i node P - q is node q's row read at -phi_d.
+                    const double sign = grid.mirrored(q) ? -1.0 : 1.0;
                     std::vector<double> y(static_cast<size_t>(B));
                     double sum = 0.0;
                     for (int b = 0; b < B; ++b) {
-                        const auto v =
-                            bsdf.eval_table(mu_i, phi_i, mu_o, phi_i + (b + 0.5) * span / B);
+                        const auto v = bsdf.eval_table(mu_i, phi_i, mu_o,
+                                                       phi_i + sign * (b + 0.5) * span / B);
                         y[size_t(b)] =
                             std::max(0.0, 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2]);
                         sum += y[size_t(b)];
@@ -400,7 +405,7 @@ TEST_CASE("grid sampler: pdf is the documented density, next to bin edges too", 
 // over (mu_i, phi_i): nodes k, k + 1 of mu_i's segment times phi_i nodes
 // q, q + 1 (phi_i modulo pi, spacing pi / P, cyclic), components without
 // density dropped and the weights renormalized, each component's row over
-// phi_d in [0, 2 pi).
+// phi_d in [0, 2 pi), node q > P / 2 the row of node P - q at 2 pi - phi_d.
 TEST_CASE("grid sampler: anisotropic pdf is the documented bilinear mixture", "[grid]") {
     const fbsdf::Table table = aniso_reflection_table(1).table();
     const fbsdf::SamplingGrid grid(table);
@@ -424,14 +429,18 @@ TEST_CASE("grid sampler: anisotropic pdf is the documented bilinear mixture", "[
         u -= P * std::floor(u / P);
         const int q0 = std::min(P - 1, int(std::floor(u))), q1 = (q0 + 1) % P;
         const double tp = u - std::floor(u);
-        const int cs[4] = {k * P + q0, k * P + q1, (k + 1) * P + q0, (k + 1) * P + q1};
+        // Nodes q <= P / 2 are stored, q > P / 2 is node P - q at 2 pi - phi_d.
+        const int qs[4] = {q0, q1, q0, q1}, ks[4] = {k, k, k + 1, k + 1};
         const double ws[4] = {(1 - t) * (1 - tp), (1 - t) * tp, t * (1 - tp), t * tp};
         double sum = 0, mix = 0;
-        for (int c = 0; c < 4; ++c)
-            if (grid.node_ok(cs[c])) {
+        for (int c = 0; c < 4; ++c) {
+            const bool flip = 2 * qs[c] > P;
+            const int comp = ks[c] * (P / 2 + 1) + (flip ? P - qs[c] : qs[c]);
+            if (grid.node_ok(comp)) {
                 sum += ws[c];
-                mix += ws[c] * row_pdf(grid, cs[c], at.jb, phi, 2 * kPi);
+                mix += ws[c] * row_pdf(grid, comp, at.jb, flip ? 2 * kPi - phi : phi, 2 * kPi);
             }
+        }
         const double eps = grid.defensive();
         const double want = (1 - eps) * (sum > 0 ? mix / sum : 0.0) + eps / (4 * kPi);
         positive += mix > 0;
@@ -716,6 +725,38 @@ TEST_CASE("grid sampler: merged rows keep their mass and halve their bins", "[gr
         CHECK(more == 0);
         CHECK(fewer > 0);
         CHECK(merged.memory_bytes() < fine.memory_bytes());
+    }
+}
+
+// Merging runs over all components at once until the whole grid fits
+// memory_ratio times the table's bytes (with a budget that does not end it
+// first): for a ratio halfway between the fine grid's bytes and those of
+// rows of 2 bins, the grid fits it, and within one merge of it (a merge
+// saves at most half the largest fine row, 2 bytes a bin).
+TEST_CASE("grid sampler: merged bins fit memory_ratio over the whole grid", "[grid]") {
+    for (const GridCase &c : grid_cases()) {
+        const fbsdf::Table table = c.table.table();
+        const double table_bytes = double(table.memory_bytes() - table.sampling_grid_bytes());
+        fbsdf::GridOptions fine_options;
+        fine_options.coarsen = 0.0;
+        const fbsdf::SamplingGrid fine(table, fine_options);
+        double least = double(fine.memory_bytes());  // every row at 2 bins
+        int largest = 0;
+        for (int comp = 0; comp < fine.components(); ++comp)
+            for (int jb = 0; jb < fine.outgoing_bins(); ++jb)
+                if (const int lb = fine.phi_bits(comp, jb)) {
+                    least -= 2.0 * ((1 << lb) - 2);
+                    largest = std::max(largest, 1 << lb);
+                }
+        fbsdf::GridOptions o;
+        o.coarsen = 0.99;
+        o.memory_ratio = 0.5 * (least + double(fine.memory_bytes())) / table_bytes;
+        const fbsdf::SamplingGrid merged(table, o);
+        const double want = o.memory_ratio * table_bytes, got = double(merged.memory_bytes());
+        INFO(c.name << ": fine " << fine.memory_bytes() << " B, rows of 2 bins " << least
+                    << " B, asked " << want << " B, got " << got << " B");
+        CHECK(got <= want);
+        CHECK(got > want - double(largest));
     }
 }
 

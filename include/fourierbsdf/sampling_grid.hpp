@@ -56,6 +56,7 @@ public:
 
     // The accessors of detail::GridData (detail/table/grid.hpp).
     using GridData::component;
+    using GridData::components;
     using GridData::defensive;
     using GridData::empty;
     using GridData::full_circle;
@@ -64,6 +65,7 @@ public:
     using GridData::marginal;
     using GridData::marginal_guide;
     using GridData::memory_bytes;
+    using GridData::mirrored;
     using GridData::mu_bins;
     using GridData::node_count;
     using GridData::node_ok;

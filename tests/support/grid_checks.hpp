@@ -21,12 +21,13 @@ namespace fbsdf_test {
 inline bool same_grid(const fbsdf::detail::GridData &a, const fbsdf::detail::GridData &b) {
     if (a.empty() != b.empty() || a.node_count() != b.node_count() ||
         a.mu_bins() != b.mu_bins() || a.phi_i_nodes() != b.phi_i_nodes() ||
+        a.components() != b.components() ||
         a.full_circle() != b.full_circle() || a.defensive() != b.defensive() ||
         a.memory_bytes() != b.memory_bytes())
         return false;
     if (a.empty())
         return true;
-    const int nb = a.outgoing_bins(), comps = a.node_count() * a.phi_i_nodes();
+    const int nb = a.outgoing_bins(), comps = a.components();
     for (int jb = 0; jb < nb; ++jb)
         if (a.inv_bin_width(jb) != b.inv_bin_width(jb) || a.bin_lower(jb) != b.bin_lower(jb))
             return false;

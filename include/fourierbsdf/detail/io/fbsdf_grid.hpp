@@ -70,7 +70,7 @@ inline uint64_t grid_section_bytes(uint64_t comps, uint64_t nb, uint64_t bins) {
 inline void write_grid_section(ByteWriter &w, const GridData &g, const uint32_t crc[5]) {
     const GridOptions o;
     const int nb = g.outgoing_bins();
-    const int comps = g.node_count() * g.phi_i_nodes();
+    const int comps = g.components();
     uint64_t bins = 0;
     for (int c = 0; c < comps; ++c)
         for (int jb = 0; jb < nb; ++jb) {

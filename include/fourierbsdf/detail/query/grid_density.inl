@@ -16,6 +16,8 @@
         int seg = -1;  // mu_i's spline segment
         int comp[4] = {0, 0, 0, 0};
         double w[4] = {0, 0, 0, 0};
+        // The stored component read at 2 pi - phi_d (GridData::component).
+        bool flip[4] = {false, false, false, false};
     };
     // k: mu_i's segment where the caller has it (-1: look it up).
     bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
@@ -58,11 +60,13 @@
         const int q0 = std::min(P - 1, std::max(0, int(fq))), q1 = q0 + 1 < P ? q0 + 1 : 0;
         const int cs[4] = {g_->component(k, q0), g_->component(k, q1), g_->component(k + 1, q0),
                            g_->component(k + 1, q1)};
+        const bool fl[2] = {g_->mirrored(q0), g_->mirrored(q1)};
         const double ws[4] = {(1 - tt) * (1 - tp), (1 - tt) * tp, tt * (1 - tp), tt * tp};
         double sum = 0.0;
         for (int c = 0; c < 4; ++c)
             if (ws[c] > 0 && g_->node_ok(cs[c])) {
                 mx.comp[mx.n] = cs[c];
+                mx.flip[mx.n] = fl[c & 1];
                 mx.w[mx.n++] = ws[c];
                 sum += ws[c];
             }
@@ -177,7 +181,7 @@
             phi = kTwoPi - phi;
         double p = 0.0;
         for (int c = 0; c < mx.n; ++c)
-            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
+            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, mx.flip[c] ? kTwoPi - phi : phi);
         const double eps = g_->defensive();
         return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
     }

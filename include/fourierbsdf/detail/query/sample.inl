@@ -225,9 +225,11 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     double u = double(u1);
     // The component by its weight: the last takes what rounding leaves.
     int i = mx.comp[mx.n - 1];
+    bool flip = mx.flip[mx.n - 1];
     for (int c = 0; c < mx.n; ++c) {
         if (u < mx.w[c] || c + 1 == mx.n) {
             i = mx.comp[c];
+            flip = mx.flip[c];
             u /= mx.w[c];
             break;
         }
@@ -268,7 +270,8 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);
     // cos and sin in T: a float query's direction is rounded to float anyway.
     const T tc = std::cos(T(phi)), ts = std::sin(T(phi));
-    const double cph = double(tc), sph = mirror ? -double(ts) : double(ts);
+    // (A mirrored component's phi_d is 2 pi - phi: sin changes sign.)
+    const double cph = double(tc), sph = mirror != flip ? -double(ts) : double(ts);
 
     // wo is minus the table's outgoing direction, phi_o = phi_i + phi_d (as
     // in sample()).

@@ -35,8 +35,9 @@ struct GridOptions {
     // direction with F+ > 0 its weight is at most F+ 4 pi / eps; each unit
     // of it costs about eps of relative variance (albedo^2 eps).
     double defensive = 1e-3;
-    // Anisotropic tables: phi_i nodes over [0, pi), 0 for next_pow2(4 K)
-    // clamped to [8, 64] (K the table's largest order in phi_s); else 1 .. 256.
+    // Anisotropic tables: phi_i nodes over [0, pi), 0 for 3 K rounded up to
+    // an even count, clamped to [8, 64] (K the table's largest order in
+    // phi_s); else 1 .. 256.
     int phi_i_nodes = 0;
     // Merging the fine bins of all components (grid_build.hpp) stops once
     // they fit memory_ratio x the table's bytes (without a grid, coefficients
@@ -44,7 +45,7 @@ struct GridOptions {
     // would add more than `coarsen` to the relative variance of the weights
     // (its mean over incident directions), in [0, 1) (0 keeps every fine bin).
     double coarsen = 5e-3;
-    double memory_ratio = 1.45;
+    double memory_ratio = 1.49;
 };
 
 // The revision of GridData::build: a grid stored in an .fbsdf file
@@ -71,7 +72,10 @@ struct GridShape {
             ++lb;
         return lb;
     }
-    size_t components() const noexcept { return size_t(n) * size_t(P); }
+    // Components stored per incident node: phi_i nodes q = 0 .. P / 2 (node
+    // P - q is node q mirrored, GridData::component).
+    int stored_phi() const noexcept { return aniso ? P / 2 + 1 : 1; }
+    size_t components() const noexcept { return size_t(n) * size_t(stored_phi()); }
     int outgoing_bins() const noexcept { return (n - 1) * S; }
 };
 
@@ -102,8 +106,18 @@ public:
     // mirrored onto (pi, 2 pi) (isotropic).
     bool full_circle() const noexcept { return aniso_; }
     // The component of incident node i and phi_i node q (i for an isotropic
-    // table): what the accessors below take as c.
-    int component(int i, int q = 0) const noexcept { return i * P_ + q; }
+    // table): what the accessors below take as c. Only q = 0 .. P / 2 are
+    // stored: a stored table is unchanged when phi_s and phi_d both change
+    // sign (docs/representation.md section 1), that is when (phi_i, phi_d)
+    // do, and phi_i node P - q is node q's -q pi / P modulo pi, so its
+    // density at phi_d is node q's at 2 pi - phi_d (mirrored(q)).
+    int component(int i, int q = 0) const noexcept {
+        return i * Q_ + (mirrored(q) ? P_ - q : q);
+    }
+    bool mirrored(int q) const noexcept { return 2 * q > P_; }
+    // The components stored: node_count() x (phi_i_nodes() / 2 + 1), or
+    // node_count() for an isotropic table.
+    int components() const noexcept { return n_ * Q_; }
     // Bins of mu_o: (n - 1) * mu_bins, bin jb = segment * mu_bins + part.
     int outgoing_bins() const noexcept { return (n_ - 1) * S_; }
     // Whether component c has a density (its F+ is not zero everywhere).
@@ -149,7 +163,7 @@ private:
     size_t cell(int c, int jb) const noexcept {
         return size_t(c) * size_t(outgoing_bins()) + size_t(jb);
     }
-    int n_ = 0, S_ = 1, P_ = 1;
+    int n_ = 0, S_ = 1, P_ = 1, Q_ = 1;  // Q_: components per node
     bool aniso_ = false;
     double eps_ = 1e-3;
     std::vector<uint8_t> ok_;       // per component

@@ -46,7 +46,7 @@ inline GridShape grid_shape(int n, int K, const GridOptions &o) noexcept {
     g.P = !g.aniso ? 1
           : o.phi_i_nodes > 0
               ? std::min(256, o.phi_i_nodes)
-              : int(std::min<size_t>(64, std::max<size_t>(8, next_pow2(size_t(4 * K)))));
+              : std::min(64, std::max(8, 2 * ((3 * K + 1) / 2)));
     // B >= 2: log2 B = 0 marks a bin without mass.
     g.bmin = int(next_pow2(size_t(std::max(2, std::min(4096, o.min_phi_bins)))));
     g.bmax =
@@ -60,6 +60,7 @@ inline void GridData::set_shape(const GridShape &g, const float *nd) {
     n_ = g.n;
     S_ = g.S;
     P_ = g.P;
+    Q_ = g.stored_phi();
     aniso_ = g.aniso;
     eps_ = g.eps;
     const int nb = g.outgoing_bins(), S = g.S;
@@ -128,14 +129,16 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     const int nb = (n - 1) * S;
     // A grid of more than kMaxGridCells (component, mu_o bin) cells or
     // kMaxGridBins bins stays empty (hostile node counts).
-    if (double(n) * P * nb > double(kMaxGridCells))
+    if (double(shape.components()) * nb > double(kMaxGridCells))
         return;
     set_shape(shape, nd);
     const double budget = o.coarsen >= 0.0 && o.coarsen < 1.0 ? o.coarsen : 0.0;
-    const size_t comps = size_t(n) * size_t(P);
-    // The bins memory_ratio leaves after the arrays per cell and per
-    // component (2 bytes a bin).
-    const double fixed = double(comps) * (double(nb) * 8.0 + kMarginalGuide * 4.0 + 1.0);
+    const int Q = shape.stored_phi();
+    const size_t comps = shape.components();
+    // The bins memory_ratio leaves after the arrays per cell, per component
+    // and per mu_o bin (memory_bytes; 2 bytes a bin).
+    const double fixed =
+        double(comps) * (double(nb) * 8.0 + 4.0 + kMarginalGuide * 4.0 + 1.0) + nb * 16.0;
     const double room = std::max(0.0, (o.memory_ratio > 0.0 ? o.memory_ratio : 0.0) * table_bytes -
                                     fixed) / 2.0;
     ok_.assign(comps, 0);
@@ -191,8 +194,8 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             seg_n[size_t(j)] =
                 md > 0 && double(nd[j + 1]) - double(nd[j]) > 0 ? (aniso ? B : 2 * B) : 0;
         }
-        for (int q = 0; q < P; ++q) {
-            const int comp = i * P + q;
+        for (int q = 0; q < Q; ++q) {
+            const int comp = i * Q + q;
             // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
             const std::complex<double> r1 = std::polar(1.0, 2.0 * kPi * q / P);
             for (int k = 0; k <= K; ++k)
@@ -392,7 +395,8 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     // density (the sum of (a - b)^2 / (a + b) over the row's pairs, over
     // the component's mass) times the share of incident directions that
     // use the component (its node's hat function in mu_i, uniform in
-    // phi_i): the variance it adds to the mean over incident directions.
+    // phi_i, twice for a phi_i node that is also its mirror's): the
+    // variance it adds to the mean over incident directions.
     // Per merge its cost per bin it saves (B / 2): the greedy order of the
     // least variance for the bytes. Merging stops once all bins fit
     // memory_ratio; a merge beyond what is left of the budget (coarsen,
@@ -401,10 +405,12 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     double use_sum = 0.0;
     for (size_t c = 0; c < comps; ++c)
         if (comp_total[c] > 0.0) {
-            const int i = int(c) / P;
+            const int i = int(c) / Q, q = int(c) % Q;
             const double lo = double(nd[std::max(0, i - 1)]),
                          hi = double(nd[std::min(n - 1, i + 1)]);
-            use[c] = std::max(0.0, hi - lo) / comp_total[c];
+            // (A stored phi_i node serves itself and its mirror.)
+            const double both = q == 0 || 2 * q == P ? 1.0 : 2.0;
+            use[c] = both * std::max(0.0, hi - lo) / comp_total[c];
             use_sum += use[c] * comp_total[c];
         }
     if (use_sum > 0.0)
