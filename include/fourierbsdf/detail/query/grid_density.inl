@@ -180,8 +180,12 @@
         if (g_->full_circle() && f.sd < T(0))
             phi = kTwoPi - phi;
         double p = 0.0;
-        for (int c = 0; c < mx.n; ++c)
-            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, mx.flip[c] ? kTwoPi - phi : phi);
+        if (!g_->full_circle())
+            for (int c = 0; c < mx.n; ++c)
+                p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
+        else
+            for (int c = 0; c < mx.n; ++c)
+                p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, mx.flip[c] ? kTwoPi - phi : phi);
         const double eps = g_->defensive();
         return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
     }

@@ -177,7 +177,10 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     std::vector<uint32_t> cell_at(comps * size_t(nb), 0);
     std::vector<int> cell_b(comps * size_t(nb), 0);
     std::vector<double> cell_mass(comps * size_t(nb), 0.0), comp_total(comps, 0.0);
-    for (int i = 0; i < n; ++i) {
+    // Incident node i's seg_b and seg_n; returns the fine bins of its rows
+    // that may have mass (those of segments with a series), per component.
+    auto segments = [&](int i) {
+        double bins = 0.0;
         for (int j = 0; j + 1 < n; ++j) {
             // The longest series: orders m = s + d in [-K, K + md - 1].
             int md = 0, order = 0;
@@ -193,7 +196,22 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             seg_b[size_t(j)] = B;
             seg_n[size_t(j)] =
                 md > 0 && double(nd[j + 1]) - double(nd[j]) > 0 ? (aniso ? B : 2 * B) : 0;
+            bins += seg_n[size_t(j)] ? double(S) * B : 0.0;
         }
+        return bins;
+    };
+    // The fine rows are kept until the merging: room for all of them at
+    // once (no regrowth), and none beyond kMaxGridBins.
+    double most = 0.0;
+    for (int i = 0; i < n; ++i)
+        most += segments(i) * Q;
+    if (most > double(kMaxGridBins)) {
+        *this = GridData();
+        return;
+    }
+    kept.reserve(size_t(most));
+    for (int i = 0; i < n; ++i) {
+        segments(i);
         for (int q = 0; q < Q; ++q) {
             const int comp = i * Q + q;
             // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
@@ -378,10 +396,6 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
                     continue;
                 const size_t k = cell(comp, jb);
                 const int B = rb[size_t(jb)];
-                if (kept.size() + size_t(B) > kMaxGridBins) {
-                    *this = GridData();
-                    return;
-                }
                 cell_mass[k] = rows[size_t(jb)];
                 cell_at[k] = uint32_t(kept.size());
                 cell_b[k] = B;
@@ -462,6 +476,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     // The rows' units and the marginals, in cell order.
     cdf_.reserve(size_t(bins));
     std::vector<double> cum(size_t(nb + 1));
+    std::vector<uint8_t> forced(static_cast<size_t>(row_max));  // a quarter unit up to one
     for (size_t comp = 0; comp < comps; ++comp) {
         if (!(comp_total[comp] > 0.0))
             continue;
@@ -486,23 +501,24 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             // the square of the bin's mass.
             const float *mb = kept.data() + cell_at[k];
             const double units = kPhiCdfUnit / cell_mass[k];
-            auto forced = [&](int b) {
-                return double(mb[b]) * units >= 0.25 && double(mb[b]) * units < 1.0;
-            };
             int nf = 0;
             double rest = 0.0;
             for (int b = 0; b < B; ++b) {
-                nf += forced(b);
-                rest += forced(b) ? 0.0 : double(mb[b]);
+                const double u = double(mb[b]) * units;
+                forced[size_t(b)] = u >= 0.25 && u < 1.0;
+                nf += forced[size_t(b)];
+                rest += forced[size_t(b)] ? 0.0 : double(mb[b]);
             }
             const double scale = rest > 0.0 ? (kPhiCdfUnit - nf) / rest : 0.0;
             double acc = 0.0;
             int before = 0;
+            const size_t at = cdf_.size();
+            cdf_.resize(at + size_t(B));
             for (int b = 0; b < B; ++b) {
-                cdf_.push_back(
-                    uint16_t(std::min(kPhiCdfUnit, before + std::floor(acc * scale + 0.5))));
-                before += forced(b);
-                acc += forced(b) ? 0.0 : double(mb[b]);
+                cdf_[at + size_t(b)] =
+                    uint16_t(std::min(kPhiCdfUnit, before + std::floor(acc * scale + 0.5)));
+                before += forced[size_t(b)];
+                acc += forced[size_t(b)] ? 0.0 : double(mb[b]);
             }
         }
         ok_[comp] = 1;
