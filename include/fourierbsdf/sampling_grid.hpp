@@ -15,8 +15,8 @@
 // row's fine B comes from the longest series of the segment's pairs, a fine
 // bin's mass is the integral of the luminance F over it (at least the
 // trapezoid rule of F+ = max(0, F) at its edges), and rows are then merged
-// pairwise where that costs the least variance for the bytes
-// (detail/table/grid_build.hpp). Between incident nodes
+// pairwise, over all components at once, where that costs the least
+// variance for the bytes (detail/table/grid_build.hpp). Between incident nodes
 // the density is the mixture (1 - t) p_i + t p_{i+1} (t linear in mu_i on
 // the segment), which follows the Catmull-Rom blend of eval to first order,
 // and a uniform-sphere lobe of weight eps (GridOptions::defensive) keeps
@@ -29,8 +29,10 @@
 // i, phi_i node q), phi_i = q pi / P (F is pi-periodic in phi_i,
 // docs/representation.md section 1: b[p, .] is zero for odd p), each a density over mu_o bins and
 // B bins of phi_d over the whole [0, 2 pi) (no mirror: such a series is not
-// even in phi_d). The mixture is bilinear in (mu_i, phi_i) over the four
-// components around the incident direction. At fixed phi_i the series is
+// even in phi_d); node P - q is stored as node q read at -phi_d (a stored
+// table is even in (phi_s, phi_d) together, GridData::component). The
+// mixture is bilinear in (mu_i, phi_i) over the four components around the
+// incident direction. At fixed phi_i the series is
 //   F(phi_d) = Re sum_m C_m exp(i m phi_d),  C_m = sum_{s + d = m} A[s, d] exp(2 i s phi_i)
 // (s phi_s + d phi_d = 2 s phi_i + (s + d) phi_d), integrated by FFTs per
 // pair as in the isotropic case.

@@ -165,10 +165,20 @@
         const double e = r * (4096.0 / kPi), d = e - std::floor(e + 0.5);
         return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
     }
+    // The mixture's density on an anisotropic grid at phi in [0, 2 pi): a
+    // mirrored component's row read at 2 pi - phi (kept out of grid_pdf's
+    // isotropic loop).
+    double grid_full_mix_pdf(const GridMix &mx, int jb, double phi) const noexcept {
+        double p = 0.0;
+        for (int c = 0; c < mx.n; ++c)
+            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, mx.flip[c] ? kTwoPi - phi : phi);
+        return p;
+    }
     // `known`: grid_mix of f's mu_i, ci, si, already computed (sample());
     // `segs`: f's mu_i and mu_o segments from eval_frame (-1: look them up).
-    T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr,
-               const int *segs = nullptr) const noexcept {
+    // (Forced inline: GCC would otherwise call it from the pdf paths.)
+    FBSDF_INLINE T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr,
+                            const int *segs = nullptr) const noexcept {
         const int jb = grid_bin(f.mu_o, segs ? segs[1] : -1);
         GridMix own;
         if (jb < 0 || (!known && !grid_mix(f.mu_i, f.ci, f.si, own, segs ? segs[0] : -1)))
@@ -180,12 +190,11 @@
         if (g_->full_circle() && f.sd < T(0))
             phi = kTwoPi - phi;
         double p = 0.0;
-        if (!g_->full_circle())
-            for (int c = 0; c < mx.n; ++c)
-                p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
+        if (g_->full_circle())
+            p = grid_full_mix_pdf(mx, jb, phi);
         else
             for (int c = 0; c < mx.n; ++c)
-                p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, mx.flip[c] ? kTwoPi - phi : phi);
+                p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
         const double eps = g_->defensive();
         return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
     }
