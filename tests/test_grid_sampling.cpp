@@ -221,10 +221,10 @@ TEST_CASE("grid sampler: importance sampling about as good as the Fourier densit
 // whose phi_i rotation had the wrong sign measured 0.15 and 0.24 at two of
 // the four phi_i (0.098 at a third). phi_i = 2.1 lies between mirrored
 // phi_i nodes (5 and 6 of the anisotropic case's 8, GridData::component):
-// read at phi_d instead of 2 pi - phi_d such nodes measured 0.69 - 0.86 on
-// the anisotropic gold reference file. (The Fourier density is farther on
-// tables that ring: 0.14 - 0.74 on these, 0.43 - 0.58 on the anisotropic
-// gold reference file; 0.004 on rough gold.)
+// read at phi_d instead of 2 pi - phi_d they measured 0.22 there (0.69 -
+// 0.86 on the anisotropic gold reference file). (The Fourier density is
+// farther on tables that ring: 0.14 - 0.74 on these, 0.43 - 0.58 on the
+// anisotropic gold reference file; 0.004 on rough gold.)
 TEST_CASE("grid sampler: the density is the lobe's in place and oriented", "[grid]") {
     for (const GridCase &c : grid_cases()) {
         // Not the ringing table: its F+ has kinks and narrow lobes where the
