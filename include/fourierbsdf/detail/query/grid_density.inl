@@ -16,6 +16,8 @@
         int seg = -1;  // mu_i's spline segment
         int comp[4] = {0, 0, 0, 0};
         double w[4] = {0, 0, 0, 0};
+        // The stored component read at 2 pi - phi_d (GridData::component).
+        bool flip[4] = {false, false, false, false};
     };
     // k: mu_i's segment where the caller has it (-1: look it up).
     bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
@@ -58,11 +60,13 @@
         const int q0 = std::min(P - 1, std::max(0, int(fq))), q1 = q0 + 1 < P ? q0 + 1 : 0;
         const int cs[4] = {g_->component(k, q0), g_->component(k, q1), g_->component(k + 1, q0),
                            g_->component(k + 1, q1)};
+        const bool fl[2] = {g_->mirrored(q0), g_->mirrored(q1)};
         const double ws[4] = {(1 - tt) * (1 - tp), (1 - tt) * tp, tt * (1 - tp), tt * tp};
         double sum = 0.0;
         for (int c = 0; c < 4; ++c)
             if (ws[c] > 0 && g_->node_ok(cs[c])) {
                 mx.comp[mx.n] = cs[c];
+                mx.flip[mx.n] = fl[c & 1];
                 mx.w[mx.n++] = ws[c];
                 sum += ws[c];
             }
@@ -161,10 +165,20 @@
         const double e = r * (4096.0 / kPi), d = e - std::floor(e + 0.5);
         return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
     }
+    // The mixture's density on an anisotropic grid at phi in [0, 2 pi): a
+    // mirrored component's row read at 2 pi - phi (kept out of grid_pdf's
+    // isotropic loop).
+    double grid_full_mix_pdf(const GridMix &mx, int jb, double phi) const noexcept {
+        double p = 0.0;
+        for (int c = 0; c < mx.n; ++c)
+            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, mx.flip[c] ? kTwoPi - phi : phi);
+        return p;
+    }
     // `known`: grid_mix of f's mu_i, ci, si, already computed (sample());
     // `segs`: f's mu_i and mu_o segments from eval_frame (-1: look them up).
-    T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr,
-               const int *segs = nullptr) const noexcept {
+    // (Forced inline: GCC would otherwise call it from the pdf paths.)
+    FBSDF_INLINE T grid_pdf(const detail::Frame<T> &f, const GridMix *known = nullptr,
+                            const int *segs = nullptr) const noexcept {
         const int jb = grid_bin(f.mu_o, segs ? segs[1] : -1);
         GridMix own;
         if (jb < 0 || (!known && !grid_mix(f.mu_i, f.ci, f.si, own, segs ? segs[0] : -1)))
@@ -176,8 +190,11 @@
         if (g_->full_circle() && f.sd < T(0))
             phi = kTwoPi - phi;
         double p = 0.0;
-        for (int c = 0; c < mx.n; ++c)
-            p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
+        if (g_->full_circle())
+            p = grid_full_mix_pdf(mx, jb, phi);
+        else
+            for (int c = 0; c < mx.n; ++c)
+                p += mx.w[c] * grid_node_pdf(mx.comp[c], jb, phi);
         const double eps = g_->defensive();
         return finite_or_zero(T((1.0 - eps) * p + eps / (4.0 * kPi)));
     }
