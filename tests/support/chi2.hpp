@@ -106,18 +106,22 @@ inline const double *gl8_weights() {
 }
 
 // Integral of value(wo) over each (cos theta_o, phi_o) cell: nt x np cells,
-// each split into sub x sub pieces of 8 x 8 Gauss-Legendre points.
-template <typename V, typename F>
-std::vector<double> integrate_cells(const F &value, int nt, int np, int sub) {
+// cell row a spanning [lo, lo + width) of cos theta_o (cell(a, lo, width)),
+// each cell split into sub x sub pieces of 8 x 8 Gauss-Legendre points.
+template <typename V, typename F, typename Cell>
+std::vector<double> integrate_cell_rows(const F &value, int nt, const Cell &cell, int np,
+                                        int sub) {
     std::vector<double> e(size_t(nt) * np, 0.0);
     const double *gx = gl8_nodes(), *gw = gl8_weights();
-    const double dmu = 2.0 / nt, dphi = 2 * kPi / np;
-    for (int a = 0; a < nt; ++a)
+    const double dphi = 2 * kPi / np;
+    for (int a = 0; a < nt; ++a) {
+        double lo, dmu;
+        cell(a, lo, dmu);
         for (int b = 0; b < np; ++b) {
             double sum = 0;
             for (int sa = 0; sa < sub; ++sa)
                 for (int sb = 0; sb < sub; ++sb) {
-                    double mu0 = -1 + a * dmu + sa * dmu / sub, ph0 = b * dphi + sb * dphi / sub;
+                    double mu0 = lo + sa * dmu / sub, ph0 = b * dphi + sb * dphi / sub;
                     double hm = dmu / sub / 2, hp = dphi / sub / 2;
                     for (int p = 0; p < 8; ++p)
                         for (int q = 0; q < 8; ++q) {
@@ -132,7 +136,21 @@ std::vector<double> integrate_cells(const F &value, int nt, int np, int sub) {
                 }
             e[size_t(a) * np + b] = sum;
         }
+    }
     return e;
+}
+
+// The same on nt equal rows over [-1, 1].
+template <typename V, typename F>
+std::vector<double> integrate_cells(const F &value, int nt, int np, int sub) {
+    const double dmu = 2.0 / nt;
+    return integrate_cell_rows<V>(
+        value, nt,
+        [&](int a, double &lo, double &width) {
+            lo = -1 + a * dmu;
+            width = dmu;
+        },
+        np, sub);
 }
 
 // The same of pdf(wi, wo).
@@ -151,42 +169,30 @@ double pdf_integral(const fbsdf::BSDF<T> &bsdf, const V &wi) {
     return sum;
 }
 
-// The same with the cos theta_o pieces split at `breaks` (values in [-1, 1],
-// any order): where the density jumps along mu_o (the Fourier density's
-// zenith floor is constant per node segment), 8-point Gauss on pieces that
-// straddle a jump errs by about the jump times the piece, so the pieces end
-// at the table's nodes. Each stretch between breaks is cut into `sub`
-// pieces, phi into 128.
+// The integral of pdf with the cos theta_o rows split at `breaks` (values in
+// [-1, 1], any order): where the density jumps along mu_o (the Fourier
+// density's zenith floor is constant per node segment), 8-point Gauss on
+// pieces that straddle a jump errs by about the jump times the piece, so the
+// rows end at the table's nodes. Each row is cut into `sub` pieces, phi into
+// 32 cells of `sub` pieces.
 template <typename T, typename V>
 double pdf_integral_split(const fbsdf::BSDF<T> &bsdf, const V &wi, std::vector<double> breaks,
                           int sub = 4) {
+    for (double &x : breaks)
+        x = std::min(1.0, std::max(-1.0, x));
     breaks.push_back(-1.0);
     breaks.push_back(1.0);
     std::sort(breaks.begin(), breaks.end());
-    const double *gx = gl8_nodes(), *gw = gl8_weights();
-    const int np = 128;
-    const double hp = kPi / np;  // half a phi piece
+    breaks.erase(std::unique(breaks.begin(), breaks.end()), breaks.end());
     double sum = 0;
-    for (size_t k = 0; k + 1 < breaks.size(); ++k) {
-        const double a = std::max(-1.0, breaks[k]), b = std::min(1.0, breaks[k + 1]);
-        if (!(b > a))
-            continue;
-        const double hm = (b - a) / sub / 2;
-        for (int s = 0; s < sub; ++s)
-            for (int p = 0; p < 8; ++p) {
-                const double mu = a + (2 * s + 1 + gx[p]) * hm;
-                const double st = std::sqrt(std::max(0.0, 1 - mu * mu));
-                for (int c = 0; c < np; ++c)
-                    for (int q = 0; q < 8; ++q) {
-                        const double ph = (2 * c + 1 + gx[q]) * hp;
-                        V wo;
-                        wo.x = decltype(wo.x)(st * std::cos(ph));
-                        wo.y = decltype(wo.y)(st * std::sin(ph));
-                        wo.z = decltype(wo.z)(mu);
-                        sum += gw[p] * gw[q] * hm * hp * double(bsdf.pdf(wi, wo));
-                    }
-            }
-    }
+    for (double e : integrate_cell_rows<V>(
+             [&](const V &wo) { return bsdf.pdf(wi, wo); }, int(breaks.size()) - 1,
+             [&](int a, double &lo, double &width) {
+                 lo = breaks[size_t(a)];
+                 width = breaks[size_t(a) + 1] - lo;
+             },
+             32, sub))
+        sum += e;
     return sum;
 }
 

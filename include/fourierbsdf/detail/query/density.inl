@@ -205,6 +205,11 @@
         return a0;
     }
 
+    // The zenith floor of cell (z.seg, seg_o): 0 on a proved row.
+    T zenith_raise(const detail::Incident<T> &z, int seg_o) const noexcept {
+        return z.exact ? T(0) : T(t_->ringing().zenith_floor(z.seg, seg_o));
+    }
+
     // The sampler's density (docs/sampling.md "The density"):
     //   p = (1 - eps) g'(mu_o) / rho * (h(phi_d) + e(phi_d)) / Z(mu_o) + eps / (4 pi),
     // g' = a_0 + f (f the cell's zenith floor, 0 where its marginal is
@@ -218,12 +223,11 @@
         const T hp = h > T(0) ? h : T(0);
         T main = T(0);
         if (z.total > T(0)) {
-            const RingingData &rd = t_->ringing();
-            const bool az_ok = rd.azimuth_ok.cell(z.seg, seg_o);
+            const bool az_ok = t_->ringing().azimuth_ok.cell(z.seg, seg_o);
             if (az_ok && z.exact) {
                 main = hp / (T(kTwoPi) * z.total);
             } else {
-                const T raise = z.exact ? T(0) : T(rd.zenith_floor(z.seg, seg_o));
+                const T raise = zenith_raise(z, seg_o);
                 const T a0 = constant_term(pr, np, z), g = a0 + raise;
                 if (g > T(0)) {
                     T e = T(0), mass = T(0);

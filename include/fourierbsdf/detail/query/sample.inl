@@ -116,9 +116,8 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     alignas(64) T re[kMaxOrderD + kMaxOrderS + 8], im[kMaxOrderD + kMaxOrderS + 8];
     const int nq8 = azimuth_series(pr, np, K, md, zi, re, im);
     const T a0 = re[0];
-    const RingingData &rd = t_->ringing();
-    const bool az_ok = rd.azimuth_ok.cell(zi.seg, seg_o);
-    const T raise = zi.exact ? T(0) : T(rd.zenith_floor(zi.seg, seg_o));
+    const bool az_ok = t_->ringing().azimuth_ok.cell(zi.seg, seg_o);
+    const T raise = zenith_raise(zi, seg_o);
     if (!(a0 + raise > T(0)))
         return r;
     detail::Floor<T> fl;

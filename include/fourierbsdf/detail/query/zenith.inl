@@ -93,7 +93,7 @@
             const uint16_t *cell, *last;
             rd.unproved(z.seg, cell, last);
             const int count = int(last - cell);
-            const float *cum = rd.floor_cum(z.seg);
+            const float *cum = rd.floor_cum(z.seg), *floor = rd.floors(z.seg);
             // j: the first unproved cell that starts above target (count: none).
             int j = 0, len = count;
             while (len > 0) {
@@ -112,7 +112,7 @@
                 if (target < cdf_at(z, k + 1) + T(cum[j]) || k + 2 == n || k + 1 >= stop) {
                     start = k;
                     corr = T(cum[j - 1]);
-                    raise = T(rd.unproved_floor[size_t(cell - rd.unproved_ko.data()) + size_t(j - 1)]);
+                    raise = T(floor[j - 1]);
                     in_cell = true;
                 } else {
                     start = k + 1;
@@ -120,7 +120,7 @@
                 }
             } else if (stop == 0) {
                 // (Below the first cell's start, which is node 0: rounding.)
-                raise = T(rd.unproved_floor[size_t(cell - rd.unproved_ko.data())]);
+                raise = T(floor[0]);
                 in_cell = true;
             }
         }

@@ -104,6 +104,10 @@ struct RingingData {
     // (one entry more than the row has cells: the last is the row's total).
     std::vector<float> unproved_floor;
     std::vector<float> unproved_cum;
+    // Row ki's unproved cells' floors (parallel to unproved(ki)).
+    const float *floors(int ki) const noexcept {
+        return unproved_floor.data() + unproved_at[size_t(ki)];
+    }
     // Row ki's floor masses before each unproved cell, and after the last.
     const float *floor_cum(int ki) const noexcept {
         return unproved_cum.data() + unproved_at[size_t(ki)] + size_t(ki);
@@ -134,7 +138,7 @@ struct RingingData {
                 len = half;
             }
         }
-        return lo != last && *lo == ko ? unproved_floor[size_t(lo - unproved_ko.data())] : 0.0f;
+        return lo != last && *lo == ko ? floors(ki)[lo - first] : 0.0f;
     }
 
     // False for a pair without an envelope (it contributes nothing; env_at
