@@ -215,14 +215,15 @@
     // cosine_pair of pair coefficients c (storage S) with m orders: through
     // the widened block where widened() gives one, and through a copy with
     // eight zeros below it for a row shorter than eight at the start of the
-    // table's coefficients (nothing to read below it).
-    template <int C, typename S>
+    // table's coefficients (nothing to read below it). near_start false:
+    // the caller knows c is at least eight coefficients into the table.
+    template <int C, typename S, bool near_start = true>
     FBSDF_INLINE void cosine_stored(const S *c, int m, T w, const T *cd, const S *base,
                                     float *block, simd::pack8<T> &a0, simd::pack8<T> &a1,
                                     simd::pack8<T> &a2) const noexcept {
         if (const float *wide = widened<C, S>(c, m, block))
             return cosine_pair<C, float>(wide, m, w, cd, a0, a1, a2);
-        if (m < 8 && c - base < 8) {
+        if (near_start && m < 8 && c - base < 8) {
             S low[8 + 3 * 8] = {};
             std::copy(c, c + C * m, low + 8);
             return cosine_pair<C, S>(low + 8, m, w, cd, a0, a1, a2);
@@ -312,6 +313,36 @@
         float *const block = block_mem + 8;
         std::fill(block_mem, block, 0.0f);
         const S *base = coefficient_base<S>();
+        const int nb = t_->cell_blocks(oi + 1, oo + 1);
+        if (nb > 0 && nb <= detail::kChunk / 8) {
+            // The cell's sixteen pairs in the walk's order and weights, the
+            // even ones into one set, the odd ones into the other (what
+            // swap_sets does), with the cosines extended once: the walk's bits.
+            cosine_extend(cd, len, 8 * nb, cur, prev, two_c8);
+            const State::RowSlots *rows = t_->row_slot_data();
+            const TableData::Pair *pairs = t_->pair_slot_data();
+            auto take = [&](const TableData::Pair &q, T w, P &x0, P &x1,
+                            P &x2) FBSDF_INLINE_LAMBDA {
+                cosine_stored<C, S, false>(base + q.offset, int(q.md), w, cd, base, block, x0, x1,
+                                           x2);
+            };
+            for (int a = 0; a < 4; ++a) {
+                const State::RowSlots r = rows[oi + a];
+                const TableData::Pair *p = pairs + size_t(r.base) + size_t(oo - int(r.lo));
+                const T w = wi[a];
+                if constexpr (sizeof(T) == 4) {
+                    take(p[0], w * wo[0], a0, a1, a2);
+                    take(p[1], w * wo[1], b0, b1, b2);
+                    take(p[2], w * wo[2], a0, a1, a2);
+                    take(p[3], w * wo[3], b0, b1, b2);
+                } else {
+                    for (int b = 0; b < 4; ++b)
+                        take(p[b], w * wo[b], a0, a1, a2);
+                }
+            }
+            finish_channels<C>(a0 + b0, a1 + b1, a2 + b2, out);
+            return true;
+        }
         auto add = [&](size_t, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
             const int m = int(p.md);  // (p.ms is 1: an isotropic table)
             if (m > detail::kChunk)

@@ -69,11 +69,13 @@ inline pack8<T> zero8() noexcept {
         r.v[k] = typename pack8<T>::V{};
     return r;
 }
+// x in every lane, -0 included: x - 0 is x for every x, so the compiler
+// broadcasts x alone (0 + x turns -0 into +0 and costs an addition).
 template <typename T>
 inline pack8<T> splat8(T x) noexcept {
     pack8<T> r;
     for (int k = 0; k < pack8<T>::N; ++k)
-        r.v[k] = typename pack8<T>::V{} + x;
+        r.v[k] = x - typename pack8<T>::V{};
     return r;
 }
 // The pack of lanes x0..x7, built in registers (a pack loaded from eight

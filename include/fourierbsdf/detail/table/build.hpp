@@ -133,16 +133,25 @@ inline void TableState::build_sampling_tables() {
         scales_f_[size_t(k)] = catmull_rom_scales<float>(nodes(), n_, k);
     }
     full_.assign(size_t(segs), size_t(segs));
+    cell_blocks_.assign(size_t(segs) * size_t(segs), 0);
     for (int ki = 1; ki + 2 < n_; ++ki)
         for (int ko = 1; ko + 2 < n_; ++ko) {
-            bool full = true;
+            bool full = true, low = false;
+            int md = 0;
             for (int i = ki - 1; i <= ki + 2 && full; ++i) {
                 const RowSlots &r = rows_[size_t(i)];
                 full = r.lo + 1 <= ko && ko + 2 <= r.hi;
-                for (int o = ko - 1; o <= ko + 2 && full; ++o)
-                    full = pairs_[r.base + size_t(o - r.lo)].ms != 0;
+                for (int o = ko - 1; o <= ko + 2 && full; ++o) {
+                    const TableData::Pair &p = pairs_[r.base + size_t(o - r.lo)];
+                    full = p.ms != 0;
+                    md = std::max(md, int(p.md));
+                    low = low || p.offset < 8;
+                }
             }
             full_.set(ki, ko, full);
+            const int blocks = (md + 7) / 8;
+            if (full && !low && max_k_ == 0 && blocks <= 255)
+                cell_blocks_[size_t(ki) * size_t(segs) + size_t(ko)] = uint8_t(blocks);
         }
     ring_ = build_ringing_data(*this, max_k_);
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);

@@ -71,6 +71,14 @@ struct TableState {
     bool full_cell(int ki, int ko) const noexcept {
         return full_.cell(ki, ko);
     }
+    // For a full cell of an isotropic table whose sixteen pairs all start
+    // at least eight coefficients into the table: the 8-order blocks of
+    // cos(d phi_d) the longest of them needs (ceil(md / 8), at most 255);
+    // 0 elsewhere. eval then takes the cell's pairs with no test per pair
+    // and its cosines at once (Kernels::cosine_cell).
+    int cell_blocks(int ki, int ko) const noexcept {
+        return cell_blocks_[size_t(ki) * size_t(n_ > 1 ? n_ - 1 : 0) + size_t(ko)];
+    }
     const TableData::Pair &pair(int i, int o) const noexcept { return pairs_[slot(i, o)]; }
     // Pair p's float coefficients; nullptr for a table held as binary16
     // (f16()), whose values pair_coeffs decodes.
@@ -160,7 +168,8 @@ struct TableState {
                recip_.size() * (sizeof(double) + sizeof(float)) +
                scales_.size() * (sizeof(SegmentScales<double>) + sizeof(SegmentScales<float>)) +
                edges_.size() * (sizeof(double) + sizeof(float)) + ring_.memory_bytes() +
-               bucket_.size() * sizeof(uint16_t) + full_.bytes() + d_.metadata.size() +
+               bucket_.size() * sizeof(uint16_t) + full_.bytes() + cell_blocks_.size() +
+               d_.metadata.size() +
                grid_.memory_bytes();
     }
 
@@ -183,6 +192,7 @@ struct TableState {
     std::vector<double> edges_;
     std::vector<float> edges_f_;
     CellBits full_;                 // full_cell
+    std::vector<uint8_t> cell_blocks_;  // cell_blocks, segments x segments
     std::vector<uint16_t> bucket_;  // per bucket: last node <= its lower edge (n <= 65536)
     float bucket_half_ = 0.0f;  // half the bucket count (a power of two: exact in float)
     std::vector<SegmentScales<double>> scales_;  // spline_scales
