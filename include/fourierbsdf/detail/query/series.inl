@@ -188,7 +188,7 @@
                                                     1, 1, 1, 1, 1, 1, 1, 1};
         const P wv = simd::splat8<T>(w);
         const S *r1 = row + m, *r2 = row + 2 * m;
-        auto block = [&](int d, const P &t) FBSDF_INLINE_LAMBDA {
+        auto block = [&](std::ptrdiff_t d, const P &t) FBSDF_INLINE_LAMBDA {
             a0 += simd::load8<T>(row + d) * t;
             if (C == 3) {
                 a1 += simd::load8<T>(r1 + d) * t;
@@ -196,19 +196,21 @@
             }
         };
         // Two blocks per trip (the same sums in the same order): half the
-        // loop's own instructions.
-        int d = 0;
-        for (; d + 16 <= m; d += 16) {
+        // loop's own instructions. (Offsets as ptrdiff_t and the block
+        // counts as bits of m: no sign extension or trip count per pair.)
+        const std::ptrdiff_t n = m;
+        std::ptrdiff_t d = 0;
+        for (; d < (n & ~std::ptrdiff_t(15)); d += 16) {
             block(d, wv * simd::load8t<T>(cd + d));
             block(d + 8, wv * simd::load8t<T>(cd + d + 8));
         }
-        if (d + 8 <= m) {
+        if (n & 8) {
             block(d, wv * simd::load8t<T>(cd + d));
             d += 8;
         }
-        if (d < m) {
-            const int w0 = m - 8;
-            block(w0, wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (m - d))));
+        if (n & 7) {
+            const std::ptrdiff_t w0 = n - 8;
+            block(w0, wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (n & 7))));
         }
     }
 
