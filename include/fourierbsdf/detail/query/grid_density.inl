@@ -11,16 +11,20 @@
     // pi / P), bilinear. Components without density are dropped and the rest
     // scaled up. sample() and pdf() call it with the same mu_i, cos phi_i,
     // sin phi_i (those of the frame).
+    // Entries n and on are not set (a query builds one per call: no stores
+    // for entries that grid_mix does not fill).
     struct GridMix {
         int n = 0;
         int seg = -1;  // mu_i's spline segment
-        int comp[4] = {0, 0, 0, 0};
-        double w[4] = {0, 0, 0, 0};
+        int comp[4];
+        double w[4];
         // The stored component read at 2 pi - phi_d (GridData::component).
-        bool flip[4] = {false, false, false, false};
+        bool flip[4];
     };
-    // k: mu_i's segment where the caller has it (-1: look it up).
-    bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
+    // k: mu_i's segment where the caller has it (-1: look it up). (Forced
+    // inline: a call would save and restore six registers on a path of a
+    // hundred instructions.)
+    FBSDF_INLINE bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
         mx.n = 0;
         if (k < 0)
             k = t_->segment(mu_i);
@@ -41,10 +45,12 @@
             const double a1 = ok1 ? (ok0 ? tt : 1.0) : 0.0;
             if (a0 > 0) {
                 mx.comp[mx.n] = k;
+                mx.flip[mx.n] = false;
                 mx.w[mx.n++] = a0;
             }
             if (a1 > 0) {
                 mx.comp[mx.n] = k + 1;
+                mx.flip[mx.n] = false;
                 mx.w[mx.n++] = a1;
             }
             return mx.n > 0;
@@ -127,6 +133,29 @@
             count += X(a[base + j]) <= x;
         return base + count;
     }
+    // grid_search on a row's cumulative 16-bit units, v in [0, 65534]: the
+    // window's comparisons in 16 bits (a unit count is not above v in 16
+    // bits exactly where it is in int), which the compiler packs sixteen to
+    // a 128-bit register instead of four, with a 16-bit count (at most 32).
+    static int grid_row_search(const uint16_t *c, int n, int v) noexcept {
+        const uint16_t x = uint16_t(v);
+        int base = 0, len = n;
+        while (len > 32) {
+            const int half = len >> 1;
+            base = c[base + half] <= x ? base + half : base;
+            len -= half;
+        }
+        if (len == 32) {
+            uint16_t count = 0;
+            for (int j = 0; j < 32; ++j)
+                count = uint16_t(count + (c[base + j] <= x));
+            return base + int(count) - 1;
+        }
+        int count = 0;
+        for (int j = 1; j < len; ++j)
+            count += c[base + j] <= x;
+        return base + count;
+    }
     // j: mu_o's segment where the caller has it (-1: look it up).
     int grid_bin(T mu_o, int j = -1) const noexcept {
         if (j < 0)
@@ -200,8 +229,9 @@
     }
     // eval_pdf with the grid's density, which takes mu_i's and mu_o's
     // segments from eval's pair walk; `mix`: grid_mix of f's incident
-    // direction where the caller has it (sample()).
-    EvalPdf<T> grid_eval_pdf(const detail::Frame<T> &f,
+    // direction where the caller has it (sample()). (Forced inline: in
+    // sample() a call would save and restore registers around eval's.)
+    FBSDF_INLINE EvalPdf<T> grid_eval_pdf(const detail::Frame<T> &f,
                              const GridMix *mix = nullptr) const noexcept {
         EvalPdf<T> r;
         int segs[2];

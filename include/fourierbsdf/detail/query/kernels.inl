@@ -80,8 +80,16 @@ public:
 #include "grid_density.inl"
 
     template <typename V>
-    BSDFSample<T, V> grid_sample(const V &wi, double z, double cz, double sz, T u1,
-                                 T u2) const noexcept;
+    static FBSDF_INLINE bool sample_inputs(const V &wi, T &u1, T &u2, double &z, double &cz,
+                                           double &sz) noexcept;
+    template <typename V>
+    FBSDF_NOINLINE BSDFSample<T, V> sphere_sample(const V &wi, double z, T v,
+                                                  T u2) const noexcept;
+    template <typename V>
+    FBSDF_INLINE BSDFSample<T, V> grid_sample(const V &wi, T u1, T u2) const noexcept;
+    // sample() without a grid: the defensive lobe and the two-step sampler.
+    template <typename V>
+    FBSDF_NOINLINE BSDFSample<T, V> fourier_sampler(const V &wi, T u1, T u2) const noexcept;
     // The two-step sampler's main part (docs/sampling.md), and its retry
     // where that finds no direction for u1 (fourier_sample_edge).
     template <typename V>

@@ -6,15 +6,35 @@
 template <typename T>
 template <typename V>
 BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
-    BSDFSample<T, V> r;
-    double z, cz, sz;
+    // The grid sampler (the default density) inlined here, the Fourier one
+    // called: the grid's path then pays for one call's saved registers and
+    // small frame, not for the Fourier sampler's frame of kilobytes.
+    return g_ ? grid_sample(wi, u1, u2) : fourier_sampler(wi, u1, u2);
+}
+
+// wi's direction (direction()) and u1, u2 clamped to [0, kOneMinusEps];
+// false where wi has none or u1 or u2 is NaN.
+template <typename T>
+template <typename V>
+bool Kernels<T>::sample_inputs(const V &wi, T &u1, T &u2, double &z, double &cz,
+                               double &sz) noexcept {
     if (!direction(wi, z, cz, sz) || !(u1 == u1) || !(u2 == u2))
-        return r;
+        return false;
     const T one_minus = kOneMinusEps;
     // (No NaN is left: comparisons, not std::fmin / std::fmax, which are
     // library calls on the sampler's chain of dependent steps.)
     u1 = u1 > T(0) ? (u1 < one_minus ? u1 : one_minus) : T(0);
     u2 = u2 > T(0) ? (u2 < one_minus ? u2 : one_minus) : T(0);
+    return true;
+}
+
+template <typename T>
+template <typename V>
+BSDFSample<T, V> Kernels<T>::fourier_sampler(const V &wi, T u1, T u2) const noexcept {
+    BSDFSample<T, V> r;
+    double z, cz, sz;
+    if (!sample_inputs(wi, u1, u2, z, cz, sz))
+        return r;
     detail::Frame<T> f;
     f.mu_i = T(detail::clamp1(z));
     f.ci = T(cz);
@@ -22,35 +42,39 @@ BSDFSample<T, V> Kernels<T>::sample(const V &wi, T u1, T u2) const noexcept {
     if (!(f.mu_i == f.mu_i) || !std::isfinite(f.ci) || !std::isfinite(f.si))
         return r;
     detail::Incident<T> zi;
-    if (!g_ && !incident(f.mu_i, f.ci, f.si, zi))
+    if (!incident(f.mu_i, f.ci, f.si, zi))
         return r;
 
-    // Defensive lobe (the grid sampler's, or on incident segments whose
-    // marginal may ring): uniform over the sphere, its density counted in
-    // pdf().
-    const T eps = g_ ? T(g_->defensive()) : zi.eps;
+    // Defensive lobe on incident segments whose marginal may ring: uniform
+    // over the sphere, its density counted in pdf().
+    const T eps = zi.eps;
     if (eps > T(0)) {
-        if (u1 < eps) {
-            const T v = u1 / eps;
-            const T zo = T(1) - T(2) * v, so = std::sqrt(std::fmax(T(0), T(1) - zo * zo));
-            const T ph = T(kTwoPi) * u2;
-            V wo;
-            wo.x = decltype(wo.x)(so * std::cos(ph));
-            wo.y = decltype(wo.y)(so * std::sin(ph));
-            wo.z = decltype(wo.z)(zo);
-            r.wo = wo;
-            if (!take_value(eval_pdf(wi, wo), r))
-                return BSDFSample<T, V>();
-            r.reflection = (zo > T(0) && z > 0.0) || (zo < T(0) && z < 0.0);
-            return r;
-        }
+        if (u1 < eps)
+            return sphere_sample(wi, z, u1 / eps, u2);
         const T v = (u1 - eps) / (T(1) - eps);
-        u1 = v < one_minus ? v : one_minus;
+        u1 = v < kOneMinusEps ? v : kOneMinusEps;
     }
-    if (g_)
-        return grid_sample(wi, z, cz, sz, u1, u2);
     const BSDFSample<T, V> r2 = fourier_sample(wi, z, cz, sz, f, zi, u1, u2);
     return r2.valid ? r2 : fourier_sample_edge(wi, z, cz, sz, f, zi, u1, u2);
+}
+
+// The defensive lobe's direction, uniform over the sphere (v, u2 in
+// [0, 1)), with the value and density eval_pdf gives there.
+template <typename T>
+template <typename V>
+BSDFSample<T, V> Kernels<T>::sphere_sample(const V &wi, double z, T v, T u2) const noexcept {
+    BSDFSample<T, V> r;
+    const T zo = T(1) - T(2) * v, so = std::sqrt(std::fmax(T(0), T(1) - zo * zo));
+    const T ph = T(kTwoPi) * u2;
+    V wo;
+    wo.x = decltype(wo.x)(so * std::cos(ph));
+    wo.y = decltype(wo.y)(so * std::sin(ph));
+    wo.z = decltype(wo.z)(zo);
+    r.wo = wo;
+    if (!take_value(eval_pdf(wi, wo), r))
+        return BSDFSample<T, V>();
+    r.reflection = (zo > T(0) && z > 0.0) || (zo < T(0) && z < 0.0);
+    return r;
 }
 
 // Rounding in the stored CDF (floats, blended with the spline's negative
@@ -208,16 +232,28 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     return r;
 }
 
-// The grid sampler's main part (sample() has taken its defensive lobe and
-// rescaled u1): a component by the mixture weights, then the component's
-// mu_o bin, its phi_d bin and a uniform point of the bin (uniform in mu_o
-// and phi_d is uniform in solid angle), for an isotropic grid mirrored to
-// (pi, 2 pi) by half of u2. The returned direction's value and density come
-// from eval() and pdf() at the direction as returned, as in sample().
+// The grid sampler: its defensive lobe,
+// else a component by the mixture weights, then the component's mu_o bin,
+// its phi_d bin and a uniform point of the bin (uniform in mu_o and phi_d
+// is uniform in solid angle), for an isotropic grid mirrored to (pi, 2 pi)
+// by half of u2. The returned direction's value and density come from
+// eval() and pdf() at the direction as returned, as in sample().
 template <typename T>
 template <typename V>
-BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, double sz, T u1,
-                                      T u2) const noexcept {
+BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, T u1, T u2) const noexcept {
+    double z, cz, sz;
+    if (!sample_inputs(wi, u1, u2, z, cz, sz))
+        return BSDFSample<T, V>();
+    // (No frame checks: direction() gave a finite z and a finite cosine and
+    // sine of phi_i, |x| <= r and r > 0 at least the square root of the
+    // smallest denormal.)
+    const T eps = T(g_->defensive());
+    if (u1 < eps)
+        return sphere_sample(wi, z, u1 / eps, u2);
+    {
+        const T v = (u1 - eps) / (T(1) - eps);
+        u1 = v < kOneMinusEps ? v : kOneMinusEps;
+    }
     BSDFSample<T, V> r;
     const T mu_i = T(detail::clamp1(z));
     GridMix mx;
@@ -227,17 +263,12 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     const double one_minus = 1.0 - 0x1p-53;
     double u = double(u1);
     // The component by its weight: the last takes what rounding leaves.
-    int i = mx.comp[mx.n - 1];
-    bool flip = mx.flip[mx.n - 1];
-    for (int c = 0; c < mx.n; ++c) {
-        if (u < mx.w[c] || c + 1 == mx.n) {
-            i = mx.comp[c];
-            flip = mx.flip[c];
-            u /= mx.w[c];
-            break;
-        }
-        u -= mx.w[c];
-    }
+    int k = 0;
+    while (k + 1 < mx.n && !(u < mx.w[k]))
+        u -= mx.w[k++];
+    const int i = mx.comp[k];
+    const bool flip = mx.flip[k];
+    u /= mx.w[k];
     u = std::min(std::max(u, 0.0), one_minus);
     const int nb = g_->outgoing_bins();
     const float *m = g_->marginal(i);
@@ -267,7 +298,7 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, double z, double cz, doubl
     const double v = std::min(
         (full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2)) * unit,
         unit - 0x1p-20);
-    const int b = grid_search(c, B, int(v));  // v >= 0
+    const int b = grid_row_search(c, B, int(v));  // 0 <= v < 65535
     const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : unit;
     const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
     const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);

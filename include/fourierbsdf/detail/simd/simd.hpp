@@ -52,9 +52,13 @@
 #if defined(__GNUC__) || defined(__clang__)
 #define FBSDF_INLINE inline __attribute__((always_inline))
 #define FBSDF_INLINE_LAMBDA __attribute__((always_inline))  // after a lambda's parameters
+// A cold or large path kept out of its caller (its frame and saved
+// registers then cost only where it runs).
+#define FBSDF_NOINLINE __attribute__((noinline))
 #else
 #define FBSDF_INLINE inline
 #define FBSDF_INLINE_LAMBDA
+#define FBSDF_NOINLINE
 #endif
 
 

@@ -119,13 +119,13 @@ public:
     // node_count() for an isotropic table.
     int components() const noexcept { return n_ * Q_; }
     // Bins of mu_o: (n - 1) * mu_bins, bin jb = segment * mu_bins + part.
-    int outgoing_bins() const noexcept { return (n_ - 1) * S_; }
+    int outgoing_bins() const noexcept { return nb_; }
     // Whether component c has a density (its F+ is not zero everywhere).
     bool node_ok(int c) const noexcept { return ok_[size_t(c)] != 0; }
     // Cumulative mass of component c over the mu_o bins: outgoing_bins() + 1
     // floats from 0 to 1.
     const float *marginal(int c) const noexcept {
-        return marg_.data() + size_t(c) * size_t(outgoing_bins() + 1);
+        return marg_.data() + size_t(c) * size_t(nb_ + 1);
     }
     // Where to start looking for u in marginal(c): entry k of the
     // kMarginalGuide entries is the last mu_o bin jb with marginal(c)[jb] <=
@@ -161,9 +161,10 @@ private:
     void set_shape(const GridShape &s, const float *nodes);
     void set_guide(int c);
     size_t cell(int c, int jb) const noexcept {
-        return size_t(c) * size_t(outgoing_bins()) + size_t(jb);
+        return size_t(c) * size_t(nb_) + size_t(jb);
     }
     int n_ = 0, S_ = 1, P_ = 1, Q_ = 1;  // Q_: components per node
+    int nb_ = 0;  // (n_ - 1) * S_, kept: the queries' strides, without a product per read
     bool aniso_ = false;
     double eps_ = 1e-3;
     std::vector<uint8_t> ok_;       // per component

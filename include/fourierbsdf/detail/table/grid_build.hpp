@@ -61,6 +61,7 @@ inline void GridData::set_shape(const GridShape &g, const float *nd) {
     S_ = g.S;
     P_ = g.P;
     Q_ = g.stored_phi();
+    nb_ = g.outgoing_bins();
     aniso_ = g.aniso;
     eps_ = g.eps;
     const int nb = g.outgoing_bins(), S = g.S;
