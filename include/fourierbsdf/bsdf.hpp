@@ -45,6 +45,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "detail/math/fourier.hpp"
 #include "detail/math/root.hpp"

@@ -48,7 +48,11 @@
 #endif
         return direction(wi, zi, ci, si) && direction(wo, zo, co, so);
     }
-    // The frame of two directions given as direction() gives them.
+    // The frame of two directions given as direction() gives them. Checked
+    // false: the caller knows all six finite (direction() gave them), so
+    // valid holds without the tests (|ci|, |si|, |co|, |so| are about 1 at
+    // most, and so are cd, sd).
+    template <bool Checked = true>
     static detail::Frame<T> direction_frame(double zi, double ci, double si, double zo, double co,
                                             double so) noexcept {
         detail::Frame<T> f;
@@ -63,8 +67,8 @@
         f.si = T(si);
         f.cd = T(co * ci + so * si);
         f.sd = T(so * ci - co * si);
-        f.valid = f.mu_i == f.mu_i && f.mu_o == f.mu_o && std::isfinite(f.cd) &&
-                  std::isfinite(f.sd) && std::isfinite(ci) && std::isfinite(si);
+        f.valid = !Checked || (f.mu_i == f.mu_i && f.mu_o == f.mu_o && std::isfinite(f.cd) &&
+                               std::isfinite(f.sd) && std::isfinite(ci) && std::isfinite(si));
         return f;
     }
     // The z component of v / |v| and the cosine and sine of v's azimuth (1

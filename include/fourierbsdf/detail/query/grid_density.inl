@@ -109,8 +109,10 @@
     // index: the binary search stops at a window of 32 and counts the
     // window's entries not above x, a loop without a dependent load per step
     // that the compiler vectorizes. a[0 .. n-1] non-decreasing, a[0] <= x;
-    // X double for the marginal's floats, int for a row's 16-bit units (a
-    // unit count c is not above v exactly where it is not above int(v)).
+    // X double for the marginal's floats, uint16_t for a row's 16-bit
+    // units (v in [0, 65535) is below a unit count exactly where uint16_t(v)
+    // is): a row's window is then compared and counted in 16 bits, sixteen
+    // entries to a 128-bit register instead of four.
     template <typename A, typename X>
     static int grid_search(const A *a, int n, X x) noexcept {
         int base = 0, len = n;
@@ -123,38 +125,26 @@
         // power of two as a row's B: a loop of a fixed trip count, which the
         // compiler vectorizes without a remainder; a[base] <= x is counted
         // and taken off.)
-        int count = 0;
         if (len == 32) {
+            using W = typename std::conditional<sizeof(X) == 2, uint16_t, int>::type;
+            W count = 0;
             for (int j = 0; j < 32; ++j)
-                count += X(a[base + j]) <= x;
-            return base + count - 1;
-        }
-        for (int j = 1; j < len; ++j)
-            count += X(a[base + j]) <= x;
-        return base + count;
-    }
-    // grid_search on a row's cumulative 16-bit units, v in [0, 65534]: the
-    // window's comparisons in 16 bits (a unit count is not above v in 16
-    // bits exactly where it is in int), which the compiler packs sixteen to
-    // a 128-bit register instead of four, with a 16-bit count (at most 32).
-    static int grid_row_search(const uint16_t *c, int n, int v) noexcept {
-        const uint16_t x = uint16_t(v);
-        int base = 0, len = n;
-        while (len > 32) {
-            const int half = len >> 1;
-            base = c[base + half] <= x ? base + half : base;
-            len -= half;
-        }
-        if (len == 32) {
-            uint16_t count = 0;
-            for (int j = 0; j < 32; ++j)
-                count = uint16_t(count + (c[base + j] <= x));
+                count = W(count + (X(a[base + j]) <= x));
             return base + int(count) - 1;
         }
         int count = 0;
         for (int j = 1; j < len; ++j)
-            count += c[base + j] <= x;
+            count += X(a[base + j]) <= x;
         return base + count;
+    }
+    // 2^-lb for a row's log2 B (0 .. 15): x / B is x * grid_inv_pow2(lb)
+    // bit for bit, without the division's latency.
+    static double grid_inv_pow2(int lb) noexcept {
+        static constexpr double k[16] = {1.0,         0x1p-1,  0x1p-2,  0x1p-3,
+                                         0x1p-4,      0x1p-5,  0x1p-6,  0x1p-7,
+                                         0x1p-8,      0x1p-9,  0x1p-10, 0x1p-11,
+                                         0x1p-12,     0x1p-13, 0x1p-14, 0x1p-15};
+        return k[lb & 15];
     }
     // j: mu_o's segment where the caller has it (-1: look it up).
     int grid_bin(T mu_o, int j = -1) const noexcept {

@@ -298,32 +298,31 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, T u1, T u2) const noexcept
     const double v = std::min(
         (full ? double(u2) : mirror ? 2.0 * double(u2) - 1.0 : 2.0 * double(u2)) * unit,
         unit - 0x1p-20);
-    const int b = grid_row_search(c, B, int(v));  // 0 <= v < 65535
+    const int b = grid_search(c, B, uint16_t(v));  // 0 <= v < 65535
     const double c0 = double(c[b]), c1 = b + 1 < B ? double(c[b + 1]) : unit;
     const double fr2 = c1 > c0 ? std::min(1.0, std::max(0.0, (v - c0) / (c1 - c0))) : 0.5;
-    const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) / B);
+    const double phi = (double(b) + fr2) * ((full ? kTwoPi : kPi) * grid_inv_pow2(lb));
     // cos and sin in T: a float query's direction is rounded to float anyway.
     const T tc = std::cos(T(phi)), ts = std::sin(T(phi));
     // (A mirrored component's phi_d is 2 pi - phi: sin changes sign.)
     const double cph = double(tc), sph = mirror != flip ? -double(ts) : double(ts);
 
     // wo is minus the table's outgoing direction, phi_o = phi_i + phi_d (as
-    // in sample()).
+    // in fourier_sample()).
     const double co = cz * cph - sz * sph, so_ = sz * cph + cz * sph;
     const double q = 1.0 - mu_o * mu_o, sin_o = std::sqrt(q > 0.0 ? q : 0.0);
     r.wo.x = decltype(r.wo.x)(-sin_o * co);
     r.wo.y = decltype(r.wo.y)(-sin_o * so_);
     r.wo.z = decltype(r.wo.z)(-mu_o);
-    // What eval_pdf(wi, r.wo) gives. Where directions() gives wi's unit
-    // vector bit for bit as direction() did (unless a -mfma build contracted
-    // the two differently), the frame's mu_i, ci, si are those above and
-    // the mixture is mx.
-    double zv, cv, sv, zw, cw, sw;
-    if (!directions(wi, r.wo, zv, cv, sv, zw, cw, sw))
+    // What eval_pdf(wi, r.wo) gives. Its frame(wi, wo) is direction() of
+    // each vector (directions() computes both lanes with direction()'s
+    // operations, and no product is contracted: detail/fp_contract.hpp), so
+    // wi's is z, cz, sz above, the frame's mu_i, ci, si are those above and
+    // the mixture is mx: only wo's direction is new.
+    double zw, cw, sw;
+    if (!direction(r.wo, zw, cw, sw))
         return BSDFSample<T, V>();
-    if (!take_value(grid_eval_pdf(direction_frame(zv, cv, sv, zw, cw, sw),
-                                  zv == z && cv == cz && sv == sz ? &mx : nullptr),
-                    r))
+    if (!take_value(grid_eval_pdf(direction_frame<false>(z, cz, sz, zw, cw, sw), &mx), r))
         return BSDFSample<T, V>();
     r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
     return r;
