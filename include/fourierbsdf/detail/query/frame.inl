@@ -96,11 +96,18 @@
             y *= k;
             w *= k;
         }
+        direction_unscaled(x, y, w, z, c, s);
+        return true;
+    }
+    // direction()'s arithmetic for (x, y, w) finite, its largest component
+    // in [2^-500, 2^500] (no scaling): what direction() gives for such a
+    // vector, without its tests (the grid sampler's wo, of length about 1).
+    static void direction_unscaled(double x, double y, double w, double &z, double &c,
+                                   double &s) noexcept {
         const double q = x * x + y * y, r = std::sqrt(q), inv_r = r > 0 ? 1.0 / r : 0.0;
         z = w / std::sqrt(q + w * w);
         c = r > 0 ? x * inv_r : 1.0;
         s = y * inv_r;
-        return true;
     }
 
     static detail::Frame<T> angle_frame(T mu_i, T phi_i, T mu_o, T phi_o) noexcept {

@@ -318,10 +318,11 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, T u1, T u2) const noexcept
     // each vector (directions() computes both lanes with direction()'s
     // operations, and no product is contracted: detail/fp_contract.hpp), so
     // wi's is z, cz, sz above, the frame's mu_i, ci, si are those above and
-    // the mixture is mx: only wo's direction is new.
+    // the mixture is mx: only wo's direction is new. wo is finite and of
+    // length about 1 (mu_o and sin_o times a unit (co, so_)): direction()
+    // takes its unscaled path there.
     double zw, cw, sw;
-    if (!direction(r.wo, zw, cw, sw))
-        return BSDFSample<T, V>();
+    direction_unscaled(double(r.wo.x), double(r.wo.y), double(r.wo.z), zw, cw, sw);
     if (!take_value(grid_eval_pdf(direction_frame<false>(z, cz, sz, zw, cw, sw), &mx), r))
         return BSDFSample<T, V>();
     r.reflection = (mu_i > T(0) && mu_o < 0.0) || (mu_i < T(0) && mu_o > 0.0);
