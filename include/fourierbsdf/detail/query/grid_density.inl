@@ -140,10 +140,9 @@
     // 2^-lb for a row's log2 B (0 .. 15): x / B is x * grid_inv_pow2(lb)
     // bit for bit, without the division's latency.
     static double grid_inv_pow2(int lb) noexcept {
-        static constexpr double k[16] = {1.0,         0x1p-1,  0x1p-2,  0x1p-3,
-                                         0x1p-4,      0x1p-5,  0x1p-6,  0x1p-7,
-                                         0x1p-8,      0x1p-9,  0x1p-10, 0x1p-11,
-                                         0x1p-12,     0x1p-13, 0x1p-14, 0x1p-15};
+        static constexpr double k[16] = {1.0,     0x1p-1,  0x1p-2,  0x1p-3,  0x1p-4,  0x1p-5,
+                                         0x1p-6,  0x1p-7,  0x1p-8,  0x1p-9,  0x1p-10, 0x1p-11,
+                                         0x1p-12, 0x1p-13, 0x1p-14, 0x1p-15};
         return k[lb & 15];
     }
     // j: mu_o's segment where the caller has it (-1: look it up).
@@ -222,7 +221,7 @@
     // direction where the caller has it (sample()). (Forced inline: in
     // sample() a call would save and restore registers around eval's.)
     FBSDF_INLINE EvalPdf<T> grid_eval_pdf(const detail::Frame<T> &f,
-                             const GridMix *mix = nullptr) const noexcept {
+                                          const GridMix *mix = nullptr) const noexcept {
         EvalPdf<T> r;
         int segs[2];
         r.value = eval_frame(f, segs, mix ? mix->seg : -1);

@@ -232,12 +232,12 @@ BSDFSample<T, V> Kernels<T>::fourier_sample(const V &wi, double z, double cz, do
     return r;
 }
 
-// The grid sampler: its defensive lobe,
-// else a component by the mixture weights, then the component's mu_o bin,
-// its phi_d bin and a uniform point of the bin (uniform in mu_o and phi_d
-// is uniform in solid angle), for an isotropic grid mirrored to (pi, 2 pi)
-// by half of u2. The returned direction's value and density come from
-// eval() and pdf() at the direction as returned, as in sample().
+// The grid sampler: its defensive lobe, else a component by the mixture
+// weights, then the component's mu_o bin, its phi_d bin and a uniform point
+// of the bin (uniform in mu_o and phi_d is uniform in solid angle), for an
+// isotropic grid mirrored to (pi, 2 pi) by half of u2. The returned
+// direction's value and density come from eval() and pdf() at the
+// direction as returned (docs/sampling.md, "The grid sampler").
 template <typename T>
 template <typename V>
 BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, T u1, T u2) const noexcept {
