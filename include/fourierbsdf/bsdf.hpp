@@ -46,6 +46,7 @@
 #include <cstddef>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "detail/math/fourier.hpp"
 #include "detail/math/root.hpp"

@@ -11,16 +11,20 @@
     // pi / P), bilinear. Components without density are dropped and the rest
     // scaled up. sample() and pdf() call it with the same mu_i, cos phi_i,
     // sin phi_i (those of the frame).
+    // Entries n and on are not set (a query builds one per call: no stores
+    // for entries that grid_mix does not fill).
     struct GridMix {
         int n = 0;
         int seg = -1;  // mu_i's spline segment
-        int comp[4] = {0, 0, 0, 0};
-        double w[4] = {0, 0, 0, 0};
+        int comp[4];
+        double w[4];
         // The stored component read at 2 pi - phi_d (GridData::component).
-        bool flip[4] = {false, false, false, false};
+        bool flip[4];
     };
-    // k: mu_i's segment where the caller has it (-1: look it up).
-    bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
+    // k: mu_i's segment where the caller has it (-1: look it up). (Forced
+    // inline: a call would save and restore six registers on a path of a
+    // hundred instructions.)
+    FBSDF_INLINE bool grid_mix(T mu_i, T ci, T si, GridMix &mx, int k = -1) const noexcept {
         mx.n = 0;
         if (k < 0)
             k = t_->segment(mu_i);
@@ -41,10 +45,12 @@
             const double a1 = ok1 ? (ok0 ? tt : 1.0) : 0.0;
             if (a0 > 0) {
                 mx.comp[mx.n] = k;
+                mx.flip[mx.n] = false;
                 mx.w[mx.n++] = a0;
             }
             if (a1 > 0) {
                 mx.comp[mx.n] = k + 1;
+                mx.flip[mx.n] = false;
                 mx.w[mx.n++] = a1;
             }
             return mx.n > 0;
@@ -103,8 +109,10 @@
     // index: the binary search stops at a window of 32 and counts the
     // window's entries not above x, a loop without a dependent load per step
     // that the compiler vectorizes. a[0 .. n-1] non-decreasing, a[0] <= x;
-    // X double for the marginal's floats, int for a row's 16-bit units (a
-    // unit count c is not above v exactly where it is not above int(v)).
+    // X double for the marginal's floats, uint16_t for a row's 16-bit
+    // units (v in [0, 65535) is below a unit count exactly where uint16_t(v)
+    // is): a row's window is then compared and counted in 16 bits, sixteen
+    // entries to a 128-bit register instead of four.
     template <typename A, typename X>
     static int grid_search(const A *a, int n, X x) noexcept {
         int base = 0, len = n;
@@ -117,15 +125,25 @@
         // power of two as a row's B: a loop of a fixed trip count, which the
         // compiler vectorizes without a remainder; a[base] <= x is counted
         // and taken off.)
-        int count = 0;
         if (len == 32) {
+            using W = typename std::conditional<sizeof(X) == 2, uint16_t, int>::type;
+            W count = 0;
             for (int j = 0; j < 32; ++j)
-                count += X(a[base + j]) <= x;
-            return base + count - 1;
+                count = W(count + (X(a[base + j]) <= x));
+            return base + int(count) - 1;
         }
+        int count = 0;
         for (int j = 1; j < len; ++j)
             count += X(a[base + j]) <= x;
         return base + count;
+    }
+    // 2^-lb for a row's log2 B (0 .. 15): x / B is x * grid_inv_pow2(lb)
+    // bit for bit, without the division's latency.
+    static double grid_inv_pow2(int lb) noexcept {
+        static constexpr double k[16] = {1.0,     0x1p-1,  0x1p-2,  0x1p-3,  0x1p-4,  0x1p-5,
+                                         0x1p-6,  0x1p-7,  0x1p-8,  0x1p-9,  0x1p-10, 0x1p-11,
+                                         0x1p-12, 0x1p-13, 0x1p-14, 0x1p-15};
+        return k[lb & 15];
     }
     // j: mu_o's segment where the caller has it (-1: look it up).
     int grid_bin(T mu_o, int j = -1) const noexcept {
@@ -200,9 +218,10 @@
     }
     // eval_pdf with the grid's density, which takes mu_i's and mu_o's
     // segments from eval's pair walk; `mix`: grid_mix of f's incident
-    // direction where the caller has it (sample()).
-    EvalPdf<T> grid_eval_pdf(const detail::Frame<T> &f,
-                             const GridMix *mix = nullptr) const noexcept {
+    // direction where the caller has it (sample()). (Forced inline: in
+    // sample() a call would save and restore registers around eval's.)
+    FBSDF_INLINE EvalPdf<T> grid_eval_pdf(const detail::Frame<T> &f,
+                                          const GridMix *mix = nullptr) const noexcept {
         EvalPdf<T> r;
         int segs[2];
         r.value = eval_frame(f, segs, mix ? mix->seg : -1);
