@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Times an older revision's fbsdf_bench against this tree's, whole runs
-# alternating (old new new old ...), for revisions that bench-ab.sh cannot
+# Times an older revision's fbsdf_bench against this tree's, runs
+# alternating (old new, then new old), for revisions that bench-ab.sh cannot
 # compile side by side (their API differs). Every round runs both programs
-# once (--runs 1) on the same queries; prints per table and call the median
-# ns of each side and the median of the per-round ratios new / old, the new
-# side also with BSDF(table, Density::fourier) against the old default.
+# once (--runs 1) per table and call, back to back on the same queries;
+# prints per table and call the median ns of each side and the median of the
+# per-round ratios new / old, the new side also with BSDF(table,
+# Density::fourier) against the old default.
 #   bash scripts/bench-against.sh REV [ROUNDS] [-- fbsdf_bench options]
 # ROUNDS defaults to 10; the options default to --table
 # ../shared/data/roughgold_alpha_0.2.bsdf --types f32 --streams incoherent
@@ -16,7 +17,7 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$(pwd)
 usage() {
-    sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2
+    sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//' >&2
     exit 2
 }
 [ $# -ge 1 ] || usage
@@ -53,18 +54,36 @@ if [ ${#args[@]} -eq 0 ]; then
     args=(--table "${FBSDF_SHARED_DATA_DIR:-$ROOT/../shared/data}/roughgold_alpha_0.2.bsdf"
           --types f32 --streams incoherent --threads 1 --no-plain --queries 200000)
 fi
+# The tables and calls are taken one at a time (both sides of a pair then run
+# within a second or two of each other); the other options go to every run.
+tables=()
+calls=(eval pdf eval_pdf sample)
+rest=()
+for ((k = 0; k < ${#args[@]}; ++k)); do
+    case "${args[k]}" in
+    --table) tables+=("${args[k + 1]}"); k=$((k + 1)) ;;
+    --calls) IFS=, read -r -a calls <<<"${args[k + 1]}"; k=$((k + 1)) ;;
+    *) rest+=("${args[k]}") ;;
+    esac
+done
+[ ${#tables[@]} -gt 0 ] || tables=("${FBSDF_SHARED_DATA_DIR:-$ROOT/../shared/data}/roughgold_alpha_0.2.bsdf")
 echo "# old = $REV ($(git -C "$ROOT" rev-parse --short "$REV")), new = this tree" \
      "($(git -C "$ROOT" rev-parse --short HEAD)$(git -C "$ROOT" diff --quiet HEAD -- include || echo '+changes')), $ROUNDS rounds, load $(cut -d' ' -f1-3 /proc/loadavg)"
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 for ((i = 0; i < ROUNDS; ++i)); do
     if ((i % 2 == 0)); then order="old new"; else order="new old"; fi
-    for side in $order; do
-        if [ "$side" = old ]; then
-            "$OLD/build/bench/fbsdf_bench" "${args[@]}" --runs 1
-        else
-            "$NEW/bench/fbsdf_bench" "${args[@]}" --runs 1 --fourier
-        fi | grep '^BENCH' | sed "s/^/$i $side /" >>"$out"
+    for t in "${tables[@]}"; do
+        for c in "${calls[@]}"; do
+            for side in $order; do
+                if [ "$side" = old ]; then
+                    "$OLD/build/bench/fbsdf_bench" --table "$t" --calls "$c" "${rest[@]}" --runs 1
+                else
+                    "$NEW/bench/fbsdf_bench" --table "$t" --calls "$c" "${rest[@]}" --runs 1 \
+                        --fourier
+                fi | grep '^BENCH' | sed "s/^/$i $side /" >>"$out"
+            done
+        done
     done
 done
 # Lines "round side BENCH table call/type/stream impl threads ns".
