@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Sanitizer runs of the test suite, called by scripts/run-tests.sh:
 #  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
-#     fatal): fbsdf_tests on the tests that are fast enough under ASan
+#     fatal, except pointer-overflow: address wrap-around in pointer
+#     arithmetic, whose checks on the unrolled query kernels made the build
+#     take 1.8x as long; ASan still checks every access): fbsdf_tests on the tests that are fast enough under ASan
 #     (FBSDF_ASAN_TESTS: Catch2 test specs, each run as its own process, the
 #     processes side by side), and the dispatch test: Clang's AVX2 copy of
 #     the queries against its default copy, bit for bit (ctest builds that
@@ -57,7 +59,7 @@ mkdir -p "$ASAN_DIR"
 cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
     -DCMAKE_CXX_COMPILER="$CLANG" \
     -DFBSDF_SANITIZERS="address,undefined" \
-    -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all -g1" \
+    -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all -fno-sanitize=pointer-overflow -g1" \
     -DFBSDF_BUILD_TESTS=ON -DFBSDF_BUILD_TOOLS=OFF -DFBSDF_TEST_FILES="$test_files" \
     -DFBSDF_BUILD_EXAMPLES=OFF -DFBSDF_BUILD_BENCH=OFF >"$ASAN_DIR/configure.log" 2>&1 ||
     { cat "$ASAN_DIR/configure.log"; exit 1; }

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Install what is missing, build everything, run every test with ctest, then
 # the Python package's tests (scripts/run-python-tests.sh: a fresh venv and
-# pip install ., made in the background while the C++ builds, then pytest),
-# the sanitizer runs (scripts/run-sanitizers.sh: ASan+UBSan suite, TSan
-# threads test) and the bounded fuzzing runs (scripts/run-fuzz.sh).
+# pip install ., made in the background while the C++ builds, then pytest)
+# beside the sanitizer runs (scripts/run-sanitizers.sh: ASan+UBSan suite, TSan
+# threads test; their log is shown when they end), then the bounded fuzzing
+# runs (scripts/run-fuzz.sh).
 # Exits non-zero if any of them fails. Same environment knobs as scripts/build.sh;
 #   FBSDF_SKIP_PYTHON=1      skip the Python package's tests
 #   FBSDF_SKIP_SANITIZERS=1  skip the sanitizer runs
@@ -33,6 +34,16 @@ fi
 status=0
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"${FBSDF_JOBS:-2}" || status=$?
 
+# The sanitizer runs start now, their output in a log shown when they end:
+# the Python tests run in one process, and the sanitizer build takes the
+# core they leave.
+san_pid=""
+san_log="$BUILD_DIR/sanitizers.log"
+san_t0=$(date +%s)
+if [ "${FBSDF_SKIP_SANITIZERS:-0}" != 1 ]; then
+    bash scripts/run-sanitizers.sh >"$san_log" 2>&1 &
+    san_pid=$!
+fi
 if [ -n "$py_pid" ]; then
     t0=$(date +%s)
     py_ok=1
@@ -46,10 +57,12 @@ if [ -n "$py_pid" ]; then
     fi
     echo "run-tests: Python tests took $(($(date +%s) - t0)) s after the C++ tests"
 fi
-if [ "${FBSDF_SKIP_SANITIZERS:-0}" != 1 ]; then
-    t0=$(date +%s)
-    bash scripts/run-sanitizers.sh || status=1
-    echo "run-tests: sanitizer runs took $(($(date +%s) - t0)) s"
+if [ -n "$san_pid" ]; then
+    san_ok=1
+    wait "$san_pid" || san_ok=0
+    cat "$san_log"
+    [ "$san_ok" = 1 ] || status=1
+    echo "run-tests: sanitizer runs took $(($(date +%s) - san_t0)) s (beside the Python tests)"
 fi
 if [ "${FBSDF_SKIP_FUZZ:-0}" != 1 ]; then
     t0=$(date +%s)
