@@ -38,8 +38,16 @@ struct Loaded {
           f(make<float>(density)), d(make<double>(density)) {}
     template <typename T>
     fbsdf::BSDF<T> make(int density) const {
+#ifdef FBSDF_AB_OLD_API
+        // Headers from before fbsdf::Density (scripts/bench-ab.sh defines
+        // this for them): BSDF(table) was the Fourier density, the grid
+        // sampler opt-in.
+        return density == fbsdf_ab::kSamplingGrid ? fbsdf::BSDF<T>(table, grid)
+                                                  : fbsdf::BSDF<T>(table);
+#else
         return density == fbsdf_ab::kFourier ? fbsdf::BSDF<T>(table, fbsdf::Density::fourier)
                                              : fbsdf::BSDF<T>(table, grid);
+#endif
     }
 };
 

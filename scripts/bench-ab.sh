@@ -2,7 +2,8 @@
 # Times two revisions of the library side by side in one process
 # (bench/fbsdf_ab.cpp): the headers of REV_A and REV_B (git revisions, or
 # "worktree" for the include/ folder as it is now) are each compiled into one
-# copy, and every round runs the same queries through both.
+# copy, and every round runs the same queries through both. A revision from
+# before fbsdf::Density (b5dcfce and older) runs its own default path.
 #   bash scripts/bench-ab.sh REV_A [REV_B] [-- fbsdf_ab options]
 # REV_B defaults to worktree; without --table the options default to
 # --table ../shared/data/roughgold_alpha_0.2.bsdf. Prints fbsdf_ab's AB lines
@@ -52,8 +53,15 @@ headers "$REV_B" b
 
 pids=()
 for c in a b; do
-    "$CXX" -std=c++17 "${FLAGS[@]}" -DFBSDF_AB_COPY=$c -I"$DIR/$c/include" \
-        -c "$ROOT/bench/ab_copy.cpp" -o "$DIR/copy_$c.o" &
+    # Headers without fbsdf::Density (b5dcfce and older): their default
+    # BSDF(table) is the Fourier density (bench/ab_copy.cpp).
+    old_api=()
+    if ! grep -q "enum class Density" "$DIR/$c/include/fourierbsdf/bsdf.hpp"; then
+        old_api=(-DFBSDF_AB_OLD_API)
+        echo "# copy $c: headers from before fbsdf::Density, its default is the Fourier density"
+    fi
+    "$CXX" -std=c++17 "${FLAGS[@]}" "${old_api[@]+"${old_api[@]}"}" -DFBSDF_AB_COPY=$c \
+        -I"$DIR/$c/include" -c "$ROOT/bench/ab_copy.cpp" -o "$DIR/copy_$c.o" &
     pids+=($!)
 done
 "$CXX" -std=c++17 "${FLAGS[@]}" -c "$ROOT/bench/fbsdf_ab.cpp" -o "$DIR/driver.o"
