@@ -68,6 +68,25 @@ cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
 cmake --build "$ASAN_DIR" --target fbsdf_tests fbsdf_dispatch_tests -j"$JOBS"
 built=$(date +%s)
 echo "run-sanitizers: ASan+UBSan build took $((built - start)) s (${test_files:-all test files})"
+# Step 2's build, one compile, in the background while step 1's runs leave a
+# core idle (the two shards end apart, the dispatch test runs alone).
+tsan_build() {
+    mkdir -p "$TSAN_DIR/output"
+    # Catch2 and the main are single-threaded: compiled quickly without
+    # instrumentation.
+    for f in main catch_main; do
+        if [ ! -f "$TSAN_DIR/$f.o" ] || [ "tests/$f.cpp" -nt "$TSAN_DIR/$f.o" ]; then
+            "$CLANG" -std=c++17 -O0 -c "tests/$f.cpp" -o "$TSAN_DIR/$f.o"
+        fi
+    done
+    "$CLANG" -std=c++17 -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
+        -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$(cd "$TSAN_DIR/output" && pwd)\"" \
+        "$TSAN_DIR/main.o" "$TSAN_DIR/catch_main.o" tests/test_threads.cpp \
+        -o "$TSAN_DIR/threads_tsan" -pthread
+}
+mkdir -p "$TSAN_DIR"
+tsan_build >"$TSAN_DIR/build.log" 2>&1 &
+tsan_pid=$!
 # asan_run NAME LOG SKIP -- CMD...: CMD in $ASAN_DIR/tests with every ASan and
 # UBSan report fatal; exit code SKIP (0: none) counts as skipped, not failed.
 # Returns 1 on failure.
@@ -126,26 +145,22 @@ if [ "$rc" -ne 0 ] && [ "$rc" -ne 77 ]; then
 fi
 ran=$(date +%s)
 
-# 2. TSan on the threads test alone.
-mkdir -p "$TSAN_DIR/output"
-# Catch2 and the main are single-threaded: compiled quickly without
-# instrumentation.
-for f in main catch_main; do
-    if [ ! -f "$TSAN_DIR/$f.o" ] || [ "tests/$f.cpp" -nt "$TSAN_DIR/$f.o" ]; then
-        "$CLANG" -std=c++17 -O0 -c "tests/$f.cpp" -o "$TSAN_DIR/$f.o"
-    fi
-done
-"$CLANG" -std=c++17 -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
-    -Iinclude -DFBSDF_TEST_OUTPUT_DIR="\"$(cd "$TSAN_DIR/output" && pwd)\"" \
-    "$TSAN_DIR/main.o" "$TSAN_DIR/catch_main.o" tests/test_threads.cpp \
-    -o "$TSAN_DIR/threads_tsan" -pthread
+# 2. TSan on the threads test alone (built in the background during step
+# 1's runs, above).
+tsan_rc=0
+wait "$tsan_pid" || tsan_rc=$?
 tbuilt=$(date +%s)
+if [ "$tsan_rc" -ne 0 ]; then
+    cat "$TSAN_DIR/build.log" >&2
+    echo "run-sanitizers: TSan build FAILED" >&2
+    exit 1
+fi
 rc=0
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" \
     "$TSAN_DIR/threads_tsan" "[threads]" >"$TSAN_DIR/tsan.log" 2>&1 || rc=$?
 tail -3 "$TSAN_DIR/tsan.log"
 tran=$(date +%s)
-echo "run-sanitizers: TSan threads test exit $rc (build $((tbuilt - ran)) s, run $((tran - tbuilt)) s)"
+echo "run-sanitizers: TSan threads test exit $rc (build done $((tbuilt - ran)) s after step 1, run $((tran - tbuilt)) s)"
 if [ "$rc" -ne 0 ]; then
     echo "run-sanitizers: TSan run FAILED; see $TSAN_DIR/tsan.log:" >&2
     grep -n -m3 -A30 -E 'WARNING: ThreadSanitizer|FAILED' "$TSAN_DIR/tsan.log" >&2 || true
