@@ -107,6 +107,12 @@ int main(int argc, char **argv) {
                              r.name.c_str(), r.x1, r.y1, argv[1], ref.width, ref.height);
                 return 1;
             }
+        // The reference's own RMS, over the image and each region: the
+        // denominators of every image's relative RMSE.
+        const double ref_rms = rms(nullptr, ref, all);
+        std::vector<double> ref_region_rms;
+        for (const Region &r : regions)
+            ref_region_rms.push_back(rms(nullptr, ref, r));
         std::printf("label,rmse,relative_rmse\n");
         std::vector<std::pair<std::string, Image>> loaded;
         for (const std::string &arg : images) {
@@ -119,15 +125,15 @@ int main(int argc, char **argv) {
                              path.c_str(), img.width, img.height, argv[1], ref.width, ref.height);
                 return 1;
             }
-            const double ref_rms = rms(nullptr, ref, all), rmse = rms(&img, ref, all);
+            const double rmse = rms(&img, ref, all);
             std::printf("%s,%.6g,%.6g\n", label.c_str(), rmse, ref_rms > 0 ? rmse / ref_rms : 0.0);
             loaded.emplace_back(label, std::move(img));
         }
         for (const auto &li : loaded)
-            for (const Region &r : regions) {
-                const double ref_rms = rms(nullptr, ref, r), rmse = rms(&li.second, ref, r);
-                std::printf("%s:%s,%.6g,%.6g\n", li.first.c_str(), r.name.c_str(), rmse,
-                            ref_rms > 0 ? rmse / ref_rms : 0.0);
+            for (size_t k = 0; k < regions.size(); ++k) {
+                const double rmse = rms(&li.second, ref, regions[k]), den = ref_region_rms[k];
+                std::printf("%s:%s,%.6g,%.6g\n", li.first.c_str(), regions[k].name.c_str(), rmse,
+                            den > 0 ? rmse / den : 0.0);
             }
     } catch (const std::exception &e) {
         std::fprintf(stderr, "fbsdf_imgerr: %s\n", e.what());
