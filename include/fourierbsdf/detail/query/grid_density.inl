@@ -165,16 +165,17 @@
         const double ax = std::fabs(x), hi = ax > y ? ax : y, lo = ax > y ? y : ax;
         if (!(hi > 0))
             return std::atan2(y, x);
-        const double a = lo / hi, z = a * a;
-        double p = 0.0024682258759501198;
-        p = p * z - 0.014458609316440316;
-        p = p * z + 0.039899407469496169;
-        p = p * z - 0.07247936619944513;
-        p = p * z + 0.10507312453233404;
-        p = p * z - 0.14164331215504666;
-        p = p * z + 0.19986537155578807;
-        p = p * z - 0.33332657829989382;
-        p = p * z + 0.99999990554151685;
+        // p(z) = sum_k c_k z^k by Estrin's scheme: the pairs c_2j + c_2j+1 z,
+        // then pairs of those in z^2, then in z^4, a chain of four multiply-adds
+        // instead of Horner's eight (its latency sits between the query's
+        // direction and the bin whose masses it reads).
+        const double a = lo / hi, z = a * a, z2 = z * z, z4 = z2 * z2;
+        const double q0 = 0.99999990554151685 - 0.33332657829989382 * z,
+                     q1 = 0.19986537155578807 - 0.14164331215504666 * z,
+                     q2 = 0.10507312453233404 - 0.07247936619944513 * z,
+                     q3 = 0.039899407469496169 - 0.014458609316440316 * z;
+        const double r0 = q0 + q1 * z2, r1 = q2 + q3 * z2;
+        const double p = r0 + z4 * (r1 + 0.0024682258759501198 * z4);
         double r = p * a;
         if (y > ax)
             r = 0.5 * kPi - r;
