@@ -9,7 +9,8 @@
         double zi, ci, si, zo, co, so;
         if (!directions(wi, wo, zi, ci, si, zo, co, so))
             return detail::Frame<T>();
-        return direction_frame(zi, ci, si, zo, co, so);
+        // (directions() gives finite values or false: no checks.)
+        return direction_frame<false>(zi, ci, si, zo, co, so);
     }
     // direction() of wi and wo, the square roots and divisions of both in
     // the two lanes of one register where no component needs scaling: the
