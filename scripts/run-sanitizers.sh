@@ -3,7 +3,8 @@
 #  1. AddressSanitizer + UndefinedBehaviorSanitizer (Clang, every UB check
 #     fatal, except pointer-overflow: address wrap-around in pointer
 #     arithmetic, whose checks on the unrolled query kernels made the build
-#     take 1.8x as long; ASan still checks every access): fbsdf_tests on the tests that are fast enough under ASan
+#     take 1.8x as long; ASan still checks every access): fbsdf_tests on the
+#     tests that are fast enough under ASan
 #     (FBSDF_ASAN_TESTS: Catch2 test specs, each run as its own process, the
 #     processes side by side), and the dispatch test: Clang's AVX2 copy of
 #     the queries against its default copy, bit for bit (ctest builds that
