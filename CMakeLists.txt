@@ -71,6 +71,10 @@ target_include_directories(fourierbsdf ${fbsdf_system_includes} INTERFACE
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include/compat>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/fourierbsdf_compat>)
 target_compile_features(fourierbsdf INTERFACE cxx_std_17)
+# Table::load builds the sampling grid beside the rest on a second thread
+# (LoadOptions::threads).
+find_package(Threads REQUIRED)
+target_link_libraries(fourierbsdf INTERFACE Threads::Threads)
 
 # ---------------------------------------------------------------------------
 # Warnings (and optional sanitizers) for the project's own executables.

@@ -10,7 +10,8 @@
 // GridOptions, timed as it is built), "default" (BSDF(table): the table's own
 // grid, its build timed as a SamplingGrid of GridOptions() is, the code the
 // load runs). Then a line with the ratios and Table::load's time with and
-// without the default grid (LoadOptions::sampling_grid), which an .fbsdf file
+// without the default grid (LoadOptions::sampling_grid; and with it on one
+// thread, LoadOptions::threads = 1), which an .fbsdf file
 // with a GRID section holds (docs/sampling.md, "The grid sampler";
 // docs/format.md section 5.7).
 
@@ -47,8 +48,8 @@ void usage(int code) {
                  "                      (default 200)\n"
                  "  --samples N         samples per direction (default 4000)\n"
                  "  --rounds N          timing rounds, median reported (default 9)\n"
-                 "  --load-rounds N     alternating loads with and without the grid, median\n"
-                 "                      reported (default 3)\n"
+                 "  --load-rounds N     alternating loads with and without the grid (and with it\n"
+                 "                      on one thread), median reported (default 3)\n"
                  "  --mu-bins N         GridOptions: bins per mu_o segment (default 2)\n"
                  "  --bins-per-order X  GridOptions (default 4)\n"
                  "  --min-phi-bins N    GridOptions (default 16)\n"
@@ -164,10 +165,11 @@ int main(int argc, char **argv) {
     };
     for (const std::string &path : o.tables) {
         // Load times, the median of --load-rounds, with and without the
-        // default grid.
-        fbsdf::LoadOptions bare;
+        // default grid, and with it on the calling thread alone.
+        fbsdf::LoadOptions bare, one;
         bare.sampling_grid = false;
-        std::vector<double> lw, lo;
+        one.threads = 1;
+        std::vector<double> lw, lo, l1;
         for (int r = 0; r < o.load_rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
             { const fbsdf::Table x = fbsdf::Table::load(path); }
@@ -175,10 +177,15 @@ int main(int argc, char **argv) {
             t0 = std::chrono::steady_clock::now();
             { const fbsdf::Table x = fbsdf::Table::load(path, bare); }
             lo.push_back(ms_since(t0));
+            t0 = std::chrono::steady_clock::now();
+            { const fbsdf::Table x = fbsdf::Table::load(path, one); }
+            l1.push_back(ms_since(t0));
         }
         std::sort(lw.begin(), lw.end());
         std::sort(lo.begin(), lo.end());
-        const double with_ms = lw[lw.size() / 2], without_ms = lo[lo.size() / 2];
+        std::sort(l1.begin(), l1.end());
+        const double with_ms = lw[lw.size() / 2], without_ms = lo[lo.size() / 2],
+                     one_ms = l1[l1.size() / 2];
         const fbsdf::Table t = fbsdf::Table::load(path);
         auto t0 = std::chrono::steady_clock::now();
         const fbsdf::SamplingGrid grid(t, o.grid);
@@ -210,15 +217,16 @@ int main(int argc, char **argv) {
         std::printf("GRID %s default %zu %.1f %.5f %.5f %.1f\n", l.c_str(), own, default_ms,
                     sd.rel_var, sd.zero, med[2]);
         std::printf("  %s: grid %s, %.2f x the table's bytes; default grid %s, %.2f x; load %.1f "
-                    "ms with the default grid, %.1f ms without (its %s %.0f %% of the load); "
-                    "relative variance grid / Fourier %.3f, default / Fourier %.3f; time per "
+                    "ms with the default grid, %.1f ms without (its %s %.0f %% of the load; "
+                    "%.1f ms on one thread, %.0f %%); relative variance grid / Fourier %.3f, default / Fourier %.3f; time per "
                     "sample grid / Fourier %.3f, default / Fourier %.3f\n",
                     l.c_str(), grid.empty() ? "empty (beyond its limits)" : "built",
                     double(grid.memory_bytes()) / double(table_bytes),
                     t.has_sampling_grid() ? "built" : "empty (beyond its limits)",
                     double(own) / double(table_bytes), with_ms, without_ms,
                     t.sampling_grid_stored() ? "read from the file" : "build",
-                    100.0 * (with_ms - without_ms) / with_ms, sg.rel_var / sf.rel_var,
+                    100.0 * (with_ms - without_ms) / with_ms, one_ms,
+                    100.0 * (one_ms - without_ms) / one_ms, sg.rel_var / sf.rel_var,
                     sd.rel_var / sf.rel_var, med[1] / med[0], med[2] / med[0]);
         std::fflush(stdout);
     }

@@ -34,6 +34,11 @@ struct LoadOptions {
     // it: a faster load, and BSDF(table) then samples the Fourier density
     // (as BSDF(table, Density::fourier) does).
     bool sampling_grid = true;
+    // Threads the load may use, the calling one among them: 0 takes two
+    // where the machine has two or more cores, 1 keeps the load on the
+    // calling thread. The others build the grid's rows while the calling
+    // thread builds the rest; the table is the same bit for bit either way.
+    int threads = 0;
 };
 
 class Table;
@@ -197,9 +202,13 @@ inline Table Table::from_data(TableData data, const std::string &name,
         s.max_k_ = std::max(s.max_k_, int(p.ms / 2));
         s.max_md_ = std::max(s.max_md_, int(p.md));
     }
-    s.build_sampling_tables();
+    s.build_query_tables();
+    // The grid's rows beside the ringing data, which they do not read.
     if (options.sampling_grid)
-        s.grid_.build(s, GridOptions());
+        s.grid_.build(s, GridOptions(), detail::load_threads(options.threads),
+                      [&s] { s.build_ringing(); });
+    else
+        s.build_ringing();
     return t;
 }
 

@@ -1,10 +1,11 @@
 #pragma once
 
-// The sampling tables of a TableState (TableState::build_sampling_tables,
-// called by Table::from_data once the arrays are checked): the pair slots
-// per row, the marginal and its CDF per slot (docs/representation.md
-// section 3.1), the node buckets and spline scales, the full cells, and the
-// ringing certificates and envelopes (detail/ringing/build.hpp).
+// The sampling tables of a TableState (TableState::build_query_tables and
+// build_ringing, called by Table::from_data once the arrays are checked):
+// the pair slots per row, the marginal and its CDF per slot
+// (docs/representation.md section 3.1), the node buckets and spline scales,
+// the full cells, then the ringing certificates and envelopes
+// (detail/ringing/build.hpp).
 
 #include <algorithm>
 #include <cmath>
@@ -20,7 +21,7 @@ FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
 namespace detail {
 
-inline void TableState::build_sampling_tables() {
+inline void TableState::build_query_tables() {
     const int nm = max_k_ + 1;
     const size_t n = size_t(n_), w = size_t(nm);
     // Row i's marginal (integrating over phi_d keeps the terms with s + d =
@@ -153,6 +154,9 @@ inline void TableState::build_sampling_tables() {
             if (full && !low && max_k_ == 0 && blocks <= 255)
                 cell_blocks_[size_t(ki) * size_t(segs) + size_t(ko)] = uint8_t(blocks);
         }
+}
+
+inline void TableState::build_ringing() {
     ring_ = build_ringing_data(*this, max_k_);
     edges_.assign(size_t(std::max(1, ring_.bins)), 0.0);
     for (int k = 1; k < ring_.bins; ++k)

@@ -87,6 +87,13 @@ public:
     // Builds the grid of table t (grid_build.hpp); beyond kMaxGridCells or
     // kMaxGridBins it stays empty.
     void build(const TableState &t, const GridOptions &o);
+    // The same, the rows of t's incident nodes on `threads` threads
+    // (threads.hpp), the calling thread first running beside(): work on t
+    // that reads neither this grid nor what the rows read (t's pairs,
+    // coefficients and nodes). The grid's memory budget counts t's bytes
+    // once beside() is done. The grid is the same on any number of threads.
+    template <typename Beside>
+    void build(const TableState &t, const GridOptions &o, int threads, Beside &&beside);
     // The grid of arrays read back (an .fbsdf GRID section; grid_build.hpp),
     // which the caller has checked (detail/io/fbsdf_grid.hpp): shape s over
     // the nodes, the marginal of every component, log2 B of every cell (0:

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <complex>
 #include <cstdint>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -17,6 +18,7 @@
 #include "../math/spline.hpp"
 #include "grid.hpp"
 #include "state.hpp"
+#include "threads.hpp"
 
 FBSDF_NO_CONTRACT_BEGIN
 namespace fbsdf {
@@ -109,39 +111,299 @@ inline void GridData::adopt(const GridShape &g, const float *nodes, std::vector<
         }
 }
 
+// One thread's part of GridData::build: the fine rows of the components of
+// an incident node at a time, with its own scratch (several run side by
+// side on a table's shared, read-only state; the FFT plans are shared too).
+class GridNodeRows {
+public:
+    GridNodeRows(const TableState &t, const GridOptions &o, const GridShape &g,
+                 const std::vector<FFT> &plans)
+        : t_(t), o_(o), plans_(plans), n_(t.node_count()), K_(g.aniso ? t.max_order_s() : 0),
+          S_(g.S), P_(g.P), Q_(g.stored_phi()), bmin_(g.bmin), bmax_(g.bmax),
+          circle_(g.aniso ? 2 : 1), row_max_(circle_ * g.bmax), nb_(g.outgoing_bins()),
+          aniso_(g.aniso), nmax_(size_t(2 * g.bmax)), x_(nmax_), rot_(size_t(K_ + 1)),
+          seg_b_(size_t(n_ - 1)), seg_n_(size_t(n_ - 1)), hs_(4 * (nmax_ + 1)),
+          fs_(4 * (nmax_ + 1)), fine_(size_t(nb_) * size_t(row_max_)), rows_(size_t(nb_)),
+          rb_(size_t(nb_)), tv_(size_t(row_max_) + 1), tr_(3 * size_t(row_max_)) {}
+
+    // Incident node i's seg_b and seg_n; returns the fine bins of its rows
+    // that may have mass (those of segments with a series), per component.
+    double segments(int i) {
+        const float *nd = t_.nodes();
+        double bins = 0.0;
+        for (int j = 0; j + 1 < n_; ++j) {
+            // The longest series: orders m = s + d in [-K, K + md - 1].
+            int md = 0, order = 0;
+            for (int c = j - 1; c <= j + 2; ++c)
+                if (c >= 0 && c < n_) {
+                    const TableData::Pair &p = t_.pair(i, c);
+                    md = std::max(md, int(p.md));
+                    if (p.md > 0)
+                        order = std::max(order, int(p.ms / 2) + int(p.md));
+                }
+            const double want = std::min(4096.0, std::max(1.0, order * o_.bins_per_order));
+            const int B =
+                circle_ * std::min(bmax_, std::max(bmin_, int(next_pow2(size_t(want)))));
+            seg_b_[size_t(j)] = B;
+            seg_n_[size_t(j)] =
+                md > 0 && double(nd[j + 1]) - double(nd[j]) > 0 ? (aniso_ ? B : 2 * B) : 0;
+            bins += seg_n_[size_t(j)] ? double(S_) * B : 0.0;
+        }
+        return bins;
+    }
+
+    // The rows of node i's components comp = i Q + q with mass, appended to
+    // `kept` (component, then mu_o bin order); cell k = comp nb + jb gets
+    // the row's offset in `kept`, its B and its mass, comp_total[comp] the
+    // component's (0 where it has none).
+    void node(int i, std::vector<float> &kept, uint32_t *cell_at, int *cell_b, double *cell_mass,
+              double *comp_total) {
+        kept.reserve(size_t(segments(i) * Q_));
+        for (int q = 0; q < Q_; ++q)
+            component(i, q, kept, cell_at, cell_b, cell_mass, comp_total);
+    }
+
+private:
+    size_t cell(int comp, int jb) const noexcept { return size_t(comp) * size_t(nb_) + size_t(jb); }
+
+    void component(int i, int q, std::vector<float> &kept, uint32_t *cell_at, int *cell_b,
+                   double *cell_mass, double *comp_total) {
+        const float *nd = t_.nodes();
+        const int n = n_, S = S_, nb = nb_, comp = i * Q_ + q;
+        // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
+        const std::complex<double> r1 = std::polar(1.0, 2.0 * kPi * q / P_);
+        for (int k = 0; k <= K_; ++k)
+            rot_[size_t(k)] = k ? rot_[size_t(k - 1)] * r1 : std::complex<double>(1.0, 0.0);
+        for (int c = 0; c < 4; ++c)
+            slot_pair_[c] = -1;
+        double total = 0.0;
+        for (int j = 0; j + 1 < n; ++j) {
+            const double w = double(nd[j + 1]) - double(nd[j]);
+            const int B = seg_b_[size_t(j)], N = seg_n_[size_t(j)];
+            for (int s = 0; s < S; ++s) {
+                rows_[size_t(j * S + s)] = 0.0;
+                rb_[size_t(j * S + s)] = B;
+            }
+            if (N == 0)
+                continue;
+            for (int oo = std::max(0, j - 1); oo <= std::min(n - 1, j + 2); ++oo)
+                if (slot_pair_[oo & 3] != oo)
+                    transform(i, oo);
+            // Simpson's weights of each pair over the mu_o bins (the
+            // spline weights are cubic in mu_o: exact), times the
+            // bin's dmu and the mirror of an isotropic row.
+            double W[16][4] = {}, cw[16][3][4];
+            int off = 0;
+            static const double sw[3] = {1.0, 4.0, 1.0};
+            const double scale = (w / S) / 6.0 * (aniso_ ? 1.0 : 2.0);
+            for (int s = 0; s < S; ++s)
+                for (int a = 0; a < 3; ++a) {
+                    catmull_rom_segment_weights(
+                        nd, n, j, double(nd[j]) + w * (2 * s + a) / (2 * S), off, cw[s][a]);
+                    for (int c = 0; c < 4; ++c)
+                        W[s][c] += sw[a] * cw[s][a][c] * scale;
+                }
+            for (int s = 0; s < S; ++s) {
+                const int jb = j * S + s;
+                double *mb = fine_.data() + size_t(jb) * size_t(row_max_);
+                std::fill(mb, mb + B, 0.0);
+                for (int c = 0; c < 4; ++c) {
+                    const int oo = off + c;
+                    if (oo < 0 || oo >= n || W[s][c] == 0.0 || !slot_n_[oo & 3])
+                        continue;
+                    const double *h = hs_.data() + size_t(oo & 3) * (nmax_ + 1);
+                    const size_t step = size_t(slot_n_[oo & 3] / N);
+                    const double wc = W[s][c];
+                    if (step == 1)  // (the usual case: a loop the compiler vectorizes)
+                        for (int b = 0; b < B; ++b)
+                            mb[b] += wc * (h[b + 1] - h[b]);
+                    else
+                        for (int b = 0; b < B; ++b)
+                            mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
+                }
+                // Where F rings below zero inside a bin its integral
+                // undercounts F+: the bin takes at least the trapezoid
+                // rule of F+ at its edges (Simpson along mu_o), so that
+                // a bin whose edges see F+ > 0 keeps mass.
+                for (int a = 0; a < 3; ++a) {
+                    // A part's first point is the previous part's last (the
+                    // same weights, the same Simpson weight 1).
+                    if (s > 0 && a == 0) {
+                        std::copy(tr_.begin() + 2 * B, tr_.begin() + 3 * B, tr_.begin());
+                        continue;
+                    }
+                    double *v = tv_.data();
+                    std::fill(v, v + B + 1, 0.0);
+                    for (int c = 0; c < 4; ++c) {
+                        const int oo = off + c;
+                        if (oo < 0 || oo >= n || cw[s][a][c] == 0.0 || !slot_n_[oo & 3])
+                            continue;
+                        const double *f = fs_.data() + size_t(oo & 3) * (nmax_ + 1);
+                        const size_t step = size_t(slot_n_[oo & 3] / N);
+                        const double wc = cw[s][a][c];
+                        if (step == 1)
+                            for (int e = 0; e <= B; ++e)
+                                v[e] += wc * f[e];
+                        else
+                            for (int e = 0; e <= B; ++e)
+                                v[e] += wc * f[size_t(e) * step];
+                    }
+                    const double wa = sw[a] * scale * 0.5 * (kTwoPi / N);
+                    for (int b = 0; b < B; ++b)
+                        tr_[size_t(a * B + b)] =
+                            wa * (std::max(0.0, v[b]) + std::max(0.0, v[b + 1]));
+                }
+                double row = 0.0;
+                for (int b = 0; b < B; ++b) {
+                    const double t3 =
+                        tr_[size_t(b)] + tr_[size_t(B + b)] + tr_[size_t(2 * B + b)];
+                    const double m = std::max(mb[b], t3);
+                    mb[b] = std::isfinite(m) && m > 0.0 ? m : 0.0;
+                    row += mb[b];
+                }
+                rows_[size_t(jb)] = row;
+                total += row;
+            }
+        }
+        if (!(total > 0.0) || !std::isfinite(total))
+            return;
+        // The component's fine rows, kept (as floats) for the merging over
+        // all components.
+        comp_total[comp] = total;
+        for (int jb = 0; jb < nb; ++jb) {
+            if (!(rows_[size_t(jb)] > 0.0))
+                continue;
+            const size_t k = cell(comp, jb);
+            const int B = rb_[size_t(jb)];
+            cell_mass[k] = rows_[size_t(jb)];
+            cell_at[k] = uint32_t(kept.size());
+            cell_b[k] = B;
+            const double *mb = fine_.data() + size_t(jb) * size_t(row_max_);
+            kept.insert(kept.end(), mb, mb + B);
+        }
+    }
+
+    // Pair (i, oo)'s H into its slot, at the largest N of segments oo - 2 ..
+    // oo + 1.
+    void transform(int i, int oo) {
+        const int n = n_, K = K_;
+        const int sl = oo & 3;
+        slot_pair_[sl] = oo;
+        slot_n_[sl] = 0;
+        const TableData::Pair &p = t_.pair(i, oo);
+        int N = 0;
+        for (int j = std::max(0, oo - 2); j <= std::min(n - 2, oo + 1); ++j)
+            N = std::max(N, seg_n_[size_t(j)]);
+        if (p.md == 0 || N == 0)
+            return;
+        slot_n_[sl] = N;
+        const float *a = t_.pair_coeffs(p, scratch_);
+        // C_m = sum A[s, d] exp(2 i s phi_i), m = s + d (channel 0, rows s =
+        // -Kp .. Kp). (An isotropic table is the case K = 0: C_m = A[0, m].)
+        const int Kp = int(p.ms / 2);
+        cm_.assign(size_t(2 * K + p.md), 0.0);
+        for (int s2 = -Kp; s2 <= Kp; ++s2) {
+            const std::complex<double> e =
+                s2 >= 0 ? rot_[size_t(s2)] : std::conj(rot_[size_t(-s2)]);
+            const float *row = a + size_t(s2 + Kp) * p.md;
+            for (int d = 0; d < p.md; ++d)
+                cm_[size_t(s2 + d + K)] += double(row[d]) * e;
+        }
+        // Isotropic: conj(C_m) and conj(D_m) folded modulo N. The FFT's
+        // kernel is exp(-i ...), so Re of its output is Re sum C_m exp(i m
+        // phi_k) = F(phi_k), and likewise for the D_m; the C_m are real, the
+        // D_m imaginary: one transform of both, as F(phi_k) -/+ sum D_m ...
+        // is Re of bin N - k.
+        // Anisotropic: F and G = Re sum D_m exp(i m phi) are real, so F + i G
+        // = sum z_m exp(i m phi) with z_m = (C_m + conj(C_-m)) / 2 + i (D_m +
+        // conj(D_-m)) / 2 (Hermitian halves), one transform of z_m placed at
+        // bin -m: F is Re, G Im of bin k.
+        std::fill(x_.begin(), x_.begin() + std::ptrdiff_t(N), 0.0);
+        const std::ptrdiff_t NN = std::ptrdiff_t(N);
+        auto bin = [NN](int m) { return size_t(((m % NN) + NN) % NN); };
+        // i z, exactly (a complex product could be fused in an FMA build).
+        auto times_i = [](std::complex<double> z) {
+            return std::complex<double>(-z.imag(), z.real());
+        };
+        double dsum = 0.0;
+        for (int mm = -K; mm < K + int(p.md); ++mm) {
+            const std::complex<double> c = cm_[size_t(mm + K)];
+            const std::complex<double> d =
+                mm == 0 ? 0.0 : c / std::complex<double>(0.0, double(mm));
+            dsum += d.real();
+            if (aniso_) {
+                x_[bin(-mm)] += 0.5 * (c + times_i(d));
+                x_[bin(mm)] += 0.5 * (std::conj(c) + times_i(std::conj(d)));
+            } else {
+                x_[bin(mm)] += std::conj(c);
+                if (mm != 0)
+                    x_[bin(mm)] += std::conj(d);
+            }
+        }
+        int lg = 0;
+        while ((1 << lg) < N)
+            ++lg;
+        plans_[size_t(lg)].forward(x_.data());
+        const double c0 = cm_[size_t(K)].real(), dphi = kTwoPi / N;
+        double *h = hs_.data() + size_t(sl) * (nmax_ + 1);
+        double *f = fs_.data() + size_t(sl) * (nmax_ + 1);
+        for (int k = 0; k <= N; ++k) {
+            const std::complex<double> here = x_[size_t(k % N)];
+            double g = 0.0;
+            if (aniso_) {
+                f[k] = here.real();
+                g = here.imag();
+            } else {
+                const double there = x_[size_t((N - k % N) % N)].real();
+                f[k] = 0.5 * (here.real() + there);
+                g = 0.5 * (here.real() - there);
+            }
+            h[k] = c0 * dphi * k + g - dsum;
+        }
+    }
+
+    const TableState &t_;
+    const GridOptions &o_;
+    const std::vector<FFT> &plans_;
+    const int n_, K_, S_, P_, Q_, bmin_, bmax_;
+    // Bins per pi: an anisotropic row holds twice as many, over 2 pi.
+    const int circle_, row_max_, nb_;
+    const bool aniso_;
+    const size_t nmax_;
+    std::vector<std::complex<double>> x_, cm_, rot_;
+    std::vector<float> scratch_;
+    // Per segment j of the incident node: its rows' fine B and N (0: no row).
+    std::vector<int> seg_b_, seg_n_;
+    // H and F of pairs j - 1 .. j + 2 (slot o % 4) at their N + 1 edges.
+    std::vector<double> hs_, fs_;
+    int slot_pair_[4] = {-1, -1, -1, -1}, slot_n_[4] = {0, 0, 0, 0};
+    // A component's fine rows (bin masses, B per row) before coarsening.
+    std::vector<double> fine_, rows_;
+    std::vector<int> rb_;
+    std::vector<double> tv_, tr_;
+};
+
 inline void GridData::build(const TableState &t, const GridOptions &o) {
+    build(t, o, 1, [] {});
+}
+
+template <typename Beside>
+void GridData::build(const TableState &t, const GridOptions &o, int threads, Beside &&beside) {
     if (t.node_count() < 2)
-        return;
-    // The table's bytes without a grid, its coefficients counted as floats:
-    // an f16 table kept as binary16 gets the grid of the same file widened
-    // (the same answers either way). (Before this grid changes: it may be
-    // t's own.)
-    const double table_bytes = double(t.memory_bytes() - t.grid().memory_bytes()) -
-                               double(t.data().coeff_bytes()) +
-                               double(t.coeff_count()) * double(sizeof(float));
+        return beside();
     const bool aniso = t.anisotropic();
     const int n = t.node_count();
     const int K = aniso ? t.max_order_s() : 0;
     const GridShape shape = grid_shape(n, K, o);
-    const int S = shape.S, P = shape.P, bmin = shape.bmin, bmax = shape.bmax;
-    // Bins per pi: an anisotropic row holds twice as many, over 2 pi.
-    const int circle = aniso ? 2 : 1, row_max = circle * bmax;
-    const float *nd = t.nodes();
-    const int nb = (n - 1) * S;
+    const int nb = (n - 1) * shape.S;
     // A grid of more than kMaxGridCells (component, mu_o bin) cells or
     // kMaxGridBins bins stays empty (hostile node counts).
     if (double(shape.components()) * nb > double(kMaxGridCells))
-        return;
-    set_shape(shape, nd);
+        return beside();
+    set_shape(shape, t.nodes());
     const double budget = o.coarsen >= 0.0 && o.coarsen < 1.0 ? o.coarsen : 0.0;
-    const int Q = shape.stored_phi();
+    const int Q = shape.stored_phi(), P = shape.P;
     const size_t comps = shape.components();
-    // The bins memory_ratio leaves after the arrays per cell, per component
-    // and per mu_o bin (memory_bytes; 2 bytes a bin).
-    const double fixed =
-        double(comps) * (double(nb) * 8.0 + 4.0 + kMarginalGuide * 4.0 + 1.0) + nb * 16.0;
-    const double room = std::max(0.0, (o.memory_ratio > 0.0 ? o.memory_ratio : 0.0) * table_bytes -
-                                    fixed) / 2.0;
     ok_.assign(comps, 0);
     marg_.assign(comps * size_t(nb + 1), 0.0f);
     guide_.assign(comps * size_t(kMarginalGuide), 0);
@@ -154,257 +416,56 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     // takes the sum at the N edges from one FFT of the D_m folded modulo N
     // (exact there). A pair is transformed once per component, at the
     // largest N of the segments that use it; a segment of smaller N takes
-    // every (N' / N)-th edge.
-    const size_t nmax = size_t(2 * bmax);
+    // every (N' / N)-th edge (GridNodeRows).
     std::vector<FFT> plans;  // per log2 N: contiguous twiddles for every size
-    for (size_t m = 1; m <= nmax; m <<= 1)
+    for (size_t m = 1; m <= size_t(2 * shape.bmax); m <<= 1)
         plans.emplace_back(m);
-    std::vector<std::complex<double>> x(nmax), cm;
-    std::vector<std::complex<double>> rot(size_t(K + 1));
-    std::vector<float> scratch;
-    // Per segment j of the incident node: its rows' fine B and N (0: no row).
-    std::vector<int> seg_b(size_t(n - 1)), seg_n(size_t(n - 1));
-    // H and F of pairs j - 1 .. j + 2 (slot o % 4) at their N + 1 edges.
-    std::vector<double> hs(4 * (nmax + 1)), fs(4 * (nmax + 1));
-    int slot_pair[4], slot_n[4];
-    // A component's fine rows (bin masses, B per row) before coarsening.
-    std::vector<double> fine(size_t(nb) * size_t(row_max));
-    std::vector<double> rows(static_cast<size_t>(nb));
-    std::vector<int> rb(static_cast<size_t>(nb));
-    std::vector<double> tv(size_t(row_max) + 1), tr(3 * size_t(row_max));
-    // Every component's fine rows (kept, at cell_at[cell], cell_b[cell]
-    // bins) and masses, for the merging over all components.
-    std::vector<float> kept;
-    std::vector<uint32_t> cell_at(comps * size_t(nb), 0);
-    std::vector<int> cell_b(comps * size_t(nb), 0);
-    std::vector<double> cell_mass(comps * size_t(nb), 0.0), comp_total(comps, 0.0);
-    // Incident node i's seg_b and seg_n; returns the fine bins of its rows
-    // that may have mass (those of segments with a series), per component.
-    auto segments = [&](int i) {
-        double bins = 0.0;
-        for (int j = 0; j + 1 < n; ++j) {
-            // The longest series: orders m = s + d in [-K, K + md - 1].
-            int md = 0, order = 0;
-            for (int c = j - 1; c <= j + 2; ++c)
-                if (c >= 0 && c < n) {
-                    const TableData::Pair &p = t.pair(i, c);
-                    md = std::max(md, int(p.md));
-                    if (p.md > 0)
-                        order = std::max(order, int(p.ms / 2) + int(p.md));
-                }
-            const double want = std::min(4096.0, std::max(1.0, order * o.bins_per_order));
-            const int B = circle * std::min(bmax, std::max(bmin, int(next_pow2(size_t(want)))));
-            seg_b[size_t(j)] = B;
-            seg_n[size_t(j)] =
-                md > 0 && double(nd[j + 1]) - double(nd[j]) > 0 ? (aniso ? B : 2 * B) : 0;
-            bins += seg_n[size_t(j)] ? double(S) * B : 0.0;
-        }
-        return bins;
-    };
+    // Every thread's scratch (made by the thread that uses it), the first
+    // made here for the count below.
+    const int nt = std::max(1, threads);
+    std::vector<std::unique_ptr<GridNodeRows>> workers(static_cast<size_t>(nt));
+    workers[0].reset(new GridNodeRows(t, o, shape, plans));
     // The fine rows are kept until the merging: room for all of them at
     // once (no regrowth), and none beyond kMaxGridBins.
     double most = 0.0;
     for (int i = 0; i < n; ++i)
-        most += segments(i) * Q;
+        most += workers[0]->segments(i) * Q;
     if (most > double(kMaxGridBins)) {
         *this = GridData();
-        return;
+        return beside();
     }
-    kept.reserve(size_t(most));
-    for (int i = 0; i < n; ++i) {
-        segments(i);
-        for (int q = 0; q < Q; ++q) {
-            const int comp = i * Q + q;
-            // exp(2 i s phi_i) at phi_i = q pi / P, by rotation (no trig per s).
-            const std::complex<double> r1 = std::polar(1.0, 2.0 * kPi * q / P);
-            for (int k = 0; k <= K; ++k)
-                rot[size_t(k)] = k ? rot[size_t(k - 1)] * r1 : std::complex<double>(1.0, 0.0);
-            for (int c = 0; c < 4; ++c)
-                slot_pair[c] = -1;
-            // Pair (i, oo)'s H into its slot, at the largest N of segments
-            // oo - 2 .. oo + 1.
-            auto transform = [&](int oo) {
-                const int sl = oo & 3;
-                slot_pair[sl] = oo;
-                slot_n[sl] = 0;
-                const TableData::Pair &p = t.pair(i, oo);
-                int N = 0;
-                for (int j = std::max(0, oo - 2); j <= std::min(n - 2, oo + 1); ++j)
-                    N = std::max(N, seg_n[size_t(j)]);
-                if (p.md == 0 || N == 0)
-                    return;
-                slot_n[sl] = N;
-                const float *a = t.pair_coeffs(p, scratch);
-                // C_m = sum A[s, d] exp(2 i s phi_i), m = s + d (channel 0,
-                // rows s = -Kp .. Kp). (An isotropic table is the case K = 0:
-                // C_m = A[0, m].)
-                const int Kp = int(p.ms / 2);
-                cm.assign(size_t(2 * K + p.md), 0.0);
-                for (int s2 = -Kp; s2 <= Kp; ++s2) {
-                    const std::complex<double> e =
-                        s2 >= 0 ? rot[size_t(s2)] : std::conj(rot[size_t(-s2)]);
-                    const float *row = a + size_t(s2 + Kp) * p.md;
-                    for (int d = 0; d < p.md; ++d)
-                        cm[size_t(s2 + d + K)] += double(row[d]) * e;
-                }
-                // Isotropic: conj(C_m) and conj(D_m) folded modulo N. The
-                // FFT's kernel is exp(-i ...), so Re of its output is Re sum
-                // C_m exp(i m phi_k) = F(phi_k), and likewise for the D_m;
-                // the C_m are real, the D_m imaginary: one transform of both,
-                // as F(phi_k) -/+ sum D_m ... is Re of bin N - k.
-                // Anisotropic: F and G = Re sum D_m exp(i m phi) are real, so
-                // F + i G = sum z_m exp(i m phi) with z_m = (C_m + conj(C_-m))
-                // / 2 + i (D_m + conj(D_-m)) / 2 (Hermitian halves), one
-                // transform of z_m placed at bin -m: F is Re, G Im of bin k.
-                std::fill(x.begin(), x.begin() + std::ptrdiff_t(N), 0.0);
-                const std::ptrdiff_t NN = std::ptrdiff_t(N);
-                auto bin = [NN](int m) { return size_t(((m % NN) + NN) % NN); };
-                // i z, exactly (a complex product could be fused in an FMA build).
-                auto times_i = [](std::complex<double> z) {
-                    return std::complex<double>(-z.imag(), z.real());
-                };
-                double dsum = 0.0;
-                for (int mm = -K; mm < K + int(p.md); ++mm) {
-                    const std::complex<double> c = cm[size_t(mm + K)];
-                    const std::complex<double> d =
-                        mm == 0 ? 0.0 : c / std::complex<double>(0.0, double(mm));
-                    dsum += d.real();
-                    if (aniso) {
-                        x[bin(-mm)] += 0.5 * (c + times_i(d));
-                        x[bin(mm)] += 0.5 * (std::conj(c) + times_i(std::conj(d)));
-                    } else {
-                        x[bin(mm)] += std::conj(c);
-                        if (mm != 0)
-                            x[bin(mm)] += std::conj(d);
-                    }
-                }
-                int lg = 0;
-                while ((1 << lg) < N)
-                    ++lg;
-                plans[size_t(lg)].forward(x.data());
-                const double c0 = cm[size_t(K)].real(), dphi = kTwoPi / N;
-                double *h = hs.data() + size_t(sl) * (nmax + 1);
-                double *f = fs.data() + size_t(sl) * (nmax + 1);
-                for (int k = 0; k <= N; ++k) {
-                    const std::complex<double> here = x[size_t(k % N)];
-                    double g = 0.0;
-                    if (aniso) {
-                        f[k] = here.real();
-                        g = here.imag();
-                    } else {
-                        const double there = x[size_t((N - k % N) % N)].real();
-                        f[k] = 0.5 * (here.real() + there);
-                        g = 0.5 * (here.real() - there);
-                    }
-                    h[k] = c0 * dphi * k + g - dsum;
-                }
-            };
-            double total = 0.0;
-            for (int j = 0; j + 1 < n; ++j) {
-                const double w = double(nd[j + 1]) - double(nd[j]);
-                const int B = seg_b[size_t(j)], N = seg_n[size_t(j)];
-                for (int s = 0; s < S; ++s) {
-                    rows[size_t(j * S + s)] = 0.0;
-                    rb[size_t(j * S + s)] = B;
-                }
-                if (N == 0)
-                    continue;
-                for (int oo = std::max(0, j - 1); oo <= std::min(n - 1, j + 2); ++oo)
-                    if (slot_pair[oo & 3] != oo)
-                        transform(oo);
-                // Simpson's weights of each pair over the mu_o bins (the
-                // spline weights are cubic in mu_o: exact), times the
-                // bin's dmu and the mirror of an isotropic row.
-                double W[16][4] = {}, cw[16][3][4];
-                int off = 0;
-                static const double sw[3] = {1.0, 4.0, 1.0};
-                const double scale = (w / S) / 6.0 * (aniso ? 1.0 : 2.0);
-                for (int s = 0; s < S; ++s)
-                    for (int a = 0; a < 3; ++a) {
-                        catmull_rom_segment_weights(
-                            nd, n, j, double(nd[j]) + w * (2 * s + a) / (2 * S), off, cw[s][a]);
-                        for (int c = 0; c < 4; ++c)
-                            W[s][c] += sw[a] * cw[s][a][c] * scale;
-                    }
-                for (int s = 0; s < S; ++s) {
-                    const int jb = j * S + s;
-                    double *mb = fine.data() + size_t(jb) * size_t(row_max);
-                    std::fill(mb, mb + B, 0.0);
-                    for (int c = 0; c < 4; ++c) {
-                        const int oo = off + c;
-                        if (oo < 0 || oo >= n || W[s][c] == 0.0 || !slot_n[oo & 3])
-                            continue;
-                        const double *h = hs.data() + size_t(oo & 3) * (nmax + 1);
-                        const size_t step = size_t(slot_n[oo & 3] / N);
-                        const double wc = W[s][c];
-                        if (step == 1)  // (the usual case: a loop the compiler vectorizes)
-                            for (int b = 0; b < B; ++b)
-                                mb[b] += wc * (h[b + 1] - h[b]);
-                        else
-                            for (int b = 0; b < B; ++b)
-                                mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
-                    }
-                    // Where F rings below zero inside a bin its integral
-                    // undercounts F+: the bin takes at least the trapezoid
-                    // rule of F+ at its edges (Simpson along mu_o), so that
-                    // a bin whose edges see F+ > 0 keeps mass.
-                    for (int a = 0; a < 3; ++a) {
-                        // A part's first point is the previous part's last (the
-                        // same weights, the same Simpson weight 1).
-                        if (s > 0 && a == 0) {
-                            std::copy(tr.begin() + 2 * B, tr.begin() + 3 * B, tr.begin());
-                            continue;
-                        }
-                        double *v = tv.data();
-                        std::fill(v, v + B + 1, 0.0);
-                        for (int c = 0; c < 4; ++c) {
-                            const int oo = off + c;
-                            if (oo < 0 || oo >= n || cw[s][a][c] == 0.0 || !slot_n[oo & 3])
-                                continue;
-                            const double *f = fs.data() + size_t(oo & 3) * (nmax + 1);
-                            const size_t step = size_t(slot_n[oo & 3] / N);
-                            const double wc = cw[s][a][c];
-                            if (step == 1)
-                                for (int e = 0; e <= B; ++e)
-                                    v[e] += wc * f[e];
-                            else
-                                for (int e = 0; e <= B; ++e)
-                                    v[e] += wc * f[size_t(e) * step];
-                        }
-                        const double wa = sw[a] * scale * 0.5 * (kTwoPi / N);
-                        for (int b = 0; b < B; ++b)
-                            tr[size_t(a * B + b)] =
-                                wa * (std::max(0.0, v[b]) + std::max(0.0, v[b + 1]));
-                    }
-                    double row = 0.0;
-                    for (int b = 0; b < B; ++b) {
-                        const double t3 = tr[size_t(b)] + tr[size_t(B + b)] + tr[size_t(2 * B + b)];
-                        const double m = std::max(mb[b], t3);
-                        mb[b] = std::isfinite(m) && m > 0.0 ? m : 0.0;
-                        row += mb[b];
-                    }
-                    rows[size_t(jb)] = row;
-                    total += row;
-                }
-            }
-            if (!(total > 0.0) || !std::isfinite(total))
-                continue;
-            // The component's fine rows, kept (as floats) for the merging
-            // over all components below.
-            comp_total[size_t(comp)] = total;
-            for (int jb = 0; jb < nb; ++jb) {
-                if (!(rows[size_t(jb)] > 0.0))
-                    continue;
-                const size_t k = cell(comp, jb);
-                const int B = rb[size_t(jb)];
-                cell_mass[k] = rows[size_t(jb)];
-                cell_at[k] = uint32_t(kept.size());
-                cell_b[k] = B;
-                const double *mb = fine.data() + size_t(jb) * size_t(row_max);
-                kept.insert(kept.end(), mb, mb + B);
-            }
-        }
-    }
+    // Every component's fine rows (kept per incident node, at cell_at[cell]
+    // in its node's array, cell_b[cell] bins) and masses, for the merging
+    // over all components.
+    std::vector<std::vector<float>> kept(static_cast<size_t>(n));
+    std::vector<uint32_t> cell_at(comps * size_t(nb), 0);
+    std::vector<int> cell_b(comps * size_t(nb), 0);
+    std::vector<double> cell_mass(comps * size_t(nb), 0.0), comp_total(comps, 0.0);
+    run_beside(
+        n, nt,
+        [&](int i, int w) {
+            if (!workers[size_t(w)])
+                workers[size_t(w)].reset(new GridNodeRows(t, o, shape, plans));
+            workers[size_t(w)]->node(i, kept[size_t(i)], cell_at.data(), cell_b.data(),
+                                     cell_mass.data(), comp_total.data());
+        },
+        beside);
+    std::vector<std::unique_ptr<GridNodeRows>>().swap(workers);
+    auto row_of = [&](size_t k) { return kept[k / size_t(nb) / size_t(Q)].data() + cell_at[k]; };
+    // The table's bytes without a grid, its coefficients counted as floats:
+    // an f16 table kept as binary16 gets the grid of the same file widened
+    // (the same answers either way). (Once beside() is done: it may build
+    // what the table holds beside its grid.)
+    const double table_bytes = double(t.memory_bytes() - t.grid().memory_bytes()) -
+                               double(t.data().coeff_bytes()) +
+                               double(t.coeff_count()) * double(sizeof(float));
+    // The bins memory_ratio leaves after the arrays per cell, per component
+    // and per mu_o bin (memory_bytes; 2 bytes a bin).
+    const double fixed =
+        double(comps) * (double(nb) * 8.0 + 4.0 + kMarginalGuide * 4.0 + 1.0) + nb * 16.0;
+    const double room = std::max(0.0, (o.memory_ratio > 0.0 ? o.memory_ratio : 0.0) * table_bytes -
+                                    fixed) / 2.0;
+    const float *nd = t.nodes();
     // Coarsening over all components at once, cheapest merge first. A
     // merge's cost is the relative variance it adds to its component's
     // density (the sum of (a - b)^2 / (a + b) over the row's pairs, over
@@ -433,7 +494,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             use[c] /= use_sum;
     const size_t cells = comps * size_t(nb);
     auto merge_cost = [&](size_t k) {
-        const float *mb = kept.data() + cell_at[k];
+        const float *mb = row_of(k);
         double c = 0.0;
         for (int b = 0; b + 1 < cell_b[k]; b += 2) {
             const double a0 = mb[b], a1 = mb[b + 1], sum = a0 + a1, d = a0 - a1;
@@ -460,7 +521,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
         if (spent + cost[k] > budget)
             continue;
         spent += cost[k];
-        float *mb = kept.data() + cell_at[k];
+        float *mb = row_of(k);
         const int B = cell_b[k] / 2;
         for (int b = 0; b < B; ++b)
             mb[b] = mb[2 * b] + mb[2 * b + 1];
@@ -477,7 +538,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
     // The rows' units and the marginals, in cell order.
     cdf_.reserve(size_t(bins));
     std::vector<double> cum(size_t(nb + 1));
-    std::vector<uint8_t> forced(static_cast<size_t>(row_max));  // a quarter unit up to one
+    std::vector<uint8_t> forced(static_cast<size_t>((aniso ? 2 : 1) * shape.bmax));  // a quarter unit up to one
     for (size_t comp = 0; comp < comps; ++comp) {
         if (!(comp_total[comp] > 0.0))
             continue;
@@ -500,7 +561,7 @@ inline void GridData::build(const TableState &t, const GridOptions &o) {
             // rest by rounding: a bin rounded to none is left to the
             // defensive lobe, whose weights there cost variance as
             // the square of the bin's mass.
-            const float *mb = kept.data() + cell_at[k];
+            const float *mb = row_of(k);
             const double units = kPhiCdfUnit / cell_mass[k];
             int nf = 0;
             double rest = 0.0;
