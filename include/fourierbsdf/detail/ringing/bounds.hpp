@@ -198,41 +198,61 @@ inline void pair_envelope(const float *A, int K, int md, int bins, bool symmetri
     const int npts = bins * per_bin + 1;
     // The curvature margin makes the sampled bounds rigorous.
     const double delta = span / (npts - 1), margin = envelope_margin(A, K, md, delta);
+    // Four points at a time, one per lane: the rotation and the sums of each
+    // point are the one-point code's, in the same order (the same bits), as
+    // four independent chains instead of one whose latency sets the pace.
+    constexpr int L = 4;
     // (static_cast: `v(size_t(n))` would declare a function.)
     std::vector<double> values_lo(static_cast<size_t>(npts)),
-        values_hi(static_cast<size_t>(npts)), cr(static_cast<size_t>(md)),
-        ci(static_cast<size_t>(md));
-    for (int j = 0; j < npts; ++j) {
-        const double phi = span * j / (npts - 1);
-        const double c1 = std::cos(phi), s1 = std::sin(phi);
-        double ck = 1.0, sk = 0.0;
-        for (int d = 0; d < md; ++d) {
-            cr[size_t(d)] = ck;
-            ci[size_t(d)] = sk;
-            const double cn = ck * c1 - sk * s1;
-            sk = sk * c1 + ck * s1;
-            ck = cn;
+        values_hi(static_cast<size_t>(npts)), cr(static_cast<size_t>(md * L)),
+        ci(static_cast<size_t>(md * L));
+    for (int j0 = 0; j0 < npts; j0 += L) {
+        double c1[L], s1[L], ck[L], sk[L];
+        for (int l = 0; l < L; ++l) {
+            const int j = std::min(j0 + l, npts - 1);
+            const double phi = span * j / (npts - 1);
+            c1[l] = std::cos(phi);
+            s1[l] = std::sin(phi);
+            ck[l] = 1.0;
+            sk[l] = 0.0;
         }
-        double t0 = 0, rest = 0;
-        for (int s = 0; s <= K; ++s) {
-            double pr = 0, pi = 0, qr = 0, qi = 0;
-            const float *rp = A + (K + s) * md, *rm = A + (K - s) * md;
-            for (int d = 0; d < md; ++d) {
-                pr += double(rp[d]) * cr[size_t(d)];
-                pi += double(rp[d]) * ci[size_t(d)];
+        for (int d = 0; d < md; ++d)
+            for (int l = 0; l < L; ++l) {
+                cr[size_t(d * L + l)] = ck[l];
+                ci[size_t(d * L + l)] = sk[l];
+                const double cn = ck[l] * c1[l] - sk[l] * s1[l];
+                sk[l] = sk[l] * c1[l] + ck[l] * s1[l];
+                ck[l] = cn;
             }
+        double t0[L] = {}, rest[L] = {};
+        for (int s = 0; s <= K; ++s) {
+            double pr[L] = {}, pi[L] = {}, qr[L] = {}, qi[L] = {};
+            const float *rp = A + (K + s) * md, *rm = A + (K - s) * md;
             if (s == 0) {
-                t0 = pr;
+                for (int d = 0; d < md; ++d)
+                    for (int l = 0; l < L; ++l)
+                        pr[l] += double(rp[d]) * cr[size_t(d * L + l)];
+                for (int l = 0; l < L; ++l)
+                    t0[l] = pr[l];
                 continue;
             }
-            for (int d = 0; d < md; ++d) {
-                qr += double(rm[d]) * cr[size_t(d)];
-                qi += double(rm[d]) * ci[size_t(d)];
-            }
-            rest += std::hypot(pr + qr, pi - qi);
+            for (int d = 0; d < md; ++d)
+                for (int l = 0; l < L; ++l) {
+                    pr[l] += double(rp[d]) * cr[size_t(d * L + l)];
+                    pi[l] += double(rp[d]) * ci[size_t(d * L + l)];
+                }
+            for (int d = 0; d < md; ++d)
+                for (int l = 0; l < L; ++l) {
+                    qr[l] += double(rm[d]) * cr[size_t(d * L + l)];
+                    qi[l] += double(rm[d]) * ci[size_t(d * L + l)];
+                }
+            for (int l = 0; l < L; ++l)
+                rest[l] += std::hypot(pr[l] + qr[l], pi[l] - qi[l]);
         }
-        values_lo[size_t(j)] = t0 - rest;
-        values_hi[size_t(j)] = t0 + rest;
+        for (int l = 0; l < L && j0 + l < npts; ++l) {
+            values_lo[size_t(j0 + l)] = t0[l] - rest[l];
+            values_hi[size_t(j0 + l)] = t0[l] + rest[l];
+        }
     }
     envelope_bins(values_lo.data(), values_hi.data(), per_bin, bins, margin, lo, hi);
 }
