@@ -82,10 +82,13 @@ class Table:
                 f"eta={self.eta:g}>")
 
 
-def load(path, keep_f16: bool = True) -> Table:
+def load(path, keep_f16: bool = True, threads: int = 0) -> Table:
     """Load a SCATFUN (v1, v2) or .fbsdf file. Raises fourierbsdf.Error naming the
-    file and field on a broken file, FileNotFoundError-like Error when unreadable."""
-    return Table(_core.load(os.fspath(path), bool(keep_f16)))
+    file and field on a broken file, FileNotFoundError-like Error when unreadable.
+    threads: what the load may use (LoadOptions::threads): 0 takes two where the
+    machine has two or more cores, 1 keeps it on the calling thread; the table is
+    the same either way."""
+    return Table(_core.load(os.fspath(path), bool(keep_f16), int(threads)))
 
 
 def make(model: str, **params) -> Table:

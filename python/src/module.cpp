@@ -37,9 +37,12 @@ struct PyTable {
     std::shared_ptr<const fbsdf::Table> t;
 };
 
-PyTable load_table(const std::string &path, bool keep_f16) {
+PyTable load_table(const std::string &path, bool keep_f16, int threads) {
+    if (threads < 0)
+        throw nb::value_error("threads: expected 0 (automatic) or a positive count");
     fbsdf::LoadOptions o;
     o.keep_f16 = keep_f16;
+    o.threads = threads;
     fbsdf::Table t;
     {
         nb::gil_scoped_release release;
@@ -645,7 +648,7 @@ NB_MODULE(_core, m) {
         .def_prop_ro("metadata", [](const PyTable &t) { return t.t->metadata(); })
         .def("info", &table_info)
         .def("save", &save_table, "path"_a, "format"_a, "precision"_a, "sampling_tables"_a);
-    m.def("load", &load_table, "path"_a, "keep_f16"_a = true);
+    m.def("load", &load_table, "path"_a, "keep_f16"_a = true, "threads"_a = 0);
     m.def("make", &make_table, "model"_a, "params"_a);
     m.def("make_layered", &make_layered_table, "specs"_a, "nodes"_a, "max_orders"_a,
           "tolerance"_a, "channels"_a, "threads"_a, "energy_compensation"_a);

@@ -97,6 +97,21 @@ def test_threads_give_same_bits(gold):
     assert all(np.array_equal(a, c) for a, c in zip(one.sample(wi, u), two.sample(wi, u)))
 
 
+def test_load_threads_give_same_table(tmp_path, aniso):
+    p = tmp_path / "aniso.fbsdf"
+    aniso.save(p)  # no GRID section: each load builds the grid
+    one, three = fb.load(p, threads=1), fb.load(p, threads=3)
+    assert one.info()["memory_bytes"] == three.info()["memory_bytes"]
+    rng = np.random.default_rng(5)
+    wi, wo = directions(rng, 20_000, upper=True), directions(rng, 20_000, upper=True)
+    a, b = fb.BSDF(one), fb.BSDF(three)
+    assert np.array_equal(a.pdf(wi, wo), b.pdf(wi, wo))
+    u = rng.random((20_000, 2)).astype(np.float32)
+    assert all(np.array_equal(x, y) for x, y in zip(a.sample(wi, u), b.sample(wi, u)))
+    with pytest.raises(ValueError):
+        fb.load(p, threads=-1)
+
+
 def test_batch_throughput(gold):
     """A batch eval costs at most 1.5x the single-threaded C++ loop per query
     (best of 3 each; the batch may use threads)."""

@@ -152,21 +152,23 @@ public:
         return bins;
     }
 
-    // The rows of node i's components comp = i Q + q with mass, appended to
-    // `kept` (component, then mu_o bin order); cell k = comp nb + jb gets
-    // the row's offset in `kept`, its B and its mass, comp_total[comp] the
-    // component's (0 where it has none).
-    void node(int i, std::vector<float> &kept, uint32_t *cell_at, int *cell_b, double *cell_mass,
+    // The rows of node i's components comp = i Q + q with mass, one after
+    // the other (component, then mu_o bin order) from `kept`, which has room
+    // for segments(i) Q bins; cell k = comp nb + jb gets the row's offset
+    // from `kept`, its B and its mass, comp_total[comp] the component's (0
+    // where it has none).
+    void node(int i, float *kept, uint32_t *cell_at, int *cell_b, double *cell_mass,
               double *comp_total) {
-        kept.reserve(size_t(segments(i) * Q_));
+        segments(i);
+        size_t used = 0;
         for (int q = 0; q < Q_; ++q)
-            component(i, q, kept, cell_at, cell_b, cell_mass, comp_total);
+            component(i, q, kept, used, cell_at, cell_b, cell_mass, comp_total);
     }
 
 private:
     size_t cell(int comp, int jb) const noexcept { return size_t(comp) * size_t(nb_) + size_t(jb); }
 
-    void component(int i, int q, std::vector<float> &kept, uint32_t *cell_at, int *cell_b,
+    void component(int i, int q, float *kept, size_t &used, uint32_t *cell_at, int *cell_b,
                    double *cell_mass, double *comp_total) {
         const float *nd = t_.nodes();
         const int n = n_, S = S_, nb = nb_, comp = i * Q_ + q;
@@ -203,10 +205,16 @@ private:
                     for (int c = 0; c < 4; ++c)
                         W[s][c] += sw[a] * cw[s][a][c] * scale;
                 }
+            // The trapezoid rule's three parts of a mu_o bin (below).
+            double *part[3] = {tr_.data(), tr_.data() + B, tr_.data() + 2 * B};
             for (int s = 0; s < S; ++s) {
                 const int jb = j * S + s;
                 double *mb = fine_.data() + size_t(jb) * size_t(row_max_);
-                std::fill(mb, mb + B, 0.0);
+                // The first pair's terms are stored, the others added: no
+                // pass of zeros first. (Only the sign of a zero can differ
+                // from adding to zeros, and the clamps below make every zero
+                // +0: the same masses.)
+                bool first = true;
                 for (int c = 0; c < 4; ++c) {
                     const int oo = off + c;
                     if (oo < 0 || oo >= n || W[s][c] == 0.0 || !slot_n_[oo & 3])
@@ -214,13 +222,22 @@ private:
                     const double *h = hs_.data() + size_t(oo & 3) * (nmax_ + 1);
                     const size_t step = size_t(slot_n_[oo & 3] / N);
                     const double wc = W[s][c];
-                    if (step == 1)  // (the usual case: a loop the compiler vectorizes)
+                    if (first && step == 1)
+                        for (int b = 0; b < B; ++b)
+                            mb[b] = wc * (h[b + 1] - h[b]);
+                    else if (first)
+                        for (int b = 0; b < B; ++b)
+                            mb[b] = wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
+                    else if (step == 1)  // (the usual case: a loop the compiler vectorizes)
                         for (int b = 0; b < B; ++b)
                             mb[b] += wc * (h[b + 1] - h[b]);
                     else
                         for (int b = 0; b < B; ++b)
                             mb[b] += wc * (h[size_t(b + 1) * step] - h[size_t(b) * step]);
+                    first = false;
                 }
+                if (first)
+                    std::fill(mb, mb + B, 0.0);
                 // Where F rings below zero inside a bin its integral
                 // undercounts F+: the bin takes at least the trapezoid
                 // rule of F+ at its edges (Simpson along mu_o), so that
@@ -229,11 +246,11 @@ private:
                     // A part's first point is the previous part's last (the
                     // same weights, the same Simpson weight 1).
                     if (s > 0 && a == 0) {
-                        std::copy(tr_.begin() + 2 * B, tr_.begin() + 3 * B, tr_.begin());
+                        std::swap(part[0], part[2]);
                         continue;
                     }
                     double *v = tv_.data();
-                    std::fill(v, v + B + 1, 0.0);
+                    bool none = true;  // (as for mb: std::max below takes every zero to +0)
                     for (int c = 0; c < 4; ++c) {
                         const int oo = off + c;
                         if (oo < 0 || oo >= n || cw[s][a][c] == 0.0 || !slot_n_[oo & 3])
@@ -241,22 +258,31 @@ private:
                         const double *f = fs_.data() + size_t(oo & 3) * (nmax_ + 1);
                         const size_t step = size_t(slot_n_[oo & 3] / N);
                         const double wc = cw[s][a][c];
-                        if (step == 1)
+                        if (none && step == 1)
+                            for (int e = 0; e <= B; ++e)
+                                v[e] = wc * f[e];
+                        else if (none)
+                            for (int e = 0; e <= B; ++e)
+                                v[e] = wc * f[size_t(e) * step];
+                        else if (step == 1)
                             for (int e = 0; e <= B; ++e)
                                 v[e] += wc * f[e];
                         else
                             for (int e = 0; e <= B; ++e)
                                 v[e] += wc * f[size_t(e) * step];
+                        none = false;
                     }
+                    if (none)
+                        std::fill(v, v + B + 1, 0.0);
                     const double wa = sw[a] * scale * 0.5 * (kTwoPi / N);
+                    double *to = part[a];
                     for (int b = 0; b < B; ++b)
-                        tr_[size_t(a * B + b)] =
-                            wa * (std::max(0.0, v[b]) + std::max(0.0, v[b + 1]));
+                        to[b] = wa * (std::max(0.0, v[b]) + std::max(0.0, v[b + 1]));
                 }
+                const double *t0 = part[0], *t1 = part[1], *t2 = part[2];
                 double row = 0.0;
                 for (int b = 0; b < B; ++b) {
-                    const double t3 =
-                        tr_[size_t(b)] + tr_[size_t(B + b)] + tr_[size_t(2 * B + b)];
+                    const double t3 = t0[b] + t1[b] + t2[b];
                     const double m = std::max(mb[b], t3);
                     mb[b] = std::isfinite(m) && m > 0.0 ? m : 0.0;
                     row += mb[b];
@@ -276,10 +302,11 @@ private:
             const size_t k = cell(comp, jb);
             const int B = rb_[size_t(jb)];
             cell_mass[k] = rows_[size_t(jb)];
-            cell_at[k] = uint32_t(kept.size());
+            cell_at[k] = uint32_t(used);
             cell_b[k] = B;
             const double *mb = fine_.data() + size_t(jb) * size_t(row_max_);
-            kept.insert(kept.end(), mb, mb + B);
+            std::copy(mb, mb + B, kept + used);
+            used += size_t(B);
         }
     }
 
@@ -319,8 +346,9 @@ private:
         // conj(D_-m)) / 2 (Hermitian halves), one transform of z_m placed at
         // bin -m: F is Re, G Im of bin k.
         std::fill(x_.begin(), x_.begin() + std::ptrdiff_t(N), 0.0);
-        const std::ptrdiff_t NN = std::ptrdiff_t(N);
-        auto bin = [NN](int m) { return size_t(((m % NN) + NN) % NN); };
+        // (N is a power of two: m mod N is a mask, not a division.)
+        const size_t mask = size_t(N) - 1;
+        auto bin = [mask](int m) { return size_t(std::ptrdiff_t(m)) & mask; };
         // i z, exactly (a complex product could be fused in an FMA build).
         auto times_i = [](std::complex<double> z) {
             return std::complex<double>(-z.imag(), z.real());
@@ -348,13 +376,13 @@ private:
         double *h = hs_.data() + size_t(sl) * (nmax_ + 1);
         double *f = fs_.data() + size_t(sl) * (nmax_ + 1);
         for (int k = 0; k <= N; ++k) {
-            const std::complex<double> here = x_[size_t(k % N)];
+            const std::complex<double> here = x_[size_t(k) & mask];
             double g = 0.0;
             if (aniso_) {
                 f[k] = here.real();
                 g = here.imag();
             } else {
-                const double there = x_[size_t((N - k % N) % N)].real();
+                const double there = x_[size_t(N - k) & mask].real();
                 f[k] = 0.5 * (here.real() + there);
                 g = 0.5 * (here.real() - there);
             }
@@ -427,17 +455,22 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
     workers[0].reset(new GridNodeRows(t, o, shape, plans));
     // The fine rows are kept until the merging: room for all of them at
     // once (no regrowth), and none beyond kMaxGridBins.
+    // Node i's rows go from kept + at[i] (at most segments(i) Q bins).
+    std::vector<size_t> at(static_cast<size_t>(n + 1), 0);
     double most = 0.0;
-    for (int i = 0; i < n; ++i)
-        most += workers[0]->segments(i) * Q;
+    for (int i = 0; i < n; ++i) {
+        const double bins = workers[0]->segments(i) * Q;
+        most += bins;
+        at[size_t(i + 1)] = at[size_t(i)] + size_t(bins);
+    }
     if (most > double(kMaxGridBins)) {
         *this = GridData();
         return beside();
     }
-    // Every component's fine rows (kept per incident node, at cell_at[cell]
-    // in its node's array, cell_b[cell] bins) and masses, for the merging
-    // over all components.
-    std::vector<std::vector<float>> kept(static_cast<size_t>(n));
+    // Every component's fine rows (at cell_at[cell] from its node's start,
+    // cell_b[cell] bins) and masses, for the merging over all components.
+    // (Not zeroed: only the pages the rows fill are touched.)
+    const std::unique_ptr<float[]> kept(new float[std::max<size_t>(1, at[size_t(n)])]);
     std::vector<uint32_t> cell_at(comps * size_t(nb), 0);
     std::vector<int> cell_b(comps * size_t(nb), 0);
     std::vector<double> cell_mass(comps * size_t(nb), 0.0), comp_total(comps, 0.0);
@@ -446,12 +479,21 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
         [&](int i, int w) {
             if (!workers[size_t(w)])
                 workers[size_t(w)].reset(new GridNodeRows(t, o, shape, plans));
-            workers[size_t(w)]->node(i, kept[size_t(i)], cell_at.data(), cell_b.data(),
+            workers[size_t(w)]->node(i, kept.get() + at[size_t(i)], cell_at.data(), cell_b.data(),
                                      cell_mass.data(), comp_total.data());
         },
         beside);
     std::vector<std::unique_ptr<GridNodeRows>>().swap(workers);
-    auto row_of = [&](size_t k) { return kept[k / size_t(nb) / size_t(Q)].data() + cell_at[k]; };
+    // Each cell's row, found once (the merging below reads rows often).
+    std::vector<float *> row_at(comps * size_t(nb), nullptr);
+    for (size_t c = 0; c < comps; ++c)
+        for (int jb = 0; jb < nb; ++jb) {
+            const size_t k = c * size_t(nb) + size_t(jb);
+            if (cell_b[k])
+                row_at[k] = kept.get() + at[c / size_t(Q)] + cell_at[k];
+        }
+    std::vector<uint32_t>().swap(cell_at);
+    auto row_of = [&](size_t k) { return row_at[k]; };
     // The table's bytes without a grid, its coefficients counted as floats:
     // an f16 table kept as binary16 gets the grid of the same file widened
     // (the same answers either way). (Once beside() is done: it may build
