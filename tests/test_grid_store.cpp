@@ -211,6 +211,7 @@ TEST_CASE("a load on several threads builds the grid of a load on one, bit for b
         {"isotropic RGB", iso_reflection_table(3).data()},
         {"anisotropic", aniso_reflection_table(1).data()},
         {"transmissive", transmissive_table(1).data()},
+        // (Below kThreadedGridBins: the load keeps its grid on one thread.)
         {"ringing", ringing_table(false, true, 1).data()},
     };
     for (const Case &c : cases) {

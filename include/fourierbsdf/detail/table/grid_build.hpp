@@ -114,6 +114,9 @@ inline void GridData::adopt(const GridShape &g, const float *nodes, std::vector<
 // One thread's part of GridData::build: the fine rows of the components of
 // an incident node at a time, with its own scratch (several run side by
 // side on a table's shared, read-only state; the FFT plans are shared too).
+// The fine bins (all nodes) below which GridData::build takes no thread.
+constexpr double kThreadedGridBins = 65536.0;
+
 class GridNodeRows {
 public:
     GridNodeRows(const TableState &t, const GridOptions &o, const GridShape &g,
@@ -450,18 +453,17 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
         plans.emplace_back(m);
     // Every thread's scratch (made by the thread that uses it), the first
     // made here for the count below.
-    const int nt = std::max(1, threads);
-    std::vector<std::unique_ptr<GridNodeRows>> workers(static_cast<size_t>(nt));
+    std::vector<std::unique_ptr<GridNodeRows>> workers(static_cast<size_t>(std::max(1, threads)));
     workers[0].reset(new GridNodeRows(t, o, shape, plans));
     // The fine rows are kept until the merging: room for all of them at
     // once (no regrowth), and none beyond kMaxGridBins.
-    // Node i's rows go from kept + at[i] (at most segments(i) Q bins).
-    std::vector<size_t> at(static_cast<size_t>(n + 1), 0);
+    // Node i's rows go from kept + node_at[i] (at most segments(i) Q bins).
+    std::vector<size_t> node_at(static_cast<size_t>(n + 1), 0);
     double most = 0.0;
     for (int i = 0; i < n; ++i) {
         const double bins = workers[0]->segments(i) * Q;
         most += bins;
-        at[size_t(i + 1)] = at[size_t(i)] + size_t(bins);
+        node_at[size_t(i + 1)] = node_at[size_t(i)] + size_t(bins);
     }
     if (most > double(kMaxGridBins)) {
         *this = GridData();
@@ -470,16 +472,19 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
     // Every component's fine rows (at cell_at[cell] from its node's start,
     // cell_b[cell] bins) and masses, for the merging over all components.
     // (Not zeroed: only the pages the rows fill are touched.)
-    const std::unique_ptr<float[]> kept(new float[std::max<size_t>(1, at[size_t(n)])]);
+    const std::unique_ptr<float[]> kept(new float[std::max<size_t>(1, node_at[size_t(n)])]);
     std::vector<uint32_t> cell_at(comps * size_t(nb), 0);
     std::vector<int> cell_b(comps * size_t(nb), 0);
     std::vector<double> cell_mass(comps * size_t(nb), 0.0), comp_total(comps, 0.0);
+    // A small grid (a few fine bins per node) is built on the calling thread
+    // alone: starting a thread would cost more than it saves.
+    const int nt = most < double(kThreadedGridBins) ? 1 : std::max(1, threads);
     run_beside(
         n, nt,
         [&](int i, int w) {
             if (!workers[size_t(w)])
                 workers[size_t(w)].reset(new GridNodeRows(t, o, shape, plans));
-            workers[size_t(w)]->node(i, kept.get() + at[size_t(i)], cell_at.data(), cell_b.data(),
+            workers[size_t(w)]->node(i, kept.get() + node_at[size_t(i)], cell_at.data(), cell_b.data(),
                                      cell_mass.data(), comp_total.data());
         },
         beside);
@@ -490,7 +495,7 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
         for (int jb = 0; jb < nb; ++jb) {
             const size_t k = c * size_t(nb) + size_t(jb);
             if (cell_b[k])
-                row_at[k] = kept.get() + at[c / size_t(Q)] + cell_at[k];
+                row_at[k] = kept.get() + node_at[c / size_t(Q)] + cell_at[k];
         }
     std::vector<uint32_t>().swap(cell_at);
     auto row_of = [&](size_t k) { return row_at[k]; };
