@@ -6,11 +6,9 @@
 
 #include <catch2/catch.hpp>
 
-#include <atomic>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -200,75 +198,5 @@ TEST_CASE("a GRID of another build or of other sections is rebuilt, a corrupt on
     }
 }
 
-
-TEST_CASE("a load on several threads builds the grid of a load on one, bit for bit",
-          "[grid][threads]") {
-    struct Case {
-        const char *name;
-        fbsdf::TableData d;
-    };
-    const Case cases[] = {
-        {"isotropic RGB", iso_reflection_table(3).data()},
-        {"anisotropic", aniso_reflection_table(1).data()},
-        {"transmissive", transmissive_table(1).data()},
-        // (Below kThreadedGridBins: the load keeps its grid on one thread.)
-        {"ringing", ringing_table(false, true, 1).data()},
-    };
-    for (const Case &c : cases) {
-        INFO(c.name);
-        fbsdf::LoadOptions one;
-        one.threads = 1;
-        const fbsdf::Table ref = fbsdf::Table::from_data(c.d, "<memory>", one);
-        REQUIRE(ref.has_sampling_grid());
-        for (int threads : {0, 2, 3, 8}) {
-            INFO(threads << " threads");
-            fbsdf::LoadOptions o;
-            o.threads = threads;
-            const fbsdf::Table t = fbsdf::Table::from_data(c.d, "<memory>", o);
-            REQUIRE(same_grid(grid_of(t), grid_of(ref)));
-            REQUIRE(t.memory_bytes() == ref.memory_bytes());
-            CHECK(same_samples<float>(t, ref, 14, 200) > 100);
-        }
-    }
-}
-
-TEST_CASE("run_beside runs every item once and passes on an exception", "[threads]") {
-    for (int threads : {1, 2, 4}) {
-        for (int count : {0, 1, 37}) {
-            INFO(threads << " threads, " << count << " items");
-            std::vector<std::atomic<int>> runs(static_cast<size_t>(count));
-            for (auto &r : runs)
-                r = 0;
-            std::atomic<int> beside(0), bad_worker(0);
-            fbsdf::detail::run_beside(
-                count, threads,
-                [&](int k, int worker) {
-                    ++runs[size_t(k)];
-                    if (worker < 0 || worker >= threads)
-                        ++bad_worker;
-                },
-                [&] { ++beside; });
-            CHECK(beside == 1);
-            CHECK(bad_worker == 0);
-            for (int k = 0; k < count; ++k)
-                CHECK(runs[size_t(k)] == 1);
-        }
-        INFO(threads << " threads");
-        std::atomic<int> after(0);
-        CHECK_THROWS_WITH(fbsdf::detail::run_beside(
-                              20, threads,
-                              [&](int k, int) {
-                                  if (k == 7)
-                                      throw std::runtime_error("item 7");
-                              },
-                              [&] { ++after; }),
-                          "item 7");
-        CHECK(after == 1);
-        CHECK_THROWS_WITH(fbsdf::detail::run_beside(
-                              20, threads, [](int, int) {},
-                              [] { throw std::runtime_error("beside"); }),
-                          "beside");
-    }
-}
 
 }  // namespace test_grid_store

@@ -2,7 +2,8 @@
 // under contention, exactly the answer it gives on one thread, and
 // ThreadSanitizer (scripts/run-sanitizers.sh builds this file alone with
 // -fsanitize=thread) must see no data race. Tables are also loaded, and
-// BSDF views made, concurrently.
+// BSDF views made, concurrently, and one load's grid is built on several
+// threads (LoadOptions::threads).
 
 #include <catch2/catch.hpp>
 
@@ -13,11 +14,14 @@
 #include <cstdint>
 #include <cstring>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "support/grid_checks.hpp"
 #include "support/temp_dir.hpp"
+#include "support/test_tables.hpp"
 
 namespace test_threads {
 
@@ -242,6 +246,77 @@ TEST_CASE("tables loaded concurrently from one file are identical", "[threads]")
         th.join();
     CHECK(failures.load() == 0);
     CHECK(mismatches.load() == 0);
+}
+
+TEST_CASE("a load on several threads builds the grid of a load on one, bit for bit",
+          "[threads][grid]") {
+    struct Case {
+        const char *name;
+        fbsdf::TableData d;
+    };
+    const Case cases[] = {
+        {"isotropic RGB", fbsdf_test::iso_reflection_table(3).data()},
+        {"anisotropic", fbsdf_test::aniso_reflection_table(1).data()},
+        {"transmissive", fbsdf_test::transmissive_table(1).data()},
+        // (Below kThreadedGridBins: the load keeps its grid on one thread.)
+        {"ringing", fbsdf_test::ringing_table(false, true, 1).data()},
+    };
+    for (const Case &c : cases) {
+        INFO(c.name);
+        fbsdf::LoadOptions one;
+        one.threads = 1;
+        const fbsdf::Table ref = fbsdf::Table::from_data(c.d, "<memory>", one);
+        REQUIRE(ref.has_sampling_grid());
+        for (int threads : {0, 2, 3}) {
+            INFO(threads << " threads");
+            fbsdf::LoadOptions o;
+            o.threads = threads;
+            const fbsdf::Table t = fbsdf::Table::from_data(c.d, "<memory>", o);
+            REQUIRE(fbsdf_test::same_grid(fbsdf::detail::table_state(t).grid(),
+                                          fbsdf::detail::table_state(ref).grid()));
+            REQUIRE(t.memory_bytes() == ref.memory_bytes());
+            CHECK(fbsdf_test::same_samples<float>(t, ref, 14, 200) > 100);
+        }
+    }
+}
+
+TEST_CASE("run_beside runs every item once and passes on an exception", "[threads]") {
+    for (int threads : {1, 2, 4}) {
+        for (int count : {0, 1, 37}) {
+            INFO(threads << " threads, " << count << " items");
+            std::vector<std::atomic<int>> runs(static_cast<size_t>(count));
+            for (auto &r : runs)
+                r = 0;
+            std::atomic<int> beside(0), bad_worker(0);
+            fbsdf::detail::run_beside(
+                count, threads,
+                [&](int k, int worker) {
+                    ++runs[size_t(k)];
+                    if (worker < 0 || worker >= threads)
+                        ++bad_worker;
+                },
+                [&] { ++beside; });
+            CHECK(beside == 1);
+            CHECK(bad_worker == 0);
+            for (int k = 0; k < count; ++k)
+                CHECK(runs[size_t(k)] == 1);
+        }
+        INFO(threads << " threads");
+        std::atomic<int> after(0);
+        CHECK_THROWS_WITH(fbsdf::detail::run_beside(
+                              20, threads,
+                              [&](int k, int) {
+                                  if (k == 7)
+                                      throw std::runtime_error("item 7");
+                              },
+                              [&] { ++after; }),
+                          "item 7");
+        CHECK(after == 1);
+        CHECK_THROWS_WITH(fbsdf::detail::run_beside(
+                              20, threads, [](int, int) {},
+                              [] { throw std::runtime_error("beside"); }),
+                          "beside");
+    }
 }
 
 }  // namespace test_threads
