@@ -218,8 +218,9 @@ int main(int argc, char **argv) {
                     sd.rel_var, sd.zero, med[2]);
         std::printf("  %s: grid %s, %.2f x the table's bytes; default grid %s, %.2f x; load %.1f "
                     "ms with the default grid, %.1f ms without (its %s %.0f %% of the load; "
-                    "%.1f ms on one thread, %.0f %%); relative variance grid / Fourier %.3f, default / Fourier %.3f; time per "
-                    "sample grid / Fourier %.3f, default / Fourier %.3f\n",
+                    "%.1f ms on one thread, %.0f %%); relative variance grid / Fourier %.3f, "
+                    "default / Fourier %.3f; time per sample grid / Fourier %.3f, default / "
+                    "Fourier %.3f\n",
                     l.c_str(), grid.empty() ? "empty (beyond its limits)" : "built",
                     double(grid.memory_bytes()) / double(table_bytes),
                     t.has_sampling_grid() ? "built" : "empty (beyond its limits)",

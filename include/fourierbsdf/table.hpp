@@ -34,10 +34,11 @@ struct LoadOptions {
     // it: a faster load, and BSDF(table) then samples the Fourier density
     // (as BSDF(table, Density::fourier) does).
     bool sampling_grid = true;
-    // Threads the load may use, the calling one among them: 0 takes two
-    // where the machine has two or more cores, 1 keeps the load on the
-    // calling thread. The others build the grid's rows while the calling
-    // thread builds the rest; the table is the same bit for bit either way.
+    // Threads the load may use, the calling one among them: 0 (or less)
+    // takes two where the machine has two or more cores, 1 keeps the load
+    // on the calling thread, N uses N (at most 64). The others build the
+    // grid's rows while the calling thread builds the rest (docs/api.md);
+    // the table is the same bit for bit either way.
     int threads = 0;
 };
 

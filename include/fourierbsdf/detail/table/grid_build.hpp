@@ -484,8 +484,8 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
         [&](int i, int w) {
             if (!workers[size_t(w)])
                 workers[size_t(w)].reset(new GridNodeRows(t, o, shape, plans));
-            workers[size_t(w)]->node(i, kept.get() + node_at[size_t(i)], cell_at.data(), cell_b.data(),
-                                     cell_mass.data(), comp_total.data());
+            workers[size_t(w)]->node(i, kept.get() + node_at[size_t(i)], cell_at.data(),
+                                     cell_b.data(), cell_mass.data(), comp_total.data());
         },
         beside);
     std::vector<std::unique_ptr<GridNodeRows>>().swap(workers);
@@ -498,7 +498,6 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
                 row_at[k] = kept.get() + node_at[c / size_t(Q)] + cell_at[k];
         }
     std::vector<uint32_t>().swap(cell_at);
-    auto row_of = [&](size_t k) { return row_at[k]; };
     // The table's bytes without a grid, its coefficients counted as floats:
     // an f16 table kept as binary16 gets the grid of the same file widened
     // (the same answers either way). (Once beside() is done: it may build
@@ -541,7 +540,7 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
             use[c] /= use_sum;
     const size_t cells = comps * size_t(nb);
     auto merge_cost = [&](size_t k) {
-        const float *mb = row_of(k);
+        const float *mb = row_at[k];
         double c = 0.0;
         for (int b = 0; b + 1 < cell_b[k]; b += 2) {
             const double a0 = mb[b], a1 = mb[b + 1], sum = a0 + a1, d = a0 - a1;
@@ -568,7 +567,7 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
         if (spent + cost[k] > budget)
             continue;
         spent += cost[k];
-        float *mb = row_of(k);
+        float *mb = row_at[k];
         const int B = cell_b[k] / 2;
         for (int b = 0; b < B; ++b)
             mb[b] = mb[2 * b] + mb[2 * b + 1];
@@ -585,7 +584,8 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
     // The rows' units and the marginals, in cell order.
     cdf_.reserve(size_t(bins));
     std::vector<double> cum(size_t(nb + 1));
-    std::vector<uint8_t> forced(static_cast<size_t>((aniso ? 2 : 1) * shape.bmax));  // a quarter unit up to one
+    // (A quarter unit up to one, per bin of a row.)
+    std::vector<uint8_t> forced(static_cast<size_t>((aniso ? 2 : 1) * shape.bmax));
     for (size_t comp = 0; comp < comps; ++comp) {
         if (!(comp_total[comp] > 0.0))
             continue;
@@ -608,7 +608,7 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
             // rest by rounding: a bin rounded to none is left to the
             // defensive lobe, whose weights there cost variance as
             // the square of the bin's mass.
-            const float *mb = row_of(k);
+            const float *mb = row_at[k];
             const double units = kPhiCdfUnit / cell_mass[k];
             int nf = 0;
             double rest = 0.0;

@@ -173,14 +173,10 @@ struct TableState {
                grid_.memory_bytes();
     }
 
-    // detail/table/build.hpp: build_sampling_tables is build_query_tables
-    // (what the queries read, but the ringing data) then build_ringing (the
-    // ringing certificates and envelopes), which reads what the first made
-    // and writes nothing else (Table::from_data builds the grid beside it).
-    void build_sampling_tables() {
-        build_query_tables();
-        build_ringing();
-    }
+    // detail/table/build.hpp: what the queries read but the ringing data,
+    // then the ringing certificates and envelopes, which read what the first
+    // made and write nothing else (Table::from_data builds the grid's rows
+    // beside them).
     void build_query_tables();
     void build_ringing();
 
