@@ -65,10 +65,13 @@ struct GridShape {
     bool aniso = false;
     int bmin = 16, bmax = 1024;
     double eps = 1e-3;
-    // The largest log2 B of a row (B <= 2 bmax on the full circle).
+    // The most bins a row holds: bmax per pi, over 2 pi for an anisotropic
+    // table.
+    int max_row_bins() const noexcept { return (aniso ? 2 : 1) * bmax; }
+    // The largest log2 B of a row.
     int max_bits() const noexcept {
         int lb = 0;
-        while ((1 << lb) < (aniso ? 2 : 1) * bmax)
+        while ((1 << lb) < max_row_bins())
             ++lb;
         return lb;
     }

@@ -111,19 +111,19 @@ inline void GridData::adopt(const GridShape &g, const float *nodes, std::vector<
         }
 }
 
-// One thread's part of GridData::build: the fine rows of the components of
-// an incident node at a time, with its own scratch (several run side by
-// side on a table's shared, read-only state; the FFT plans are shared too).
 // The fine bins (all nodes) below which GridData::build takes no thread.
 constexpr double kThreadedGridBins = 65536.0;
 
+// One thread's part of GridData::build: the fine rows of the components of
+// an incident node at a time, with its own scratch (several run side by
+// side on a table's shared, read-only state; the FFT plans are shared too).
 class GridNodeRows {
 public:
     GridNodeRows(const TableState &t, const GridOptions &o, const GridShape &g,
                  const std::vector<FFT> &plans)
         : t_(t), o_(o), plans_(plans), n_(t.node_count()), K_(g.aniso ? t.max_order_s() : 0),
           S_(g.S), P_(g.P), Q_(g.stored_phi()), bmin_(g.bmin), bmax_(g.bmax),
-          circle_(g.aniso ? 2 : 1), row_max_(circle_ * g.bmax), nb_(g.outgoing_bins()),
+          circle_(g.aniso ? 2 : 1), row_max_(g.max_row_bins()), nb_(g.outgoing_bins()),
           aniso_(g.aniso), nmax_(size_t(2 * g.bmax)), x_(nmax_), rot_(size_t(K_ + 1)),
           seg_b_(size_t(n_ - 1)), seg_n_(size_t(n_ - 1)), hs_(4 * (nmax_ + 1)),
           fs_(4 * (nmax_ + 1)), fine_(size_t(nb_) * size_t(row_max_)), rows_(size_t(nb_)),
@@ -585,7 +585,7 @@ void GridData::build(const TableState &t, const GridOptions &o, int threads, Bes
     cdf_.reserve(size_t(bins));
     std::vector<double> cum(size_t(nb + 1));
     // (A quarter unit up to one, per bin of a row.)
-    std::vector<uint8_t> forced(static_cast<size_t>((aniso ? 2 : 1) * shape.bmax));
+    std::vector<uint8_t> forced(static_cast<size_t>(shape.max_row_bins()));
     for (size_t comp = 0; comp < comps; ++comp) {
         if (!(comp_total[comp] > 0.0))
             continue;
