@@ -145,8 +145,19 @@
     FBSDF_INLINE static void cosine_start(const detail::Frame<T> &f, simd::pack8<double> &cur,
                                           simd::pack8<double> &prev,
                                           simd::pack8<double> &two_c8) noexcept {
-        double c[9], s[9];
-        TrigLanesCS<>::multiples(double(f.cd), double(f.sd), c, s);
+        // cos(j x), j <= 8, from cos x alone by cos((a + b) x) = 2 cos(a x)
+        // cos(b x) - cos((a - b) x), a dependency chain of four products;
+        // the rotation would need the sines too.
+        double c[9];
+        c[0] = 1.0;
+        c[1] = double(f.cd);
+        c[2] = (c[1] + c[1]) * c[1] - 1.0;
+        c[3] = (c[1] + c[1]) * c[2] - c[1];
+        c[4] = (c[2] + c[2]) * c[2] - 1.0;
+        c[5] = (c[2] + c[2]) * c[3] - c[1];
+        c[6] = (c[3] + c[3]) * c[3] - 1.0;
+        c[7] = (c[3] + c[3]) * c[4] - c[1];
+        c[8] = (c[4] + c[4]) * c[4] - 1.0;
         cur = simd::set8<double>(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
         prev = simd::set8<double>(c[8], c[7], c[6], c[5], c[4], c[3], c[2], c[1]);
         two_c8 = simd::splat8<double>(2.0 * c[8]);

@@ -292,6 +292,27 @@ inline pack8<T> load8_squares(const int8_t *p) noexcept {
 #endif
 }
 
+// Sum of the lanes in a fixed order, ((x0 + x4) + (x1 + x5)) + ((x2 + x6) +
+// (x3 + x7)) (no reassociation asked of the compiler), by whole-vector
+// adds and one shuffle instead of lane by lane.
+template <typename T>
+inline T hsum8(const pack8<T> &x) noexcept {
+    if constexpr (pack8<T>::L == 2) {  // doubles in 16-byte vectors: (x0, x1), (x2, x3), ...
+        const typename pack8<T>::V a = x.v[0] + x.v[2], b = x.v[1] + x.v[3];
+        return (a[0] + a[1]) + (b[0] + b[1]);
+    } else {
+        typedef T Q __attribute__((vector_size(4 * sizeof(T))));
+        Q a;  // x_j + x_{j+4}
+        if constexpr (pack8<T>::L == 8)
+            a = __builtin_shufflevector(x.v[0], x.v[0], 0, 1, 2, 3) +
+                __builtin_shufflevector(x.v[0], x.v[0], 4, 5, 6, 7);
+        else
+            a = x.v[0] + x.v[1];
+        const Q b = a + __builtin_shufflevector(a, a, 1, 0, 3, 2);
+        return b[0] + b[2];
+    }
+}
+
 #else
 
 template <typename T>
@@ -387,12 +408,12 @@ inline pack8<T> load8_squares(const int8_t *p) noexcept {
     return r;
 }
 
-#endif
-
 // Sum of the lanes in a fixed order (no reassociation asked of the compiler).
 template <typename T>
 inline T hsum8(const pack8<T> &x) noexcept {
     return ((lane(x, 0) + lane(x, 4)) + (lane(x, 1) + lane(x, 5))) +
            ((lane(x, 2) + lane(x, 6)) + (lane(x, 3) + lane(x, 7)));
 }
+
+#endif
 
