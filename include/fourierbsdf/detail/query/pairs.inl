@@ -41,6 +41,7 @@
         const S *coeffs = coefficient_base<S>();
         int np = 0, kmax = 0, mdmax = 0;
         auto put = [&](size_t slot, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
+            prefetch(coeffs + p.offset);
             const int k = int(p.ms / 2), m = int(p.md);
             out[np++] = {coeffs + p.offset, k, m, int(slot), w};
             kmax = k > kmax ? k : kmax;
@@ -52,6 +53,38 @@
         md = mdmax;
         return np;
     }
+    // A hint to the cache to fetch the first coefficients of the sixteen
+    // pairs of full cell (ki, ko) (segments; nothing elsewhere), which a
+    // query reads next: on incoherent queries their loads, issued one pair
+    // after the other as the series reaches them, are a large share of
+    // eval; issued at once they overlap (docs/bench.md).
+    void prefetch_cell(int ki, int ko) const noexcept {
+        const int n = t_->node_count();
+        if (ki < 1 || ko < 1 || ki + 2 >= n || ko + 2 >= n || !t_->full_cell(ki, ko))
+            return;
+        const State::RowSlots *rows = t_->row_slot_data();
+        const TableData::Pair *pairs = t_->pair_slot_data();
+        const bool half = t_->f16();
+        const char *base = half ? static_cast<const char *>(static_cast<const void *>(
+                                      coefficient_base<uint16_t>()))
+                                : static_cast<const char *>(static_cast<const void *>(
+                                      coefficient_base<float>()));
+        const size_t size = half ? sizeof(uint16_t) : sizeof(float);
+        for (int a = 0; a < 4; ++a) {
+            const State::RowSlots r = rows[ki - 1 + a];
+            const TableData::Pair *p = pairs + size_t(r.base) + size_t(ko - 1 - int(r.lo));
+            for (int b = 0; b < 4; ++b)
+                prefetch(base + size * p[b].offset);
+        }
+    }
+    static void prefetch(const void *p) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+        __builtin_prefetch(p);
+#else
+        (void)p;
+#endif
+    }
+
     // visit(slot, pair, weight) for the non-empty pairs of the cell at node
     // offsets oi, oo with their weights wi[a] wo[b], in collect()'s order;
     // false as soon as a visit returns false.

@@ -287,6 +287,9 @@ BSDFSample<T, V> Kernels<T>::grid_sample(const V &wi, T u1, T u2) const noexcept
     const double m0 = double(m[jb]), m1 = double(m[jb + 1]);
     const double fr = m1 > m0 ? std::min(1.0, std::max(0.0, (u - m0) / (m1 - m0))) : 0.5;
     const double mu_o = detail::clamp1(g_->bin_lower(jb) + fr / inv_w);
+    // The value's pairs, fetched while the azimuth is sampled (wo's mu_o
+    // rounds to about this one: at worst the hint misses a cell).
+    prefetch_cell(mx.seg, t_->segment(T(mu_o)));
 
     const int B = 1 << lb;
     const uint16_t *c = g_->row_cdf(row);

@@ -206,23 +206,18 @@
                 a2 += simd::load8<T>(r2 + d) * t;
             }
         };
-        // Two blocks per trip (the same sums in the same order): half the
-        // loop's own instructions. (Offsets as ptrdiff_t and the block
-        // counts as bits of m: no sign extension or trip count per pair.)
-        const std::ptrdiff_t n = m;
-        std::ptrdiff_t d = 0;
-        for (; d < (n & ~std::ptrdiff_t(15)); d += 16) {
+        // One branch per pair, its loop's exit: the whole blocks before the
+        // last, then the last block (whole or partial) always as the window
+        // [m - 8, m) with the r = m - full lanes it adds unmasked. Fewer
+        // data-dependent branches than two blocks per trip and separate
+        // tests of the last whole and the partial block, which mispredict
+        // as md varies from pair to pair; the same sums in the same order.
+        // (Offsets as ptrdiff_t: no sign extension per pair. m >= 1.)
+        const std::ptrdiff_t n = m, full = (n - 1) & ~std::ptrdiff_t(7);
+        for (std::ptrdiff_t d = 0; d < full; d += 8)
             block(d, wv * simd::load8t<T>(cd + d));
-            block(d + 8, wv * simd::load8t<T>(cd + d + 8));
-        }
-        if (n & 8) {
-            block(d, wv * simd::load8t<T>(cd + d));
-            d += 8;
-        }
-        if (n & 7) {
-            const std::ptrdiff_t w0 = n - 8;
-            block(w0, wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (n & 7))));
-        }
+        const std::ptrdiff_t w0 = n - 8;
+        block(w0, wv * (simd::load8t<T>(cd + w0) * simd::load8t<T>(kMask + (n - full))));
     }
 
     // cosine_pair of pair coefficients c (storage S) with m orders: through
@@ -331,6 +326,7 @@
             // The cell's sixteen pairs in the walk's order and weights, the
             // even ones into one set, the odd ones into the other (what
             // swap_sets does), with the cosines extended once: the walk's bits.
+            prefetch_cell(oi + 1, oo + 1);
             cosine_extend(cd, len, 8 * nb, cur, prev, two_c8);
             const State::RowSlots *rows = t_->row_slot_data();
             const TableData::Pair *pairs = t_->pair_slot_data();
