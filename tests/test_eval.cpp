@@ -4,8 +4,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include <glm/vec3.hpp>
 
@@ -157,4 +160,48 @@ TEST_CASE("isotropic tables depend on the azimuths only through their difference
     }
 }
 
+TEST_CASE("float eval of a sharp isotropic lobe keeps its high orders' phase", "[eval]") {
+    // A Fejer kernel of 300 orders in phi_d. Near its peak (phi_d near 0 or
+    // pi, where cos phi_d is flat) float queries must agree with double ones
+    // to about the float directions' precision times the order: an error e
+    // in the cosines' frequency cos 8 phi_d shifts order d's phase by about
+    // d e / (64 phi_d) (detail/query/series.inl, cosine_start), 1e-5 .. 1e-4
+    // of the value where e is a float's rounding.
+    const int order = 300;
+    fbsdf::Table table = iso_reflection_table(3, order).table();
+    fbsdf::BSDF<float> bf(table);
+    fbsdf::BSDF<double> bd(table);
+    std::mt19937_64 rng(31);
+    std::vector<std::pair<fbsdf::Spectrum<double>, fbsdf::Spectrum<float>>> values;
+    double peak = 0;
+    for (int k = 0; k < 4000; ++k) {
+        const double mi = 0.2 + 0.75 * uniform01<double>(rng);
+        const double mo = 0.2 + 0.75 * uniform01<double>(rng);
+        const double pi = 2 * kPi * uniform01<double>(rng);
+        // Within 0.02 of the peak, mostly much closer.
+        const double off = 0.02 * std::pow(uniform01<double>(rng), 3) * (k % 2 ? 1 : -1);
+        for (double po : {pi + off, pi + kPi + off}) {
+            const Vec3 wi = direction<Vec3>(mi, pi), wo = direction<Vec3>(mo, po);
+            const Vec3f fi{float(wi.x), float(wi.y), float(wi.z)},
+                fo{float(wo.x), float(wo.y), float(wo.z)};
+            // The double query of the float directions: the exact answer for them.
+            const Vec3 di{fi.x, fi.y, fi.z}, dout{fo.x, fo.y, fo.z};
+            values.push_back({bd.eval(di, dout), bf.eval(fi, fo)});
+            peak = std::max(peak, double(values.back().first[0]));
+        }
+    }
+    double worst = 0;
+    int checked = 0;
+    for (const auto &v : values) {
+        if (!(double(v.first[0]) > 0.4 * peak))
+            continue;
+        for (int ch = 0; ch < 3; ++ch)
+            worst = std::max(worst, std::fabs(double(v.second[ch]) - double(v.first[ch])) /
+                                        double(v.first[ch]));
+        ++checked;
+    }
+    INFO("largest relative difference " << worst << " over " << checked << " queries");
+    REQUIRE(checked > 200);
+    REQUIRE(worst < 2e-5);
+}
 }  // namespace test_eval

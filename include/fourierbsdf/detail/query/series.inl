@@ -44,7 +44,7 @@
     template <int C, typename S>
     void series_values(const detail::PairRef<T> *pr, int np, int K, int md,
                        const detail::Frame<T> &f, T *out) const noexcept {
-        if (K == 0 && md <= detail::kChunk)
+        if (K == 0 && md <= detail::kCosineOrders)
             return cosine_values<C, S>(pr, np, md, f, out);
         using detail::kChunk;
         using P = simd::pack8<T>;
@@ -138,31 +138,33 @@
     // 2 cos(8 x) cos(d x) - cos((d - 8) x) in eight double lanes (cur: the
     // next eight, prev: the eight before them), two operations per lane
     // where the rotation takes six (it also needs the sines); its error
-    // grows like (d / 8)^2 ulp of double, below 1e-12 for d < kChunk. The
+    // grows like (d / 8)^2 ulp of double, below 4e-12 for d < kCosineOrders. The
     // entries do not depend on how the extensions were split. (The caller's
     // locals, not a struct, and copied into locals for the loop: GCC keeps
     // packs it reaches through a struct or a reference in memory.)
     FBSDF_INLINE static void cosine_start(const detail::Frame<T> &f, simd::pack8<double> &cur,
                                           simd::pack8<double> &prev,
                                           simd::pack8<double> &two_c8) noexcept {
-        // cos(j x), j <= 8, from cos x alone by cos((a + b) x) = 2 cos(a x)
-        // cos(b x) - cos((a - b) x), a dependency chain of four products;
-        // the rotation would need the sines too.
-        double c[9];
-        c[0] = 1.0;
-        c[1] = double(f.cd);
-        c[2] = (c[1] + c[1]) * c[1] - 1.0;
-        c[3] = (c[1] + c[1]) * c[2] - c[1];
-        c[4] = (c[2] + c[2]) * c[2] - 1.0;
-        c[5] = (c[2] + c[2]) * c[3] - c[1];
-        c[6] = (c[3] + c[3]) * c[3] - 1.0;
-        c[7] = (c[3] + c[3]) * c[4] - c[1];
-        c[8] = (c[4] + c[4]) * c[4] - 1.0;
+        // cos(j x), j <= 8, by rotation from cos x and sin x both, scaled
+        // onto the unit circle in double. The recurrence's frequency is
+        // cos 8x, and near x = 0 or pi (a sharp lobe's peak) an error r in
+        // it shifts order d's phase by about d r / (64 x): from cos x alone
+        // r is a float's rounding over sin x, from the float pair unscaled
+        // it is 8 times the pair's length less 1. (The scale 1 / sqrt(1 - e)
+        // for e = 1 - cos^2 x - sin^2 x, a few 1e-8 of rounding, to second
+        // order: no root's or division's latency.)
+        const double c1 = double(f.cd), s1 = double(f.sd);
+        const double e = 1.0 - (c1 * c1 + s1 * s1);
+        const double inv = std::fabs(e) < 1e-4 ? 1.0 + e * (0.5 + 0.375 * e)
+                           : e < 1.0          ? 1.0 / std::sqrt(1.0 - e)
+                                              : 1.0;
+        double c[9], s[9];
+        TrigLanesCS<>::multiples(c1 * inv, s1 * inv, c, s);
         cur = simd::set8<double>(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
         prev = simd::set8<double>(c[8], c[7], c[6], c[5], c[4], c[3], c[2], c[1]);
         two_c8 = simd::splat8<double>(2.0 * c[8]);
     }
-    // m <= kChunk.
+    // m <= kCosineOrders.
     FBSDF_INLINE static void cosine_extend(T *cd, int &len, int m, simd::pack8<double> &cur,
                                            simd::pack8<double> &prev,
                                            const simd::pack8<double> &two_c8) noexcept {
@@ -240,13 +242,13 @@
     }
 
     // series_values where every pair is a cosine series (K = 0: isotropic
-    // tables) of at most kChunk orders: one table of cos(d phi_d), then
+    // tables) of at most kCosineOrders orders: one table of cos(d phi_d), then
     // cosine_pair per pair.
     template <int C, typename S>
     void cosine_values(const detail::PairRef<T> *pr, int np, int md, const detail::Frame<T> &f,
                        T *out) const noexcept {
         using P = simd::pack8<T>;
-        alignas(64) T cd_mem[8 + detail::kChunk];
+        alignas(64) T cd_mem[8 + detail::kCosineOrders];
         T *const cd = cd_mem + 8;
         std::fill(cd_mem, cd, T(0));
         simd::pack8<double> cur, prev, two_c8;
@@ -286,7 +288,7 @@
     // the same cosines and sums: the same bits), the table of cosines
     // extended as the pairs need it; no list of pairs is written and read
     // back. False where it does not apply (an anisotropic table, or a pair
-    // of more than kChunk orders): collect() and series() then give the
+    // of more than kCosineOrders orders): collect() and series() then give the
     // value. seg_i, seg_o as collect() sets them; seg_i on entry: f.mu_i's
     // segment where the caller has it (else -1).
     bool cosine_frame(const detail::Frame<T> &f, int &seg_i, int &seg_o, T *raw) const noexcept {
@@ -310,7 +312,7 @@
     bool cosine_cell(const detail::Frame<T> &f, int oi, int oo, const T wi[4], const T wo[4],
                      T *out) const noexcept {
         using P = simd::pack8<T>;
-        alignas(64) T cd_mem[8 + detail::kChunk];
+        alignas(64) T cd_mem[8 + detail::kCosineOrders];
         T *const cd = cd_mem + 8;
         std::fill(cd_mem, cd, T(0));
         simd::pack8<double> cur, prev, two_c8;
@@ -322,7 +324,7 @@
         std::fill(block_mem, block, 0.0f);
         const S *base = coefficient_base<S>();
         const int nb = t_->cell_blocks(oi + 1, oo + 1);
-        if (nb > 0 && nb <= detail::kChunk / 8) {
+        if (nb > 0 && nb <= detail::kCosineOrders / 8) {
             // The cell's sixteen pairs in the walk's order and weights, the
             // even ones into one set, the odd ones into the other (what
             // swap_sets does), with the cosines extended once: the walk's bits.
@@ -354,7 +356,7 @@
         }
         auto add = [&](size_t, const TableData::Pair &p, T w) FBSDF_INLINE_LAMBDA {
             const int m = int(p.md);  // (p.ms is 1: an isotropic table)
-            if (m > detail::kChunk)
+            if (m > detail::kCosineOrders)
                 return false;
             cosine_extend(cd, len, m, cur, prev, two_c8);
             cosine_stored<C, S>(base + p.offset, m, w, cd, base, block, a0, a1, a2);

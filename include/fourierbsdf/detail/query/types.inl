@@ -21,6 +21,11 @@ struct PairRef {
     }
 };
 constexpr int kChunk = 256;  // orders in phi_d processed per block
+// The most orders of an isotropic pair that cosine_values and cosine_cell
+// take from one table of cos(d phi_d) (the recurrence's error stays below
+// 4e-12 there, Kernels::cosine_extend); longer ones go by rotation in
+// blocks of kChunk. Layered tables with a smooth coat reach several hundred.
+constexpr int kCosineOrders = 1024;
 // Entries of the per-s blocks of anisotropic tables (series_values' trig
 // table, the sampler's row blend): 2K + 1 rows of at least eight orders.
 constexpr int kTrigTable = 4096;
