@@ -60,8 +60,11 @@
     // eval; issued at once they overlap (docs/bench.md).
     void prefetch_cell(int ki, int ko) const noexcept {
         const int n = t_->node_count();
-        if (ki < 1 || ko < 1 || ki + 2 >= n || ko + 2 >= n || !t_->full_cell(ki, ko))
-            return;
+        if (ki >= 1 && ko >= 1 && ki + 2 < n && ko + 2 < n && t_->full_cell(ki, ko))
+            prefetch_full_cell(ki, ko);
+    }
+    // The same for a cell the caller knows is full (cell_blocks > 0).
+    void prefetch_full_cell(int ki, int ko) const noexcept {
         const State::RowSlots *rows = t_->row_slot_data();
         const TableData::Pair *pairs = t_->pair_slot_data();
         const bool half = t_->f16();

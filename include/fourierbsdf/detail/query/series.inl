@@ -328,7 +328,7 @@
             // The cell's sixteen pairs in the walk's order and weights, the
             // even ones into one set, the odd ones into the other (what
             // swap_sets does), with the cosines extended once: the walk's bits.
-            prefetch_cell(oi + 1, oo + 1);
+            prefetch_full_cell(oi + 1, oo + 1);
             cosine_extend(cd, len, 8 * nb, cur, prev, two_c8);
             const State::RowSlots *rows = t_->row_slot_data();
             const TableData::Pair *pairs = t_->pair_slot_data();
