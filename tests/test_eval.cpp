@@ -49,7 +49,10 @@ void expected_rgb(double y, const LobeTable &t, double out[3]) {
 }  // namespace
 
 TEMPLATE_TEST_CASE("eval at exact node pairs equals the stored series", "[eval]", float, double) {
+    // (Anisotropic pairs of fewer than eight orders too: their rows go
+    // through the masked window below each row.)
     for (const LobeTable &lt : {iso_reflection_table(1), aniso_reflection_table(3),
+                                aniso_reflection_table(3, 4), aniso_reflection_table(1, 5),
                                 transmissive_table(3)}) {
         fbsdf::Table table = lt.table();
         fbsdf::BSDF<TestType> bsdf(table);

@@ -68,8 +68,15 @@
         const TrigLanesCS<> lanes(double(f.cd), double(f.sd));
         PD lc = simd::load8t<double>(lanes.c), ls = simd::load8t<double>(lanes.s);
         const PD c8 = simd::splat8<double>(lanes.c8), s8 = simd::splat8<double>(lanes.s8);
-        alignas(64) T tab[detail::kTrigTable];
-        alignas(64) float block[kWideBlock];
+        // (Eight zeros below the tables and the widened block: rows_dot's
+        // window of a row shorter than eight reads them, masked.)
+        alignas(64) T tab_mem[8 + detail::kTrigTable];
+        T *const tab = tab_mem + 8;
+        std::fill(tab_mem, tab, T(0));
+        alignas(64) float block_mem[8 + kWideBlock];
+        float *const block = block_mem + 8;
+        std::fill(block_mem, block, 0.0f);
+        const S *base = coefficient_base<S>();
         const int chunk = K == 0 ? kChunk : detail::row_block(2 * K + 1);
         for (int d0 = 0; d0 < md; d0 += chunk) {
             const int len = std::min(chunk, md - d0), len8 = (len + 7) & ~7;
@@ -99,7 +106,7 @@
                 const P w = simd::splat8<T>(p.w);
                 // Every row s of the pair, from its coefficients c (S, or
                 // the block widened to float).
-                auto rows = [&](const auto *c) {
+                auto rows = [&](const auto *c, bool below) FBSDF_INLINE_LAMBDA {
                     if (p.K == 0) {
                         P v[size_t(C)];
                         row_dot<C>(c + d0, p.stride(), m, K > 0 ? tab + K * len8 : cd, v);
@@ -107,7 +114,10 @@
                             acc[ch] += w * v[ch];
                         return;
                     }
-                    if (m >= 8) {
+                    // (Rows shorter than eight as rows_dot's window below
+                    // them: below row 0 lie the entries before the pair, or
+                    // the widened block's zeros.)
+                    if (m >= 8 || below) {
                         P v[size_t(C)];
                         rows_dot<C>(c + d0, p.md, 2 * p.K + 1, p.stride(), m,
                                     tab + (K - p.K) * len8, len8, v);
@@ -124,9 +134,9 @@
                     }
                 };
                 if (const float *wide = d0 == 0 ? widened<C, S>(p, block) : nullptr)
-                    rows(wide);
+                    rows(wide, true);
                 else
-                    rows(p.template coeffs<S>());
+                    rows(p.template coeffs<S>(), d0 >= 8 || p.template coeffs<S>() - base >= 8);
             }
         }
         for (int c = 0; c < C; ++c)
@@ -487,10 +497,12 @@
         }
     }
 
-    // The sum over the `rows` rows r of a pair (row_step apart, m >= 8
-    // columns each) of row_dot against t + r * t_step: one pass over the
-    // columns for all rows (their lengths are equal), so the loop and the
-    // masked last window are set up once per pair instead of once per row.
+    // The sum over the `rows` rows r of a pair (row_step apart, m columns
+    // each) of row_dot against t + r * t_step: one pass over the columns for
+    // all rows (their lengths are equal), so the loop and the masked last
+    // window are set up once per pair instead of once per row. For m < 8
+    // that window reads 8 - m finite entries below row 0 and below t (the
+    // caller ensures them), masked out.
     template <int C, typename S>
     FBSDF_INLINE static void rows_dot(const S *row, int row_step, int rows, int stride, int m,
                                       const T *t, int t_step,
@@ -499,27 +511,55 @@
         using P = simd::pack8<T>;
         alignas(64) static constexpr T kMask[16] = {0, 0, 0, 0, 0, 0, 0, 0,
                                                     1, 1, 1, 1, 1, 1, 1, 1};
-        // One accumulator per channel, as row_dot: channel 0 then has the
-        // same bits whether C is 1 (pdf) or 3 (eval, the sampler's final
-        // evaluation). (Two per channel, alternating rows, made pdf no faster
-        // in float and spilled registers in double with three channels.)
-        P a0 = simd::zero8<T>(), a1 = a0, a2 = a0;
-        auto add = [&](const S *x, const P &tx) {
-            a0 += simd::load8<T>(x) * tx;
+        // Float: two accumulators per channel, the even rows into one and
+        // the odd ones into the other, each sum's chain of dependent adds
+        // half as long. Double keeps one (two sets of three would not leave
+        // AVX2 registers for the loop: two per pack), in the rows' order.
+        // The same for C = 1 (pdf) and C = 3 (eval): channel 0 has the same
+        // bits either way.
+        P a0 = simd::zero8<T>(), a1 = a0, a2 = a0, b0 = a0, b1 = a0, b2 = a0;
+        constexpr bool two = sizeof(T) == 4;
+        P &o0 = two ? b0 : a0, &o1 = two ? b1 : a1, &o2 = two ? b2 : a2;
+        auto add = [&](const S *x, const P &tx, P &y0, P &y1, P &y2) FBSDF_INLINE_LAMBDA {
+            y0 += simd::load8<T>(x) * tx;
             if (C == 3) {
-                a1 += simd::load8<T>(x + stride) * tx;
-                a2 += simd::load8<T>(x + 2 * stride) * tx;
+                y1 += simd::load8<T>(x + stride) * tx;
+                y2 += simd::load8<T>(x + 2 * stride) * tx;
             }
+        };
+        // rows = 2 K + 1 is odd: the pairs of rows, then the last one.
+        auto block = [&](int d, const P *mask) FBSDF_INLINE_LAMBDA {
+            const S *x = row + d;
+            const T *tt = t + d;
+            for (int r = 0; r + 1 < rows; r += 2) {
+                P t0 = simd::load8t<T>(tt), t1 = simd::load8t<T>(tt + t_step);
+                if (mask) {
+                    t0 = t0 * *mask;
+                    t1 = t1 * *mask;
+                }
+                add(x, t0, a0, a1, a2);
+                add(x + row_step, t1, o0, o1, o2);
+                x += 2 * row_step;
+                tt += 2 * t_step;
+            }
+            P tl = simd::load8t<T>(tt);
+            if (mask)
+                tl = tl * *mask;
+            add(x, tl, a0, a1, a2);
         };
         int d = 0;
         for (; d + 8 <= m; d += 8)
-            for (int r = 0; r < rows; ++r)
-                add(row + r * row_step + d, simd::load8t<T>(t + r * t_step + d));
+            block(d, nullptr);
         if (d < m) {
-            const int w0 = m - 8;
             const P mask = simd::load8t<T>(kMask + (m - d));
-            for (int r = 0; r < rows; ++r)
-                add(row + r * row_step + w0, simd::load8t<T>(t + r * t_step + w0) * mask);
+            block(m - 8, &mask);
+        }
+        if (two) {
+            a0 += b0;
+            if (C == 3) {
+                a1 += b1;
+                a2 += b2;
+            }
         }
         v[0] = a0;
         if (C == 3) {
