@@ -497,12 +497,12 @@
         }
     }
 
-    // The sum over the `rows` rows r of a pair (row_step apart, m columns
-    // each) of row_dot against t + r * t_step: one pass over the columns for
-    // all rows (their lengths are equal), so the loop and the masked last
-    // window are set up once per pair instead of once per row. For m < 8
-    // that window reads 8 - m finite entries below row 0 and below t (the
-    // caller ensures them), masked out.
+    // The sum over the `rows` = 2 K + 1 (odd) rows r of a pair (row_step
+    // apart, m columns each) of row_dot against t + r * t_step: one pass
+    // over the columns for all rows (their lengths are equal), so the loop
+    // and the masked last window are set up once per pair instead of once
+    // per row. For m < 8 that window reads 8 - m finite entries below row 0
+    // and below t (the caller ensures them), masked out.
     template <int C, typename S>
     FBSDF_INLINE static void rows_dot(const S *row, int row_step, int rows, int stride, int m,
                                       const T *t, int t_step,
