@@ -57,7 +57,7 @@
         }
         const int P = g_->phi_i_nodes();
         // phi_i modulo pi in units of the phi_i nodes' spacing.
-        double u = std::atan2(double(si), double(ci)) * (P / kPi);
+        double u = grid_phi_mod_pi(double(si), double(ci)) * (P / kPi);
         if (!(u == u))
             return false;
         u -= P * std::floor(u / P);
@@ -183,6 +183,46 @@
             r = kPi - r;
         const double e = r * (4096.0 / kPi), d = e - std::floor(e + 0.5);
         return std::fabs(d) > 1e-7 * (4096.0 / kPi) ? r : std::atan2(y, x);
+    }
+    // atan2(y, x) modulo pi, in [0, pi], for grid_mix's phi_i nodes: a
+    // polynomial instead of a libm call on every anisotropic query.
+    // (x, y) -> (-x, -y) where y < 0 adds pi; then the octant (a = lo / hi
+    // in [0, 1]) and, for a > tan(pi / 12), atan a = pi / 6 + atan((a sqrt 3
+    // - 1) / (a + sqrt 3)) leave |a| <= tan(pi / 12), where a p(a^2), p the
+    // degree-8 interpolant of atan(a) / a at Chebyshev nodes in a^2, is
+    // within 6e-17 of atan a: std::atan2 to a few ulp, so that the mixture's
+    // weights are its to about 1e-15 (docs/sampling.md, "The grid sampler").
+    // NaN in, NaN out.
+    static double grid_phi_mod_pi(double y, double x) noexcept {
+        if (y < 0) {
+            y = -y;
+            x = -x;
+        }
+        const double ax = std::fabs(x), hi = ax > y ? ax : y, lo = ax > y ? y : ax;
+        if (!(hi > 0))
+            return x == x && y == y ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+        constexpr double kTan15 = 0.2679491924311227, kSqrt3 = 1.7320508075688772;
+        double a = lo / hi, r0 = 0.0;
+        if (a > kTan15) {
+            a = (a * kSqrt3 - 1.0) / (a + kSqrt3);
+            r0 = kPi / 6;
+        }
+        const double z = a * a;
+        double p = 0.0438669475233615;
+        p = p * z - 0.0646732489602564;
+        p = p * z + 0.07677364433598753;
+        p = p * z - 0.0909023639416789;
+        p = p * z + 0.11111092808682516;
+        p = p * z - 0.14285713999714494;
+        p = p * z + 0.1999999999781197;
+        p = p * z - 0.3333333333332879;
+        p = p * z + 1.0;
+        double r = r0 + a * p;
+        if (y > ax)
+            r = 0.5 * kPi - r;
+        if (x < 0)
+            r = kPi - r;
+        return r;
     }
     // The mixture's density on an anisotropic grid at phi in [0, 2 pi): a
     // mirrored component's row read at 2 pi - phi (kept out of grid_pdf's
